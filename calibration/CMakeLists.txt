@@ -1,0 +1,3 @@
+wirepose_add_library(calibration
+  DEPS wirepose::estimator Ceres::ceres
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

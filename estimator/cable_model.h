@@ -1,0 +1,75 @@
+// Cable model: the distance from an anchor (local frame) to an attachment
+// (machine frame) for a planar machine pose, and its Jacobian.
+//
+// With the attachment at p = (x, y) + R(heading) * b_xy and height b_z (eq. 1),
+// the cable runs in 3-D from the anchor a:
+//   d = |(p - a_xy, b_z - a_z)|,
+// so a height difference only shortens the horizontal part. A transducer reads
+//   reading = (d - zero_length) / scale     (FORMATS.md; scale is 1 by default).
+// The templated CableDistance serves Ceres automatic differentiation (e.g. for
+// calibration, where anchors and attachments are unknowns); the double version
+// carries the analytic Jacobian J_distance_pose = [dd/dx, dd/dy, dd/dheading].
+#ifndef WIREPOSE_ESTIMATOR_CABLE_MODEL_H_
+#define WIREPOSE_ESTIMATOR_CABLE_MODEL_H_
+
+#include <cmath>
+
+#include <Eigen/Core>
+
+#include "estimator/layout.h"
+#include "estimator/pose2.h"
+
+namespace wirepose {
+
+// pose = {x, y, heading_rad}; anchor_local, attachment_machine = {x, y, z}.
+template <typename T>
+T CableDistance(const T* pose, const T* anchor_local, const T* attachment_machine) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const T c = cos(pose[2]), s = sin(pose[2]);
+  const T dx = pose[0] + c * attachment_machine[0] - s * attachment_machine[1] -
+               anchor_local[0];
+  const T dy = pose[1] + s * attachment_machine[0] + c * attachment_machine[1] -
+               anchor_local[1];
+  const T dz = attachment_machine[2] - anchor_local[2];
+  return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+// Distance and (optionally) its analytic Jacobian with respect to
+// (x, y, heading_rad). At d == 0 the Jacobian is set to zero.
+double CableDistance(const Eigen::Vector3d& anchor_local,
+                     const Eigen::Vector3d& attachment_machine,
+                     const Pose2& local_T_machine,
+                     Eigen::RowVector3d* J_distance_pose = nullptr);
+
+// Local-frame position of an attachment (x, y; z is the attachment's height).
+Eigen::Vector3d AttachmentInLocal(const Eigen::Vector3d& attachment_machine,
+                                  const Pose2& local_T_machine);
+
+// Distances for every transducer of the layout; J (num_transducers x 3) when
+// not null. Both outputs are resized as needed.
+void PredictDistances(const Layout& layout, const Pose2& local_T_machine,
+                      Eigen::VectorXd* distances, Eigen::MatrixXd* J = nullptr);
+
+// Readings (layout units) every transducer would show at this pose:
+//   reading_i = (d_i - zero_length_i) / scale_i; J is d reading / d pose.
+void PredictReadings(const Layout& layout, const Pose2& local_T_machine,
+                     Eigen::VectorXd* readings, Eigen::MatrixXd* J = nullptr);
+
+// distance = zero_length + scale * reading.
+inline double ReadingToDistance(const Transducer& t, double reading) {
+  return t.zero_length + t.scale * reading;
+}
+
+// Horizontal projection of a cable of 3-D length d with height difference dz:
+// sqrt(d^2 - dz^2); returns NaN when |dz| > d (no such cable).
+inline double HorizontalLength(double d, double dz) {
+  const double h2 = d * d - dz * dz;
+  if (h2 < 0) return std::nan("");
+  return std::sqrt(h2);
+}
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_CABLE_MODEL_H_

@@ -1,0 +1,135 @@
+// ClosedForm: the IC 9254 closed-form solutions for the 2 anchors x 2
+// attachments topology of loop equations 3-6.
+//
+// The paper names the cables T1 = A1-M9 (r4), T2 = A1-M10 (r5), T3 = A2-M9
+// (r6), T4 = A2-M10 (r7); r3 = |A2 - A1|, r8 = |M9 - M10|. Any layout whose
+// transducers contain two anchors each joined to the same two attachments has
+// this topology, whatever the ids, coordinates, heights and column order:
+// FindClosedFormTopology finds the four transducers and maps them onto the
+// paper's roles. Cable lengths are reduced to their horizontal projection
+// (sqrt(d^2 - dz^2)) before the planar trigonometry.
+//
+// - SolveFourTransducer: eqs. 20-21 and 46-47 locate M9 and M10 on the machine
+//   side of the anchor line, eq. 54 gives the heading and eqs. 55-56 the
+//   position. Unique under the paper's side condition.
+// - SolveThreeTransducer: the solution that excludes one transducer (eqs.
+//   20-51); its second triangle has two branches (signs a, b of eqs. 57-60),
+//   both returned.
+// - ThreeTransducerTracker: keeps each three-transducer solution on the branch
+//   that follows the machine (eqs. 57-60), e.g. through a 90 deg crosscut.
+//
+// Side condition (eq. 21 discussion): the attachments must stay on the
+// machine side of the line through the anchors. Cable lengths cannot tell a
+// pose from its mirror image in that line, so the solver always answers on the
+// machine side and reports kSideConditionViolated when a reference pose (e.g.
+// the tracker's prediction) or the answer itself puts an attachment on, or
+// across, the line. The machine side is the side local +x points into (the
+// paper's "positive x side"); a layout whose anchor line runs along x uses
+// ClosedFormTopology::machine_side_normal to say otherwise.
+#ifndef WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
+#define WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "estimator/layout.h"
+#include "estimator/pose2.h"
+#include "estimator/status.h"
+
+namespace wirepose {
+
+// The paper's roles, as transducer indices into the layout.
+struct ClosedFormTopology {
+  int anchor1 = -1, anchor2 = -1;          // A1, A2 (layout anchor indices)
+  int attachment9 = -1, attachment10 = -1;  // M9, M10 (layout attachment indices)
+  // Transducer indices of T1 = A1-M9, T2 = A1-M10, T3 = A2-M9, T4 = A2-M10.
+  std::array<int, 4> transducer = {-1, -1, -1, -1};
+  // Unit normal of the anchor line pointing into the machine side (local xy).
+  Eigen::Vector2d machine_side_normal = Eigen::Vector2d::UnitX();
+};
+
+// Finds the 2 x 2 topology among the layout's transducers (the first one found
+// when there are several). kInvalidArgument when the layout has none.
+Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology);
+
+enum class ClosedFormStatus {
+  kOk = 0,
+  kInvalidReading,         // a needed reading is missing, NaN or shorter than its height drop
+  kNoTriangle,             // the lengths violate a triangle inequality (inconsistent readings)
+  kSideConditionViolated,  // an attachment is on or across the anchor line
+  kDegenerate,             // collinear points (e.g. r3 or r8 zero)
+};
+const char* ClosedFormStatusName(ClosedFormStatus status);
+
+struct ClosedFormSolution {
+  ClosedFormStatus status = ClosedFormStatus::kDegenerate;
+  Pose2 pose;
+  std::string message;
+  bool ok() const { return status == ClosedFormStatus::kOk; }
+};
+
+struct ClosedFormOptions {
+  // When set, an attachment of this pose on the wrong side of the anchor line
+  // makes the result kSideConditionViolated (the pose is still the machine-side
+  // answer).
+  std::optional<Pose2> reference;
+  // An attachment closer than this (layout units) to the anchor line is "on"
+  // the line: the branch is then ambiguous.
+  double side_margin = 1e-6;
+};
+
+// `readings` holds one reading per layout transducer (layout units); only the
+// four of the topology are used. Eqs. 20-21, 46-47, 54-56.
+ClosedFormSolution SolveFourTransducer(const Layout& layout,
+                                       const ClosedFormTopology& topology,
+                                       const Eigen::VectorXd& readings,
+                                       const ClosedFormOptions& options = {});
+
+// The three-transducer solution that excludes role `excluded` (0..3 for T1..T4,
+// the paper's psi_1..psi_4): both branches, branch[0] with the sign +1 (a or b
+// positive), branch[1] with -1.
+struct ThreeTransducerSolution {
+  std::array<ClosedFormSolution, 2> branch;
+};
+ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
+                                             const ClosedFormTopology& topology,
+                                             const Eigen::VectorXd& readings, int excluded,
+                                             const ClosedFormOptions& options = {});
+
+// Follows each of the four three-transducer solutions through sign changes of
+// a and b (eqs. 57-60): initialised on the branch that matches a known pose
+// (the paper corroborates with the four-transducer solution), then at every
+// sample keeps the branch nearest the predicted pose (last pose plus the last
+// angular and linear rate times dt), which is the paper's "keeping track of
+// both headings for each solution and choosing the appropriate sign".
+class ThreeTransducerTracker {
+ public:
+  ThreeTransducerTracker(const Layout& layout, const ClosedFormTopology& topology);
+  // Chooses the signs so that every solution matches `pose` at time t.
+  void Initialize(double t, const Pose2& pose);
+  // The tracked solution excluding role `excluded`, for readings at time t.
+  ClosedFormSolution Update(double t, const Eigen::VectorXd& readings, int excluded);
+  // The current sign (+1 / -1) of solution `excluded`.
+  int sign(int excluded) const { return sign_[excluded]; }
+
+ private:
+  const Layout& layout_;
+  ClosedFormTopology topology_;
+  std::array<int, 4> sign_ = {1, 1, 1, 1};
+  std::array<Pose2, 4> last_pose_;
+  std::array<Eigen::Vector3d, 4> last_rate_;
+  std::array<double, 4> last_t_ = {0, 0, 0, 0};
+  bool initialized_ = false;
+};
+
+// True when both attachments of the topology are on the machine side of the
+// anchor line at `pose`, by more than `margin`.
+bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology,
+                        const Pose2& pose, double margin = 0.0);
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_CLOSED_FORM_H_

@@ -1,0 +1,212 @@
+#include "estimator/csv.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <sstream>
+
+#include "estimator/file_util.h"
+
+namespace wirepose {
+namespace {
+
+std::string Trim(const std::string& s) {
+  size_t b = 0, e = s.size();
+  while (b < e && (s[b] == ' ' || s[b] == '\t' || s[b] == '\r' || s[b] == '\n')) ++b;
+  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t' || s[e - 1] == '\r' ||
+                   s[e - 1] == '\n'))
+    --e;
+  return s.substr(b, e - b);
+}
+
+std::string Where(const std::string& source, int line, const std::string& column) {
+  std::string w = source + ":" + std::to_string(line);
+  if (!column.empty()) w += ": column " + column;
+  return w;
+}
+
+}  // namespace
+
+void SplitCsvLine(const std::string& line, std::vector<std::string>* fields) {
+  fields->clear();
+  size_t start = 0;
+  while (true) {
+    size_t comma = line.find(',', start);
+    if (comma == std::string::npos) {
+      fields->push_back(Trim(line.substr(start)));
+      break;
+    }
+    fields->push_back(Trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+bool IsBlankLine(const std::string& line) { return Trim(line).empty(); }
+
+bool ParseDouble(const std::string& field, double* value) {
+  if (field.empty()) return false;
+  const char* begin = field.c_str();
+  char* end = nullptr;
+  errno = 0;
+  double v = std::strtod(begin, &end);
+  if (end == begin || *end != '\0') return false;
+  // strtod accepts hex floats and "infinity": fine; overflow gives inf.
+  *value = v;
+  return true;
+}
+
+Status ReadingsParser::Init(const std::string& header_line, const Layout& layout,
+                            const std::string& source) {
+  source_ = source;
+  SplitCsvLine(header_line, &header_);
+  num_columns_ = static_cast<int>(header_.size());
+  have_previous_t_ = false;
+  std::map<std::string, int> col;
+  for (int i = 0; i < num_columns_; ++i) {
+    if (header_[i].empty()) {
+      return InvalidArgument(Where(source, 1, std::to_string(i + 1)) +
+                             ": empty column name in the header (is this a readings CSV?)");
+    }
+    if (!col.emplace(header_[i], i).second) {
+      return InvalidArgument(Where(source, 1, header_[i]) + ": duplicate column");
+    }
+  }
+  auto it = col.find("t");
+  if (it == col.end()) {
+    return InvalidArgument(Where(source, 1, "") +
+                           ": header has no column \"t\" (expected t,<transducer ids>)");
+  }
+  t_column_ = it->second;
+  column_of_.assign(layout.num_transducers(), -1);
+  for (int i = 0; i < layout.num_transducers(); ++i) {
+    auto c = col.find(layout.transducers[i].id);
+    if (c == col.end()) {
+      return InvalidArgument(Where(source, 1, "") + ": no column for transducer \"" +
+                             layout.transducers[i].id + "\"");
+    }
+    column_of_[i] = c->second;
+  }
+  return Status::Ok();
+}
+
+Status ReadingsParser::Parse(const std::string& line, int line_number, double* t,
+                             Eigen::VectorXd* readings) {
+  SplitCsvLine(line, &fields_);
+  if (static_cast<int>(fields_.size()) != num_columns_) {
+    return InvalidArgument(Where(source_, line_number, "") + ": " +
+                           std::to_string(fields_.size()) + " fields, header has " +
+                           std::to_string(num_columns_));
+  }
+  double time = 0;
+  if (!ParseDouble(fields_[t_column_], &time) || !std::isfinite(time)) {
+    return InvalidArgument(Where(source_, line_number, "t") + ": time \"" +
+                           fields_[t_column_] + "\" is not a finite number");
+  }
+  if (have_previous_t_ && time < previous_t_) {
+    return InvalidArgument(Where(source_, line_number, "t") + ": time goes backwards (" +
+                           fields_[t_column_] + " after " + std::to_string(previous_t_) +
+                           ")");
+  }
+  readings->resize(static_cast<int>(column_of_.size()));
+  for (size_t i = 0; i < column_of_.size(); ++i) {
+    const std::string& f = fields_[column_of_[i]];
+    double v;
+    if (f.empty()) {
+      v = std::nan("");
+    } else if (!ParseDouble(f, &v)) {
+      return InvalidArgument(Where(source_, line_number, header_[column_of_[i]]) +
+                             ": reading \"" + f + "\" is not a number");
+    }
+    (*readings)[i] = v;
+  }
+  have_previous_t_ = true;
+  previous_t_ = time;
+  *t = time;
+  return Status::Ok();
+}
+
+std::string ReadingsHeader(const Layout& layout) {
+  std::string h = "t";
+  for (const Transducer& t : layout.transducers) h += "," + t.id;
+  return h + "\n";
+}
+
+std::string ReadingsRow(double t, const Eigen::VectorXd& readings, int precision) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6f", t);
+  std::string row = buf;
+  for (int i = 0; i < readings.size(); ++i) {
+    row += ',';
+    if (std::isfinite(readings[i])) {
+      std::snprintf(buf, sizeof(buf), "%.*g", precision, readings[i]);
+      row += buf;
+    }
+  }
+  return row + "\n";
+}
+
+int CsvTable::Column(const std::string& name) const {
+  for (size_t i = 0; i < columns.size(); ++i)
+    if (columns[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+Status CsvTable::GetDouble(int row, int column, double* value) const {
+  const std::string& f = rows[row][column];
+  if (!ParseDouble(f, value)) {
+    return InvalidArgument(Where(source, line_numbers[row], columns[column]) + ": \"" + f +
+                           "\" is not a number");
+  }
+  return Status::Ok();
+}
+
+Status CsvTable::RequireColumns(const std::vector<std::string>& names,
+                                std::vector<int>* indices) const {
+  indices->clear();
+  for (const std::string& n : names) {
+    int c = Column(n);
+    if (c < 0) return InvalidArgument(source + ":1: missing column \"" + n + "\"");
+    indices->push_back(c);
+  }
+  return Status::Ok();
+}
+
+Status ParseCsvTable(const std::string& text, const std::string& source, CsvTable* table) {
+  *table = CsvTable();
+  table->source = source;
+  std::istringstream in(text);
+  std::string line;
+  int line_number = 0;
+  bool have_header = false;
+  std::vector<std::string> fields;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (IsBlankLine(line)) continue;
+    SplitCsvLine(line, &fields);
+    if (!have_header) {
+      table->columns = fields;
+      have_header = true;
+      continue;
+    }
+    if (fields.size() != table->columns.size()) {
+      return InvalidArgument(Where(source, line_number, "") + ": " +
+                             std::to_string(fields.size()) + " fields, header has " +
+                             std::to_string(table->columns.size()));
+    }
+    table->rows.push_back(fields);
+    table->line_numbers.push_back(line_number);
+  }
+  if (!have_header) return InvalidArgument(source + ": empty file (no header)");
+  return Status::Ok();
+}
+
+Status ReadCsvTable(const std::string& path, CsvTable* table) {
+  std::string text;
+  Status s = ReadFileToString(path, &text);
+  if (!s.ok()) return s;
+  return ParseCsvTable(text, path, table);
+}
+
+}  // namespace wirepose
