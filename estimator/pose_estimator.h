@@ -1,0 +1,184 @@
+// PoseEstimator: the online (stateful) estimator a machine controller calls
+// at every sample.
+//
+// One Update per sample of readings (one per layout transducer, layout units,
+// NaN = missing) gives a PoseReport: the pose fitted to every reading that
+// deserves trust, its covariance, a horizontal protection level, a status
+// (FORMATS.md: ok / excluded / alarm / invalid) and, per transducer, whether it
+// was used, its residual and why it was left out. Inside (docs/ESTIMATOR.md):
+//   1. reading checks (missing, under/over range, rate the machine's speed
+//      limits cannot explain);
+//   2. a least-squares cable fit (robust_fit.h), started from the tracker's
+//      prediction, the IC 9254 closed form, or a mirror-proof multi-start;
+//   3. a chi-square test on the weighted residuals and a solution-separation
+//      test; on failure, identification by leave-one-out fits, from the
+//      snapshot with >= 5 transducers, with the predicted pose as a prior
+//      otherwise (fault_detection.h); alarm when no single transducer explains
+//      the inconsistency;
+//   4. a constant-velocity Kalman tracker (tracker.h) for the prediction; the
+//      reported pose and covariance are the snapshot fit's (not fused);
+//   5. solution-separation protection level (protection_level.h).
+// Update allocates nothing in steady state.
+//
+//   wirepose::PoseEstimator estimator(layout);
+//   const wirepose::PoseReport& r = estimator.Update(t, readings);
+//   if (r.status == wirepose::PoseStatus::kOk) Use(r.pose, r.covariance);
+#ifndef WIREPOSE_ESTIMATOR_POSE_ESTIMATOR_H_
+#define WIREPOSE_ESTIMATOR_POSE_ESTIMATOR_H_
+
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "estimator/layout.h"
+#include "estimator/pose2.h"
+#include "estimator/status.h"
+
+namespace wirepose {
+
+enum class PoseStatus {
+  kOk,        // all usable readings used and consistent
+  kExcluded,  // one or more transducers isolated as faulty and left out
+  kAlarm,     // the readings disagree and the fault cannot be isolated
+  kInvalid,   // too few usable readings (or bad input): no pose
+};
+// "ok", "excluded", "alarm", "invalid" (FORMATS.md).
+const char* PoseStatusName(PoseStatus s);
+
+// Robust loss of the cable fit; its scale is in sigmas.
+enum class RobustLoss { kNone, kHuber, kCauchy };
+// "none", "huber", "cauchy".
+const char* RobustLossName(RobustLoss loss);
+
+struct TransducerReport {
+  bool used = false;
+  // reading - predicted reading at the reported pose (layout units); NaN if
+  // there is no (finite) reading.
+  double residual = std::numeric_limits<double>::quiet_NaN();
+  // Standardised residual: for a used transducer residual / (sigma *
+  // sqrt(redundancy number)) (Baarda's w-test); for one left out, residual /
+  // sqrt(sigma^2 + J P J^T). NaN when not defined.
+  double normalized_residual = std::numeric_limits<double>::quiet_NaN();
+  // "" when used; else "missing", "under_range", "over_range", "rate",
+  // "isolated", "recovering" (or "unused" when the whole sample was rejected).
+  std::string reason;
+};
+
+struct PoseReport {
+  double t = 0;
+  PoseStatus status = PoseStatus::kInvalid;
+  Pose2 pose;  // valid unless status == kInvalid (then the last known pose)
+  // Covariance of (x, y, heading_rad) from the transducers used (snapshot fit:
+  // not fused with the prediction). Zero when status == kInvalid.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  // Horizontal protection level (layout units): bounds the position error at
+  // options.integrity_risk under the single-transducer-fault hypothesis; +inf
+  // when the used set has no redundancy and nothing was isolated (no fault
+  // could be detected), NaN when status == kInvalid.
+  double hpl = std::numeric_limits<double>::quiet_NaN();
+  std::vector<TransducerReport> transducers;  // one per layout transducer, layout order
+  std::string excluded_ids;  // ids left out (any reason), joined by ';'
+  std::string message;       // human-readable reason for alarm / invalid / excluded
+
+  // Diagnostics.
+  int num_used = 0;                 // transducers in the reported fit
+  double chi2 = std::numeric_limits<double>::quiet_NaN();   // weighted SSR of the fit
+  int dof = 0;                      // num_used - 3
+  double chi2_threshold = std::numeric_limits<double>::quiet_NaN();
+  bool prior_used = false;          // isolation needed the tracker's prediction
+  bool restarted = false;           // the tracker (re)started at this sample
+};
+
+struct PoseEstimatorOptions {
+  // --- Fit (robust_fit.h) ---
+  // Loss of the first fit of every sample (it ranks suspects and gives the
+  // start of the least-squares refit the tests and covariance come from).
+  RobustLoss loss = RobustLoss::kHuber;
+  double loss_scale_sigmas = 3.0;  // loss scale, in sigmas of each transducer
+  int max_iterations = 20;         // Levenberg-Marquardt iterations per fit
+
+  // --- Reading checks (IC 9254: missing, under/over range, rate) ---
+  // A reading below -range_tolerance_sigmas * sigma or above range +
+  // range_tolerance_sigmas * sigma is out of range.
+  double range_tolerance_sigmas = 5.0;
+  // Machine speed limits (SCENARIO.md: 0.54 ft/s = 0.164592 m/s, 3.23 deg/s).
+  // Converted to layout units with the layout's unit. The rate check bounds
+  // |d reading / dt| <= (max_speed + max_yaw_rate * |attachment_xy|) / scale,
+  // plus rate_tolerance_sigmas * sqrt(2) * sigma / dt for the noise.
+  double max_speed_m_per_s = 0.164592;
+  double max_yaw_rate_deg_per_s = 3.23;
+  double rate_margin = 1.2;           // multiplies the speed bound (slack)
+  double rate_tolerance_sigmas = 5.0;
+  bool check_rate = true;
+
+  // --- Consistency and isolation (fault_detection.h) ---
+  // Probability of a false alarm per sample for the chi-square test (threshold
+  // by redundancy = num_used - 3) and the solution-separation test.
+  double false_alarm_probability = 1e-4;
+  // With >= this many usable transducers isolate from the snapshot alone;
+  // below, the tracker's prediction is added as a pseudo-measurement prior.
+  int min_transducers_for_snapshot_isolation = 5;
+  // Two transducers whose fault signatures in parity space are closer than
+  // this angle (degrees) cannot be told apart from the snapshot.
+  double min_signature_angle_deg = 10.0;
+  // A transducer isolated (or out of range) is taken back after this many
+  // consecutive samples consistent with the pose of the others.
+  int recovery_samples = 10;
+
+  // --- Tracking (tracker.h) ---
+  // A gap longer than this (s) between samples (or with no good pose) restarts
+  // the tracker: the next fit re-acquires from scratch.
+  double max_gap_s = 1.0;
+  // White-acceleration process noise of the constant-velocity model: linear
+  // (m/s^2) and angular (deg/s^2) 1-sigma accelerations.
+  double accel_sigma_m_per_s2 = 0.05;
+  double angular_accel_sigma_deg_per_s2 = 1.0;
+  // Samples a restarted tracker needs before its prediction serves as a prior
+  // for isolation (its velocity must have settled).
+  int tracker_warmup_samples = 5;
+
+  // --- Protection level (protection_level.h) ---
+  // Integrity risk budget per sample (probability that the position error
+  // exceeds hpl without an alarm), split over the fault-free and the
+  // single-fault hypotheses.
+  double integrity_risk = 1e-7;
+};
+
+namespace internal {
+class PoseEstimatorImpl;
+}
+
+class PoseEstimator {
+ public:
+  // Copies the layout. An invalid layout (ValidateLayout) or options make every
+  // Update return kInvalid with the reason; see status().
+  explicit PoseEstimator(const Layout& layout, const PoseEstimatorOptions& options = {});
+  ~PoseEstimator();
+  PoseEstimator(const PoseEstimator&) = delete;
+  PoseEstimator& operator=(const PoseEstimator&) = delete;
+  PoseEstimator(PoseEstimator&&) noexcept;
+  PoseEstimator& operator=(PoseEstimator&&) noexcept;
+
+  // One sample: `readings` in layout units, one per layout transducer in
+  // layout order, NaN = missing. A wrong size, a non-finite or decreasing t
+  // gives kInvalid with a message (the state is kept). The reference stays
+  // valid until the next call.
+  const PoseReport& Update(double t, const Eigen::VectorXd& readings);
+  // Forgets the track and every transducer's history.
+  void Reset();
+
+  // Ok unless the layout or options were rejected.
+  const Status& status() const;
+  const Layout& layout() const;
+  const PoseEstimatorOptions& options() const;
+
+ private:
+  std::unique_ptr<internal::PoseEstimatorImpl> impl_;
+};
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_POSE_ESTIMATOR_H_
