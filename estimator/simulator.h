@@ -1,0 +1,104 @@
+// Simulator: synthetic draw-wire runs with the IC 9254 error budget and
+// injected faults, the test bed of the estimator, calibration and error
+// analysis.
+//
+// Given a layout, a trajectory (a reference Maneuver of SCENARIO.md, or a
+// table of true poses), sample times, an error model (sensor_model.h), a fault
+// list (fault_model.h) and a seed, Simulate returns per sample: the time, the
+// true pose at that time, the readings (layout units), the A/D volts, and the
+// transducers whose fault is active. The same inputs and seed give the same
+// output on every platform.
+//
+//   Maneuver m;  Maneuver::Reference("advance", &m);
+//   SimulationOptions options;                       // paper's error model
+//   options.seed = 7;
+//   options.faults.push_back({FaultKind::kStuck, 1, 10.0});
+//   SimulationResult run;
+//   Status s = Simulate(layout, Trajectory::FromManeuver(m), m.SampleTimes(5.0),
+//                       options, &run);
+//
+// The sample-rate error: with SamplingError kHold / kLatency the readings of a
+// sample stamped t are those of the machine at t - age (age in [0, 1/rate_hz));
+// the truth is the machine at t. See sensor_model.h for the derivation of the
+// paper's 0.1 ft / 0.6 deg.
+#ifndef WIREPOSE_ESTIMATOR_SIMULATOR_H_
+#define WIREPOSE_ESTIMATOR_SIMULATOR_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "estimator/fault_model.h"
+#include "estimator/layout.h"
+#include "estimator/maneuver.h"
+#include "estimator/pose2.h"
+#include "estimator/sensor_model.h"
+#include "estimator/status.h"
+
+namespace wirepose {
+
+// A true trajectory: a Maneuver, or poses at increasing times interpolated
+// linearly (heading unwrapped between samples), held constant outside.
+class Trajectory {
+ public:
+  static Trajectory FromManeuver(const Maneuver& maneuver);
+  // Fails when the times do not increase strictly or a value is not finite.
+  static Status FromSamples(const std::vector<double>& times,
+                            const std::vector<Pose2>& poses, Trajectory* trajectory);
+  // Reads a poses / truth CSV (columns t, x, y, heading_deg by name).
+  static Status FromPosesCsv(const std::string& path, Trajectory* trajectory);
+
+  Pose2 PoseAt(double t) const;
+  double start_time() const;
+  double end_time() const;
+  // start, start + 1/rate, ... up to and including the last <= end.
+  std::vector<double> SampleTimes(double rate_hz) const;
+
+ private:
+  bool is_maneuver_ = false;
+  Maneuver maneuver_;
+  std::vector<double> times_;
+  std::vector<Pose2> poses_;
+};
+
+struct SimulationOptions {
+  // Error sources; SensorErrorModel::None() for exact readings.
+  SensorErrorModel errors = SensorErrorModel::Paper();
+  std::vector<Fault> faults;
+  uint64_t seed = 1;
+  // The pose update rate of the sample-rate error (and of nothing else: the
+  // sample times are given to Simulate).
+  double rate_hz = 5.0;
+};
+
+struct SimulatedSample {
+  double t = 0.0;
+  Pose2 truth;                 // the machine at t
+  double reading_age_s = 0.0;  // the readings are of the machine at t - age
+  Eigen::VectorXd readings;    // layout units; NaN = missing
+  Eigen::VectorXd volts;       // A/D output; NaN = missing
+  std::vector<int> faulty;     // transducers with an active fault
+  // Ids of `faulty` joined by ';' (the truth CSV's `fault` column).
+  std::string fault;
+};
+
+struct SimulationResult {
+  std::vector<SimulatedSample> samples;
+};
+
+// Fails (kInvalidArgument) on a bad layout, rate, fault or sample time.
+Status Simulate(const Layout& layout, const Trajectory& trajectory,
+                const std::vector<double>& sample_times, const SimulationOptions& options,
+                SimulationResult* result);
+
+// CSV text as in FORMATS.md: readings `t,<ids>` (volts instead of layout units
+// when `volts`), and truth `t,x,y,heading_deg,fault`.
+std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result,
+                                 bool volts);
+std::string SimulatedTruthCsv(const SimulationResult& result);
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_SIMULATOR_H_
