@@ -1,0 +1,115 @@
+// wirepose_estimate: the online estimator over a readings CSV (FORMATS.md).
+//
+//   wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts]
+//
+// `-` for --readings is standard input, for --poses standard output; one
+// poses row per readings row, flushed per row. On bad input: one error line on
+// stderr naming the line, exit 1, and no output file (the rows go to a
+// temporary file renamed over --poses only at the end). A summary line (rows,
+// counts by status) goes to stderr at the end.
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include "estimator/estimate_app.h"
+#include "estimator/file_util.h"
+#include "estimator/layout.h"
+
+DEFINE_string(layout, "", "layout JSON file (FORMATS.md)");
+DEFINE_string(readings, "-", "readings CSV file, or - for standard input");
+DEFINE_string(poses, "-", "poses CSV file to write, or - for standard output");
+DEFINE_bool(volts, false,
+            "readings are volts: convert each through its transducer's calibration "
+            "(reading = (volts - offset_v) / slope_v_per_unit)");
+DEFINE_string(loss, "huber", "robust loss of the cable fit: none, huber or cauchy");
+DEFINE_double(loss_scale, 3.0, "robust loss scale, in sigmas of each transducer");
+DEFINE_double(false_alarm_probability, 1e-4,
+              "false-alarm probability per sample of the consistency tests");
+DEFINE_double(integrity_risk, 1e-7, "integrity risk per sample for the protection level hpl");
+DEFINE_double(range_tolerance_sigmas, 5.0,
+              "a reading more than this many sigmas outside [0, range] is out of range");
+DEFINE_bool(check_rate, true,
+            "reject readings whose rate of change the machine's speed limits cannot explain");
+DEFINE_int32(recovery_samples, 10,
+             "consistent samples before an excluded transducer is taken back");
+DEFINE_double(max_gap_s, 1.0, "a gap between samples longer than this restarts the tracker");
+
+namespace {
+
+const char kUsage[] =
+    "online pose estimator: one poses row per readings row.\n"
+    "  wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts]\n"
+    "  --readings=- reads standard input, --poses=- writes standard output.";
+
+int Fail(const std::string& message) {
+  std::cerr << "wirepose_estimate: " << message << "\n";
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(kUsage);
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
+        std::strcmp(argv[i], "-h") == 0) {
+      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_estimate");
+      return 0;
+    }
+  }
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
+  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
+  if (FLAGS_layout.empty()) return Fail("--layout is required (see --help)");
+  if (FLAGS_readings.empty()) return Fail("--readings is empty (use - for standard input)");
+  if (FLAGS_poses.empty()) return Fail("--poses is empty (use - for standard output)");
+
+  wirepose::EstimateRunOptions options;
+  options.volts = FLAGS_volts;
+  wirepose::PoseEstimatorOptions& est = options.estimator;
+  if (!wirepose::ParseRobustLoss(FLAGS_loss, &est.loss)) {
+    return Fail("--loss=" + FLAGS_loss + ": expected none, huber or cauchy");
+  }
+  est.loss_scale_sigmas = FLAGS_loss_scale;
+  est.false_alarm_probability = FLAGS_false_alarm_probability;
+  est.integrity_risk = FLAGS_integrity_risk;
+  est.range_tolerance_sigmas = FLAGS_range_tolerance_sigmas;
+  est.check_rate = FLAGS_check_rate;
+  est.recovery_samples = FLAGS_recovery_samples;
+  est.max_gap_s = FLAGS_max_gap_s;
+
+  wirepose::Layout layout;
+  wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);
+  if (!s.ok()) return Fail(s.message());
+
+  std::ios::sync_with_stdio(false);
+  std::ifstream file;
+  std::istream* in = &std::cin;
+  std::string source = "<stdin>";
+  if (FLAGS_readings != "-") {
+    file.open(FLAGS_readings, std::ios::binary);
+    if (!file) return Fail(FLAGS_readings + ": cannot open");
+    in = &file;
+    source = FLAGS_readings;
+  }
+
+  wirepose::AtomicOutputFile out;
+  if (!(s = out.Open(FLAGS_poses)).ok()) return Fail(s.message());
+  wirepose::AtomicFileSink sink(&out);
+  wirepose::EstimateRunSummary summary;
+  s = wirepose::RunEstimation(layout, *in, source, &sink, options, &summary);
+  if (!s.ok()) {
+    out.Abandon();  // no half-written poses file
+    const std::string done = std::to_string(summary.rows) + " rows done";
+    return Fail(s.message() + " (" + done +
+                (FLAGS_poses == "-" ? " on standard output)" : "; no poses file written)"));
+  }
+  if (!(s = out.Commit()).ok()) return Fail(s.message());
+  std::cerr << "wirepose_estimate: " << source << ": " << summary.ToString() << "\n";
+  return 0;
+}

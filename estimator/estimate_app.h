@@ -1,0 +1,102 @@
+// EstimateRun: the wirepose_estimate pipeline as a library call.
+//
+// Reads a readings CSV (FORMATS.md) line by line from a stream, converts volts
+// to readings when asked (each transducer's calibration,
+//   reading = (volts - offset_v) / slope_v_per_unit),
+// runs the stateful PoseEstimator on every row and writes one poses row per
+// input row (PosesCsvWriter), flushed per row so that a pipe sees each pose as
+// soon as its reading arrives. The app and the tests call RunEstimation; the
+// app only parses flags, opens files and reports.
+//
+// Input errors stop the run with a status naming the source and the line: a
+// file that is not text, no header, a missing transducer column, a wrong
+// field count, a non-numeric field, a time that is not finite or goes
+// backwards. Rows already written stay in the sink; the caller decides what
+// to do with them (the app abandons its temporary output file).
+//
+// Nothing is allocated per row once the first rows have sized the buffers.
+#ifndef WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
+#define WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
+
+#include <istream>
+#include <string>
+
+#include "estimator/file_util.h"
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+#include "estimator/status.h"
+
+namespace wirepose {
+
+// Where poses rows go.
+class TextSink {
+ public:
+  virtual ~TextSink() = default;
+  virtual Status Write(const std::string& text) = 0;
+  virtual Status Flush() = 0;
+};
+
+// Rows into an open AtomicOutputFile (not owned); the caller commits.
+class AtomicFileSink : public TextSink {
+ public:
+  explicit AtomicFileSink(AtomicOutputFile* file) : file_(file) {}
+  Status Write(const std::string& text) override { return file_->Write(text); }
+  Status Flush() override { return file_->Flush(); }
+
+ private:
+  AtomicOutputFile* file_;
+};
+
+// Rows into a string (tests, fuzzers).
+class StringSink : public TextSink {
+ public:
+  Status Write(const std::string& text) override {
+    text_ += text;
+    return Status::Ok();
+  }
+  Status Flush() override { return Status::Ok(); }
+  const std::string& text() const { return text_; }
+
+ private:
+  std::string text_;
+};
+
+struct EstimateRunOptions {
+  // Readings are volts, converted through each transducer's calibration. A
+  // layout with a transducer that has no calibration is refused.
+  bool volts = false;
+  // Flush the sink after every row (streaming); off only for throughput runs.
+  bool flush_every_row = true;
+  // Stop after this many data rows (0: no limit). Fuzzers bound their work.
+  int max_rows = 0;
+  PoseEstimatorOptions estimator;
+};
+
+struct EstimateRunSummary {
+  int rows = 0;  // data rows read and written
+  // Rows by PoseStatus: ok, excluded, alarm, invalid.
+  int ok = 0;
+  int excluded = 0;
+  int alarm = 0;
+  int invalid = 0;
+  // "13000 rows: 12990 ok, 6 excluded, 2 alarm, 2 invalid".
+  std::string ToString() const;
+};
+
+// Inverse of RobustLossName: "none", "huber", "cauchy".
+bool ParseRobustLoss(const std::string& name, RobustLoss* loss);
+
+// Converts volts to readings in place with each transducer's calibration;
+// NaN stays NaN. Fails if a transducer has no calibration.
+Status VoltsToReadings(const Layout& layout, Eigen::VectorXd* values);
+
+// Runs the estimator over `readings` (named `source` in messages: a file name
+// or "<stdin>") and writes the poses CSV, header first, into `sink`.
+// *summary (optional) counts what was written, also on failure.
+Status RunEstimation(const Layout& layout, std::istream& readings, const std::string& source,
+                     TextSink* sink, const EstimateRunOptions& options,
+                     EstimateRunSummary* summary = nullptr);
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
