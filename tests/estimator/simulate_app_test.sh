@@ -1,0 +1,100 @@
+#!/bin/bash
+# wirepose_simulate from the command line: $1 = bin dir, $2 = source root.
+# Checks --help, the FORMATS.md outputs, seeds, faults, --volts, and that bad
+# flags give one error line, a non-zero exit and no output files.
+set -u
+BIN="$1"
+SRC="$2"
+APP="$BIN/wirepose_simulate"
+LAYOUT="$SRC/data/layouts/ic9254_nominal.json"
+TMP="$(mktemp -d)"
+trap 'rm -rf "$TMP"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$APP" --help > "$TMP/help.txt" 2>&1 || fail "--help exits non-zero"
+grep -q -- "--maneuver" "$TMP/help.txt" || fail "--help does not list --maneuver"
+grep -q -- "--fault" "$TMP/help.txt" || fail "--help does not list --fault"
+
+# Advance at 5 Hz: 556 samples (0 .. 111.0 s, SCENARIO.md 1.5*40/0.54 = 111.1 s).
+"$APP" --layout="$LAYOUT" --maneuver=advance --rate_hz=5 --seed=3 \
+  --readings="$TMP/r.csv" --truth="$TMP/t.csv" 2> "$TMP/err.txt" || fail "advance run: $(cat "$TMP/err.txt")"
+[ "$(head -1 "$TMP/r.csv")" = "t,T1,T2,T3,T4" ] || fail "readings header: $(head -1 "$TMP/r.csv")"
+[ "$(head -1 "$TMP/t.csv")" = "t,x,y,heading_deg,fault" ] || fail "truth header"
+[ "$(wc -l < "$TMP/r.csv")" -eq 557 ] || fail "readings rows: $(wc -l < "$TMP/r.csv")"
+[ "$(wc -l < "$TMP/t.csv")" -eq 557 ] || fail "truth rows"
+[ "$(tail -1 "$TMP/t.csv" | cut -d, -f1)" = "111.000000" ] || fail "last advance time"
+# First advance sample: (10, 0, 0); T1 = |(10, 8, -0.5)| = 12.81600 ft, within
+# the paper model's budget (< 0.1 ft).
+awk -F, 'NR==2 { d = $2 - 12.816005; if (d < -0.1 || d > 0.1) exit 1 }' "$TMP/r.csv" \
+  || fail "first T1 reading far from 12.816 ft: $(sed -n 2p "$TMP/r.csv")"
+
+# Same seed: same files; another seed: different readings.
+"$APP" --layout="$LAYOUT" --maneuver=advance --seed=3 --readings="$TMP/r2.csv" \
+  --truth="$TMP/t2.csv" 2> /dev/null || fail "second run"
+cmp -s "$TMP/r.csv" "$TMP/r2.csv" || fail "same seed gave different readings"
+"$APP" --layout="$LAYOUT" --maneuver=advance --seed=4 --readings="$TMP/r3.csv" \
+  --truth="$TMP/t3.csv" 2> /dev/null || fail "third run"
+cmp -s "$TMP/r.csv" "$TMP/r3.csv" && fail "different seeds gave the same readings"
+cmp -s "$TMP/t.csv" "$TMP/t3.csv" || fail "truth depends on the seed"
+
+# Crosscut, exact, with a stuck T2 from 10 s and a dropout of T1: 366 rows
+# (1.5*sqrt(26^2+4^2)/0.54 = 73.07 s); the fault column names T2 from 10 s on.
+"$APP" --layout="$LAYOUT" --maneuver=crosscut --errors=none \
+  --fault=stuck:T2:10:0,dropout:T1:20:0:21 --readings="$TMP/c.csv" --truth="$TMP/ct.csv" \
+  2> "$TMP/err.txt" || fail "crosscut run: $(cat "$TMP/err.txt")"
+[ "$(wc -l < "$TMP/c.csv")" -eq 367 ] || fail "crosscut rows"
+[ "$(awk -F, '$1 == "9.800000" {print $5}' "$TMP/ct.csv")" = "" ] || fail "fault before start"
+[ "$(awk -F, '$1 == "10.000000" {print $5}' "$TMP/ct.csv")" = "T2" ] || fail "fault at start"
+[ "$(awk -F, '$1 == "20.000000" {print $5}' "$TMP/ct.csv")" = "T1;T2" ] || fail "two faults"
+[ "$(awk -F, '$1 == "20.000000" {print $2}' "$TMP/c.csv")" = "" ] || fail "dropout not empty"
+[ "$(awk -F, '$1 == "10.000000" {print $3}' "$TMP/c.csv")" = \
+  "$(awk -F, '$1 == "50.000000" {print $3}' "$TMP/c.csv")" ] || fail "stuck T2 moved"
+
+# --volts: A/D volts within 0..10 V, on the 12-bit grid of 10/4096 V.
+"$APP" --layout="$LAYOUT" --maneuver=crosscut --volts --readings="$TMP/v.csv" \
+  --truth="$TMP/vt.csv" 2> /dev/null || fail "volts run"
+awk -F, 'NR > 1 { for (i = 2; i <= 5; ++i) { c = $i * 409.6; d = c - int(c + 0.5);
+  if ($i < 0 || $i > 10 || d > 1e-6 || d < -1e-6) exit 1 } }' "$TMP/v.csv" \
+  || fail "volts off the A/D grid"
+
+# A poses CSV as the maneuver: resampled at 2 Hz over 0..3 s -> 7 rows.
+printf 't,x,y,heading_deg\n0,10,0,0\n3,11.5,0,3\n' > "$TMP/poses.csv"
+"$APP" --layout="$LAYOUT" --maneuver="$TMP/poses.csv" --rate_hz=2 --errors=none \
+  --readings="$TMP/p.csv" --truth="$TMP/pt.csv" 2> /dev/null || fail "poses CSV run"
+[ "$(wc -l < "$TMP/pt.csv")" -eq 8 ] || fail "poses CSV rows"
+[ "$(sed -n 4p "$TMP/pt.csv")" = "1.000000,10.5,0,1," ] || fail "interpolated truth: $(sed -n 4p "$TMP/pt.csv")"
+
+# Bad flags: non-zero exit, one line on stderr, no output files.
+bad() {
+  rm -f "$TMP/bad_r.csv" "$TMP/bad_t.csv"
+  if "$APP" "$@" --readings="$TMP/bad_r.csv" --truth="$TMP/bad_t.csv" 2> "$TMP/err.txt"; then
+    fail "accepted: $*"
+  fi
+  [ "$(wc -l < "$TMP/err.txt")" -eq 1 ] || fail "not one error line for $*: $(cat "$TMP/err.txt")"
+  grep -q "wirepose_simulate:" "$TMP/err.txt" || fail "error not prefixed for $*"
+  [ -e "$TMP/bad_r.csv" ] && fail "readings written for $*"
+  [ -e "$TMP/bad_t.csv" ] && fail "truth written for $*"
+  return 0
+}
+bad --layout="$LAYOUT" --maneuver=zigzag
+bad --layout="$TMP/missing.json" --maneuver=advance
+bad --maneuver=advance
+bad --layout="$LAYOUT" --rate_hz=0
+bad --layout="$LAYOUT" --rate_hz=-5
+bad --layout="$LAYOUT" --rate_hz=nan
+bad --layout="$LAYOUT" --fault=stuck:T9:10:0
+bad --layout="$LAYOUT" --fault=melt:T1:10:0
+bad --layout="$LAYOUT" --fault=jump:T1:ten:0
+bad --layout="$LAYOUT" --fault=obstructed:T1:10:-1
+bad --layout="$LAYOUT" --fault=jump:T1:10
+bad --layout="$LAYOUT" --errors=some
+bad --layout="$LAYOUT" --transducer=perfect
+bad --layout="$LAYOUT" --sampling=sometimes
+bad --layout="$LAYOUT" --adc=maybe
+bad --layout="$LAYOUT" --linearity_pct_fs=-3
+bad --layout="$LAYOUT" --errors=none --adc_noise_lsb=0.5
+bad --layout="$LAYOUT" extra_argument
+printf 't,x,y,heading_deg\n0,10,0,0\n0,11,0,0\n' > "$TMP/back.csv"
+bad --layout="$LAYOUT" --maneuver="$TMP/back.csv"
+if "$APP" --layout="$LAYOUT" --truth="$TMP/x.csv" 2> /dev/null; then fail "no --readings accepted"; fi
+echo "PASS"
