@@ -1,0 +1,95 @@
+// wirepose_compare: scores an estimator's poses against truth, row by row
+// (calibration/pose_comparison.h). Prints a short report on stderr and, as the
+// last line on stdout:
+//   translation_rmse_cm=X heading_rmse_deg=Y epochs=N flagged_pct=Z
+// Optionally writes the poses with the dataset's stamp column (--stamps,
+// --out_poses) and an SVG of the trajectory and the errors (--svg).
+//
+//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json]
+//     [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include "calibration/pose_comparison.h"
+#include "estimator/csv.h"
+#include "estimator/file_util.h"
+#include "estimator/layout.h"
+
+DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
+DEFINE_string(truth, "", "truth CSV (t,x,y,heading_deg), one row per pose row");
+DEFINE_string(layout, "", "optional layout JSON: its units convert errors to cm (default m)");
+DEFINE_string(stamps, "", "optional CSV t,stamp (wirepose_uwb_convert --stamps)");
+DEFINE_string(out_poses, "", "with --stamps: output poses CSV with a `stamp` column");
+DEFINE_string(svg, "", "optional output SVG: trajectory and errors against time");
+DEFINE_string(title, "poses vs truth", "title of the SVG");
+DEFINE_double(time_tolerance_s, 1e-4, "largest pose/truth time difference of one epoch (s)");
+
+namespace {
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "wirepose_compare: %s\n", message.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(
+      "scores poses against truth\n"
+      "  wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] "
+      "[--stamps=S.csv --out_poses=OUT.csv] [--svg=F.svg]");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
+  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'");
+  if (FLAGS_poses.empty() || FLAGS_truth.empty()) {
+    return Fail("--poses and --truth are required (see --help)");
+  }
+  if (FLAGS_stamps.empty() != FLAGS_out_poses.empty()) {
+    return Fail("--stamps and --out_poses go together");
+  }
+  wirepose::PoseComparisonOptions options;
+  options.time_tolerance_s = FLAGS_time_tolerance_s;
+  wirepose::Status s;
+  if (!FLAGS_layout.empty()) {
+    wirepose::Layout layout;
+    if (!(s = wirepose::LoadLayout(FLAGS_layout, &layout)).ok()) return Fail(s.message());
+    options.meters_per_unit = wirepose::MetersPerUnit(layout.units);
+  }
+  wirepose::CsvTable poses, truth;
+  if (!(s = wirepose::ReadCsvTable(FLAGS_poses, &poses)).ok()) return Fail(s.message());
+  if (!(s = wirepose::ReadCsvTable(FLAGS_truth, &truth)).ok()) return Fail(s.message());
+  wirepose::PoseComparison comparison;
+  s = wirepose::ComparePoses(poses, truth, options, &comparison);
+  if (!s.ok()) return Fail(s.message());
+
+  std::string stamped;
+  if (!FLAGS_stamps.empty()) {
+    wirepose::CsvTable stamps;
+    if (!(s = wirepose::ReadCsvTable(FLAGS_stamps, &stamps)).ok()) return Fail(s.message());
+    s = wirepose::PosesWithStamps(poses, stamps, FLAGS_time_tolerance_s, &stamped);
+    if (!s.ok()) return Fail(s.message());
+  }
+  // Every output is written to a temporary first and committed at the end.
+  wirepose::AtomicOutputFile out_poses, svg;
+  if (!FLAGS_out_poses.empty() &&
+      (!(s = out_poses.Open(FLAGS_out_poses)).ok() || !(s = out_poses.Write(stamped)).ok())) {
+    return Fail(s.message());
+  }
+  if (!FLAGS_svg.empty() &&
+      (!(s = svg.Open(FLAGS_svg)).ok() ||
+       !(s = svg.Write(wirepose::ComparisonSvg(comparison, FLAGS_title))).ok())) {
+    return Fail(s.message());
+  }
+  if ((!FLAGS_out_poses.empty() && !(s = out_poses.Commit()).ok()) ||
+      (!FLAGS_svg.empty() && !(s = svg.Commit()).ok())) {
+    return Fail(s.message());
+  }
+  std::cerr << wirepose::ComparisonReport(comparison);
+  std::cout << wirepose::ComparisonSummaryLine(comparison) << std::endl;
+  return 0;
+}

@@ -1,0 +1,89 @@
+// PoseComparison: an estimator's poses (FORMATS.md poses CSV) scored against
+// truth (FORMATS.md truth CSV), row by row.
+//
+// Both tables hold one row per epoch in the same order (the estimator writes
+// one pose per readings row, the converter one truth row per readings row); a
+// row whose times differ is an error, never a silent re-alignment. Every epoch
+// is counted. Errors are taken over the epochs whose status is `ok` or
+// `excluded` (the estimator vouches for those poses); `alarm` and `invalid`
+// epochs are "flagged" and reported as a percentage. Heading errors are
+// wrapped to [-180, 180) deg.
+//
+//   CsvTable poses, truth;  ReadCsvTable("poses.csv", &poses);  ...
+//   PoseComparison c;
+//   Status s = ComparePoses(poses, truth, {}, &c);
+//   std::cout << ComparisonSummaryLine(c) << "\n";
+//   WriteFileAtomically("run.svg", ComparisonSvg(c, "fast run"));
+#ifndef WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
+#define WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "estimator/csv.h"
+#include "estimator/status.h"
+
+namespace wirepose {
+
+struct PoseComparisonOptions {
+  // Metres per unit of the poses and truth (the layout's unit); the summary
+  // reports centimetres.
+  double meters_per_unit = 1.0;
+  // Largest |t_pose - t_truth| (s) accepted as the same epoch.
+  double time_tolerance_s = 1e-4;
+};
+
+// One epoch.
+struct EpochError {
+  double t = 0;
+  std::string status;          // ok / excluded / alarm / invalid
+  bool scored = false;         // status ok or excluded, with a finite pose
+  double x = 0, y = 0, heading_deg = 0;              // estimate
+  double truth_x = 0, truth_y = 0, truth_heading_deg = 0;
+  double translation_error_m = 0;   // |(x, y) - truth|, metres
+  double heading_error_deg = 0;     // wrapped estimate - truth
+};
+
+struct ErrorStats {
+  double rmse = 0, median = 0, p95 = 0, max = 0;
+};
+
+struct PoseComparison {
+  std::vector<EpochError> epochs;
+  int num_ok = 0, num_excluded = 0, num_alarm = 0, num_invalid = 0;
+  int num_scored = 0;        // ok + excluded with finite poses
+  ErrorStats translation_cm;  // over scored epochs
+  ErrorStats heading_deg;
+  double flagged_pct = 0;    // (alarm + invalid) / epochs * 100
+  // How often each transducer id appears in the `excluded` column (any
+  // status), most frequent first.
+  std::vector<std::pair<std::string, int>> exclusions;
+  int num_epochs() const { return static_cast<int>(epochs.size()); }
+};
+
+// Fails on missing columns, unequal row counts, rows whose t disagree, an
+// unknown status, or a non-numeric truth. A pose field that does not parse
+// counts as a non-finite pose (the epoch is kept, not scored).
+Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
+                    const PoseComparisonOptions& options, PoseComparison* comparison);
+
+// "translation_rmse_cm=X heading_rmse_deg=Y epochs=N flagged_pct=Z" (two
+// decimals; "nan" when no epoch was scored).
+std::string ComparisonSummaryLine(const PoseComparison& comparison);
+
+// A few lines of text: counts by status, error statistics, exclusions.
+std::string ComparisonReport(const PoseComparison& comparison);
+
+// The poses table with a column `stamp` (replaced if present) taken row by row
+// from `stamps` (`t,stamp`, same rows and times as the poses). CSV text.
+Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps,
+                       double time_tolerance_s, std::string* csv);
+
+// SVG: the trajectory (truth line, estimate line, flagged epochs marked) and
+// the translation and heading errors against time.
+std::string ComparisonSvg(const PoseComparison& comparison, const std::string& title);
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
