@@ -26,6 +26,24 @@
 // across, the line. The machine side is the side local +x points into (the
 // paper's "positive x side"); a layout whose anchor line runs along x uses
 // ClosedFormTopology::machine_side_normal to say otherwise.
+//
+// The paper's "upper sign" (+alpha in eq. 20) is the machine side only when
+// the anchors are ordered so that A1 -> A2 turned counter-clockwise points into
+// the machine side; SCENARIO.md's nominal layout (A1 = (0,-4), A2 = (0,4)) is
+// the other way round. The code therefore takes the sign of each anchor-
+// triangle angle from the geometry (the cross product of A1 -> A2 with
+// machine_side_normal), never from the paper's figure.
+//
+// Branch signs (eqs. 57-60), as the paper defines them: a is the sign of
+// epsilon in psi_4 = a epsilon - theta_8 + theta_4, i.e.
+//   a = sign(cross(M10 - A1, M9 - A1)),   b = sign(cross(M10 - A2, M9 - A2))
+// (local frame, horizontal): a flips when A1 crosses the line through M9 and
+// M10, b when A2 does. psi_3 and psi_4 use a, psi_1 and psi_2 use b.
+//
+//   wirepose::ClosedFormTopology topo;
+//   if (!wirepose::FindClosedFormTopology(layout, &topo).ok()) ...;
+//   wirepose::ClosedFormSolution s = wirepose::SolveFourTransducer(layout, topo, readings);
+//   if (s.ok()) use(s.pose);
 #ifndef WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
 #define WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
 
@@ -52,7 +70,13 @@ struct ClosedFormTopology {
 };
 
 // Finds the 2 x 2 topology among the layout's transducers (the first one found
-// when there are several). kInvalidArgument when the layout has none.
+// when there are several, anchors and attachments taken in layout order: the
+// lower-index anchor is A1, the lower-index attachment M9). Candidates whose
+// anchors (or attachments) coincide in the horizontal plane are skipped.
+// kInvalidArgument when the layout has no such topology, kDegenerate when it
+// has one only with coincident points. machine_side_normal: the unit normal of
+// the anchor line with positive local x (positive local y when the anchor line
+// runs along x).
 Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology);
 
 enum class ClosedFormStatus {
@@ -79,6 +103,10 @@ struct ClosedFormOptions {
   // An attachment closer than this (layout units) to the anchor line is "on"
   // the line: the branch is then ambiguous.
   double side_margin = 1e-6;
+  // Lengths that miss a triangle inequality by at most this (layout units) are
+  // taken as a flat triangle (rounding of exactly collinear points); a larger
+  // miss is kNoTriangle.
+  double triangle_tolerance = 1e-9;
 };
 
 // `readings` holds one reading per layout transducer (layout units); only the
@@ -99,29 +127,48 @@ ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
                                              const Eigen::VectorXd& readings, int excluded,
                                              const ClosedFormOptions& options = {});
 
+// The branch sign (+1 / -1) that three-transducer solution `excluded` must use
+// to reproduce `pose`: a (excluded 2, 3) or b (excluded 0, 1) above, computed
+// from the pose's attachment positions; 0 when the anchor is on the line
+// through the attachments (both branches coincide there).
+int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& topology,
+                              const Pose2& pose, int excluded);
+
 // Follows each of the four three-transducer solutions through sign changes of
 // a and b (eqs. 57-60): initialised on the branch that matches a known pose
 // (the paper corroborates with the four-transducer solution), then at every
-// sample keeps the branch nearest the predicted pose (last pose plus the last
-// angular and linear rate times dt), which is the paper's "keeping track of
-// both headings for each solution and choosing the appropriate sign".
+// sample keeps the branch nearest the predicted pose, which is the paper's
+// "keeping track of both headings for each solution and choosing the
+// appropriate sign". The prediction extrapolates the last three tracked poses
+// with a quadratic in time (constant acceleration; linear with two, constant
+// with one): a machine that slows to a stop next to a flip line, as at the end
+// of the crosscut, would otherwise be predicted across it.
 class ThreeTransducerTracker {
  public:
   ThreeTransducerTracker(const Layout& layout, const ClosedFormTopology& topology);
   // Chooses the signs so that every solution matches `pose` at time t.
   void Initialize(double t, const Pose2& pose);
-  // The tracked solution excluding role `excluded`, for readings at time t.
+  // The tracked solution excluding role `excluded`, for readings at time t
+  // (the prediction is passed as the reference pose, so the side condition is
+  // checked on it). Before Initialize, the first usable answer on sign +1 (the
+  // paper's initial configuration) initialises the tracker. A failed solve
+  // leaves the tracked state unchanged.
   ClosedFormSolution Update(double t, const Eigen::VectorXd& readings, int excluded);
   // The current sign (+1 / -1) of solution `excluded`.
   int sign(int excluded) const { return sign_[excluded]; }
 
  private:
-  const Layout& layout_;
+  Layout layout_;  // a copy: the tracker outlives no caller's layout
   ClosedFormTopology topology_;
+  // The pose the tracker expects for solution `excluded` at time t.
+  Pose2 Predict(int excluded, double t) const;
+
   std::array<int, 4> sign_ = {1, 1, 1, 1};
-  std::array<Pose2, 4> last_pose_;
-  std::array<Eigen::Vector3d, 4> last_rate_;
-  std::array<double, 4> last_t_ = {0, 0, 0, 0};
+  // Per solution, the last (up to) three tracked poses, newest last, with
+  // headings unwrapped along the track.
+  std::array<std::array<Pose2, 3>, 4> history_;
+  std::array<std::array<double, 3>, 4> history_t_{};
+  std::array<int, 4> history_size_ = {0, 0, 0, 0};
   bool initialized_ = false;
 };
 
