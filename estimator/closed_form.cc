@@ -37,6 +37,15 @@ double Cross(const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
 
 int SignOf(double v) { return v > 0 ? 1 : (v < 0 ? -1 : 0); }
 
+// True when the topology's anchor and attachment indices exist in the layout.
+bool TopologyIndexesLayout(const Layout& layout, const ClosedFormTopology& topo) {
+  const int na = static_cast<int>(layout.anchors.size());
+  const int nm = static_cast<int>(layout.attachments.size());
+  return topo.anchor1 >= 0 && topo.anchor1 < na && topo.anchor2 >= 0 && topo.anchor2 < na &&
+         topo.attachment9 >= 0 && topo.attachment9 < nm && topo.attachment10 >= 0 &&
+         topo.attachment10 < nm;
+}
+
 std::string Num(double v) {
   std::ostringstream os;
   os.precision(9);
@@ -65,16 +74,18 @@ struct Geometry {
   // the right, so this is -1 there. Derived as sign(cross(R3, normal)).
   int machine_side = 1;
   std::array<std::string, 4> ids;  // transducer ids of T1..T4, for messages
+  std::string id_a1, id_a2, id_m9, id_m10;  // point ids, for messages
+  // "A1-A2-M9 (T1, T3)": a triangle of the solution, for messages.
+  std::string Triangle(const std::string& p, const std::string& q, const std::string& x,
+                       int cable1, int cable2) const {
+    return p + "-" + q + "-" + x + " (" + ids[cable1] + ", " + ids[cable2] + ")";
+  }
 };
 
 // Checks the topology against the layout and fills the geometry.
 ClosedFormSolution ReadGeometry(const Layout& layout, const ClosedFormTopology& topo,
                                 Geometry* g) {
-  const int na = static_cast<int>(layout.anchors.size());
-  const int nm = static_cast<int>(layout.attachments.size());
-  if (topo.anchor1 < 0 || topo.anchor1 >= na || topo.anchor2 < 0 || topo.anchor2 >= na ||
-      topo.attachment9 < 0 || topo.attachment9 >= nm || topo.attachment10 < 0 ||
-      topo.attachment10 >= nm) {
+  if (!TopologyIndexesLayout(layout, topo)) {
     return Fail(ClosedFormStatus::kDegenerate,
                 "closed form: topology does not index this layout's anchors/attachments");
   }
@@ -92,6 +103,10 @@ ClosedFormSolution ReadGeometry(const Layout& layout, const ClosedFormTopology& 
     }
     g->ids[role] = layout.transducers[t].id;
   }
+  g->id_a1 = layout.anchors[topo.anchor1].id;
+  g->id_a2 = layout.anchors[topo.anchor2].id;
+  g->id_m9 = layout.attachments[topo.attachment9].id;
+  g->id_m10 = layout.attachments[topo.attachment10].id;
   g->a1 = layout.anchors[topo.anchor1].xyz_local.head<2>();
   g->a2 = layout.anchors[topo.anchor2].xyz_local.head<2>();
   g->b9 = layout.attachments[topo.attachment9].xyz_machine.head<2>();
@@ -169,23 +184,33 @@ ClosedFormSolution HorizontalOfRole(const Layout& layout, const ClosedFormTopolo
 // of cosines (eq. 19) gives r_p cos(phi) = (r_p^2 - r_q^2 + c^2) / (2c), and
 // r_p sin(phi) = 2 area / c with the area from Kahan's Heron formula.
 // Lengths that miss a triangle inequality by at most `tolerance` give a flat
-// triangle; a larger miss returns false with *miss set.
-bool ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r_p, double r_q,
-                 int side, double tolerance, Eigen::Vector2d* x, double* miss) {
+// triangle; a larger miss is kNoTriangle, a zero base kDegenerate. `what`
+// names the triangle in messages.
+ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r_p,
+                               double r_q, int side, double tolerance, const std::string& what,
+                               Eigen::Vector2d* x) {
   const Eigen::Vector2d pq = q - p;
   const double c = pq.norm();
+  if (!(c > 0) || !std::isfinite(c)) {
+    return Fail(ClosedFormStatus::kDegenerate,
+                "closed form: triangle " + what + " has two vertices at one point");
+  }
   // Triangle inequality: each side at most the sum of the other two.
   std::array<double, 3> s = {r_p, r_q, c};
   std::sort(s.begin(), s.end(), std::greater<double>());  // s[0] >= s[1] >= s[2]
-  *miss = s[0] - (s[1] + s[2]);
-  if (*miss > tolerance) return false;
+  const double miss = s[0] - (s[1] + s[2]);
+  if (miss > tolerance) {
+    return Fail(ClosedFormStatus::kNoTriangle,
+                "closed form: the lengths of triangle " + what +
+                    " violate the triangle inequality by " + Num(miss));
+  }
   double along = ((r_p - r_q) * (r_p + r_q) + c * c) / (2.0 * c);
   // Kahan: area = 1/4 sqrt((a+(b+c)) (c-(a-b)) (c+(a-b)) (a+(b-c))), a>=b>=c.
   const double a = s[0], b = s[1], cc = s[2];
   const double prod = (a + (b + cc)) * (cc - (a - b)) * (cc + (a - b)) * (a + (b - cc));
   const double area = prod > 0 ? 0.25 * std::sqrt(prod) : 0.0;
   double height = 2.0 * area / c;
-  if (*miss > 0) {
+  if (miss > 0) {
     // Flat within tolerance: X on the line, at the end the lengths favour.
     height = 0.0;
     along = std::clamp(along, -r_p, r_p);
@@ -193,13 +218,7 @@ bool ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r_p,
   const Eigen::Vector2d u = pq / c;
   const Eigen::Vector2d v(-u.y(), u.x());  // u turned counter-clockwise
   *x = p + along * u + (side >= 0 ? height : -height) * v;
-  return true;
-}
-
-ClosedFormSolution NoTriangle(const std::string& what, double miss) {
-  return Fail(ClosedFormStatus::kNoTriangle,
-              "closed form: lengths of triangle " + what +
-                  " violate the triangle inequality by " + Num(miss));
+  return ClosedFormSolution{ClosedFormStatus::kOk, Pose2(), ""};
 }
 
 // The pose from the two attachments in the local frame: eq. 54 heading (atan2
@@ -230,6 +249,10 @@ ClosedFormSolution Finish(const Geometry& g, const Layout& layout,
                           const Eigen::Vector2d& m9_local, const Eigen::Vector2d& m10_local,
                           const ClosedFormOptions& options) {
   ClosedFormSolution s;
+  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.heading_rad)) {
+    // Cannot happen for checked input; never hand out a NaN pose regardless.
+    return Fail(ClosedFormStatus::kDegenerate, "closed form: the geometry gave no finite pose");
+  }
   s.pose = pose;
   s.status = ClosedFormStatus::kOk;
   const std::string& id9 = layout.attachments[topo.attachment9].id;
@@ -353,26 +376,27 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout, const ClosedFormTop
   ClosedFormSolution s = Prepare(layout, topology, readings, {0, 1, 2, 3}, options, &g, &h);
   if (!s.ok()) return s;
   const double tol = options.triangle_tolerance;
-  double miss = 0;
   // Eqs. 20-21: M9 = A1 + R4 with theta_4 = theta_3 + alpha, alpha the angle at
   // A1 of the triangle (r3, r4 = T1, r6 = T3), signed to the machine side.
   Eigen::Vector2d m9, m10;
-  if (!ThirdVertex(g.a1, g.a2, h[0], h[2], g.machine_side, tol, &m9, &miss)) {
-    return NoTriangle(g.ids[0] + "-" + g.ids[2] + "-anchor line", miss);
-  }
+  s = ThirdVertex(g.a1, g.a2, h[0], h[2], g.machine_side, tol,
+                  g.Triangle(g.id_a1, g.id_a2, g.id_m9, 0, 2), &m9);
+  if (!s.ok()) return s;
   // Eqs. 46-47: M10 = A2 + R7 with theta_7 = theta_3 - pi -+ beta, beta the
   // angle at A2 of the triangle (r3, r7 = T4, r5 = T2). Seen from A2 the
   // machine side is on the other hand of A2 -> A1.
-  if (!ThirdVertex(g.a2, g.a1, h[3], h[1], -g.machine_side, tol, &m10, &miss)) {
-    return NoTriangle(g.ids[3] + "-" + g.ids[1] + "-anchor line", miss);
-  }
-  if ((m9 - m10).norm() == 0) {
+  s = ThirdVertex(g.a2, g.a1, h[3], h[1], -g.machine_side, tol,
+                  g.Triangle(g.id_a2, g.id_a1, g.id_m10, 3, 1), &m10);
+  if (!s.ok()) return s;
+  if (!((m9 - m10).norm() > 0)) {
     return Fail(ClosedFormStatus::kDegenerate,
                 "closed form: the readings put both attachments at one point");
   }
   // Eq. 54 (atan2 of R4 - R7 - R3 = A_B T R8) and eqs. 55-56 (position from M9).
   const Pose2 pose = PoseFromAttachments(g, m9, m10, /*from_m9=*/true);
-  return Finish(g, layout, topology, pose, m9, m10, options);
+  s = Finish(g, layout, topology, pose, m9, m10, options);
+  s.closure = (m9 - m10).norm() - g.r8;
+  return s;
 }
 
 ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
@@ -397,70 +421,67 @@ ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
   ClosedFormSolution s = Prepare(layout, topology, readings, kRoles[excluded], options, &g, &h);
   if (!s.ok()) return fail_both(s);
   const double tol = options.triangle_tolerance;
-  double miss = 0;
 
   // First triangle: the attachment both used anchors reach, on the machine side.
   // Second triangle: the other attachment, on branch sign a or b.
   Eigen::Vector2d first;
-  std::string first_what;
-  bool ok = false;
   switch (excluded) {
     case 3:  // psi_4: eqs. 20-21, M9 from A1 (alpha)
-      ok = ThirdVertex(g.a1, g.a2, h[0], h[2], g.machine_side, tol, &first, &miss);
-      first_what = g.ids[0] + "-" + g.ids[2] + "-anchor line";
+      s = ThirdVertex(g.a1, g.a2, h[0], h[2], g.machine_side, tol,
+                      g.Triangle(g.id_a1, g.id_a2, g.id_m9, 0, 2), &first);
       break;
     case 2:  // psi_3: eqs. 34-35, M10 from A1 (gamma)
-      ok = ThirdVertex(g.a1, g.a2, h[1], h[3], g.machine_side, tol, &first, &miss);
-      first_what = g.ids[1] + "-" + g.ids[3] + "-anchor line";
+      s = ThirdVertex(g.a1, g.a2, h[1], h[3], g.machine_side, tol,
+                      g.Triangle(g.id_a1, g.id_a2, g.id_m10, 1, 3), &first);
       break;
     case 1:  // psi_2: eqs. 40-41, M9 from A2 (delta)
-      ok = ThirdVertex(g.a2, g.a1, h[2], h[0], -g.machine_side, tol, &first, &miss);
-      first_what = g.ids[2] + "-" + g.ids[0] + "-anchor line";
+      s = ThirdVertex(g.a2, g.a1, h[2], h[0], -g.machine_side, tol,
+                      g.Triangle(g.id_a2, g.id_a1, g.id_m9, 2, 0), &first);
       break;
     case 0:  // psi_1: eqs. 46-47, M10 from A2 (beta)
-      ok = ThirdVertex(g.a2, g.a1, h[3], h[1], -g.machine_side, tol, &first, &miss);
-      first_what = g.ids[3] + "-" + g.ids[1] + "-anchor line";
+      s = ThirdVertex(g.a2, g.a1, h[3], h[1], -g.machine_side, tol,
+                      g.Triangle(g.id_a2, g.id_a1, g.id_m10, 3, 1), &first);
       break;
   }
-  if (!ok) return fail_both(NoTriangle(first_what, miss));
+  if (!s.ok()) return fail_both(s);
 
   for (int k = 0; k < 2; ++k) {
     const int sign = k == 0 ? 1 : -1;
     Eigen::Vector2d m9, m10;
-    std::string what;
+    ClosedFormSolution t;
     switch (excluded) {
       case 3:
         // Eqs. 29-30 / 57: psi_4 = a eps - theta_8 + theta_4, eps the angle at
         // A1 between R4 and A_B T R8. a = sign(cross(M10 - A1, M9 - A1)) > 0
         // puts M10 to the right of A1 -> M9.
         m9 = first;
-        ok = ThirdVertex(g.a1, m9, h[1], g.r8, -sign, tol, &m10, &miss);
-        what = g.ids[1] + "-M9-M10";
+        t = ThirdVertex(g.a1, m9, h[1], g.r8, -sign, tol,
+                        g.Triangle(g.id_a1, g.id_m9, g.id_m10, 1, 0), &m10);
         break;
       case 2:
         // Eqs. 36-37 / 58: psi_3 = pi - a nu - theta_8 + theta_5, nu the angle
         // at M10; a > 0 puts M9 to the left of A1 -> M10.
         m10 = first;
-        ok = ThirdVertex(g.a1, m10, h[0], g.r8, sign, tol, &m9, &miss);
-        what = g.ids[0] + "-M10-M9";
+        t = ThirdVertex(g.a1, m10, h[0], g.r8, sign, tol,
+                        g.Triangle(g.id_a1, g.id_m10, g.id_m9, 0, 1), &m9);
         break;
       case 1:
         // Eqs. 42-43 / 59: psi_2 = b eta - theta_8 + theta_6, eta the angle at
         // A2 between R6 and A_B T R8; b > 0 puts M10 to the right of A2 -> M9.
         m9 = first;
-        ok = ThirdVertex(g.a2, m9, h[3], g.r8, -sign, tol, &m10, &miss);
-        what = g.ids[3] + "-M9-M10";
+        t = ThirdVertex(g.a2, m9, h[3], g.r8, -sign, tol,
+                        g.Triangle(g.id_a2, g.id_m9, g.id_m10, 3, 2), &m10);
         break;
       case 0:
         // Eqs. 48-49 / 60: psi_1 = pi - b zeta - theta_8 + theta_7; b > 0 puts
         // M9 to the left of A2 -> M10.
         m10 = first;
-        ok = ThirdVertex(g.a2, m10, h[2], g.r8, sign, tol, &m9, &miss);
-        what = g.ids[2] + "-M10-M9";
+        t = ThirdVertex(g.a2, m10, h[2], g.r8, sign, tol,
+                        g.Triangle(g.id_a2, g.id_m10, g.id_m9, 2, 3), &m9);
         break;
     }
-    if (!ok) {
-      out.branch[k] = NoTriangle(what, miss);
+    if (!t.ok()) {
+      out.branch[k] = t;
       continue;
     }
     // Position from the first attachment: eqs. 32-33 (psi_4, M9), 38-39
@@ -474,7 +495,7 @@ ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
 
 int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& topology,
                               const Pose2& pose, int excluded) {
-  if (excluded < 0 || excluded > 3) return 0;
+  if (excluded < 0 || excluded > 3 || !TopologyIndexesLayout(layout, topology)) return 0;
   const Eigen::Vector2d m9 =
       pose.TransformToLocal(layout.attachments[topology.attachment9].xyz_machine.head<2>());
   const Eigen::Vector2d m10 =
@@ -487,6 +508,7 @@ int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& to
 
 bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology,
                         const Pose2& pose, double margin) {
+  if (!TopologyIndexesLayout(layout, topology)) return false;
   const Eigen::Vector2d a1 = layout.anchors[topology.anchor1].xyz_local.head<2>();
   const Eigen::Vector2d n = topology.machine_side_normal.normalized();
   for (int m : {topology.attachment9, topology.attachment10}) {

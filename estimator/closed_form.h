@@ -90,8 +90,14 @@ const char* ClosedFormStatusName(ClosedFormStatus status);
 
 struct ClosedFormSolution {
   ClosedFormStatus status = ClosedFormStatus::kDegenerate;
+  // The answer for kOk and kSideConditionViolated (then the machine-side
+  // pose); (0, 0, 0) for the other statuses. Never NaN.
   Pose2 pose;
-  std::string message;
+  std::string message;  // empty for kOk
+  // Four-transducer solution only: |M9 - M10| - r8 (layout units) of the two
+  // attachments placed by eqs. 20-21 and 46-47; 0 up to rounding for
+  // consistent readings, the misclosure of loop equation 53 otherwise.
+  double closure = 0.0;
   bool ok() const { return status == ClosedFormStatus::kOk; }
 };
 

@@ -440,6 +440,54 @@ TEST(ClosedForm, TrackerFollowsCrosscutThroughSignChanges) {
   EXPECT_LT(untracked_worst[3], 1e-8);
 }
 
+// The tracker also works from the paper's initial configuration (signs +1)
+// without Initialize, survives failed samples (a NaN reading) and rejects a
+// bad role; along the advance (10,0,0) -> (50,0,0) no sign changes (by hand:
+// heading stays 0, so both anchors stay behind the rear line x = 10..50).
+TEST(ClosedForm, TrackerStartsWithoutInitializeAndSurvivesGaps) {
+  const Layout layout = testing_util::NominalLayout();
+  ClosedFormTopology topo;
+  ASSERT_TRUE(FindClosedFormTopology(layout, &topo).ok());
+  Maneuver advance;
+  ASSERT_TRUE(Maneuver::Reference("advance", &advance));
+  ThreeTransducerTracker tracker(layout, topo);
+  EXPECT_EQ(tracker.Update(0, Readings(layout, advance.PoseAt(0)), 7).status,
+            ClosedFormStatus::kInvalidReading);
+  int k = 0, failed = 0;
+  for (double t : advance.SampleTimes(5.0)) {
+    const Pose2 truth = advance.PoseAt(t);
+    Eigen::VectorXd r = Readings(layout, truth);
+    if (k % 50 == 25) r[topo.transducer[0]] = std::nan("");  // T1 drops out
+    for (int e = 0; e < 4; ++e) {
+      const ClosedFormSolution s = tracker.Update(t, r, e);
+      if (k % 50 == 25 && e != 0) {
+        EXPECT_EQ(s.status, ClosedFormStatus::kInvalidReading);
+        ++failed;
+        continue;
+      }
+      ASSERT_TRUE(s.ok()) << "t=" << t << " excl " << e << ": " << s.message;
+      ASSERT_LT(PoseError(s.pose, truth), kTol) << "t=" << t << " excl " << e;
+      EXPECT_EQ(tracker.sign(e), 1);
+    }
+    ++k;
+  }
+  EXPECT_GT(failed, 0);
+}
+
+TEST(ClosedForm, FourTransducerClosureShowsInconsistentReadings) {
+  const Layout layout = testing_util::NominalLayout();
+  ClosedFormTopology topo;
+  ASSERT_TRUE(FindClosedFormTopology(layout, &topo).ok());
+  Eigen::VectorXd r = Readings(layout, Pose2(25, 2, 0.4));
+  ClosedFormSolution s = SolveFourTransducer(layout, topo, r);
+  ASSERT_TRUE(s.ok());
+  EXPECT_NEAR(s.closure, 0.0, 1e-12);
+  r[topo.transducer[0]] += 0.5;  // T1 reads 0.5 ft long
+  s = SolveFourTransducer(layout, topo, r);
+  ASSERT_TRUE(s.ok());
+  EXPECT_GT(std::abs(s.closure), 0.05);
+}
+
 // Side condition: a machine behind the anchor line (x < 0) has exactly the
 // lengths of its mirror image in front; given a reference pose there, the
 // solver reports kSideConditionViolated instead of silently answering.
@@ -589,6 +637,13 @@ TEST(ClosedForm, DegenerateGeometryGetsStatus) {
   ClosedFormTopology wrong = topo;
   std::swap(wrong.transducer[0], wrong.transducer[1]);
   EXPECT_EQ(SolveFourTransducer(nominal, wrong, r).status, ClosedFormStatus::kDegenerate);
+  // A topology indexing points the layout lacks.
+  ClosedFormTopology out_of_range = topo;
+  out_of_range.attachment10 = 9;
+  EXPECT_FALSE(SideConditionHolds(nominal, out_of_range, Pose2(20, 0, 0)));
+  EXPECT_EQ(ThreeTransducerBranchSign(nominal, out_of_range, Pose2(20, 0, 0), 0), 0);
+  EXPECT_EQ(SolveFourTransducer(nominal, out_of_range, r).status,
+            ClosedFormStatus::kDegenerate);
   // Out-of-range excluded role.
   EXPECT_NE(SolveThreeTransducer(nominal, topo, r, 4).branch[0].status, ClosedFormStatus::kOk);
 }
@@ -635,6 +690,7 @@ TEST(ClosedForm, BadReadingsGetTheirStatus) {
   r[2] = 2.0;
   s = SolveFourTransducer(layout, topo, r);
   EXPECT_EQ(s.status, ClosedFormStatus::kNoTriangle);
+  EXPECT_NE(s.message.find("A1-A2-M9 (T1, T3)"), std::string::npos) << s.message;
   EXPECT_TRUE(Finite(s.pose));
   // Second triangle of psi_4: A1-M9-M10 with T2 far longer than T1 + r8.
   r = good;
