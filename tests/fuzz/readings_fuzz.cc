@@ -1,0 +1,20 @@
+// libFuzzer target: ReadingsParser and the estimation pipeline (RunEstimation,
+// PosesCsvWriter, ParsePosesCsv) on any readings text (properties in
+// tests/fuzz/fuzz_bodies.h; docs/FUZZING.md).
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "tests/fuzz/fuzz_bodies.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  const std::string problem = wirepose::fuzz::FuzzReadings(text);
+  if (!problem.empty()) {
+    std::fprintf(stderr, "readings_fuzz: property violated: %s\n", problem.c_str());
+    std::abort();
+  }
+  return 0;
+}
