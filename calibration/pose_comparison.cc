@@ -268,8 +268,23 @@ std::string MinMaxPolyline(const std::vector<std::pair<double, double>>& pts,
   return s + "\"/>\n";
 }
 
+std::string XmlEscape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
 std::string Text(double x, double y, const std::string& text, const char* extra = "") {
-  return "<text x=\"" + Px(x) + "\" y=\"" + Px(y) + "\" " + extra + ">" + text + "</text>\n";
+  return "<text x=\"" + Px(x) + "\" y=\"" + Px(y) + "\" " + extra + ">" + XmlEscape(text) +
+         "</text>\n";
 }
 
 }  // namespace

@@ -62,10 +62,11 @@ TEST(PoseComparison, ScoresOkAndExcludedEpochsAndCountsEveryEpoch) {
             "translation_rmse_cm=3.54 heading_rmse_deg=2.00 epochs=4 flagged_pct=50.00");
   // The report and the picture carry the same figures.
   EXPECT_NE(ComparisonReport(c).find("alarm 1, invalid 1"), std::string::npos);
-  const std::string svg = ComparisonSvg(c, "test");
+  const std::string svg = ComparisonSvg(c, "a < b & c");
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
   EXPECT_NE(svg.find("rmse 3.54"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  EXPECT_NE(svg.find(">a &lt; b &amp; c<"), std::string::npos);  // the title, escaped
 }
 
 TEST(PoseComparison, UnitsComeFromTheLayout) {
