@@ -18,6 +18,7 @@
 // second triangles of the three-transducer solutions from a or b (eqs. 57-60).
 #include "estimator/closed_form.h"
 
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -38,12 +39,13 @@ double Cross(const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
 int SignOf(double v) { return v > 0 ? 1 : (v < 0 ? -1 : 0); }
 
 // True when the topology's anchor and attachment indices exist in the layout.
-bool TopologyIndexesLayout(const Layout& layout, const ClosedFormTopology& topo) {
+bool TopologyIndexesLayout(const Layout& layout,
+                           const ClosedFormTopology& topo) {
   const int na = static_cast<int>(layout.anchors.size());
   const int nm = static_cast<int>(layout.attachments.size());
-  return topo.anchor1 >= 0 && topo.anchor1 < na && topo.anchor2 >= 0 && topo.anchor2 < na &&
-         topo.attachment9 >= 0 && topo.attachment9 < nm && topo.attachment10 >= 0 &&
-         topo.attachment10 < nm;
+  return topo.anchor1 >= 0 && topo.anchor1 < na && topo.anchor2 >= 0 &&
+         topo.anchor2 < na && topo.attachment9 >= 0 && topo.attachment9 < nm &&
+         topo.attachment10 >= 0 && topo.attachment10 < nm;
 }
 
 std::string Num(double v) {
@@ -62,11 +64,11 @@ ClosedFormSolution Fail(ClosedFormStatus status, std::string message) {
 
 // The horizontal geometry of one topology, read from the layout.
 struct Geometry {
-  Eigen::Vector2d a1, a2;     // anchors, local frame (R1, R2)
-  Eigen::Vector2d b9, b10;    // attachments, machine frame (R9, R10)
-  double r3 = 0, r8 = 0;      // |R3|, |R8|
-  double theta8 = 0;          // direction of R8 in the machine frame
-  Eigen::Vector2d normal;     // unit normal of the anchor line, machine side
+  Eigen::Vector2d a1, a2;   // anchors, local frame (R1, R2)
+  Eigen::Vector2d b9, b10;  // attachments, machine frame (R9, R10)
+  double r3 = 0, r8 = 0;    // |R3|, |R8|
+  double theta8 = 0;        // direction of R8 in the machine frame
+  Eigen::Vector2d normal;   // unit normal of the anchor line, machine side
   // Side (+1 / -1) of the directed line A1 -> A2 on which the machine side
   // lies: the sign of alpha in eq. 21 (and of gamma in eq. 35) that puts the
   // attachment on the machine side. The paper takes "+" (its figure has the
@@ -76,29 +78,33 @@ struct Geometry {
   std::array<std::string, 4> ids;  // transducer ids of T1..T4, for messages
   std::string id_a1, id_a2, id_m9, id_m10;  // point ids, for messages
   // "A1-A2-M9 (T1, T3)": a triangle of the solution, for messages.
-  std::string Triangle(const std::string& p, const std::string& q, const std::string& x,
-                       int cable1, int cable2) const {
-    return p + "-" + q + "-" + x + " (" + ids[cable1] + ", " + ids[cable2] + ")";
+  std::string Triangle(const std::string& p, const std::string& q,
+                       const std::string& x, int cable1, int cable2) const {
+    return p + "-" + q + "-" + x + " (" + ids[cable1] + ", " + ids[cable2] +
+           ")";
   }
 };
 
 // Checks the topology against the layout and fills the geometry.
-ClosedFormSolution ReadGeometry(const Layout& layout, const ClosedFormTopology& topo,
-                                Geometry* g) {
+ClosedFormSolution ReadGeometry(const Layout& layout,
+                                const ClosedFormTopology& topo, Geometry* g) {
   if (!TopologyIndexesLayout(layout, topo)) {
     return Fail(ClosedFormStatus::kDegenerate,
-                "closed form: topology does not index this layout's anchors/attachments");
+                "closed form: topology does not index this layout's "
+                "anchors/attachments");
   }
-  const int anchor_of_role[4] = {topo.anchor1, topo.anchor1, topo.anchor2, topo.anchor2};
-  const int attachment_of_role[4] = {topo.attachment9, topo.attachment10, topo.attachment9,
-                                     topo.attachment10};
+  const int anchor_of_role[4] = {topo.anchor1, topo.anchor1, topo.anchor2,
+                                 topo.anchor2};
+  const int attachment_of_role[4] = {topo.attachment9, topo.attachment10,
+                                     topo.attachment9, topo.attachment10};
   for (int role = 0; role < 4; ++role) {
     const int t = topo.transducer[role];
     if (t < 0 || t >= layout.num_transducers() ||
         layout.transducers[t].anchor != anchor_of_role[role] ||
         layout.transducers[t].attachment != attachment_of_role[role]) {
       return Fail(ClosedFormStatus::kDegenerate,
-                  "closed form: topology transducer T" + std::to_string(role + 1) +
+                  "closed form: topology transducer T" +
+                      std::to_string(role + 1) +
                       " does not join the topology's anchor and attachment");
     }
     g->ids[role] = layout.transducers[t].id;
@@ -117,14 +123,15 @@ ClosedFormSolution ReadGeometry(const Layout& layout, const ClosedFormTopology& 
   g->r8 = r8.norm();
   if (!(g->r3 > 0) || !std::isfinite(g->r3)) {
     return Fail(ClosedFormStatus::kDegenerate,
-                "closed form: anchors " + layout.anchors[topo.anchor1].id + " and " +
-                    layout.anchors[topo.anchor2].id +
+                "closed form: anchors " + layout.anchors[topo.anchor1].id +
+                    " and " + layout.anchors[topo.anchor2].id +
                     " coincide in the horizontal plane (r3 = 0)");
   }
   if (!(g->r8 > 0) || !std::isfinite(g->r8)) {
     return Fail(ClosedFormStatus::kDegenerate,
-                "closed form: attachments " + layout.attachments[topo.attachment9].id +
-                    " and " + layout.attachments[topo.attachment10].id +
+                "closed form: attachments " +
+                    layout.attachments[topo.attachment9].id + " and " +
+                    layout.attachments[topo.attachment10].id +
                     " coincide in the horizontal plane (r8 = 0)");
   }
   g->theta8 = std::atan2(r8.y(), r8.x());
@@ -147,15 +154,18 @@ ClosedFormSolution ReadGeometry(const Layout& layout, const ClosedFormTopology& 
 // Horizontal length of role `role`'s cable from its reading:
 // distance = zero_length + scale * reading (FORMATS.md, layout.h), then the
 // horizontal projection sqrt(d^2 - dz^2).
-ClosedFormSolution HorizontalOfRole(const Layout& layout, const ClosedFormTopology& topo,
-                                    const Geometry& g, const Eigen::VectorXd& readings,
-                                    int role, double tolerance, double* horizontal) {
+ClosedFormSolution HorizontalOfRole(const Layout& layout,
+                                    const ClosedFormTopology& topo,
+                                    const Geometry& g,
+                                    const Eigen::VectorXd& readings, int role,
+                                    double tolerance, double* horizontal) {
   const int t = topo.transducer[role];
   const Transducer& tr = layout.transducers[t];
   const double reading = readings[t];
   if (!std::isfinite(reading)) {
-    return Fail(ClosedFormStatus::kInvalidReading,
-                "closed form: reading of " + g.ids[role] + " is missing or not finite");
+    return Fail(
+        ClosedFormStatus::kInvalidReading,
+        "closed form: reading of " + g.ids[role] + " is missing or not finite");
   }
   const double d = ReadingToDistance(tr, reading);
   const double dz = layout.AttachmentOf(t)[2] - layout.AnchorOf(t)[2];
@@ -169,7 +179,8 @@ ClosedFormSolution HorizontalOfRole(const Layout& layout, const ClosedFormTopolo
     if (std::abs(dz) - d > tolerance) {
       return Fail(ClosedFormStatus::kInvalidReading,
                   "closed form: cable length " + Num(d) + " of " + g.ids[role] +
-                      " is shorter than its height difference " + Num(std::abs(dz)));
+                      " is shorter than its height difference " +
+                      Num(std::abs(dz)));
     }
     *horizontal = 0.0;
   } else {
@@ -186,18 +197,21 @@ ClosedFormSolution HorizontalOfRole(const Layout& layout, const ClosedFormTopolo
 // Lengths that miss a triangle inequality by at most `tolerance` give a flat
 // triangle; a larger miss is kNoTriangle, a zero base kDegenerate. `what`
 // names the triangle in messages.
-ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r_p,
-                               double r_q, int side, double tolerance, const std::string& what,
-                               Eigen::Vector2d* x) {
+ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p,
+                               const Eigen::Vector2d& q, double r_p, double r_q,
+                               int side, double tolerance,
+                               const std::string& what, Eigen::Vector2d* x) {
   const Eigen::Vector2d pq = q - p;
   const double c = pq.norm();
   if (!(c > 0) || !std::isfinite(c)) {
-    return Fail(ClosedFormStatus::kDegenerate,
-                "closed form: triangle " + what + " has two vertices at one point");
+    return Fail(
+        ClosedFormStatus::kDegenerate,
+        "closed form: triangle " + what + " has two vertices at one point");
   }
   // Triangle inequality: each side at most the sum of the other two.
   std::array<double, 3> s = {r_p, r_q, c};
-  std::sort(s.begin(), s.end(), std::greater<double>());  // s[0] >= s[1] >= s[2]
+  std::sort(s.begin(), s.end(),
+            std::greater<double>());  // s[0] >= s[1] >= s[2]
   const double miss = s[0] - (s[1] + s[2]);
   if (miss > tolerance) {
     return Fail(ClosedFormStatus::kNoTriangle,
@@ -207,7 +221,8 @@ ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& 
   double along = ((r_p - r_q) * (r_p + r_q) + c * c) / (2.0 * c);
   // Kahan: area = 1/4 sqrt((a+(b+c)) (c-(a-b)) (c+(a-b)) (a+(b-c))), a>=b>=c.
   const double a = s[0], b = s[1], cc = s[2];
-  const double prod = (a + (b + cc)) * (cc - (a - b)) * (cc + (a - b)) * (a + (b - cc));
+  const double prod =
+      (a + (b + cc)) * (cc - (a - b)) * (cc + (a - b)) * (a + (b - cc));
   const double area = prod > 0 ? 0.25 * std::sqrt(prod) : 0.0;
   double height = 2.0 * area / c;
   if (miss > 0) {
@@ -227,7 +242,8 @@ ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p, const Eigen::Vector2d& 
 Pose2 PoseFromAttachments(const Geometry& g, const Eigen::Vector2d& m9_local,
                           const Eigen::Vector2d& m10_local, bool from_m9) {
   const Eigen::Vector2d r8_local = m9_local - m10_local;  // A_B T R8, eq. 53
-  const double psi = WrapAngle(std::atan2(r8_local.y(), r8_local.x()) - g.theta8);
+  const double psi =
+      WrapAngle(std::atan2(r8_local.y(), r8_local.x()) - g.theta8);
   Pose2 pose(0, 0, psi);
   const Eigen::Vector2d origin =
       from_m9 ? Eigen::Vector2d(m9_local - pose.Rotation() * g.b9)
@@ -246,12 +262,15 @@ double SideDistance(const Geometry& g, const Eigen::Vector2d& p_local) {
 // reference pose (eq. 21 discussion).
 ClosedFormSolution Finish(const Geometry& g, const Layout& layout,
                           const ClosedFormTopology& topo, const Pose2& pose,
-                          const Eigen::Vector2d& m9_local, const Eigen::Vector2d& m10_local,
+                          const Eigen::Vector2d& m9_local,
+                          const Eigen::Vector2d& m10_local,
                           const ClosedFormOptions& options) {
   ClosedFormSolution s;
-  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.heading_rad)) {
+  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) ||
+      !std::isfinite(pose.heading_rad)) {
     // Cannot happen for checked input; never hand out a NaN pose regardless.
-    return Fail(ClosedFormStatus::kDegenerate, "closed form: the geometry gave no finite pose");
+    return Fail(ClosedFormStatus::kDegenerate,
+                "closed form: the geometry gave no finite pose");
   }
   s.pose = pose;
   s.status = ClosedFormStatus::kOk;
@@ -260,17 +279,21 @@ ClosedFormSolution Finish(const Geometry& g, const Layout& layout,
   const double s9 = SideDistance(g, m9_local), s10 = SideDistance(g, m10_local);
   if (!(s9 > options.side_margin) || !(s10 > options.side_margin)) {
     s.status = ClosedFormStatus::kSideConditionViolated;
-    s.message = "closed form: attachment " + (s9 <= options.side_margin ? id9 : id10) +
+    s.message = "closed form: attachment " +
+                (s9 <= options.side_margin ? id9 : id10) +
                 " of the solution is on or across the anchor line (distance " +
                 Num(std::min(s9, s10)) + "): the pose is ambiguous";
     return s;
   }
   if (options.reference.has_value() &&
-      !SideConditionHolds(layout, topo, *options.reference, options.side_margin)) {
+      !SideConditionHolds(layout, topo, *options.reference,
+                          options.side_margin)) {
     s.status = ClosedFormStatus::kSideConditionViolated;
     s.message =
-        "closed form: at the reference pose an attachment is on or across the anchor line; "
-        "the lengths cannot tell the pose from its mirror image (the solution is the "
+        "closed form: at the reference pose an attachment is on or across the "
+        "anchor line; "
+        "the lengths cannot tell the pose from its mirror image (the solution "
+        "is the "
         "machine-side one)";
   }
   return s;
@@ -278,19 +301,21 @@ ClosedFormSolution Finish(const Geometry& g, const Layout& layout,
 
 // Reads the geometry and the horizontal lengths of the roles in `roles`.
 ClosedFormSolution Prepare(const Layout& layout, const ClosedFormTopology& topo,
-                           const Eigen::VectorXd& readings, const std::vector<int>& roles,
+                           const Eigen::VectorXd& readings,
+                           const std::vector<int>& roles,
                            const ClosedFormOptions& options, Geometry* g,
                            std::array<double, 4>* h) {
   ClosedFormSolution s = ReadGeometry(layout, topo, g);
   if (!s.ok()) return s;
   if (readings.size() != layout.num_transducers()) {
     return Fail(ClosedFormStatus::kInvalidReading,
-                "closed form: " + std::to_string(readings.size()) + " readings for " +
+                "closed form: " + std::to_string(readings.size()) +
+                    " readings for " +
                     std::to_string(layout.num_transducers()) + " transducers");
   }
   for (int role : roles) {
-    s = HorizontalOfRole(layout, topo, *g, readings, role, options.triangle_tolerance,
-                         &(*h)[role]);
+    s = HorizontalOfRole(layout, topo, *g, readings, role,
+                         options.triangle_tolerance, &(*h)[role]);
     if (!s.ok()) return s;
   }
   return s;
@@ -300,22 +325,29 @@ ClosedFormSolution Prepare(const Layout& layout, const ClosedFormTopology& topo,
 
 const char* ClosedFormStatusName(ClosedFormStatus status) {
   switch (status) {
-    case ClosedFormStatus::kOk: return "ok";
-    case ClosedFormStatus::kInvalidReading: return "invalid_reading";
-    case ClosedFormStatus::kNoTriangle: return "no_triangle";
-    case ClosedFormStatus::kSideConditionViolated: return "side_condition_violated";
-    case ClosedFormStatus::kDegenerate: return "degenerate";
+    case ClosedFormStatus::kOk:
+      return "ok";
+    case ClosedFormStatus::kInvalidReading:
+      return "invalid_reading";
+    case ClosedFormStatus::kNoTriangle:
+      return "no_triangle";
+    case ClosedFormStatus::kSideConditionViolated:
+      return "side_condition_violated";
+    case ClosedFormStatus::kDegenerate:
+      return "degenerate";
   }
   return "unknown";
 }
 
-Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology) {
+Status FindClosedFormTopology(const Layout& layout,
+                              ClosedFormTopology* topology) {
   const int na = static_cast<int>(layout.anchors.size());
   const int nm = static_cast<int>(layout.attachments.size());
   // transducer_of[anchor][attachment]: the first transducer joining them.
   std::vector<std::vector<int>> transducer_of(na, std::vector<int>(nm, -1));
   for (int t = 0; t < layout.num_transducers(); ++t) {
-    const int a = layout.transducers[t].anchor, m = layout.transducers[t].attachment;
+    const int a = layout.transducers[t].anchor,
+              m = layout.transducers[t].attachment;
     if (a < 0 || a >= na || m < 0 || m >= nm) continue;
     if (transducer_of[a][m] < 0) transducer_of[a][m] = t;
   }
@@ -327,10 +359,11 @@ Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology
           const int t1 = transducer_of[i][k], t2 = transducer_of[i][l];
           const int t3 = transducer_of[j][k], t4 = transducer_of[j][l];
           if (t1 < 0 || t2 < 0 || t3 < 0 || t4 < 0) continue;
-          const Eigen::Vector2d r3 =
-              layout.anchors[j].xyz_local.head<2>() - layout.anchors[i].xyz_local.head<2>();
-          const Eigen::Vector2d r8 = layout.attachments[k].xyz_machine.head<2>() -
-                                     layout.attachments[l].xyz_machine.head<2>();
+          const Eigen::Vector2d r3 = layout.anchors[j].xyz_local.head<2>() -
+                                     layout.anchors[i].xyz_local.head<2>();
+          const Eigen::Vector2d r8 =
+              layout.attachments[k].xyz_machine.head<2>() -
+              layout.attachments[l].xyz_machine.head<2>();
           if (!(r3.norm() > 0) || !(r8.norm() > 0)) {
             found_degenerate = true;
             continue;
@@ -358,22 +391,26 @@ Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology
     }
   }
   if (found_degenerate) {
-    return Status(StatusCode::kDegenerate,
-                  "layout '" + layout.name +
-                      "': every 2 anchors x 2 attachments group of transducers has two "
-                      "anchors or two attachments at the same horizontal point");
+    return Status(
+        StatusCode::kDegenerate,
+        "layout '" + layout.name +
+            "': every 2 anchors x 2 attachments group of transducers has two "
+            "anchors or two attachments at the same horizontal point");
   }
-  return InvalidArgument("layout '" + layout.name +
-                         "': no two anchors are each joined by a transducer to the same two "
-                         "attachments (the 2 x 2 topology of IC 9254 loop equations 3-6)");
+  return InvalidArgument(
+      "layout '" + layout.name +
+      "': no two anchors are each joined by a transducer to the same two "
+      "attachments (the 2 x 2 topology of IC 9254 loop equations 3-6)");
 }
 
-ClosedFormSolution SolveFourTransducer(const Layout& layout, const ClosedFormTopology& topology,
+ClosedFormSolution SolveFourTransducer(const Layout& layout,
+                                       const ClosedFormTopology& topology,
                                        const Eigen::VectorXd& readings,
                                        const ClosedFormOptions& options) {
   Geometry g;
   std::array<double, 4> h{};
-  ClosedFormSolution s = Prepare(layout, topology, readings, {0, 1, 2, 3}, options, &g, &h);
+  ClosedFormSolution s =
+      Prepare(layout, topology, readings, {0, 1, 2, 3}, options, &g, &h);
   if (!s.ok()) return s;
   const double tol = options.triangle_tolerance;
   // Eqs. 20-21: M9 = A1 + R4 with theta_4 = theta_3 + alpha, alpha the angle at
@@ -392,7 +429,8 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout, const ClosedFormTop
     return Fail(ClosedFormStatus::kDegenerate,
                 "closed form: the readings put both attachments at one point");
   }
-  // Eq. 54 (atan2 of R4 - R7 - R3 = A_B T R8) and eqs. 55-56 (position from M9).
+  // Eq. 54 (atan2 of R4 - R7 - R3 = A_B T R8) and eqs. 55-56 (position from
+  // M9).
   const Pose2 pose = PoseFromAttachments(g, m9, m10, /*from_m9=*/true);
   s = Finish(g, layout, topology, pose, m9, m10, options);
   s.closure = (m9 - m10).norm() - g.r8;
@@ -401,7 +439,8 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout, const ClosedFormTop
 
 ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
                                              const ClosedFormTopology& topology,
-                                             const Eigen::VectorXd& readings, int excluded,
+                                             const Eigen::VectorXd& readings,
+                                             int excluded,
                                              const ClosedFormOptions& options) {
   ThreeTransducerSolution out;
   auto fail_both = [&out](const ClosedFormSolution& s) {
@@ -410,20 +449,23 @@ ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
     return out;
   };
   if (excluded < 0 || excluded > 3) {
-    return fail_both(Fail(ClosedFormStatus::kInvalidReading,
-                          "closed form: excluded role " + std::to_string(excluded) +
-                              " is not 0..3 (T1..T4)"));
+    return fail_both(
+        Fail(ClosedFormStatus::kInvalidReading, "closed form: excluded role " +
+                                                    std::to_string(excluded) +
+                                                    " is not 0..3 (T1..T4)"));
   }
   // Roles used: all but `excluded`.
-  static const std::vector<int> kRoles[4] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+  static const std::vector<int> kRoles[4] = {
+      {1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
   Geometry g;
   std::array<double, 4> h{};
-  ClosedFormSolution s = Prepare(layout, topology, readings, kRoles[excluded], options, &g, &h);
+  ClosedFormSolution s =
+      Prepare(layout, topology, readings, kRoles[excluded], options, &g, &h);
   if (!s.ok()) return fail_both(s);
   const double tol = options.triangle_tolerance;
 
-  // First triangle: the attachment both used anchors reach, on the machine side.
-  // Second triangle: the other attachment, on branch sign a or b.
+  // First triangle: the attachment both used anchors reach, on the machine
+  // side. Second triangle: the other attachment, on branch sign a or b.
   Eigen::Vector2d first;
   switch (excluded) {
     case 3:  // psi_4: eqs. 20-21, M9 from A1 (alpha)
@@ -493,23 +535,27 @@ ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
   return out;
 }
 
-int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& topology,
+int ThreeTransducerBranchSign(const Layout& layout,
+                              const ClosedFormTopology& topology,
                               const Pose2& pose, int excluded) {
-  if (excluded < 0 || excluded > 3 || !TopologyIndexesLayout(layout, topology)) return 0;
-  const Eigen::Vector2d m9 =
-      pose.TransformToLocal(layout.attachments[topology.attachment9].xyz_machine.head<2>());
-  const Eigen::Vector2d m10 =
-      pose.TransformToLocal(layout.attachments[topology.attachment10].xyz_machine.head<2>());
+  if (excluded < 0 || excluded > 3 || !TopologyIndexesLayout(layout, topology))
+    return 0;
+  const Eigen::Vector2d m9 = pose.TransformToLocal(
+      layout.attachments[topology.attachment9].xyz_machine.head<2>());
+  const Eigen::Vector2d m10 = pose.TransformToLocal(
+      layout.attachments[topology.attachment10].xyz_machine.head<2>());
   // a for psi_3, psi_4 (anchor A1); b for psi_1, psi_2 (anchor A2).
   const int anchor = excluded >= 2 ? topology.anchor1 : topology.anchor2;
   const Eigen::Vector2d a = layout.anchors[anchor].xyz_local.head<2>();
   return SignOf(Cross(m10 - a, m9 - a));
 }
 
-bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology,
-                        const Pose2& pose, double margin) {
+bool SideConditionHolds(const Layout& layout,
+                        const ClosedFormTopology& topology, const Pose2& pose,
+                        double margin) {
   if (!TopologyIndexesLayout(layout, topology)) return false;
-  const Eigen::Vector2d a1 = layout.anchors[topology.anchor1].xyz_local.head<2>();
+  const Eigen::Vector2d a1 =
+      layout.anchors[topology.anchor1].xyz_local.head<2>();
   const Eigen::Vector2d n = topology.machine_side_normal.normalized();
   for (int m : {topology.attachment9, topology.attachment10}) {
     const Eigen::Vector2d p =
@@ -519,44 +565,52 @@ bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology
   return true;
 }
 
-ThreeTransducerTracker::ThreeTransducerTracker(const Layout& layout,
-                                               const ClosedFormTopology& topology)
-    : layout_(layout), topology_(topology) {}
+ThreeTransducerTracker::ThreeTransducerTracker(
+    const Layout& layout, const ClosedFormTopology& topology,
+    const ThreeTransducerTrackerOptions& options)
+    : layout_(layout), topology_(topology), options_(options) {
+  options_.window = std::max(options_.window, 1);
+  options_.degree = std::max(options_.degree, 0);
+}
 
 void ThreeTransducerTracker::Initialize(double t, const Pose2& pose) {
   for (int e = 0; e < 4; ++e) {
     const int sign = ThreeTransducerBranchSign(layout_, topology_, pose, e);
     sign_[e] = sign == 0 ? 1 : sign;
-    history_[e][2] = pose;
-    history_t_[e][2] = t;
-    history_size_[e] = 1;
+    history_[e].assign(1, Sample{t, pose});
   }
   initialized_ = true;
 }
 
 Pose2 ThreeTransducerTracker::Predict(int e, double t) const {
-  const int n = history_size_[e];
-  const auto& p = history_[e];
-  const auto& ts = history_t_[e];
-  const Eigen::Vector3d v2 = p[2].ToVector();
-  if (n <= 1) return p[2];
-  // Newton form of the interpolating polynomial through the stored poses.
-  const double dt21 = ts[2] - ts[1];
-  if (!(dt21 > 0)) return p[2];
-  const Eigen::Vector3d d1 = (v2 - p[1].ToVector()) / dt21;
-  Eigen::Vector3d v = v2 + d1 * (t - ts[2]);
-  if (n >= 3) {
-    const double dt10 = ts[1] - ts[0], dt20 = ts[2] - ts[0];
-    if (dt10 > 0 && dt20 > 0) {
-      const Eigen::Vector3d d0 = (p[1].ToVector() - p[0].ToVector()) / dt10;
-      v += (d1 - d0) / dt20 * (t - ts[2]) * (t - ts[1]);
-    }
+  const std::vector<Sample>& h = history_[e];
+  const int n = static_cast<int>(h.size());
+  const Sample& last = h.back();
+  const int degree = std::min(options_.degree, n - 1);
+  const double span = last.t - h.front().t;
+  if (degree <= 0 || !(span > 0)) return last.pose;
+  // Least squares in the scaled time tau = (t_i - t_last) / span in [-1, 0].
+  Eigen::MatrixXd A(n, degree + 1);
+  Eigen::MatrixXd Y(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double tau = (h[i].t - last.t) / span;
+    double p = 1.0;
+    for (int d = 0; d <= degree; ++d, p *= tau) A(i, d) = p;
+    Y.row(i) = h[i].pose.ToVector().transpose();
   }
+  const Eigen::MatrixXd coeff = A.colPivHouseholderQr().solve(Y);
+  const double tau = (t - last.t) / span;
+  Eigen::RowVectorXd basis(degree + 1);
+  double p = 1.0;
+  for (int d = 0; d <= degree; ++d, p *= tau) basis[d] = p;
+  const Eigen::Vector3d v = (basis * coeff).transpose();
+  if (!v.allFinite()) return last.pose;
   return Pose2::FromVector(v);
 }
 
-ClosedFormSolution ThreeTransducerTracker::Update(double t, const Eigen::VectorXd& readings,
-                                                  int excluded) {
+ClosedFormSolution ThreeTransducerTracker::Update(
+    double t, const Eigen::VectorXd& readings, int excluded,
+    const std::optional<Pose2>& corroboration) {
   if (excluded < 0 || excluded > 3) {
     return Fail(ClosedFormStatus::kInvalidReading,
                 "closed form: excluded role " + std::to_string(excluded) +
@@ -564,10 +618,27 @@ ClosedFormSolution ThreeTransducerTracker::Update(double t, const Eigen::VectorX
   }
   const int e = excluded;
   ClosedFormOptions options;
+  options.triangle_tolerance = options_.triangle_tolerance;
+  if (options.triangle_tolerance < 0) {
+    double sum_sigma = 0.0;
+    for (int role = 0; role < 4; ++role) {
+      const int ti = topology_.transducer[role];
+      if (role != e && ti >= 0 && ti < layout_.num_transducers()) {
+        sum_sigma += layout_.transducers[ti].sigma;
+      }
+    }
+    options.triangle_tolerance = std::max(3.0 * sum_sigma, 1e-9);
+  }
   Pose2 predicted;
-  if (initialized_) {
+  if (corroboration.has_value()) {
+    predicted = *corroboration;
+  } else if (initialized_) {
     predicted = Predict(e, t);
-    options.reference = Pose2(predicted.x, predicted.y, WrapAngle(predicted.heading_rad));
+  }
+  const bool have_target = corroboration.has_value() || initialized_;
+  if (have_target) {
+    options.reference =
+        Pose2(predicted.x, predicted.y, WrapAngle(predicted.heading_rad));
   }
   const ThreeTransducerSolution both =
       SolveThreeTransducer(layout_, topology_, readings, e, options);
@@ -576,19 +647,22 @@ ClosedFormSolution ThreeTransducerTracker::Update(double t, const Eigen::VectorX
            s.status == ClosedFormStatus::kSideConditionViolated;
   };
   int chosen = sign_[e] > 0 ? 0 : 1;
-  if (initialized_) {
-    // The branch nearest the prediction; heading weighted by r8 so both terms
-    // are lengths (the attachment displacement a heading error causes).
-    const double r8 = (layout_.attachments[topology_.attachment9].xyz_machine.head<2>() -
-                       layout_.attachments[topology_.attachment10].xyz_machine.head<2>())
-                          .norm();
+  if (have_target) {
+    // The branch nearest the prediction (or the corroborating pose); heading
+    // weighted by r8 so both terms are lengths (the attachment displacement a
+    // heading error causes).
+    const double r8 =
+        (layout_.attachments[topology_.attachment9].xyz_machine.head<2>() -
+         layout_.attachments[topology_.attachment10].xyz_machine.head<2>())
+            .norm();
     std::array<double, 2> cost;
     for (int k = 0; k < 2; ++k) {
       cost[k] = std::numeric_limits<double>::infinity();
       if (!usable(both.branch[k])) continue;
       const Pose2& p = both.branch[k].pose;
       const double dpos = (p.Translation() - predicted.Translation()).norm();
-      const double dh = std::abs(WrapAngle(p.heading_rad - predicted.heading_rad)) * r8;
+      const double dh =
+          std::abs(WrapAngle(p.heading_rad - predicted.heading_rad)) * r8;
       cost[k] = dpos + dh;
     }
     // Switch only when the other branch is clearly nearer: where the sign
@@ -606,18 +680,14 @@ ClosedFormSolution ThreeTransducerTracker::Update(double t, const Eigen::VectorX
   }
   sign_[e] = chosen == 0 ? 1 : -1;
   // Append to the history, unwrapping the heading along the track.
-  Pose2 tracked = result.pose;
-  const Pose2& last = history_[e][2];
-  tracked.heading_rad = last.heading_rad + WrapAngle(result.pose.heading_rad - last.heading_rad);
-  if (t > history_t_[e][2]) {
-    history_[e][0] = history_[e][1];
-    history_[e][1] = history_[e][2];
-    history_t_[e][0] = history_t_[e][1];
-    history_t_[e][1] = history_t_[e][2];
-    history_size_[e] = std::min(history_size_[e] + 1, 3);
-  }
-  history_[e][2] = tracked;
-  history_t_[e][2] = t;
+  std::vector<Sample>& h = history_[e];
+  Sample sample{t, result.pose};
+  sample.pose.heading_rad =
+      h.back().pose.heading_rad +
+      WrapAngle(result.pose.heading_rad - h.back().pose.heading_rad);
+  if (t <= h.back().t) h.pop_back();  // a repeated time replaces its sample
+  h.push_back(sample);
+  if (static_cast<int>(h.size()) > options_.window) h.erase(h.begin());
   return result;
 }
 

@@ -42,16 +42,17 @@
 //
 //   wirepose::ClosedFormTopology topo;
 //   if (!wirepose::FindClosedFormTopology(layout, &topo).ok()) ...;
-//   wirepose::ClosedFormSolution s = wirepose::SolveFourTransducer(layout, topo, readings);
+//   wirepose::ClosedFormSolution s =
+//       wirepose::SolveFourTransducer(layout, topo, readings);
 //   if (s.ok()) use(s.pose);
 #ifndef WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
 #define WIREPOSE_ESTIMATOR_CLOSED_FORM_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <optional>
 #include <string>
-
-#include <Eigen/Core>
+#include <vector>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -61,8 +62,9 @@ namespace wirepose {
 
 // The paper's roles, as transducer indices into the layout.
 struct ClosedFormTopology {
-  int anchor1 = -1, anchor2 = -1;          // A1, A2 (layout anchor indices)
-  int attachment9 = -1, attachment10 = -1;  // M9, M10 (layout attachment indices)
+  int anchor1 = -1, anchor2 = -1;  // A1, A2 (layout anchor indices)
+  int attachment9 = -1,
+      attachment10 = -1;  // M9, M10 (layout attachment indices)
   // Transducer indices of T1 = A1-M9, T2 = A1-M10, T3 = A2-M9, T4 = A2-M10.
   std::array<int, 4> transducer = {-1, -1, -1, -1};
   // Unit normal of the anchor line pointing into the machine side (local xy).
@@ -77,12 +79,15 @@ struct ClosedFormTopology {
 // has one only with coincident points. machine_side_normal: the unit normal of
 // the anchor line with positive local x (positive local y when the anchor line
 // runs along x).
-Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology);
+Status FindClosedFormTopology(const Layout& layout,
+                              ClosedFormTopology* topology);
 
 enum class ClosedFormStatus {
   kOk = 0,
-  kInvalidReading,         // a needed reading is missing, NaN or shorter than its height drop
-  kNoTriangle,             // the lengths violate a triangle inequality (inconsistent readings)
+  kInvalidReading,  // a needed reading is missing, NaN or shorter than its
+                    // height drop
+  kNoTriangle,      // the lengths violate a triangle inequality (inconsistent
+                    // readings)
   kSideConditionViolated,  // an attachment is on or across the anchor line
   kDegenerate,             // collinear points (e.g. r3 or r8 zero)
 };
@@ -128,60 +133,93 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout,
 struct ThreeTransducerSolution {
   std::array<ClosedFormSolution, 2> branch;
 };
-ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
-                                             const ClosedFormTopology& topology,
-                                             const Eigen::VectorXd& readings, int excluded,
-                                             const ClosedFormOptions& options = {});
+ThreeTransducerSolution SolveThreeTransducer(
+    const Layout& layout, const ClosedFormTopology& topology,
+    const Eigen::VectorXd& readings, int excluded,
+    const ClosedFormOptions& options = {});
 
 // The branch sign (+1 / -1) that three-transducer solution `excluded` must use
 // to reproduce `pose`: a (excluded 2, 3) or b (excluded 0, 1) above, computed
 // from the pose's attachment positions; 0 when the anchor is on the line
 // through the attachments (both branches coincide there).
-int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& topology,
+int ThreeTransducerBranchSign(const Layout& layout,
+                              const ClosedFormTopology& topology,
                               const Pose2& pose, int excluded);
+
+struct ThreeTransducerTrackerOptions {
+  // Number of newest tracked poses the prediction is fitted to (at 5 Hz, 15
+  // is 3 s): more averages reading noise down, fewer follows sharper motion.
+  int window = 15;
+  // Degree of the polynomial in time fitted to them by least squares, capped
+  // at (poses in the window - 1). 3 follows a smoothstep maneuver (SCENARIO.md)
+  // exactly; a lower degree extrapolates a machine that slows to a stop next
+  // to a flip line (the end of the crosscut) across it.
+  int degree = 3;
+  // Lengths that miss a triangle inequality by at most this (layout units)
+  // give a flat triangle instead of kNoTriangle. Near a sign change the second
+  // triangle is nearly flat and reading noise makes it infeasible, so the
+  // default (any negative value) is 3 x the sum of the three used cables'
+  // sigmas.
+  double triangle_tolerance = -1.0;
+};
 
 // Follows each of the four three-transducer solutions through sign changes of
 // a and b (eqs. 57-60): initialised on the branch that matches a known pose
 // (the paper corroborates with the four-transducer solution), then at every
 // sample keeps the branch nearest the predicted pose, which is the paper's
 // "keeping track of both headings for each solution and choosing the
-// appropriate sign". The prediction extrapolates the last three tracked poses
-// with a quadratic in time (constant acceleration; linear with two, constant
-// with one): a machine that slows to a stop next to a flip line, as at the end
-// of the crosscut, would otherwise be predicted across it.
+// appropriate sign". The prediction is a least-squares polynomial in time
+// through the solution's last tracked poses (ThreeTransducerTrackerOptions).
+// The paper's other rule, the sign of the angular velocity when nu or eta is
+// near 0 or pi, needs an external rate and is not implemented.
 class ThreeTransducerTracker {
  public:
-  ThreeTransducerTracker(const Layout& layout, const ClosedFormTopology& topology);
-  // Chooses the signs so that every solution matches `pose` at time t.
+  ThreeTransducerTracker(const Layout& layout,
+                         const ClosedFormTopology& topology,
+                         const ThreeTransducerTrackerOptions& options = {});
+  // Chooses the signs so that every solution matches `pose` at time t, and
+  // restarts every track there.
   void Initialize(double t, const Pose2& pose);
   // The tracked solution excluding role `excluded`, for readings at time t
-  // (the prediction is passed as the reference pose, so the side condition is
-  // checked on it). Before Initialize, the first usable answer on sign +1 (the
-  // paper's initial configuration) initialises the tracker. A failed solve
-  // leaves the tracked state unchanged.
-  ClosedFormSolution Update(double t, const Eigen::VectorXd& readings, int excluded);
+  // (increasing from call to call). The prediction is passed as the reference
+  // pose, so the side condition is checked on it. Before Initialize, the first
+  // usable answer on sign +1 (the paper's initial configuration) initialises
+  // the tracker. A failed solve leaves the tracked state unchanged.
+  //
+  // `corroboration`, when given (e.g. the four-transducer or the robust
+  // solution while all four cables are trusted), picks the branch instead of
+  // the prediction: the paper's "three-transducer solutions track the
+  // four-transducer solution". With reading noise the branches stay within
+  // noise of each other for many samples around a sign change (the second
+  // triangle is nearly flat there), so self-tracking alone can settle on the
+  // mirror branch; corroborating whenever possible avoids that.
+  ClosedFormSolution Update(
+      double t, const Eigen::VectorXd& readings, int excluded,
+      const std::optional<Pose2>& corroboration = std::nullopt);
   // The current sign (+1 / -1) of solution `excluded`.
   int sign(int excluded) const { return sign_[excluded]; }
 
  private:
-  Layout layout_;  // a copy: the tracker outlives no caller's layout
-  ClosedFormTopology topology_;
+  struct Sample {
+    double t = 0.0;
+    Pose2 pose;  // heading unwrapped along the track
+  };
   // The pose the tracker expects for solution `excluded` at time t.
   Pose2 Predict(int excluded, double t) const;
 
+  Layout layout_;  // a copy: the tracker may outlive the caller's layout
+  ClosedFormTopology topology_;
+  ThreeTransducerTrackerOptions options_;
   std::array<int, 4> sign_ = {1, 1, 1, 1};
-  // Per solution, the last (up to) three tracked poses, newest last, with
-  // headings unwrapped along the track.
-  std::array<std::array<Pose2, 3>, 4> history_;
-  std::array<std::array<double, 3>, 4> history_t_{};
-  std::array<int, 4> history_size_ = {0, 0, 0, 0};
+  std::array<std::vector<Sample>, 4> history_;  // oldest first, <= window
   bool initialized_ = false;
 };
 
 // True when both attachments of the topology are on the machine side of the
 // anchor line at `pose`, by more than `margin`.
-bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology,
-                        const Pose2& pose, double margin = 0.0);
+bool SideConditionHolds(const Layout& layout,
+                        const ClosedFormTopology& topology, const Pose2& pose,
+                        double margin = 0.0);
 
 }  // namespace wirepose
 
