@@ -1,6 +1,19 @@
 #include "estimator/pose_estimator.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <limits>
 #include <utility>
+
+#include <Eigen/Dense>
+
+#include "estimator/closed_form.h"
+#include "estimator/fault_detection.h"
+#include "estimator/protection_level.h"
+#include "estimator/robust_fit.h"
+#include "estimator/tracker.h"
 
 namespace wirepose {
 
@@ -24,25 +37,583 @@ const char* RobustLossName(RobustLoss loss) {
 }
 
 namespace internal {
-// Placeholder until the estimator lands: every sample is invalid.
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Status CheckOptions(const PoseEstimatorOptions& o) {
+  auto bad = [](const char* what) {
+    return InvalidArgument(std::string("estimator options: ") + what);
+  };
+  if (!(o.loss_scale_sigmas > 0)) return bad("loss_scale_sigmas must be > 0");
+  if (o.max_iterations < 1) return bad("max_iterations must be >= 1");
+  if (!(o.range_tolerance_sigmas >= 0)) return bad("range_tolerance_sigmas must be >= 0");
+  if (!(o.max_speed_m_per_s >= 0) || !(o.max_yaw_rate_deg_per_s >= 0))
+    return bad("speed limits must be >= 0");
+  if (!(o.rate_margin > 0) || !(o.rate_tolerance_sigmas >= 0))
+    return bad("rate_margin must be > 0 and rate_tolerance_sigmas >= 0");
+  if (!(o.false_alarm_probability > 0 && o.false_alarm_probability < 0.5))
+    return bad("false_alarm_probability must be in (0, 0.5)");
+  if (!(o.integrity_risk > 0 && o.integrity_risk < 0.5))
+    return bad("integrity_risk must be in (0, 0.5)");
+  if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
+  if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
+  if (!(o.accel_sigma_m_per_s2 > 0) || !(o.angular_accel_sigma_deg_per_s2 > 0))
+    return bad("process noise sigmas must be > 0");
+  if (!(o.min_signature_angle_deg >= 0 && o.min_signature_angle_deg < 90))
+    return bad("min_signature_angle_deg must be in [0, 90)");
+  if (!o.machine_side_local.allFinite() || o.machine_side_local.norm() == 0)
+    return bad("machine_side_local must be a finite non-zero vector");
+  return Status::Ok();
+}
+
+// Inverse of a symmetric positive 3x3 information matrix; false when it is
+// singular to working precision (degenerate geometry).
+bool InvertInformation(const Eigen::Matrix3d& info, Eigen::Matrix3d* cov) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(info);
+  const Eigen::Vector3d ev = es.eigenvalues();
+  const double max_ev = ev.maxCoeff();
+  if (!std::isfinite(max_ev) || !(ev.minCoeff() > 1e-12 * std::max(1.0, max_ev))) return false;
+  *cov = es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+  return cov->allFinite();
+}
+
+}  // namespace
+
 class PoseEstimatorImpl {
  public:
-  PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOptions& options)
-      : layout_(layout), options_(options) {
-    status_ = ValidateLayout(layout_, "layout");
-    report_.transducers.resize(layout_.transducers.size());
-  }
-  const PoseReport& Update(double t, const Eigen::VectorXd&) {
-    report_.t = t;
-    report_.status = PoseStatus::kInvalid;
-    report_.message = "estimator not implemented yet";
-    return report_;
-  }
+  PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOptions& options);
+  const PoseReport& Update(double t, const Eigen::VectorXd& readings);
+  void Reset();
+
   Layout layout_;
   PoseEstimatorOptions options_;
   Status status_;
   PoseReport report_;
+
+ private:
+  // The least-squares fit of the set `used`, its covariance and residuals.
+  struct Fit {
+    bool ok = false;        // converged, finite, full rank
+    bool degenerate = false;
+    Pose2 pose;
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    double chi2 = kNaN;
+    int m = 0;
+  };
+  // LS refit of `used` from `start`; fills A_ (whitened Jacobian rows of every
+  // finite reading), e_ (whitened residuals) at the solution.
+  Fit FitSet(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+             const Pose2& start, const RobustFit::Prior* prior = nullptr);
+  void Linearize(const Eigen::VectorXd& readings, const Pose2& pose);
+  bool Initial(const Eigen::VectorXd& readings, bool have_pred, const Pose2& pred,
+               Pose2* start, bool* global);
+  double Threshold(int dof) const {
+    return dof >= 1 && dof < static_cast<int>(chi2_threshold_.size()) ? chi2_threshold_[dof]
+                                                                       : kNaN;
+  }
+  void Message(const char* fmt, ...) __attribute__((format(printf, 2, 3)));
+  const PoseReport& Invalid(double t, const char* what);
+
+  int n_ = 0;
+  std::unique_ptr<RobustFit> fit_;
+  std::unique_ptr<ReadingChecker> checker_;
+  std::unique_ptr<ProtectionLevel> protection_;
+  ConstantVelocityTracker tracker_;
+  bool has_topology_ = false;
+  ClosedFormTopology topology_;
+  std::vector<double> chi2_threshold_;  // by dof
+  double w_threshold_ = 0.0;            // two-sided normal quantile for one residual
+  double cos_min_angle_ = 1.0;
+
+  // Per-transducer history.
+  std::vector<double> last_good_reading_, last_good_t_;
+  std::vector<uint8_t> quarantined_;
+  std::vector<int> consistent_count_;
+  std::vector<ReadingCheck> check_;
+
+  // Work buffers (sized once).
+  std::vector<uint8_t> usable_, set_, sub_, final_;
+  Eigen::MatrixXd A_;
+  Eigen::VectorXd e_, pred_reading_;
+  Eigen::VectorXd last_readings_;
+
+  bool has_last_t_ = false;
+  double last_t_ = 0.0;
 };
+
+PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOptions& options)
+    : layout_(layout), options_(options) {
+  status_ = ValidateLayout(layout_, "layout");
+  if (status_.ok()) status_ = CheckOptions(options_);
+  n_ = layout_.num_transducers();
+  report_.transducers.resize(n_);
+  report_.message.reserve(512);
+  size_t ids = 0;
+  for (const Transducer& t : layout_.transducers) ids += t.id.size() + 1;
+  report_.excluded_ids.reserve(ids + 16);
+  for (TransducerReport& tr : report_.transducers) tr.reason.reserve(16);
+  if (!status_.ok()) return;
+
+  fit_.reset(new RobustFit(layout_));
+  const double to_units = 1.0 / MetersPerUnit(layout_.units);
+  ReadingCheckLimits limits;
+  limits.range_tolerance_sigmas = options_.range_tolerance_sigmas;
+  limits.max_speed = options_.max_speed_m_per_s * to_units;
+  limits.max_yaw_rate_rad_per_s = DegToRad(options_.max_yaw_rate_deg_per_s);
+  limits.rate_margin = options_.rate_margin;
+  limits.rate_tolerance_sigmas = options_.rate_tolerance_sigmas;
+  limits.check_rate = options_.check_rate;
+  checker_.reset(new ReadingChecker(layout_, limits));
+  protection_.reset(
+      new ProtectionLevel(options_.false_alarm_probability, options_.integrity_risk, n_));
+  TrackerOptions to;
+  to.accel_sigma = options_.accel_sigma_m_per_s2 * to_units;
+  to.angular_accel_sigma_rad = DegToRad(options_.angular_accel_sigma_deg_per_s2);
+  to.max_speed = std::max(1e-6, limits.max_speed);
+  to.max_yaw_rate_rad = std::max(1e-6, limits.max_yaw_rate_rad_per_s);
+  to.max_gap_s = options_.max_gap_s;
+  tracker_ = ConstantVelocityTracker(to);
+  has_topology_ = options_.use_closed_form && FindClosedFormTopology(layout_, &topology_).ok();
+  if (has_topology_) {
+    // Anchor line normal into the machine side, as the option says.
+    const Eigen::Vector2d a1 = layout_.anchors[topology_.anchor1].xyz_local.head<2>();
+    const Eigen::Vector2d a2 = layout_.anchors[topology_.anchor2].xyz_local.head<2>();
+    Eigen::Vector2d nrm(-(a2 - a1)[1], (a2 - a1)[0]);
+    if (nrm.norm() > 0) {
+      nrm.normalize();
+      if (nrm.dot(options_.machine_side_local) < 0) nrm = -nrm;
+      topology_.machine_side_normal = nrm;
+    }
+  }
+  chi2_threshold_.assign(n_ + 4, kNaN);
+  for (int dof = 1; dof < n_ + 4; ++dof)
+    chi2_threshold_[dof] = ChiSquareUpperQuantile(options_.false_alarm_probability, dof);
+  w_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / 2.0);
+  cos_min_angle_ = std::cos(DegToRad(options_.min_signature_angle_deg));
+
+  last_good_reading_.assign(n_, kNaN);
+  last_good_t_.assign(n_, kNaN);
+  quarantined_.assign(n_, 0);
+  consistent_count_.assign(n_, 0);
+  check_.assign(n_, ReadingCheck::kPass);
+  usable_.assign(n_, 0);
+  set_.assign(n_, 0);
+  sub_.assign(n_, 0);
+  final_.assign(n_, 0);
+  A_.setZero(n_, 3);
+  e_.setZero(n_);
+  pred_reading_.setZero(n_);
+  last_readings_.setZero(n_);
+}
+
+void PoseEstimatorImpl::Reset() {
+  tracker_.Reset();
+  std::fill(last_good_reading_.begin(), last_good_reading_.end(), kNaN);
+  std::fill(last_good_t_.begin(), last_good_t_.end(), kNaN);
+  std::fill(quarantined_.begin(), quarantined_.end(), 0);
+  std::fill(consistent_count_.begin(), consistent_count_.end(), 0);
+  has_last_t_ = false;
+}
+
+void PoseEstimatorImpl::Message(const char* fmt, ...) {
+  char buf[512];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(buf, sizeof(buf), fmt, args);
+  va_end(args);
+  report_.message.assign(buf);
+}
+
+const PoseReport& PoseEstimatorImpl::Invalid(double t, const char* what) {
+  report_.t = t;
+  report_.status = PoseStatus::kInvalid;
+  report_.covariance.setZero();
+  report_.hpl = kNaN;
+  report_.num_used = 0;
+  report_.chi2 = kNaN;
+  report_.dof = 0;
+  report_.chi2_threshold = kNaN;
+  report_.message.assign(what);
+  return report_;
+}
+
+void PoseEstimatorImpl::Linearize(const Eigen::VectorXd& readings, const Pose2& pose) {
+  Eigen::RowVector3d J;
+  for (int i = 0; i < n_; ++i) {
+    const double sigma = layout_.transducers[i].sigma;
+    pred_reading_[i] = fit_->PredictReading(i, pose, &J);
+    A_.row(i) = J / sigma;
+    e_[i] = std::isfinite(readings[i]) ? (readings[i] - pred_reading_[i]) / sigma : kNaN;
+  }
+}
+
+PoseEstimatorImpl::Fit PoseEstimatorImpl::FitSet(const Eigen::VectorXd& readings,
+                                                 const std::vector<uint8_t>& used,
+                                                 const Pose2& start,
+                                                 const RobustFit::Prior* prior) {
+  Fit f;
+  for (int i = 0; i < n_; ++i) f.m += used[i] ? 1 : 0;
+  RobustFit::Options o;
+  o.loss = RobustLoss::kNone;
+  o.max_iterations = options_.max_iterations;
+  const RobustFit::Result r = fit_->Solve(readings, used, start, o, prior);
+  if (!r.ok) return f;
+  f.pose = r.pose;
+  f.chi2 = r.chi2;
+  Linearize(readings, f.pose);
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < n_; ++i) {
+    if (!used[i]) continue;
+    const Eigen::Vector3d a = A_.row(i).transpose();
+    info += a * a.transpose();
+  }
+  if (prior != nullptr) info += prior->sqrt_information.transpose() * prior->sqrt_information;
+  if (!InvertInformation(info, &f.covariance)) {
+    f.degenerate = true;
+    return f;
+  }
+  f.ok = true;
+  return f;
+}
+
+bool PoseEstimatorImpl::Initial(const Eigen::VectorXd& readings, bool have_pred,
+                                const Pose2& pred, Pose2* start, bool* global) {
+  *global = false;
+  if (have_pred) {
+    *start = pred;
+    return true;
+  }
+  if (has_topology_) {
+    bool all = true;
+    for (int k = 0; k < 4; ++k) all = all && set_[topology_.transducer[k]];
+    if (all) {
+      const ClosedFormSolution cf = SolveFourTransducer(layout_, topology_, readings);
+      if (cf.ok() && std::isfinite(cf.pose.x) && std::isfinite(cf.pose.y) &&
+          std::isfinite(cf.pose.heading_rad)) {
+        *start = cf.pose;
+        return true;
+      }
+    }
+  }
+  RobustFit::Options o;
+  o.max_iterations = options_.max_iterations;
+  const RobustFit::Result g = fit_->SolveGlobal(readings, set_, o, options_.machine_side_local);
+  if (!g.ok) return false;
+  *start = g.pose;
+  *global = true;
+  return true;
+}
+
+const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& readings) {
+  report_.message.clear();
+  report_.excluded_ids.clear();
+  report_.prior_used = false;
+  report_.restarted = false;
+  for (TransducerReport& tr : report_.transducers) {
+    tr.used = false;
+    tr.residual = kNaN;
+    tr.normalized_residual = kNaN;
+    tr.reason.assign("unused");
+  }
+  if (!status_.ok()) return Invalid(t, status_.message().c_str());
+  if (readings.size() != n_) {
+    report_.t = t;
+    Invalid(t, "");
+    Message("readings: expected %d values (one per layout transducer), got %d", n_,
+            static_cast<int>(readings.size()));
+    return report_;
+  }
+  if (!std::isfinite(t)) return Invalid(t, "time is not finite");
+  if (has_last_t_ && t < last_t_) {
+    Invalid(t, "");
+    Message("time goes backwards: %.9g after %.9g", t, last_t_);
+    return report_;
+  }
+  has_last_t_ = true;
+  last_t_ = t;
+  report_.t = t;
+
+  // 1. Prediction.
+  Pose2 pred;
+  Eigen::Matrix3d P_pred;
+  const bool have_pred = tracker_.Predict(t, &pred, &P_pred);
+  const bool have_prior =
+      have_pred && tracker_.num_updates() >= options_.tracker_warmup_samples;
+  report_.restarted = !have_pred;
+
+  // 2. Reading checks.
+  int m = 0;
+  for (int i = 0; i < n_; ++i) {
+    const double dt = t - last_good_t_[i];
+    const bool recent = std::isfinite(dt) && dt <= options_.max_gap_s && dt > 0;
+    check_[i] = checker_->Check(i, readings[i], recent ? last_good_reading_[i] : kNaN,
+                                recent ? dt : 0.0);
+    usable_[i] = check_[i] == ReadingCheck::kPass;
+    if (check_[i] == ReadingCheck::kUnderRange || check_[i] == ReadingCheck::kOverRange ||
+        check_[i] == ReadingCheck::kRate) {
+      quarantined_[i] = 1;
+      consistent_count_[i] = 0;
+    }
+    set_[i] = usable_[i] && !quarantined_[i];
+    m += set_[i];
+  }
+  if (m < 3) {
+    // Quarantine must not starve the fit: release recovering transducers.
+    for (int i = 0; i < n_; ++i) {
+      if (usable_[i] && quarantined_[i] && check_[i] == ReadingCheck::kPass) {
+        quarantined_[i] = 0;
+        consistent_count_[i] = 0;
+        set_[i] = 1;
+        ++m;
+      }
+    }
+  }
+  for (int i = 0; i < n_; ++i) {
+    TransducerReport& tr = report_.transducers[i];
+    if (check_[i] != ReadingCheck::kPass) {
+      tr.reason.assign(ReadingCheckReason(check_[i]));
+    } else if (!set_[i]) {
+      tr.reason.assign("recovering");
+    } else {
+      tr.reason.clear();
+    }
+  }
+  if (m < 3) {
+    Invalid(t, "");
+    Message("only %d usable readings (3 needed)", m);
+    for (int i = 0; i < n_; ++i) {
+      if (!set_[i]) {
+        if (!report_.excluded_ids.empty()) report_.excluded_ids.push_back(';');
+        report_.excluded_ids.append(layout_.transducers[i].id);
+      }
+    }
+    return report_;
+  }
+
+  // 3. Fit of the candidate set: robust from the best start, then least squares.
+  Pose2 start;
+  bool global = false;
+  if (!Initial(readings, have_pred, pred, &start, &global)) {
+    Invalid(t, "no fit: the global start found no pose");
+    return report_;
+  }
+  Pose2 robust_pose = start;
+  if (options_.loss != RobustLoss::kNone) {
+    RobustFit::Options o;
+    o.loss = options_.loss;
+    o.loss_scale_sigmas = options_.loss_scale_sigmas;
+    o.max_iterations = options_.max_iterations;
+    const RobustFit::Result r = fit_->Solve(readings, set_, start, o);
+    if (r.ok) robust_pose = r.pose;
+  }
+  Fit all = FitSet(readings, set_, robust_pose);
+  const int dof = m - 3;
+  auto inconsistent = [&](const Fit& f, int dof_f) {
+    return dof_f >= 1 && !(f.chi2 <= Threshold(dof_f));
+  };
+  if (!global && (!all.ok || inconsistent(all, dof))) {
+    // Not trapped in a local minimum from a bad start? Compare with a global fit.
+    RobustFit::Options o;
+    o.max_iterations = options_.max_iterations;
+    const RobustFit::Result g = fit_->SolveGlobal(readings, set_, o, options_.machine_side_local);
+    if (g.ok && (!all.ok || g.chi2 < all.chi2 - 1e-9 * (1.0 + all.chi2))) {
+      const Fit fg = FitSet(readings, set_, g.pose);
+      if (fg.ok || !all.ok) {
+        all = fg;
+        robust_pose = g.pose;
+      }
+    }
+    if (all.ok) Linearize(readings, all.pose);
+  }
+  if (!all.ok) {
+    Invalid(t, "");
+    Message(all.degenerate
+                ? "degenerate geometry: the %d usable cables do not determine the pose"
+                : "the fit of %d cables did not converge",
+            m);
+    return report_;
+  }
+
+  // 4. Consistency: chi-square on the weighted residuals and solution separation.
+  ProtectionLevelResult pl0 =
+      protection_->Compute(A_, set_, all.covariance, e_, false);
+  bool detected = inconsistent(all, dof) || (dof >= 1 && pl0.separation_alarm);
+
+  Fit final_fit = all;
+  std::copy(set_.begin(), set_.end(), final_.begin());
+  PoseStatus status = PoseStatus::kOk;
+  int isolated = -1;
+  bool prior_disagrees = false;
+  if (have_prior) {
+    const Eigen::Vector3d nu(all.pose.x - pred.x, all.pose.y - pred.y,
+                             WrapAngle(all.pose.heading_rad - pred.heading_rad));
+    const Eigen::Matrix3d S = all.covariance + P_pred;
+    prior_disagrees = !(nu.dot(S.ldlt().solve(nu)) <= Threshold(3));
+  }
+
+  RobustFit::Prior prior;
+  if (have_prior) {
+    prior.pose = pred;
+    Eigen::Matrix3d info = P_pred.inverse();
+    info = 0.5 * (info + info.transpose());
+    Eigen::LLT<Eigen::Matrix3d> llt(info);
+    prior.sqrt_information = llt.matrixU();
+  }
+
+  if (detected) {
+    // 5. Identification by leave-one-out fits.
+    int passing = 0, candidate = -1;
+    if (m >= std::max(4, options_.min_transducers_for_snapshot_isolation)) {
+      for (int i = 0; i < n_; ++i) {
+        if (!set_[i]) continue;
+        std::copy(set_.begin(), set_.end(), sub_.begin());
+        sub_[i] = 0;
+        const Fit f = FitSet(readings, sub_, robust_pose);
+        if (f.ok && !inconsistent(f, dof - 1)) {
+          ++passing;
+          candidate = i;
+        }
+      }
+      if (passing == 1) {
+        // Separable from every other suspect in parity space?
+        Linearize(readings, all.pose);
+        for (int j = 0; j < n_; ++j) {
+          if (!set_[j] || j == candidate) continue;
+          if (SignatureCosine(A_, set_, all.covariance, candidate, j) > cos_min_angle_) {
+            passing = 0;
+            break;
+          }
+        }
+      }
+    }
+    if (passing != 1 && have_prior) {
+      // The prediction as three pseudo-measurements.
+      passing = 0;
+      candidate = -1;
+      for (int i = 0; i < n_; ++i) {
+        if (!set_[i]) continue;
+        std::copy(set_.begin(), set_.end(), sub_.begin());
+        sub_[i] = 0;
+        const Fit f = FitSet(readings, sub_, robust_pose, &prior);
+        if (f.ok && f.chi2 <= Threshold(m - 1)) {
+          ++passing;
+          candidate = i;
+        }
+      }
+      report_.prior_used = true;
+    }
+    if (passing == 1) {
+      std::copy(set_.begin(), set_.end(), final_.begin());
+      final_[candidate] = 0;
+      final_fit = FitSet(readings, final_, robust_pose);
+      if (final_fit.ok && !inconsistent(final_fit, m - 4)) {
+        isolated = candidate;
+        status = PoseStatus::kExcluded;
+      } else {
+        final_fit = all;
+        std::copy(set_.begin(), set_.end(), final_.begin());
+      }
+    }
+    if (isolated < 0) {
+      status = PoseStatus::kAlarm;
+      Message("readings inconsistent (chi2 %.4g, threshold %.4g, %d dof)%s: fault not isolable",
+              all.chi2, Threshold(dof), dof,
+              pl0.separation_alarm ? ", solution separation exceeded" : "");
+    }
+  } else if (dof == 0 && have_prior && prior_disagrees) {
+    status = PoseStatus::kAlarm;
+    Message("no redundant cable and the pose disagrees with the prediction");
+  }
+
+  // 6. The reported fit.
+  if (status != PoseStatus::kAlarm && isolated >= 0) {
+    quarantined_[isolated] = 1;
+    consistent_count_[isolated] = 0;
+    report_.transducers[isolated].reason.assign("isolated");
+    Message("isolated %s%s", layout_.transducers[isolated].id.c_str(),
+            report_.prior_used ? " (with the predicted pose)" : "");
+  }
+  Linearize(readings, final_fit.pose);
+  const Eigen::Matrix3d& P = final_fit.covariance;
+  int used = 0;
+  bool any_left_out = false;
+  for (int i = 0; i < n_; ++i) {
+    TransducerReport& tr = report_.transducers[i];
+    tr.used = final_[i] != 0;
+    used += tr.used;
+    if (!tr.used) {
+      any_left_out = true;
+      if (!report_.excluded_ids.empty()) report_.excluded_ids.push_back(';');
+      report_.excluded_ids.append(layout_.transducers[i].id);
+    }
+    if (!std::isfinite(readings[i])) continue;
+    const double sigma = layout_.transducers[i].sigma;
+    tr.residual = readings[i] - pred_reading_[i];
+    const Eigen::Vector3d a = A_.row(i).transpose();
+    const double h = a.dot(P * a);  // var(predicted) / sigma^2
+    if (tr.used) {
+      const double redundancy = 1.0 - h;
+      tr.normalized_residual = redundancy > 1e-9 ? e_[i] / std::sqrt(redundancy) : kNaN;
+    } else {
+      tr.normalized_residual = e_[i] / std::sqrt(1.0 + h);
+      (void)sigma;
+    }
+  }
+  if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
+  report_.status = status;
+  report_.pose = final_fit.pose;
+  report_.covariance = P;
+  report_.num_used = used;
+  report_.chi2 = final_fit.chi2;
+  report_.dof = used - 3;
+  report_.chi2_threshold = Threshold(used - 3);
+  if (status == PoseStatus::kAlarm) {
+    report_.hpl = kInf;
+  } else {
+    const ProtectionLevelResult pl =
+        protection_->Compute(A_, final_, P, e_, any_left_out);
+    report_.hpl = pl.hpl;
+  }
+
+  // 7. Recovery of quarantined transducers, history and the track.
+  const bool good = status == PoseStatus::kOk || status == PoseStatus::kExcluded;
+  for (int i = 0; i < n_; ++i) {
+    if (final_[i] && good) {
+      last_good_reading_[i] = readings[i];
+      last_good_t_[i] = t;
+    }
+    if (!quarantined_[i] || i == isolated || check_[i] != ReadingCheck::kPass) continue;
+    const double z = report_.transducers[i].normalized_residual;
+    if (good && std::isfinite(z) && std::abs(z) <= w_threshold_) {
+      last_good_reading_[i] = readings[i];
+      last_good_t_[i] = t;
+      if (++consistent_count_[i] >= options_.recovery_samples) {
+        quarantined_[i] = 0;
+        consistent_count_[i] = 0;
+      }
+    } else {
+      consistent_count_[i] = 0;
+    }
+  }
+  if (good) {
+    if (have_pred && prior_disagrees && isolated < 0) {
+      // Consistent cables win over the prediction: start a new track on them.
+      tracker_.Restart(t, final_fit.pose, P);
+      report_.restarted = true;
+      if (report_.message.empty())
+        Message("the pose disagrees with the prediction: track restarted");
+    } else {
+      tracker_.Update(t, final_fit.pose, P);
+    }
+  } else if (status == PoseStatus::kAlarm && dof == 0) {
+    // No redundancy to judge: follow the cables so an alarm does not latch.
+    tracker_.Restart(t, all.pose, all.covariance);
+  }
+  return report_;
+}
+
 }  // namespace internal
 
 PoseEstimator::PoseEstimator(const Layout& layout, const PoseEstimatorOptions& options)
@@ -53,7 +624,7 @@ PoseEstimator& PoseEstimator::operator=(PoseEstimator&&) noexcept = default;
 const PoseReport& PoseEstimator::Update(double t, const Eigen::VectorXd& readings) {
   return impl_->Update(t, readings);
 }
-void PoseEstimator::Reset() {}
+void PoseEstimator::Reset() { impl_->Reset(); }
 const Status& PoseEstimator::status() const { return impl_->status_; }
 const Layout& PoseEstimator::layout() const { return impl_->layout_; }
 const PoseEstimatorOptions& PoseEstimator::options() const { return impl_->options_; }

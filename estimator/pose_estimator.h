@@ -99,6 +99,12 @@ struct PoseEstimatorOptions {
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale_sigmas = 3.0;  // loss scale, in sigmas of each transducer
   int max_iterations = 20;         // Levenberg-Marquardt iterations per fit
+  // Start of a fit without a track: the IC 9254 closed form where the layout
+  // has its 2 x 2 topology (closed_form.h), else a heading scan (robust_fit.h).
+  bool use_closed_form = true;
+  // Local direction from the anchors into the machine's side (SCENARIO.md:
+  // +x): picks between mirror solutions of collinear anchors.
+  Eigen::Vector2d machine_side_local = Eigen::Vector2d::UnitX();
 
   // --- Reading checks (IC 9254: missing, under/over range, rate) ---
   // A reading below -range_tolerance_sigmas * sigma or above range +

@@ -1,0 +1,78 @@
+#include "estimator/protection_level.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "estimator/fault_detection.h"
+
+namespace wirepose {
+
+double MaxPositionSigma(const Eigen::Matrix3d& P) {
+  // Largest eigenvalue of [[a, b], [b, c]] in closed form.
+  const double a = P(0, 0), b = 0.5 * (P(0, 1) + P(1, 0)), c = P(1, 1);
+  const double lmax = 0.5 * (a + c) + std::sqrt(0.25 * (a - c) * (a - c) + b * b);
+  return std::sqrt(std::max(0.0, lmax));
+}
+
+ProtectionLevel::ProtectionLevel(double false_alarm_probability, double integrity_risk,
+                                 int max_transducers) {
+  const int n_max = std::max(3, max_transducers);
+  k_fa_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
+  k_md_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
+  for (int n = 1; n <= n_max; ++n) {
+    k_fa_[n] = NormalUpperQuantile(false_alarm_probability / (2.0 * n));
+    k_md_[n] = std::sqrt(-2.0 * std::log(integrity_risk / (n + 1.0)));
+  }
+}
+
+ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
+                                               const std::vector<uint8_t>& used,
+                                               const Eigen::Matrix3d& P0,
+                                               const Eigen::VectorXd& e,
+                                               bool fault_already_excluded) const {
+  ProtectionLevelResult r;
+  int n = 0;
+  for (size_t i = 0; i < used.size(); ++i) n += used[i] ? 1 : 0;
+  if (n < 3 || n >= static_cast<int>(k_md_.size())) {
+    r.hpl = std::numeric_limits<double>::infinity();
+    return r;
+  }
+  const double k_md = k_md_[n], k_fa = k_fa_[n];
+  const double sigma0 = MaxPositionSigma(P0);
+  if (n == 3) {
+    r.hpl = fault_already_excluded ? k_md * sigma0 : std::numeric_limits<double>::infinity();
+    return r;
+  }
+  double hpl = k_md * sigma0;
+  for (int i = 0; i < static_cast<int>(used.size()); ++i) {
+    if (!used[i]) continue;
+    const Eigen::Vector3d a = A_rows.row(i).transpose();
+    const Eigen::Vector3d Pa = P0 * a;
+    const double redundancy = 1.0 - a.dot(Pa);
+    if (!(redundancy > 1e-9)) {
+      r.hpl = std::numeric_limits<double>::infinity();
+      return r;
+    }
+    // Sherman-Morrison: P_i = (I0 - a a^T)^-1 = P0 + P0 a a^T P0 / (1 - a^T P0 a).
+    const Eigen::Matrix3d dP = Pa * Pa.transpose() / redundancy;  // P_i - P0
+    const Eigen::Matrix3d Pi = P0 + dP;
+    const Eigen::Vector3d delta = -(Pi * a) * e[i];
+    const double sigma_ss = MaxPositionSigma(dP);
+    const double T = k_fa * sigma_ss;
+    const double sep = delta.head<2>().norm();
+    const double ratio = T > 0 ? sep / T : 0.0;
+    if (ratio > r.worst_ratio) {
+      r.worst_ratio = ratio;
+      r.worst = i;
+    }
+    if (sep > T) r.separation_alarm = true;
+    hpl = std::max(hpl, T + k_md * MaxPositionSigma(Pi));
+  }
+  r.hpl = hpl;
+  return r;
+}
+
+}  // namespace wirepose

@@ -1,0 +1,65 @@
+// Protection level: a bound on the horizontal position error that holds at a
+// configured integrity risk under the single-transducer-fault hypothesis, by
+// solution separation (as in aviation ARAIM, Blanch et al., "Baseline
+// advanced RAIM user algorithm", 2015), simplified and documented in
+// docs/ESTIMATOR.md.
+//
+// Let x0 be the least-squares pose from the used set U (covariance P0) and x_i
+// the pose without transducer i (covariance P_i). Linearised about x0 the
+// separation is Delta_i = x_i - x0 = -P_i a_i e_i (a_i = J_i^T / sigma_i, e_i the
+// whitened residual), with covariance P_i - P0 (rank one). For each i:
+//   sigma_ss,i = sqrt(lambda_max((P_i - P0)_xy)),  T_i = K_fa sigma_ss,i,
+//   K_fa = Q^-1(p_fa / (2 N))              (two-sided, rank-one separation),
+//   sigma_i = sqrt(lambda_max((P_i)_xy)),     K_md = sqrt(-2 ln(p_ir / (N + 1))),
+// since |e_xy|^2 <= lambda_max * e_xy^T P_xy^-1 e_xy ~ chi2_2 whose tail is
+// exp(-k^2 / 2). The separation test flags hypothesis i when |Delta_i,xy| > T_i;
+// when no test flags,
+//   HPL = max(K_md sigma_0, max_i (T_i + K_md sigma_i)).
+// The integrity risk is split evenly over the N + 1 hypotheses with the prior
+// probability of a fault taken as 1 (conservative). A transducer whose removal
+// leaves the pose unobservable (redundancy number ~ 0) makes HPL infinite: its
+// fault cannot be detected. With no redundancy (|U| = 3) HPL is infinite unless
+// the caller says the faulty transducer was already excluded (single-fault
+// hypothesis: the rest are fault-free), when HPL = K_md sigma_0.
+#ifndef WIREPOSE_ESTIMATOR_PROTECTION_LEVEL_H_
+#define WIREPOSE_ESTIMATOR_PROTECTION_LEVEL_H_
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace wirepose {
+
+struct ProtectionLevelResult {
+  double hpl = 0.0;            // layout units; +inf when no protection
+  bool separation_alarm = false;  // some |Delta_i| exceeded its threshold T_i
+  int worst = -1;              // the transducer with the largest |Delta_i| / T_i
+  double worst_ratio = 0.0;    // that ratio
+};
+
+class ProtectionLevel {
+ public:
+  // `max_transducers`: largest N (thresholds are tabulated up to it).
+  ProtectionLevel(double false_alarm_probability, double integrity_risk, int max_transducers);
+
+  // A_rows: whitened Jacobian rows (J_i / sigma_i, n x 3); used: the set U;
+  // P0 = (sum_U a_i a_i^T)^-1; e: whitened residuals (reading - predicted) /
+  // sigma at x0. `fault_already_excluded` as explained above.
+  ProtectionLevelResult Compute(const Eigen::MatrixXd& A_rows, const std::vector<uint8_t>& used,
+                                const Eigen::Matrix3d& P0, const Eigen::VectorXd& e,
+                                bool fault_already_excluded) const;
+
+  double k_fa(int n) const { return k_fa_[n]; }
+  double k_md(int n) const { return k_md_[n]; }
+
+ private:
+  std::vector<double> k_fa_, k_md_;  // indexed by N = |U|
+};
+
+// sqrt of the largest eigenvalue of the xy block of a 3x3 covariance.
+double MaxPositionSigma(const Eigen::Matrix3d& P);
+
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_PROTECTION_LEVEL_H_

@@ -1,0 +1,368 @@
+#include "estimator/robust_fit.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+#include <ceres/loss_function.h>
+#include <ceres/tiny_solver.h>
+
+#include "estimator/cable_model.h"
+
+namespace wirepose {
+
+void EvaluateRobustLoss(RobustLoss loss, double scale, double s, double out[3]) {
+  switch (loss) {
+    case RobustLoss::kHuber:
+      ceres::HuberLoss(scale).Evaluate(s, out);
+      return;
+    case RobustLoss::kCauchy:
+      ceres::CauchyLoss(scale).Evaluate(s, out);
+      return;
+    case RobustLoss::kNone:
+      break;
+  }
+  out[0] = s;
+  out[1] = 1.0;
+  out[2] = 0.0;
+}
+
+namespace internal {
+
+// The cost functor TinySolver minimises: n whitened cable residuals (zero for
+// unused rows) and three prior rows, with the loss folded in.
+struct CableCostFunctor {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 3 };
+
+  int n = 0;
+  const std::vector<Eigen::Vector3d>* anchor_local = nullptr;
+  const std::vector<Eigen::Vector3d>* attachment_machine = nullptr;
+  const std::vector<double>* sigma = nullptr;
+  const std::vector<double>* zero_length = nullptr;
+  const std::vector<double>* scale = nullptr;
+  const Eigen::VectorXd* readings = nullptr;
+  const std::vector<uint8_t>* used = nullptr;
+  const RobustFit::Prior* prior = nullptr;
+
+  int NumResiduals() const { return n + 3; }
+
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    const Pose2 pose(x[0], x[1], x[2]);
+    const int rows = n + 3;
+    Eigen::RowVector3d J;
+    for (int i = 0; i < n; ++i) {
+      if (!(*used)[i]) {
+        residuals[i] = 0.0;
+        if (jacobian) jacobian[i] = jacobian[rows + i] = jacobian[2 * rows + i] = 0.0;
+        continue;
+      }
+      const double d = CableDistance((*anchor_local)[i], (*attachment_machine)[i], pose,
+                                     jacobian ? &J : nullptr);
+      const double inv = 1.0 / ((*sigma)[i] * (*scale)[i]);
+      const double e = (d - (*zero_length)[i] - (*scale)[i] * (*readings)[i]) * inv;
+      const double j_scale = inv;
+      residuals[i] = e;
+      if (jacobian) {
+        jacobian[i] = J[0] * j_scale;
+        jacobian[rows + i] = J[1] * j_scale;
+        jacobian[2 * rows + i] = J[2] * j_scale;
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int row = n + k;
+      if (prior == nullptr) {
+        residuals[row] = 0.0;
+        if (jacobian) jacobian[row] = jacobian[rows + row] = jacobian[2 * rows + row] = 0.0;
+        continue;
+      }
+      const Eigen::Vector3d delta(x[0] - prior->pose.x, x[1] - prior->pose.y,
+                                  WrapAngle(x[2] - prior->pose.heading_rad));
+      residuals[row] = prior->sqrt_information.row(k).dot(delta);
+      if (jacobian) {
+        jacobian[row] = prior->sqrt_information(k, 0);
+        jacobian[rows + row] = prior->sqrt_information(k, 1);
+        jacobian[2 * rows + row] = prior->sqrt_information(k, 2);
+      }
+    }
+    return std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
+  }
+};
+
+class RobustFitSolver {
+ public:
+  CableCostFunctor functor;
+  ceres::TinySolver<CableCostFunctor> solver;
+  // Cached loss object (rebuilt only when the loss or its scale changes).
+  std::unique_ptr<ceres::LossFunction> loss;
+  RobustLoss loss_kind = RobustLoss::kNone;
+  double loss_scale = -1.0;
+
+  const ceres::LossFunction* LossFor(const RobustFit::Options& options) {
+    if (options.loss == RobustLoss::kNone) return nullptr;
+    if (!loss || loss_kind != options.loss || loss_scale != options.loss_scale_sigmas) {
+      loss_kind = options.loss;
+      loss_scale = options.loss_scale_sigmas;
+      if (options.loss == RobustLoss::kHuber) {
+        loss.reset(new ceres::HuberLoss(loss_scale));
+      } else {
+        loss.reset(new ceres::CauchyLoss(loss_scale));
+      }
+    }
+    return loss.get();
+  }
+};
+
+}  // namespace internal
+
+RobustFit::RobustFit(const Layout& layout)
+    : n_(layout.num_transducers()), solver_(new internal::RobustFitSolver) {
+  for (int i = 0; i < n_; ++i) {
+    anchor_local_.push_back(layout.AnchorOf(i));
+    attachment_machine_.push_back(layout.AttachmentOf(i));
+    sigma_.push_back(layout.transducers[i].sigma);
+    zero_length_.push_back(layout.transducers[i].zero_length);
+    scale_.push_back(layout.transducers[i].scale);
+  }
+  internal::CableCostFunctor& f = solver_->functor;
+  f.n = n_;
+  f.anchor_local = &anchor_local_;
+  f.attachment_machine = &attachment_machine_;
+  f.sigma = &sigma_;
+  f.zero_length = &zero_length_;
+  f.scale = &scale_;
+  auto& o = solver_->solver.options;
+  // Residuals are in sigmas: stop on a tiny gradient or step, never on an
+  // absolute cost change that would leave noise-free fits short of 1e-9.
+  o.gradient_tolerance = 1e-11;
+  o.parameter_tolerance = 1e-13;
+  o.function_tolerance = 1e-16;
+  o.cost_threshold = 1e-26;
+}
+
+RobustFit::~RobustFit() = default;
+
+double RobustFit::PredictReading(int i, const Pose2& pose, Eigen::RowVector3d* J) const {
+  const double d = CableDistance(anchor_local_[i], attachment_machine_[i], pose, J);
+  if (J != nullptr) *J /= scale_[i];
+  return (d - zero_length_[i]) / scale_[i];
+}
+
+double RobustFit::Chi2(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                       const Pose2& pose) const {
+  double chi2 = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    if (!used[i]) continue;
+    const double e = (readings[i] - PredictReading(i, pose)) / sigma_[i];
+    chi2 += e * e;
+  }
+  return chi2;
+}
+
+// Levenberg-Marquardt on the robust objective F(x) = 0.5 sum rho(e_i^2)
+// (+ prior), judged by F itself. Gradient sum rho' e_i a_i (a_i = de_i/dx);
+// Gauss-Newton Hessian sum max(rho'/10, rho' + 2 s rho'') a_i a_i^T: the
+// curvature of rho(e^2) / 2 along e_i ((1 - alpha)^2 = D of ceres' Triggs
+// correction, internal/corrector.cc), floored where the loss is concave. Ceres
+// itself falls back to rho' a a^T when rho'' < 0, the IRLS curvature, which
+// overstates an outlier's curvature and converges linearly (slowly in weak
+// geometry); the clamped true curvature keeps Newton's speed.
+int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
+                                        const std::vector<uint8_t>& used,
+                                        const ceres::LossFunction* loss, const Prior* prior,
+                                        const Options& options, Eigen::Vector3d* x_io) const {
+  Eigen::Vector3d& x = *x_io;
+  auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Vector3d* g, Eigen::Matrix3d* H) {
+    const Pose2 pose(v[0], v[1], v[2]);
+    double F = 0.0;
+    if (g) g->setZero();
+    if (H) H->setZero();
+    Eigen::RowVector3d J;
+    for (int i = 0; i < n_; ++i) {
+      if (!used[i]) continue;
+      const double pred = PredictReading(i, pose, g ? &J : nullptr);
+      const double e = (pred - readings[i]) / sigma_[i];
+      double rho[3];
+      loss->Evaluate(e * e, rho);
+      F += 0.5 * rho[0];
+      if (g) {
+        const Eigen::Vector3d a = J.transpose() / sigma_[i];
+        *g += rho[1] * e * a;
+        // Floor at a tenth of the reweighting curvature keeps H positive
+        // when every residual is in the loss's flat part.
+        const double curvature = std::max(0.1 * rho[1], rho[1] + 2.0 * e * e * rho[2]);
+        *H += curvature * a * a.transpose();
+      }
+    }
+    if (prior != nullptr) {
+      const Eigen::Vector3d d(v[0] - prior->pose.x, v[1] - prior->pose.y,
+                              WrapAngle(v[2] - prior->pose.heading_rad));
+      const Eigen::Matrix3d L = prior->sqrt_information.transpose() * prior->sqrt_information;
+      F += 0.5 * d.dot(L * d);
+      if (g) *g += L * d;
+      if (H) *H += L;
+    }
+    return F;
+  };
+  Eigen::Vector3d g;
+  Eigen::Matrix3d H;
+  double F = evaluate(x, &g, &H);
+  double lambda = 1e-6;
+  int iterations = 0;
+  const int max_iterations = std::max(1, options.max_iterations * 5);
+  for (; iterations < max_iterations; ++iterations) {
+    if (!(g.lpNorm<Eigen::Infinity>() > 1e-12)) break;
+    Eigen::Matrix3d A = H;
+    const double floor = 1e-12 * H.diagonal().maxCoeff();
+    for (int k = 0; k < 3; ++k) A(k, k) += lambda * std::max(H(k, k), floor) + floor;
+    const Eigen::Vector3d step = -A.ldlt().solve(g);
+    if (!step.allFinite()) break;
+    const Eigen::Vector3d x_new = x + step;
+    const double F_new = evaluate(x_new, nullptr, nullptr);
+    if (F_new <= F) {
+      const bool tiny = step.norm() <= options.reweighting_tolerance * (1.0 + x.norm());
+      x = x_new;
+      F = evaluate(x, &g, &H);
+      lambda = std::max(1e-12, lambda / 3.0);
+      if (tiny) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e16) break;
+    }
+  }
+  return iterations;
+}
+
+RobustFit::Result RobustFit::Solve(const Eigen::VectorXd& readings,
+                                   const std::vector<uint8_t>& used, const Pose2& initial,
+                                   const Options& options, const Prior* prior) {
+  Result result;
+  internal::CableCostFunctor& f = solver_->functor;
+  f.readings = &readings;
+  f.used = &used;
+  f.prior = prior;
+  solver_->solver.options.max_num_iterations = std::max(1, options.max_iterations);
+  Eigen::Vector3d x = initial.ToVector();
+  const ceres::LossFunction* loss = solver_->LossFor(options);
+  if (loss == nullptr) {
+    result.iterations = solver_->solver.Solve(f, &x).iterations;
+  } else {
+    result.iterations = RobustLevenbergMarquardt(readings, used, loss, prior, options, &x);
+  }
+  if (!x.allFinite()) return result;
+  result.pose = Pose2(x[0], x[1], WrapAngle(x[2]));
+  result.chi2 = Chi2(readings, used, result.pose);
+  double cost = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    if (!used[i]) continue;
+    const double e = (readings[i] - PredictReading(i, result.pose)) / sigma_[i];
+    double rho[3];
+    EvaluateRobustLoss(options.loss, options.loss_scale_sigmas, e * e, rho);
+    cost += 0.5 * rho[0];
+  }
+  if (prior != nullptr) {
+    const Eigen::Vector3d delta(result.pose.x - prior->pose.x, result.pose.y - prior->pose.y,
+                                WrapAngle(result.pose.heading_rad - prior->pose.heading_rad));
+    const double q = (prior->sqrt_information * delta).squaredNorm();
+    result.chi2 += q;
+    cost += 0.5 * q;
+  }
+  result.cost = cost;
+  result.ok = std::isfinite(result.chi2);
+  return result;
+}
+
+RobustFit::Result RobustFit::SolveGlobal(const Eigen::VectorXd& readings,
+                                         const std::vector<uint8_t>& used,
+                                         const Options& options,
+                                         const Eigen::Vector2d& machine_side_local) {
+  // Heading scan. For a fixed heading h the attachment of cable i sits at
+  // q + R(h) b_i, so |q - c_i|^2 = rho_i with c_i = a_i - R(h) b_i and rho_i
+  // the squared horizontal cable length: linear in (q_x, q_y, |q|^2)
+  // (-2 c_i . q + |q|^2 = rho_i - |c_i|^2), solved in least squares.
+  constexpr int kHeadings = 72;
+  std::array<double, kHeadings> grid_cost;
+  std::array<Pose2, kHeadings> grid_pose;
+  for (int k = 0; k < kHeadings; ++k) {
+    const double h = -kPi + 2.0 * kPi * k / kHeadings;
+    const Eigen::Matrix2d R = Pose2(0, 0, h).Rotation();
+    Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n_; ++i) {
+      if (!used[i]) continue;
+      const double d = zero_length_[i] + scale_[i] * readings[i];
+      const double dz = attachment_machine_[i][2] - anchor_local_[i][2];
+      const double rho = std::max(0.0, d * d - dz * dz);
+      const Eigen::Vector2d c =
+          anchor_local_[i].head<2>() - R * attachment_machine_[i].head<2>();
+      const Eigen::Vector3d row(-2.0 * c[0], -2.0 * c[1], 1.0);
+      const double w = 1.0 / std::max(1e-12, d * d);  // equalise the squared equations
+      AtA += w * row * row.transpose();
+      Atb += w * row * (rho - c.squaredNorm());
+    }
+    grid_cost[k] = std::numeric_limits<double>::infinity();
+    Eigen::FullPivLU<Eigen::Matrix3d> lu(AtA);
+    if (lu.rank() < 3) continue;
+    const Eigen::Vector3d sol = lu.solve(Atb);
+    if (!sol.allFinite()) continue;
+    grid_pose[k] = Pose2(sol[0], sol[1], h);
+    grid_cost[k] = Chi2(readings, used, grid_pose[k]);
+  }
+  // Refine every local minimum of the circular scan (at most a few).
+  Result best;
+  double best_side = -std::numeric_limits<double>::infinity();
+  Eigen::Vector2d anchor_centroid = Eigen::Vector2d::Zero();
+  Eigen::Vector2d attachment_centroid_machine = Eigen::Vector2d::Zero();
+  int m = 0;
+  for (int i = 0; i < n_; ++i) {
+    if (!used[i]) continue;
+    anchor_centroid += anchor_local_[i].head<2>();
+    attachment_centroid_machine += attachment_machine_[i].head<2>();
+    ++m;
+  }
+  if (m == 0) return best;
+  anchor_centroid /= m;
+  attachment_centroid_machine /= m;
+  // Local minima of the circular scan, best first; refine the best few.
+  constexpr int kMaxRefine = 6;
+  std::array<int, kHeadings> minima;
+  int num_minima = 0;
+  for (int k = 0; k < kHeadings; ++k) {
+    const double c = grid_cost[k];
+    if (!std::isfinite(c)) continue;
+    const double prev = grid_cost[(k + kHeadings - 1) % kHeadings];
+    const double next = grid_cost[(k + 1) % kHeadings];
+    if (c <= prev && c <= next) minima[num_minima++] = k;
+  }
+  if (num_minima == 0) {
+    // A flat or broken scan: refine the best finite grid point.
+    int k_best = -1;
+    for (int k = 0; k < kHeadings; ++k)
+      if (std::isfinite(grid_cost[k]) && (k_best < 0 || grid_cost[k] < grid_cost[k_best]))
+        k_best = k;
+    if (k_best < 0) return best;
+    minima[num_minima++] = k_best;
+  }
+  std::sort(minima.begin(), minima.begin() + num_minima,
+            [&](int a, int b) { return grid_cost[a] < grid_cost[b]; });
+  num_minima = std::min(num_minima, kMaxRefine);
+  for (int j = 0; j < num_minima; ++j) {
+    Result r = Solve(readings, used, grid_pose[minima[j]], options);
+    if (!r.ok) continue;
+    // Side of the machine relative to the anchors (mirror tie-break).
+    const double side =
+        (r.pose.TransformToLocal(attachment_centroid_machine) - anchor_centroid)
+            .dot(machine_side_local);
+    const double tol = 1e-6 * (1.0 + std::min(r.cost, best.cost));
+    if (!best.ok || r.cost < best.cost - tol ||
+        (std::abs(r.cost - best.cost) <= tol && side > best_side)) {
+      best = r;
+      best_side = side;
+    }
+  }
+  return best;
+}
+
+}  // namespace wirepose
