@@ -89,6 +89,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
 
   // Header: the first line that is not blank.
   std::string line;
+  line.reserve(1024);  // grows once for longer lines, then reused
   int line_number = 0;
   bool have_header = false;
   while (std::getline(readings, line)) {

@@ -1,0 +1,183 @@
+// RunEstimation (the wirepose_estimate pipeline) on readings made from known
+// poses with the cable model (pose -> lengths -> pose), and the allocation
+// budget of its per-row work.
+#include "estimator/estimate_app.h"
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "estimator/cable_model.h"
+#include "estimator/csv.h"
+#include "estimator/poses_csv.h"
+#include "tests/estimator/test_util.h"
+#include "tests/fuzz/fuzz_bodies.h"
+
+// Counts heap allocations of this test binary (operator new only: the code
+// under test is C++).
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace wirepose {
+namespace {
+
+// A smooth path inside the SCENARIO.md speed limits (0.54 ft/s, 3.23 deg/s)
+// at 5 Hz: 0.08 ft and 0.4 deg per sample.
+std::vector<Pose2> Path(int n) {
+  std::vector<Pose2> poses;
+  for (int i = 0; i < n; ++i) {
+    poses.emplace_back(12.0 + 0.08 * i, -1.0 + 0.03 * i, DegToRad(-5.0 + 0.4 * i));
+  }
+  return poses;
+}
+
+// Readings CSV text (FORMATS.md) for `poses`, in layout units or volts.
+std::string ReadingsText(const Layout& layout, const std::vector<Pose2>& poses, bool volts,
+                         int precision = 15) {
+  std::string text = ReadingsHeader(layout);
+  Eigen::VectorXd r;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    PredictReadings(layout, poses[i], &r);
+    if (volts) {
+      for (int k = 0; k < r.size(); ++k) {
+        const VoltageCalibration& c = *layout.transducers[k].calibration;
+        r[k] = c.offset_v + c.slope_v_per_unit * r[k];  // inverse of FORMATS.md
+      }
+    }
+    text += ReadingsRow(0.2 * static_cast<double>(i), r, precision);
+  }
+  return text;
+}
+
+void ExpectTruePoses(const Layout& layout, bool volts) {
+  const std::vector<Pose2> truth = Path(25);
+  std::istringstream in(ReadingsText(layout, truth, volts));
+  StringSink sink;
+  EstimateRunOptions options;
+  options.volts = volts;
+  EstimateRunSummary summary;
+  Status s = RunEstimation(layout, in, "r.csv", &sink, options, &summary);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(summary.rows, 25);
+  EXPECT_EQ(summary.ok, 25) << summary.ToString();
+  PosesCsv poses;
+  s = ParsePosesCsv(sink.text(), "p.csv", &poses);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(poses.rows.size(), truth.size());
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const PosesCsvRow& row = poses.rows[i];
+    EXPECT_NEAR(row.t, 0.2 * static_cast<double>(i), 1e-9);
+    EXPECT_EQ(row.status, PoseStatus::kOk) << "row " << i << ": " << row.message;
+    // Noise-free readings with 15 digits: the fit returns the pose they came
+    // from; the file keeps 10 digits (5e-10 relative).
+    EXPECT_NEAR(row.x, truth[i].x, 1e-6) << i;
+    EXPECT_NEAR(row.y, truth[i].y, 1e-6) << i;
+    EXPECT_NEAR(row.heading_deg, RadToDeg(truth[i].heading_rad), 1e-6) << i;
+    EXPECT_GT(row.sigma_x, 0.0);
+    EXPECT_TRUE(row.excluded.empty());
+  }
+}
+
+Layout FiveLayout() {
+  Layout layout;
+  Status s = ParseLayoutJson(fuzz::FiveTransducerLayoutJson(), "five", &layout);
+  if (!s.ok()) ADD_FAILURE() << s.message();
+  return layout;
+}
+
+TEST(EstimateApp, NominalLayoutGivesTheTruePoses) {
+  ExpectTruePoses(testing_util::NominalLayout(), false);
+}
+
+TEST(EstimateApp, VoltsGiveTheTruePoses) {
+  ExpectTruePoses(testing_util::NominalLayout(), true);
+}
+
+TEST(EstimateApp, FiveTransducersGiveTheTruePoses) { ExpectTruePoses(FiveLayout(), false); }
+
+TEST(EstimateApp, ColumnsMatchedByIdInAnyOrder) {
+  // FORMATS.md: readings columns in any order, matched by id; extra ignored.
+  const Layout layout = testing_util::NominalLayout();
+  Eigen::VectorXd r;
+  PredictReadings(layout, Pose2(15.0, 0.5, DegToRad(10.0)), &r);
+  char line[256];
+  std::snprintf(line, sizeof(line), "T3,note,T1,t,T4,T2\n%.12f,x,%.12f,0.0,%.12f,%.12f\n",
+                r[2], r[0], r[3], r[1]);
+  std::istringstream in(line);
+  StringSink sink;
+  Status s = RunEstimation(layout, in, "r.csv", &sink, EstimateRunOptions());
+  ASSERT_TRUE(s.ok()) << s.message();
+  PosesCsv poses;
+  ASSERT_TRUE(ParsePosesCsv(sink.text(), "p.csv", &poses).ok());
+  ASSERT_EQ(poses.rows.size(), 1u);
+  EXPECT_EQ(poses.rows[0].status, PoseStatus::kOk) << poses.rows[0].message;
+  EXPECT_NEAR(poses.rows[0].x, 15.0, 1e-6);
+  EXPECT_NEAR(poses.rows[0].heading_deg, 10.0, 1e-6);
+}
+
+TEST(EstimateApp, RejectedOptionsAreAnError) {
+  EstimateRunOptions options;
+  options.estimator.false_alarm_probability = -1.0;
+  std::istringstream in("t,T1,T2,T3,T4\n");
+  StringSink sink;
+  Status s =
+      RunEstimation(testing_util::NominalLayout(), in, "r.csv", &sink, options);
+  EXPECT_FALSE(s.ok());
+  EXPECT_TRUE(sink.text().empty());
+}
+
+TEST(EstimateApp, ParsingAndFormattingAllocateNothingPerRow) {
+  // The app's own per-row work (ReadingsParser::Parse, PosesCsvWriter) must
+  // not touch the heap once its buffers have grown: ~13,000 rows of 24
+  // transducers per run. (The estimator's own budget is measured in bench/.)
+  // Readings with ReadingsRow's default 10 digits, as the simulator writes
+  // them: fields of up to 15 characters. (Longer fields cost ReadingsParser
+  // two allocations each: see the note in the wirepose_estimate report.)
+  const Layout layout = testing_util::NominalLayout();
+  const std::string text = ReadingsText(layout, Path(200), false, 10);
+  std::istringstream in(text);
+  std::string line;
+  line.reserve(1024);  // as RunEstimation does
+  std::getline(in, line);
+  ReadingsParser parser;
+  ASSERT_TRUE(parser.Init(line, layout, "r.csv").ok());
+  PosesCsvWriter writer(layout);
+  PoseReport report;
+  report.status = PoseStatus::kOk;
+  report.transducers.resize(4);
+  report.transducers[1].reason = "isolated";
+  report.message = "a message longer than the small-string buffer of std::string";
+  report.excluded_ids = "T2";
+  Eigen::VectorXd readings(4);
+  std::string row;
+  row.reserve(1024);
+  double t;
+  int line_number = 1;
+  long allocations_after_warmup = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line_number == 10) allocations_after_warmup = g_allocations.load();
+    ASSERT_TRUE(parser.Parse(line, line_number, &t, &readings).ok());
+    report.t = t;
+    row.clear();
+    writer.AppendRow(report, &row);
+  }
+  ASSERT_EQ(line_number, 201);
+  EXPECT_EQ(g_allocations.load() - allocations_after_warmup, 0)
+      << "heap allocations in 191 rows";
+}
+
+}  // namespace
+}  // namespace wirepose
