@@ -291,10 +291,8 @@ ClosedFormSolution Finish(const Geometry& g, const Layout& layout,
     s.status = ClosedFormStatus::kSideConditionViolated;
     s.message =
         "closed form: at the reference pose an attachment is on or across the "
-        "anchor line; "
-        "the lengths cannot tell the pose from its mirror image (the solution "
-        "is the "
-        "machine-side one)";
+        "anchor line; the lengths cannot tell the pose from its mirror image "
+        "(the solution is the machine-side one)";
   }
   return s;
 }

@@ -116,7 +116,8 @@ struct ClosedFormOptions {
   double side_margin = 1e-6;
   // Lengths that miss a triangle inequality by at most this (layout units) are
   // taken as a flat triangle (rounding of exactly collinear points); a larger
-  // miss is kNoTriangle.
+  // miss is kNoTriangle. Likewise a cable shorter than its height difference
+  // by at most this is taken as vertical (no horizontal length).
   double triangle_tolerance = 1e-9;
 };
 

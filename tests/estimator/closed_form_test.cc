@@ -609,6 +609,22 @@ TEST(ClosedForm, SideConditionViolationReported) {
     EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated)
         << e;
   }
+  // A three-transducer branch whose answer itself crosses the line. At
+  // (3, 0, 0), psi_4's other branch (a = -1) reflects M10 = (3,-4) in the line
+  // A1 -> M9 = (0,-4) -> (3,4): by hand M10' = (-2.26, -2.03), behind x = 0.
+  {
+    const Eigen::VectorXd near = Readings(layout, Pose2(3, 0, 0));
+    const ThreeTransducerSolution t =
+        SolveThreeTransducer(layout, topo, near, 3);
+    ASSERT_TRUE(t.branch[0].ok()) << t.branch[0].message;
+    EXPECT_LT(PoseError(t.branch[0].pose, Pose2(3, 0, 0)), kTol);
+    EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated)
+        << t.branch[1].message;
+    const Eigen::Vector2d m10 =
+        t.branch[1].pose.TransformToLocal(Eigen::Vector2d(0, -4));
+    EXPECT_NEAR(m10.x(), 3.0 * 9.0 / 73.0 - 3.0 * 64.0 / 73.0, 1e-9);
+    EXPECT_NEAR(m10.y(), -4.0 + 2.0 * 3.0 * 24.0 / 73.0, 1e-9);
+  }
   // One attachment across the line (M10 behind, M9 in front) also counts.
   // Pose (1, 0, 80 deg): M9 = (1 - 4 sin 80, 4 cos 80) has x = -2.94 < 0,
   // M10 = (1 + 4 sin 80, -4 cos 80) has x = 4.94 > 0.
