@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
+#include <nlohmann/json.hpp>
 
 #include "estimator/cable_model.h"
 #include "estimator/csv.h"
@@ -495,6 +496,8 @@ Status Calibrator::InitialSelfCalibrationPoses() {
     }
   }
   const double huber = options_.huber_sigmas;
+  double typical_cost_per_reading = 0.0;  // median over the rows so far
+  std::vector<double> costs_per_reading;
   auto multi_start = [&](const Eigen::VectorXd& readings, Pose2* best) {
     double typical = 0;
     int n = 0;
@@ -509,16 +512,27 @@ Status Calibrator::InitialSelfCalibrationPoses() {
       Pose2 pose;
     };
     std::vector<Candidate> found;
-    for (double radius : {0.5 * typical, typical}) {
-      for (int k = 0; k < 8; ++k) {
+    // A fit this good on the right of the anchor line ends the search early
+    // (per reading: 2 sigma, or twice what the rows so far achieved, since a
+    // wrong initial layout leaves every fit with a bias).
+    const double good = n * std::max(2.0, 2.0 * typical_cost_per_reading);
+    bool done = false;
+    for (double radius : {typical, 0.5 * typical}) {
+      for (int k = 0; k < 8 && !done; ++k) {
         const double ang = 2 * kPi * k / 8;
-        for (int h = 0; h < 8; ++h) {
+        for (int h = 0; h < 8 && !done; ++h) {
           Pose2 p(center.x() + radius * std::cos(ang), center.y() + radius * std::sin(ang),
                   2 * kPi * h / 8 - kPi);
           const double c = FitPose(layout_, readings, huber, &p);
-          if (std::isfinite(c)) found.push_back({c, p});
+          if (!std::isfinite(c)) continue;
+          found.push_back({c, p});
+          if (c < good && right.dot(p.Translation() - a0) > 0) {
+            found = {found.back()};
+            done = true;
+          }
         }
       }
+      if (done) break;
     }
     if (found.empty()) return kNaN;
     double best_cost = found[0].cost;
@@ -553,7 +567,7 @@ Status Calibrator::InitialSelfCalibrationPoses() {
       pose = previous;
       cost = FitPose(layout_, readings, huber, &pose);
       // A poor fit from the previous pose: search instead, keep the better.
-      if (!(cost < 0.5 * 9.0 * n)) {
+      if (!(cost < n * std::max(4.5, 4.0 * typical_cost_per_reading))) {
         Pose2 searched;
         const double c2 = multi_start(readings, &searched);
         if (c2 < cost) {
@@ -573,6 +587,12 @@ Status Calibrator::InitialSelfCalibrationPoses() {
     rows_[r].pose[2] = pose.heading_rad;
     previous = pose;
     have_previous = true;
+    costs_per_reading.push_back(cost / std::max(n, 1));
+    if (costs_per_reading.size() % 8 == 1) {
+      std::vector<double> c = costs_per_reading;
+      std::nth_element(c.begin(), c.begin() + c.size() / 2, c.end());
+      typical_cost_per_reading = c[c.size() / 2];
+    }
   }
   return Status::Ok();
 }
@@ -1187,6 +1207,30 @@ std::string GeometricCalibrationResult::Report() const {
     << Fmt("%.3f", variance_factor) << "\n";
   if (!gauge.empty()) o << "gauge: " << gauge << "\n";
   return o.str();
+}
+
+std::string GeometricCalibrationResult::ToJson() const {
+  nlohmann::json j;
+  j["status"] = StatusCodeName(status.code());
+  j["message"] = status.message();
+  j["parameters"] = nlohmann::json::array();
+  for (const CalibratedParameter& p : parameters)
+    j["parameters"].push_back(
+        {{"name", p.name}, {"initial", p.initial}, {"value", p.value}, {"std_dev", p.std_dev}});
+  j["units"] = LengthUnitName(layout.units);
+  j["rows_in_log"] = rows_in_log;
+  j["rows_used"] = rows_used;
+  j["readings_used"] = readings_used;
+  j["outliers"] = outliers;
+  j["rms_normalized_residual"] = rms_normalized_residual;
+  j["variance_factor"] = variance_factor;
+  j["gauge"] = gauge;
+  j["unidentified"] = unidentified;
+  j["suggested_poses"] = nlohmann::json::array();
+  for (const Pose2& p : suggested_poses)
+    j["suggested_poses"].push_back(
+        {{"x", p.x}, {"y", p.y}, {"heading_deg", RadToDeg(p.heading_rad)}});
+  return j.dump(2) + "\n";
 }
 
 GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,

@@ -129,6 +129,11 @@ struct GeometricCalibrationResult {
 
   // Human-readable summary: one line per parameter "name value +- std_dev".
   std::string Report() const;
+  // {"status": "ok"|"not_identifiable"|..., "message": ..., "parameters":
+  //  [{"name", "initial", "value", "std_dev"}], "rows_used", "readings_used",
+  //  "outliers", "rms_normalized_residual", "variance_factor", "gauge",
+  //  "unidentified": [...], "suggested_poses": [{"x", "y", "heading_deg"}]}
+  std::string ToJson() const;
 };
 
 // `truth` may be null (self-calibration). The initial layout gives the

@@ -1,0 +1,213 @@
+// wirepose_calibrate: offline calibration (docs/CALIBRATION.md).
+//
+// Bench: fit each transducer's volts-to-length line (IC 9254 appendix B):
+//   wirepose_calibrate --bench=data/calibration/ic9254_appendix_a.csv --out=bench.json
+//       [--bench_step_travel=3:375] [--bench_volts_column=output_v]
+//       [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,2:T2]]
+// Geometric: estimate anchors, attachments, zero lengths, scales, time offset:
+//   wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]
+//       --solve=anchors,zero_length --out=CALIBRATED.json [--report_json=R.json]
+//       [--poses_out=P.csv]
+// Prints a table; writes every output atomically; one error line and a
+// non-zero exit on bad input or when the data cannot identify the request.
+#include <cmath>
+#include <cstring>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include "calibration/bench_calibration.h"
+#include "calibration/geometric_calibration.h"
+#include "calibration/survey_log.h"
+#include "estimator/csv.h"
+#include "estimator/file_util.h"
+#include "estimator/layout.h"
+
+DEFINE_string(bench, "", "bench mode: CSV of transducer,step,travel_<unit>,output_v[,ideal_v,delta_mv]");
+DEFINE_string(bench_step_travel, "",
+              "bench: replace printed step travels, STEP:TRAVEL,... (e.g. 3:375 for appendix "
+              "A's misprinted step 3; docs/CALIBRATION.md)");
+DEFINE_string(bench_volts_column, "output_v", "bench: the volts column to fit (output_v or ideal_v)");
+DEFINE_string(merge_into, "",
+              "bench: layout JSON whose transducers get the fitted `calibration` (slope "
+              "converted to the layout's units); rewritten in place unless --merged_out");
+DEFINE_string(merged_out, "", "bench: write the merged layout here instead of over --merge_into");
+DEFINE_string(map, "",
+              "bench: BENCH_ID:TRANSDUCER_ID,... for --merge_into; empty: by order (the "
+              "layout's i-th transducer takes the bench data's i-th transducer)");
+DEFINE_string(out, "", "bench: calibration JSON to write; geometric: calibrated layout JSON");
+DEFINE_string(layout, "", "geometric mode: initial layout JSON (FORMATS.md)");
+DEFINE_string(readings, "", "geometric: readings CSV (t,<transducer ids>, layout units)");
+DEFINE_string(truth, "",
+              "geometric: surveyed poses CSV (t,x,y,heading_deg), interpolated at the "
+              "reading times; without it the poses are estimated too (self-calibration)");
+DEFINE_string(solve, "",
+              "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
+              "zero_length, scale, time_offset");
+DEFINE_string(report_json, "", "geometric: write the parameters with standard deviations (JSON)");
+DEFINE_string(poses_out, "", "geometric self-calibration: write the estimated poses (CSV)");
+DEFINE_int32(max_rows, 0,
+             "geometric: rows used at most, evenly subsampled (0: 300 self-calibration, "
+             "3000 with truth)");
+DEFINE_double(huber_sigmas, 3.0, "geometric: Huber loss threshold of the robust pass (sigmas)");
+DEFINE_double(outlier_sigmas, 5.0, "geometric: readings beyond this are dropped (sigmas)");
+DEFINE_double(max_time_offset_s, 1.0,
+              "geometric: largest time offset expected; rows this close to the ends of the "
+              "truth log are not used");
+DEFINE_string(initial_pose, "",
+              "geometric self-calibration: x,y,heading_deg start of the first row's pose");
+
+namespace {
+
+const char kUsage[] =
+    "offline calibration of draw-wire transducers.\n"
+    "  bench:     wirepose_calibrate --bench=FILE.csv --out=FILE.json [--bench_step_travel=3:375]\n"
+    "             [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,...]]\n"
+    "  geometric: wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]\n"
+    "             --solve=anchors,zero_length,... --out=CALIBRATED.json";
+
+int Fail(const std::string& message) {
+  std::cerr << "wirepose_calibrate: " << message << "\n";
+  return 1;
+}
+
+int RunBench() {
+  if (FLAGS_out.empty() && FLAGS_merge_into.empty())
+    return Fail("--bench needs --out=FILE.json and/or --merge_into=LAYOUT.json");
+  wirepose::BenchOptions options;
+  options.volts_column = FLAGS_bench_volts_column;
+  wirepose::Status s =
+      wirepose::ParseStepTravelOverrides(FLAGS_bench_step_travel, &options.step_travel_overrides);
+  if (!s.ok()) return Fail("--bench_step_travel: " + s.message());
+  std::vector<std::pair<std::string, std::string>> mapping;
+  s = wirepose::ParseBenchMapping(FLAGS_map, &mapping);
+  if (!s.ok()) return Fail("--map: " + s.message());
+  wirepose::BenchData data;
+  s = wirepose::LoadBenchCsv(FLAGS_bench, options, &data);
+  if (!s.ok()) return Fail(s.message());
+  for (const std::string& w : data.warnings) std::cerr << "warning: " << w << "\n";
+  wirepose::BenchCalibration cal;
+  s = wirepose::FitBenchCalibration(data, &cal);
+  if (!s.ok()) return Fail(s.message());
+
+  // Prepare every output before writing any.
+  wirepose::Layout layout;
+  std::vector<std::string> merge_report;
+  if (!FLAGS_merge_into.empty()) {
+    s = wirepose::LoadLayout(FLAGS_merge_into, &layout);
+    if (!s.ok()) return Fail(s.message());
+    s = wirepose::MergeBenchCalibration(cal, mapping, &layout, &merge_report);
+    if (!s.ok()) return Fail(FLAGS_merge_into + ": " + s.message());
+    s = wirepose::ValidateLayout(layout, FLAGS_merge_into);
+    if (!s.ok()) return Fail(s.message());
+  } else if (!FLAGS_map.empty()) {
+    return Fail("--map needs --merge_into");
+  }
+  std::cout << wirepose::BenchCalibrationTable(cal);
+  if (!FLAGS_out.empty()) {
+    s = wirepose::WriteFileAtomically(FLAGS_out, wirepose::BenchCalibrationToJson(cal));
+    if (!s.ok()) return Fail(s.message());
+  }
+  if (!FLAGS_merge_into.empty()) {
+    const std::string target = FLAGS_merged_out.empty() ? FLAGS_merge_into : FLAGS_merged_out;
+    s = wirepose::SaveLayout(layout, target);
+    if (!s.ok()) return Fail(s.message());
+    for (const std::string& line : merge_report) std::cout << "merged " << line << "\n";
+    std::cout << "wrote " << target << "\n";
+  }
+  return 0;
+}
+
+int RunGeometric() {
+  if (FLAGS_readings.empty()) return Fail("--layout needs --readings=R.csv (see --help)");
+  if (FLAGS_solve.empty()) return Fail("--solve=LIST is required (see --help)");
+  if (FLAGS_out.empty()) return Fail("--out=CALIBRATED.json is required");
+  wirepose::GeometricCalibrationOptions options;
+  wirepose::Status s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
+  if (!s.ok()) return Fail(s.message());
+  if (FLAGS_max_rows < 0) return Fail("--max_rows must be >= 0");
+  if (FLAGS_max_rows > 0) {
+    options.max_rows_self_calibration = FLAGS_max_rows;
+    options.max_rows_with_truth = FLAGS_max_rows;
+  }
+  if (!(FLAGS_huber_sigmas > 0)) return Fail("--huber_sigmas must be > 0");
+  if (!(FLAGS_outlier_sigmas > 0)) return Fail("--outlier_sigmas must be > 0");
+  if (!(FLAGS_max_time_offset_s >= 0)) return Fail("--max_time_offset_s must be >= 0");
+  options.huber_sigmas = FLAGS_huber_sigmas;
+  options.outlier_sigmas = FLAGS_outlier_sigmas;
+  options.max_time_offset_s = FLAGS_max_time_offset_s;
+  if (!FLAGS_initial_pose.empty()) {
+    std::vector<std::string> f;
+    wirepose::SplitCsvLine(FLAGS_initial_pose, &f);
+    double v[3];
+    if (f.size() != 3 || !wirepose::ParseDouble(f[0], &v[0]) ||
+        !wirepose::ParseDouble(f[1], &v[1]) || !wirepose::ParseDouble(f[2], &v[2]) ||
+        !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+      return Fail("--initial_pose: expected x,y,heading_deg, got '" + FLAGS_initial_pose + "'");
+    options.initial_pose = wirepose::Pose2(v[0], v[1], wirepose::DegToRad(v[2]));
+  }
+
+  wirepose::Layout initial;
+  s = wirepose::LoadLayout(FLAGS_layout, &initial);
+  if (!s.ok()) return Fail(s.message());
+  wirepose::ReadingsLog readings;
+  s = wirepose::LoadReadingsLog(FLAGS_readings, initial, &readings);
+  if (!s.ok()) return Fail(s.message());
+  wirepose::TruthLog truth;
+  if (!FLAGS_truth.empty()) {
+    s = wirepose::LoadTruthLog(FLAGS_truth, &truth);
+    if (!s.ok()) return Fail(s.message());
+  }
+  LOG(INFO) << "calibrating " << options.solve.ToString() << " from " << readings.num_rows()
+            << " rows" << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses");
+  const wirepose::GeometricCalibrationResult r = wirepose::CalibrateGeometry(
+      initial, readings, FLAGS_truth.empty() ? nullptr : &truth, options);
+  if (!FLAGS_report_json.empty()) {
+    // Written on refusal too: it names what is unidentified and the poses to add.
+    s = wirepose::WriteFileAtomically(FLAGS_report_json, r.ToJson());
+    if (!s.ok()) return Fail(s.message());
+  }
+  if (!r.status.ok()) return Fail(r.status.ToString());
+  std::cout << r.Report();
+  if (!FLAGS_poses_out.empty()) {
+    if (r.poses.empty()) return Fail("--poses_out: only self-calibration estimates poses");
+    std::ostringstream o;
+    o << "t,x,y,heading_deg\n";
+    o.precision(10);
+    for (size_t k = 0; k < r.poses.size(); ++k)
+      o << r.pose_times[k] << "," << r.poses[k].x << "," << r.poses[k].y << ","
+        << wirepose::RadToDeg(r.poses[k].heading_rad) << "\n";
+    s = wirepose::WriteFileAtomically(FLAGS_poses_out, o.str());
+    if (!s.ok()) return Fail(s.message());
+  }
+  s = wirepose::SaveLayout(r.layout, FLAGS_out);
+  if (!s.ok()) return Fail(s.message());
+  std::cout << "wrote " << FLAGS_out << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(kUsage);
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
+        std::strcmp(argv[i], "-h") == 0) {
+      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_calibrate");
+      return 0;
+    }
+  }
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
+  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
+  const bool bench = !FLAGS_bench.empty();
+  const bool geometric = !FLAGS_layout.empty();
+  if (bench && geometric) return Fail("give either --bench or --layout, not both");
+  if (bench) return RunBench();
+  if (geometric) return RunGeometric();
+  return Fail("give --bench=FILE (bench calibration) or --layout=FILE (geometric; see --help)");
+}

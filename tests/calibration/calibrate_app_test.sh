@@ -1,0 +1,74 @@
+#!/bin/bash
+# wirepose_calibrate end to end: bench mode on appendix A (expected numbers:
+# appendix B, see docs/CALIBRATION.md), merge into a layout, geometric mode on a
+# wirepose_simulate run, refusals and bad input.
+# Usage: bash calibrate_app_test.sh <bin_dir> <source_root>
+set -u
+BIN="$1"
+SRC="$2"
+APP="$BIN/wirepose_calibrate"
+TMP="$(mktemp -d)"
+trap 'rm -rf "$TMP"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# --help
+"$APP" --help > "$TMP/help.txt" 2>&1 || fail "--help exits non-zero"
+grep -q -- "-solve" "$TMP/help.txt" || fail "--help does not describe --solve"
+
+# Bench: appendix A with step 3 at 375 in reproduces appendix B transducers 1-4.
+"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --bench_step_travel=3:375 \
+  --out="$TMP/bench.json" > "$TMP/table.txt" 2> "$TMP/err.txt" || fail "bench run failed: $(cat "$TMP/err.txt")"
+grep -Eq '^1 +5 +0\.03460 +0\.012947 .* 0\.239444$' "$TMP/table.txt" || fail "transducer 1 line: $(cat "$TMP/table.txt")"
+grep -Eq '^2 +5 +0\.02820 +0\.012970 .* 0\.223591$' "$TMP/table.txt" || fail "transducer 2 line"
+grep -Eq '^3 +5 +0\.03080 +0\.012948 .* 0\.355260$' "$TMP/table.txt" || fail "transducer 3 line"
+grep -Eq '^4 +5 +0\.02780 +0\.012992 .* 0\.246305$' "$TMP/table.txt" || fail "transducer 4 line"
+grep -q '"units": "in"' "$TMP/bench.json" || fail "bench JSON has no units"
+grep -q '"pooled": {"id": "pooled", "offset_v": 0.029' "$TMP/bench.json" || fail "bench JSON pooled"
+
+# The printed data (step 3 at 357) are flagged on stderr.
+"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --out="$TMP/printed.json" \
+  > /dev/null 2> "$TMP/warn.txt" || fail "bench run on the printed data failed"
+[ "$(grep -c 'implies travel 37' "$TMP/warn.txt")" = 5 ] || fail "step 3 warnings: $(cat "$TMP/warn.txt")"
+
+# Merge into a copy of the nominal layout (feet): slope 12 x V/in; map 5 -> T2.
+cp "$SRC/data/layouts/ic9254_nominal.json" "$TMP/layout.json"
+"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --bench_step_travel=3:375 \
+  --merge_into="$TMP/layout.json" --map=1:T1,5:T2 > /dev/null 2>&1 || fail "merge failed"
+grep -q '"slope_v_per_unit": 0.15536000000000003' "$TMP/layout.json" || fail "T1 slope not merged: $(cat "$TMP/layout.json")"
+grep -q '"offset_v": 0.0240000' "$TMP/layout.json" || fail "T2 did not get bench transducer 5"
+if "$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --bench_step_travel=3:375 --merge_into="$TMP/layout.json" \
+  --map=9:T1 > /dev/null 2> "$TMP/err.txt"; then fail "bad --map accepted"; fi
+[ "$(wc -l < "$TMP/err.txt")" = 1 ] || fail "bad --map: not one error line"
+
+# Bad input: one line, non-zero, no output.
+if "$APP" --bench="$TMP/missing.csv" --out="$TMP/none.json" 2> "$TMP/err.txt"; then fail "missing file accepted"; fi
+[ "$(wc -l < "$TMP/err.txt")" = 1 ] || fail "missing file: not one error line"
+[ ! -e "$TMP/none.json" ] || fail "output written on error"
+if "$APP" --layout="$SRC/data/layouts/ic9254_nominal.json" --readings="$TMP/missing.csv" \
+  --solve=wheels --out="$TMP/none.json" 2> "$TMP/err.txt"; then fail "bad --solve accepted"; fi
+grep -q "unknown parameter group 'wheels'" "$TMP/err.txt" || fail "bad --solve message: $(cat "$TMP/err.txt")"
+
+# Geometric: a simulated crosscut (exact model + white noise 0.03 pct FS),
+# initial zero lengths 0.3 ft off the truth (0): estimates within 3 sigma of 0.
+SIM="$BIN/wirepose_simulate"
+[ -x "$SIM" ] || fail "wirepose_simulate not built"
+"$SIM" --layout="$SRC/data/layouts/ic9254_nominal.json" --maneuver=crosscut --rate_hz=5 --seed=4 \
+  --errors=none --transducer_noise_pct_fs=0.03 --readings="$TMP/r.csv" --truth="$TMP/t.csv" \
+  2> /dev/null || fail "simulate failed"
+sed 's/"zero_length": 0.0/"zero_length": 0.3/' "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/init.json"
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+  --out="$TMP/cal.json" --report_json="$TMP/report.json" > "$TMP/geo.txt" 2> "$TMP/err.txt" \
+  || fail "geometric run failed: $(cat "$TMP/err.txt")"
+awk '/zero_length/ { v = $3; s = $4; if (v < 0) v = -v; if (v > 3 * s || s <= 0 || s > 0.05) bad = 1; n++ }
+     END { exit (n == 4 && !bad) ? 0 : 1 }' "$TMP/geo.txt" || fail "zero lengths: $(cat "$TMP/geo.txt")"
+grep -q '"units": "ft"' "$TMP/cal.json" || fail "calibrated layout not written"
+grep -q '"status": "ok"' "$TMP/report.json" || fail "report JSON"
+
+# Refusal: every row at the same pose (the first row repeated).
+{ head -1 "$TMP/r.csv"; for i in $(seq 0 59); do sed -n 2p "$TMP/r.csv" | sed "s/^[^,]*/$i/"; done; } > "$TMP/same.csv"
+if "$APP" --layout="$TMP/init.json" --readings="$TMP/same.csv" --solve=anchors,attachments \
+  --out="$TMP/refused.json" 2> "$TMP/err.txt" > /dev/null; then fail "identical poses accepted"; fi
+grep -q "not_identifiable" "$TMP/err.txt" || fail "refusal message: $(cat "$TMP/err.txt")"
+grep -q "A2" "$TMP/err.txt" || fail "refusal does not name the parameters"
+[ ! -e "$TMP/refused.json" ] || fail "a layout was written on refusal"
+echo PASS
