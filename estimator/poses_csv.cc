@@ -1,7 +1,8 @@
 #include "estimator/poses_csv.h"
 
+#include <charconv>
 #include <cmath>
-#include <cstdio>
+#include <system_error>
 #include <limits>
 
 #include "estimator/csv.h"
@@ -23,9 +24,12 @@ void AppendNumber(double v, int digits, std::string* out) {
     out->append(v > 0 ? "inf" : "-inf");
     return;
   }
+  // std::to_chars formats as printf's %.*g does, several times faster: the
+  // online app formats some 70 numbers per sample.
   char buf[40];
-  const int n = std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
-  out->append(buf, n > 0 ? static_cast<size_t>(n) : 0);
+  const std::to_chars_result r =
+      std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general, digits);
+  out->append(buf, r.ec == std::errc() ? static_cast<size_t>(r.ptr - buf) : 0);
 }
 
 // Appends text that cannot break the row: ',' -> ';', line breaks -> ' '.
