@@ -61,6 +61,7 @@ Status CheckOptions(const PoseEstimatorOptions& o) {
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
   if (!(o.accel_sigma_m_per_s2 > 0) || !(o.angular_accel_sigma_deg_per_s2 > 0))
     return bad("process noise sigmas must be > 0");
+  if (!(o.max_dilution > 0)) return bad("max_dilution must be > 0");
   if (!(o.min_signature_angle_deg >= 0 && o.min_signature_angle_deg < 90))
     return bad("min_signature_angle_deg must be in [0, 90)");
   if (!o.machine_side_local.allFinite() || o.machine_side_local.norm() == 0)
@@ -126,6 +127,7 @@ class PoseEstimatorImpl {
   std::vector<double> chi2_threshold_;  // by dof
   double w_threshold_ = 0.0;            // two-sided normal quantile for one residual
   double cos_min_angle_ = 1.0;
+  double min_sigma_ = 0.0;  // smallest transducer sigma
 
   // Per-transducer history.
   std::vector<double> last_good_reading_, last_good_t_;
@@ -192,6 +194,8 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
     chi2_threshold_[dof] = ChiSquareUpperQuantile(options_.false_alarm_probability, dof);
   w_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / 2.0);
   cos_min_angle_ = std::cos(DegToRad(options_.min_signature_angle_deg));
+  min_sigma_ = layout_.transducers[0].sigma;
+  for (const Transducer& tr : layout_.transducers) min_sigma_ = std::min(min_sigma_, tr.sigma);
 
   last_good_reading_.assign(n_, kNaN);
   last_good_t_.assign(n_, kNaN);
@@ -396,7 +400,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   Pose2 start;
   bool global = false;
   if (!Initial(readings, have_pred, pred, &start, &global)) {
-    Invalid(t, "no fit: the global start found no pose");
+    Invalid(t, "degenerate geometry: the heading scan found no pose (collinear cables?)");
     return report_;
   }
   Pose2 robust_pose = start;
@@ -434,6 +438,18 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
                 : "the fit of %d cables did not converge",
             m);
     return report_;
+  }
+
+  {
+    // Near-singular geometry (e.g. the machine on the anchor line, cables all
+    // parallel): the covariance is finite but useless.
+    const double sigma_pos = std::sqrt(std::max(0.0, all.covariance(0, 0) + all.covariance(1, 1)));
+    if (!(sigma_pos <= options_.max_dilution * min_sigma_)) {
+      Invalid(t, "");
+      Message("degenerate geometry: position sigma %.4g exceeds %.4g (max_dilution x sigma)",
+              sigma_pos, options_.max_dilution * min_sigma_);
+      return report_;
+    }
   }
 
   // 4. Consistency: chi-square on the weighted residuals and solution separation.

@@ -102,6 +102,10 @@ struct PoseEstimatorOptions {
   // Start of a fit without a track: the IC 9254 closed form where the layout
   // has its 2 x 2 topology (closed_form.h), else a heading scan (robust_fit.h).
   bool use_closed_form = true;
+  // A pose whose position 1-sigma (sqrt(var x + var y)) exceeds max_dilution
+  // times the smallest transducer sigma is refused as degenerate geometry
+  // (kInvalid): e.g. the machine on the anchor line or parallel cables.
+  double max_dilution = 200.0;
   // Local direction from the anchors into the machine's side (SCENARIO.md:
   // +x): picks between mirror solutions of collinear anchors.
   Eigen::Vector2d machine_side_local = Eigen::Vector2d::UnitX();

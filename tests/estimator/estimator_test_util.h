@@ -23,7 +23,7 @@ namespace testing_util {
 // A random layout of `m` transducers: 2-3 anchors in the SCENARIO.md anchor
 // zone (x <= 8, |y| <= 9, 0 <= z <= 6), 2-4 attachments on the machine body
 // (0 <= x <= 34, |y| <= 5.5, 0 <= z <= 3.5), distinct random pairings that use
-// at least two anchors and two attachments. Range 62.5, sigma 0.0208.
+// at least two anchors and two attachments. Range 100, sigma 0.0208.
 inline Layout RandomLayout(int m, std::mt19937* rng) {
   std::uniform_real_distribution<double> ax(-4, 8), ay(-9, 9), az(0, 6);
   std::uniform_real_distribution<double> bx(0, 34), by(-5.5, 5.5), bz(0, 3.5);
@@ -52,7 +52,7 @@ inline Layout RandomLayout(int m, std::mt19937* rng) {
     t.id = "T" + std::to_string(k + 1);
     t.anchor = pairs[k].first;
     t.attachment = pairs[k].second;
-    t.range = 62.5;
+    t.range = 100.0;  // random geometry: longer cables than the nominal 62.5
     t.sigma = 0.0208;
     t.zero_length = 0.0;
     layout.transducers.push_back(t);
