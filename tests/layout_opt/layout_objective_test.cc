@@ -1,0 +1,219 @@
+#include "layout_opt/layout_objective.h"
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "estimator/covariance_model.h"
+#include "tests/estimator/test_util.h"
+
+namespace wirepose {
+namespace {
+
+using testing_util::SourcePath;
+
+LayoutProblem Reference() {
+  LayoutProblem p;
+  Status s = LoadLayoutProblem(SourcePath("data/layout_problems/ic9254_reference.json"), &p);
+  if (!s.ok()) throw std::runtime_error(s.ToString());
+  return p;
+}
+
+PoseSample At(double x, double y, double heading_deg) {
+  PoseSample s;
+  s.pose = Pose2(x, y, DegToRad(heading_deg));
+  return s;
+}
+
+// Independent of cable_model.h / covariance_model.h: the Jacobian of
+// d = |(x + c bx - s by - ax, y + s bx + c by - ay, bz - az)| by hand, the
+// information sum J_i^T J_i / sigma^2, its inverse, and the largest eigenvalue
+// of the 2 x 2 position block in closed form.
+void HandBounds(const Layout& layout, const Pose2& pose, double* position_bound,
+                double* heading_bound_rad, Eigen::MatrixXd* J_out = nullptr) {
+  const int m = layout.num_transducers();
+  Eigen::MatrixXd J(m, 3);
+  const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < m; ++i) {
+    const Eigen::Vector3d a = layout.AnchorOf(i), b = layout.AttachmentOf(i);
+    const double dx = pose.x + c * b.x() - s * b.y() - a.x();
+    const double dy = pose.y + s * b.x() + c * b.y() - a.y();
+    const double dz = b.z() - a.z();
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    J(i, 0) = dx / d;
+    J(i, 1) = dy / d;
+    J(i, 2) = (dx * (-s * b.x() - c * b.y()) + dy * (c * b.x() - s * b.y())) / d;
+    const double sigma = layout.transducers[i].sigma;
+    info += J.row(i).transpose() * J.row(i) / (sigma * sigma);
+  }
+  const Eigen::Matrix3d P = info.inverse();
+  const double a = P(0, 0), bb = P(0, 1), cc = P(1, 1);
+  const double lambda_max = 0.5 * (a + cc) + std::sqrt(0.25 * (a - cc) * (a - cc) + bb * bb);
+  *position_bound = 2.0 * std::sqrt(lambda_max);
+  *heading_bound_rad = 2.0 * std::sqrt(P(2, 2));
+  if (J_out) *J_out = J;
+}
+
+TEST(LayoutObjective, NominalScoreEqualsIndependentComputation) {
+  const LayoutProblem p = Reference();
+  const LayoutEvaluator ev(p);
+  const Layout nominal = InitialLayout(p);
+  for (const PoseSample& s : {At(10, 0, 0), At(50, 0, 0), At(27, -2, 45), At(40, -4, 90)}) {
+    double pos = 0, head = 0;
+    HandBounds(nominal, s.pose, &pos, &head);
+    const PoseScore score = ev.ScorePose(nominal, s);
+    ASSERT_TRUE(score.ok);
+    EXPECT_NEAR(score.position_bound, pos, 1e-9 * pos);
+    EXPECT_NEAR(score.heading_bound_rad, head, 1e-9 * head);
+    // Score = the larger bound over its target (0.10 ft, 0.5 deg).
+    EXPECT_NEAR(score.score, std::max(pos / 0.10, head / DegToRad(0.5)), 1e-9);
+  }
+}
+
+TEST(LayoutObjective, NominalWorstCaseMatchesIssueFigures) {
+  // Issue 6: the SCENARIO.md nominal layout has bounds of about 0.26 ft and
+  // 2.9 deg (worst over both maneuvers).
+  const LayoutProblem p = Reference();
+  const LayoutEvaluator ev(p);
+  const LayoutEvaluation e = ev.Evaluate(InitialLayout(p), SamplePoses(p, 400));
+  EXPECT_NEAR(e.worst_position, 0.26, 0.01);
+  EXPECT_NEAR(RadToDeg(e.worst_heading_rad), 2.9, 0.1);
+}
+
+TEST(LayoutObjective, GuaranteedMetricIsTheWorstVertex) {
+  const LayoutProblem p = Reference();
+  const LayoutEvaluator ev(p);
+  const Layout nominal = InitialLayout(p);
+  const PoseSample s = At(30, -1, 30);
+  const PoseScore score = ev.ScorePose(nominal, s, /*with_guaranteed=*/true);
+  double pos = 0, head = 0;
+  Eigen::MatrixXd J;
+  HandBounds(nominal, s.pose, &pos, &head, &J);
+  // Equal sigmas: J^+ is the ordinary pseudo-inverse (J^T J)^-1 J^T.
+  const Eigen::MatrixXd J_pinv = (J.transpose() * J).inverse() * J.transpose();
+  const double eps = p.transducer.accuracy;
+  double best_pos = 0, best_head = 0;
+  for (int v = 0; v < 16; ++v) {
+    Eigen::Vector4d e;
+    for (int i = 0; i < 4; ++i) e[i] = (v >> i & 1) ? eps : -eps;
+    const Eigen::Vector3d dp = J_pinv * e;
+    best_pos = std::max(best_pos, dp.head<2>().norm());
+    best_head = std::max(best_head, std::abs(dp[2]));
+  }
+  EXPECT_NEAR(score.guaranteed_position, best_pos, 1e-9);
+  EXPECT_NEAR(score.guaranteed_heading_rad, best_head, 1e-12);
+  // Random errors inside the box never exceed the vertex bound.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-eps, eps);
+  for (int k = 0; k < 1000; ++k) {
+    Eigen::Vector4d e(u(rng), u(rng), u(rng), u(rng));
+    const Eigen::Vector3d dp = J_pinv * e;
+    EXPECT_LE(dp.head<2>().norm(), score.guaranteed_position + 1e-12);
+    EXPECT_LE(std::abs(dp[2]), score.guaranteed_heading_rad + 1e-12);
+  }
+}
+
+TEST(LayoutObjective, OneLostIsTheWorstSubset) {
+  LayoutProblem p;
+  ASSERT_TRUE(
+      LoadLayoutProblem(SourcePath("data/layout_problems/ic9254_reference_6t.json"), &p).ok());
+  const LayoutEvaluator ev(p);
+  const Layout layout = InitialLayout(p);
+  const PoseSample s = At(25, 0, 20);
+  const PoseScore score = ev.ScorePose(layout, s);
+  // By the public subset API of covariance_model.h.
+  double pos = PoseCovariance(layout, s.pose).position_bound_2sigma;
+  double head = PoseCovariance(layout, s.pose).heading_bound_2sigma_rad;
+  for (int i = 0; i < layout.num_transducers(); ++i) {
+    std::vector<bool> used(layout.num_transducers(), true);
+    used[i] = false;
+    const PoseCovarianceResult r = PoseCovariance(layout, s.pose, &used);
+    ASSERT_TRUE(r.ok);
+    pos = std::max(pos, r.position_bound_2sigma);
+    head = std::max(head, r.heading_bound_2sigma_rad);
+  }
+  EXPECT_NEAR(score.position_bound, pos, 1e-12);
+  EXPECT_NEAR(score.heading_bound_rad, head, 1e-12);
+  EXPECT_GT(score.position_bound, PoseCovariance(layout, s.pose).position_bound_2sigma);
+}
+
+TEST(LayoutObjective, SampleRateErrorAndFaultOptions) {
+  LayoutProblem p = Reference();
+  p.objective.sample_rate_error = true;
+  p.objective.fault_target = 0.5;
+  const LayoutEvaluator ev(p);
+  const Layout nominal = InitialLayout(p);
+  PoseSample s = At(30, 0, 0);
+  s.rate = Eigen::Vector3d(0.54, 0, DegToRad(3.23));  // SCENARIO.md limits
+  double pos = 0, head = 0;
+  HandBounds(nominal, s.pose, &pos, &head);
+  const PoseScore score = ev.ScorePose(nominal, s);
+  // SCENARIO.md: at full speed and 5 Hz, 0.108 ft and 0.646 deg are added.
+  EXPECT_NEAR(score.position_bound, pos + 0.108, 1e-9);
+  EXPECT_NEAR(RadToDeg(score.heading_bound_rad), RadToDeg(head) + 0.646, 1e-9);
+  // One redundant cable: the redundancy numbers sum to m - 3 = 1, so each is
+  // <= 1 and every minimal detectable fault is at least delta0 * sigma.
+  EXPECT_GE(score.min_detectable_fault, 4.13 * 0.0208);
+}
+
+TEST(LayoutObjective, ConstraintsDetectPillarAndBoom) {
+  const LayoutProblem p = Reference();
+  const LayoutEvaluator ev(p);
+  Layout layout = InitialLayout(p);
+  const Pose2 advance_start(10, 0, 0);
+  EXPECT_LE(ev.PoseConstraints(layout, advance_start).MaxViolation(), 0.0);
+  // An attachment at the front of the body at the crosscut's end (40, -4, 90
+  // deg) sits at (40, 30): the cable from A1 (0, -4) enters the pillar at
+  // (16.47, 10) and leaves it at the crosscut's rib x = 30, y = 21.5.
+  layout.attachments[0].xyz_machine = Eigen::Vector3d(34, 0, 3.5);
+  const Pose2 crosscut_end(40, -4, DegToRad(90));
+  const ConstraintValues c = ev.PoseConstraints(layout, crosscut_end);
+  const double cable_in_pillar = (30.0 - (0.0 + 40.0 * 14.0 / 34.0)) / 40.0 *
+                                 std::sqrt(40.0 * 40.0 + 34.0 * 34.0);
+  // T1 = A1-M9 is the one; T3 = A2-M9 from (0, 4) crosses y = 10 at x = 8 too.
+  const double t3_in_pillar = (30.0 - 40.0 * 6.0 / 26.0) / 40.0 * std::sqrt(1600.0 + 676.0);
+  EXPECT_NEAR(c.free_space, cable_in_pillar + t3_in_pillar, 1e-9);
+
+  // A low anchor behind the machine: its cable to the rear centre runs through
+  // the conveyor boom; from the roof it passes above it.
+  layout = InitialLayout(p);
+  layout.anchors[0].xyz_local = Eigen::Vector3d(0, 0, 1.0);
+  layout.attachments[0].xyz_machine = Eigen::Vector3d(0, 0, 3.5);
+  EXPECT_GT(ev.PoseConstraints(layout, advance_start).keep_out, 5.0);
+  // (A2's cable to the moved M9 must clear it too: both anchors on the roof.)
+  layout.anchors[0].xyz_local = Eigen::Vector3d(0, 0, 6.0);
+  layout.anchors[1].xyz_local = Eigen::Vector3d(0, 4, 6.0);
+  EXPECT_DOUBLE_EQ(ev.PoseConstraints(layout, advance_start).keep_out, 0.0);
+  EXPECT_DOUBLE_EQ(ev.PoseConstraints(layout, advance_start).body, 0.0);
+}
+
+TEST(LayoutObjective, AngleSideAndSpacingConstraints) {
+  LayoutProblem p = Reference();
+  const Layout nominal = InitialLayout(p);
+  {
+    const LayoutEvaluator ev(p);
+    // Advance end (50, 0, 0): M9 at (50, 4) sees A1 and A2 8 ft apart at
+    // 50 ft: atan(8 / 50) = 9.09 deg, above the 5 deg minimum.
+    const ConstraintValues c = ev.PoseConstraints(nominal, Pose2(50, 0, 0));
+    EXPECT_NEAR(c.angle_deg, 5.0 - RadToDeg(std::atan(8.0 / 50.0)), 1e-9);
+    // Side condition: attachments at x = 50 are 50 ft on the machine side;
+    // behind the anchor line (x = -10) they are not.
+    EXPECT_NEAR(c.side, 1.0 - 50.0, 1e-9);
+    EXPECT_NEAR(ev.PoseConstraints(nominal, Pose2(-10, 0, 0)).side, 1.0 + 10.0, 1e-9);
+    // Spacing: A1-A2 8 ft, M9-M10 8 ft, minimum 2 ft.
+    EXPECT_NEAR(c.spacing, 2.0 - 8.0, 1e-12);
+  }
+  p.constraints.min_cable_angle_deg = 10.0;
+  p.constraints.min_anchor_spacing = 9.0;
+  const LayoutEvaluator ev(p);
+  const ConstraintValues c = ev.PoseConstraints(nominal, Pose2(50, 0, 0));
+  EXPECT_NEAR(c.angle_deg, 10.0 - RadToDeg(std::atan(8.0 / 50.0)), 1e-9);
+  EXPECT_NEAR(c.spacing, 1.0, 1e-12);
+  EXPECT_NE(c.Describe().find("angle_deg"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace wirepose
