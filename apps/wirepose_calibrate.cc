@@ -31,6 +31,9 @@ DEFINE_string(bench_step_travel, "",
               "bench: replace printed step travels, STEP:TRAVEL,... (e.g. 3:375 for appendix "
               "A's misprinted step 3; docs/CALIBRATION.md)");
 DEFINE_string(bench_volts_column, "output_v", "bench: the volts column to fit (output_v or ideal_v)");
+DEFINE_string(bench_use_ideal_for, "",
+              "bench: transducer ids whose volts come from the ideal_v column (5 reproduces "
+              "appendix B's transducer 5 and general equations)");
 DEFINE_string(merge_into, "",
               "bench: layout JSON whose transducers get the fitted `calibration` (slope "
               "converted to the layout's units); rewritten in place unless --merged_out");
@@ -79,6 +82,7 @@ int RunBench() {
     return Fail("--bench needs --out=FILE.json and/or --merge_into=LAYOUT.json");
   wirepose::BenchOptions options;
   options.volts_column = FLAGS_bench_volts_column;
+  wirepose::ParseIdList(FLAGS_bench_use_ideal_for, &options.ideal_for_transducers);
   wirepose::Status s =
       wirepose::ParseStepTravelOverrides(FLAGS_bench_step_travel, &options.step_travel_overrides);
   if (!s.ok()) return Fail("--bench_step_travel: " + s.message());

@@ -48,7 +48,8 @@ std::string LineJson(const BenchLine& l) {
   return "{\"id\": " + JsonString(l.id) + ", \"offset_v\": " + JsonNumber(l.offset_v) +
          ", \"slope_v_per_unit\": " + JsonNumber(l.slope_v_per_unit) +
          ", \"sigma\": " + JsonNumber(l.sigma) + ", \"max_error\": " + JsonNumber(l.max_error) +
-         ", \"num_points\": " + std::to_string(l.num_points) + "}";
+         ", \"num_points\": " + std::to_string(l.num_points) +
+         ", \"rms_about_pooled\": " + JsonNumber(l.rms_about_pooled) + "}";
 }
 
 bool ParseInt(const std::string& s, int* v) {
@@ -116,6 +117,13 @@ Status ParseBenchCsv(const std::string& text, const std::string& source,
     if (delta_col >= 0 && !table.rows[r][delta_col].empty()) {
       s = table.GetDouble(static_cast<int>(r), delta_col, &p.delta_mv);
       if (!s.ok()) return s;
+    }
+    if (std::find(options.ideal_for_transducers.begin(), options.ideal_for_transducers.end(),
+                  p.transducer) != options.ideal_for_transducers.end()) {
+      if (!std::isfinite(p.ideal_v))
+        return InvalidArgument(where + ": transducer " + p.transducer +
+                               " is to use ideal_v, which is missing");
+      p.volts = p.ideal_v;
     }
     if (auto it = options.step_travel_overrides.find(p.step);
         step_col >= 0 && it != options.step_travel_overrides.end()) {
@@ -244,6 +252,21 @@ Status FitBenchCalibration(const BenchData& data, BenchCalibration* calibration)
   Status s = FitBenchLine(all_t, all_v, data.source + ": pooled", &out.pooled);
   if (!s.ok()) return s;
   out.pooled.id = "pooled";
+  // Errors of each transducer read with the pooled line (appendix B's "+-" is
+  // three times their RMS).
+  auto rms_about_pooled = [&](const std::string* id) {
+    double sum = 0;
+    int n = 0;
+    for (const BenchPoint& p : data.points) {
+      if (id && p.transducer != *id) continue;
+      const double e = (p.volts - out.pooled.offset_v) / out.pooled.slope_v_per_unit - p.travel;
+      sum += e * e;
+      ++n;
+    }
+    return std::sqrt(sum / n);
+  };
+  for (BenchLine& l : out.transducers) l.rms_about_pooled = rms_about_pooled(&l.id);
+  out.pooled.rms_about_pooled = rms_about_pooled(nullptr);
   *calibration = out;
   return Status::Ok();
 }
@@ -262,13 +285,14 @@ std::string BenchCalibrationTable(const BenchCalibration& calibration) {
   const std::string u = LengthUnitName(calibration.units);
   std::ostringstream o;
   char row[256];
-  std::snprintf(row, sizeof(row), "%-12s %4s %10s %16s %12s %12s\n", "transducer", "n",
+  std::snprintf(row, sizeof(row), "%-12s %4s %10s %16s %12s %12s %14s\n", "transducer", "n",
                 "offset_V", ("slope_V_per_" + u).c_str(), ("sigma_" + u).c_str(),
-                ("max_err_" + u).c_str());
+                ("max_err_" + u).c_str(), ("3rms_pooled_" + u).c_str());
   o << row;
   auto line = [&](const BenchLine& l) {
-    std::snprintf(row, sizeof(row), "%-12s %4d %10.5f %16.6f %12.6f %12.6f\n", l.id.c_str(),
-                  l.num_points, l.offset_v, l.slope_v_per_unit, l.sigma, l.max_error);
+    std::snprintf(row, sizeof(row), "%-12s %4d %10.5f %16.6f %12.6f %12.6f %14.6f\n",
+                  l.id.c_str(), l.num_points, l.offset_v, l.slope_v_per_unit, l.sigma,
+                  l.max_error, 3.0 * l.rms_about_pooled);
     o << row;
   };
   for (const BenchLine& l : calibration.transducers) line(l);
@@ -333,6 +357,15 @@ Status ParseBenchMapping(const std::string& text,
     mapping->push_back({item.substr(0, colon), item.substr(colon + 1)});
   }
   return Status::Ok();
+}
+
+void ParseIdList(const std::string& text, std::vector<std::string>* ids) {
+  ids->clear();
+  if (text.empty()) return;
+  std::vector<std::string> items;
+  SplitCsvLine(text, &items);
+  for (const std::string& item : items)
+    if (!item.empty()) ids->push_back(item);
 }
 
 Status ParseStepTravelOverrides(const std::string& text, std::map<int, double>* overrides) {

@@ -44,6 +44,10 @@ struct BenchOptions {
   // data units) in every transducer, e.g. {3: 375.0} for appendix A's step 3
   // (docs/CALIBRATION.md). Needs the `step` column.
   std::map<int, double> step_travel_overrides;
+  // Transducer ids whose volts are taken from `ideal_v` whatever
+  // volts_column says (appendix B fitted transducer 5's ideal column;
+  // docs/CALIBRATION.md).
+  std::vector<std::string> ideal_for_transducers;
   // Tolerances of the cross-checks (warnings only): ideal_v against the line
   // through the transducer's first and last points (volts), and delta_mv
   // against |ideal_v - output_v| (millivolts).
@@ -83,6 +87,10 @@ struct BenchLine {
   double slope_v_per_unit = 0.0;
   double sigma = 0.0;      // residual standard deviation, n - 2 degrees of freedom
   double max_error = 0.0;  // max |e_k|
+  // RMS (divisor n) of this transducer's errors when read with the pooled
+  // line instead of its own, data units. Three times it is appendix B's "+-"
+  // (docs/CALIBRATION.md); for the pooled line, its own RMS.
+  double rms_about_pooled = 0.0;
 };
 
 struct BenchCalibration {
@@ -99,7 +107,8 @@ Status FitBenchLine(const std::vector<double>& travel, const std::vector<double>
 Status FitBenchCalibration(const BenchData& data, BenchCalibration* calibration);
 
 // {"units": "in", "transducers": [{"id": ..., "offset_v": ..., "slope_v_per_unit": ...,
-//  "sigma": ..., "max_error": ..., "num_points": ...}], "pooled": {...}}
+//  "sigma": ..., "max_error": ..., "num_points": ..., "rms_about_pooled": ...}],
+//  "pooled": {...}}
 std::string BenchCalibrationToJson(const BenchCalibration& calibration);
 // A fixed-width table for people.
 std::string BenchCalibrationTable(const BenchCalibration& calibration);
@@ -118,6 +127,8 @@ Status MergeBenchCalibration(const BenchCalibration& calibration,
 // Parses "1:T1,2:T2" into pairs; an empty string gives an empty list.
 Status ParseBenchMapping(const std::string& text,
                          std::vector<std::pair<std::string, std::string>>* mapping);
+// Parses "5,6" into a list of ids (empty string: empty list).
+void ParseIdList(const std::string& text, std::vector<std::string>* ids);
 // Parses "3:375,4:562.5" into step -> travel.
 Status ParseStepTravelOverrides(const std::string& text, std::map<int, double>* overrides);
 

@@ -149,6 +149,22 @@ TEST(BenchCalibration, PlusMinusIsNotTheResidualSigma) {
   }
 }
 
+// What the "+-" is: three times the RMS (divisor n) of each transducer's
+// errors read with the *general* (pooled) line, and for the general equation
+// three times the RMS of all 25 (the data as appendix B used them: step 3 at
+// 375 in, transducer 5 from its ideal column). Every printed digit matches.
+TEST(BenchCalibration, PlusMinusIsThreeRmsAboutTheGeneralLine) {
+  BenchOptions options = Step3At375();
+  options.ideal_for_transducers = {"5"};
+  const BenchCalibration cal = Fit(options);
+  const double printed_digits[5] = {0.5e-5, 0.5e-6, 0.5e-6, 0.5e-6, 0.5e-6};
+  for (int k = 0; k < 5; ++k)
+    EXPECT_NEAR(3.0 * cal.transducers[k].rms_about_pooled, kAppendixB[k].plus_minus_in,
+                printed_digits[k])
+        << "transducer " << k + 1;
+  EXPECT_NEAR(3.0 * cal.pooled.rms_about_pooled, 2.050786, 0.5e-6);
+}
+
 TEST(BenchCalibration, JsonHasTheDocumentedKeys) {
   const BenchCalibration cal = Fit(Step3At375());
   const nlohmann::json j = nlohmann::json::parse(BenchCalibrationToJson(cal));
@@ -156,7 +172,8 @@ TEST(BenchCalibration, JsonHasTheDocumentedKeys) {
   ASSERT_EQ(j["transducers"].size(), 5u);
   EXPECT_EQ(j["transducers"][0]["id"], "1");
   EXPECT_DOUBLE_EQ(j["transducers"][0]["offset_v"].get<double>(), cal.transducers[0].offset_v);
-  for (const char* key : {"offset_v", "slope_v_per_unit", "sigma", "max_error"}) {
+  for (const char* key :
+       {"offset_v", "slope_v_per_unit", "sigma", "max_error", "rms_about_pooled"}) {
     EXPECT_TRUE(j["transducers"][3].contains(key)) << key;
     EXPECT_TRUE(j["pooled"].contains(key)) << key;
   }

@@ -18,11 +18,18 @@ grep -q -- "-solve" "$TMP/help.txt" || fail "--help does not describe --solve"
 # Bench: appendix A with step 3 at 375 in reproduces appendix B transducers 1-4.
 "$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --bench_step_travel=3:375 \
   --out="$TMP/bench.json" > "$TMP/table.txt" 2> "$TMP/err.txt" || fail "bench run failed: $(cat "$TMP/err.txt")"
-grep -Eq '^1 +5 +0\.03460 +0\.012947 .* 0\.239444$' "$TMP/table.txt" || fail "transducer 1 line: $(cat "$TMP/table.txt")"
-grep -Eq '^2 +5 +0\.02820 +0\.012970 .* 0\.223591$' "$TMP/table.txt" || fail "transducer 2 line"
-grep -Eq '^3 +5 +0\.03080 +0\.012948 .* 0\.355260$' "$TMP/table.txt" || fail "transducer 3 line"
-grep -Eq '^4 +5 +0\.02780 +0\.012992 .* 0\.246305$' "$TMP/table.txt" || fail "transducer 4 line"
+grep -Eq '^1 +5 +0\.03460 +0\.012947 .* 0\.239444 ' "$TMP/table.txt" || fail "transducer 1 line: $(cat "$TMP/table.txt")"
+grep -Eq '^2 +5 +0\.02820 +0\.012970 .* 0\.223591 ' "$TMP/table.txt" || fail "transducer 2 line"
+grep -Eq '^3 +5 +0\.03080 +0\.012948 .* 0\.355260 ' "$TMP/table.txt" || fail "transducer 3 line"
+grep -Eq '^4 +5 +0\.02780 +0\.012992 .* 0\.246305 ' "$TMP/table.txt" || fail "transducer 4 line"
 grep -q '"units": "in"' "$TMP/bench.json" || fail "bench JSON has no units"
+# With transducer 5 from its ideal column: appendix B's transducer 5 and general
+# equations, and its "+-" values as 3 x RMS about the general line.
+"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --bench_step_travel=3:375 \
+  --bench_use_ideal_for=5 --out="$TMP/bench_b.json" > "$TMP/table_b.txt" 2>&1 || fail "bench run with ideal 5 failed"
+grep -Eq '^5 +5 +0\.02580 +0\.012940 .* 0\.030911 +2\.772926$' "$TMP/table_b.txt" || fail "transducer 5: $(cat "$TMP/table_b.txt")"
+grep -Eq '^pooled +25 +0\.02944 +0\.012959 .* 1\.694514 +2\.050786$' "$TMP/table_b.txt" || fail "general equation"
+grep -Eq '^4 +5 .* 3\.201727$' "$TMP/table_b.txt" || fail "transducer 4 +-"
 grep -q '"pooled": {"id": "pooled", "offset_v": 0.029' "$TMP/bench.json" || fail "bench JSON pooled"
 
 # The printed data (step 3 at 357) are flagged on stderr.
