@@ -241,6 +241,8 @@ Status GlobalStage(const LayoutDesign& design, const LayoutSearchOptions& option
     return InvalidArgument("layout search: unknown global algorithm \"" + name +
                            "\" (crs2, direct, isres, ags, none)");
   }
+  // NLopt refuses nonlinear constraints on CRS2 and DIRECT (it throws).
+  constrained = constrained || options.global_native_constraints;
   const int budget =
       std::max(1, static_cast<int>(options.max_evals * options.global_fraction));
   return RunNlopt(

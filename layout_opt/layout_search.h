@@ -48,9 +48,13 @@ struct LayoutSearchOptions {
   int max_evals = 20000;              // layout evaluations, all stages together
   double global_fraction = 0.6;       // share of max_evals for the global stage
   // "crs2" (GN_CRS2_LM, penalised), "direct" (GN_DIRECT_L, penalised),
-  // "isres" (GN_ISRES, constrained), "ags" (GN_AGS: not in Debian's build,
-  // NLopt throws), or "none" (start the local stage at the initial layout).
+  // "isres" (GN_ISRES, constrained), "ags" (GN_AGS, penalised; meant for few
+  // variables), or "none" (start the local stage at the initial layout).
   std::string global_algorithm = "crs2";
+  // Pass the constraints to the global algorithm as NLopt constraints (with
+  // the worst score as objective) instead of the penalty. ISRES always does;
+  // NLopt 2.7.1 throws std::invalid_argument for CRS2 and DIRECT.
+  bool global_native_constraints = false;
   // "cobyla" (LN_COBYLA on the epigraph form) or "none".
   std::string local_algorithm = "cobyla";
   // Local runs, each from one of the best mutually distant points of the
