@@ -15,6 +15,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -561,7 +563,7 @@ std::string PlanSvg(const wp::Layout& layout, const SourceResult& r, const std::
     svg.Line(X(gx), Y(world.y0), X(gx), Y(world.y0) + 5, "stroke=\"black\"");
     svg.Text(X(gx) - 6, Y(world.y0) + 18, Fmt(gx, 0));
   }
-  svg.Text(X(80) - 60, Y(world.y0) + 34, "x (ft)");
+  svg.Text(X(80) + 8, Y(world.y0) + 18, "x (ft)");
   for (const wp::Anchor& a : layout.anchors) {
     svg.Raw("<rect x=\"" + Fmt(X(a.xyz_local.x()) - 4, 1) + "\" y=\"" +
             Fmt(Y(a.xyz_local.y()) - 4, 1) + "\" width=\"8\" height=\"8\" fill=\"black\"/>");
@@ -785,6 +787,7 @@ int main(int argc, char** argv) {
     }
   }
   const double total_s = elapsed();
+  const double cpu_s = static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
 
   // The paper-model case (all together) for the figures.
   size_t paper = 0;
@@ -813,6 +816,9 @@ int main(int argc, char** argv) {
 
   const std::string figures_dir = FLAGS_figures.empty() ? source_dir + "/docs/figures" : FLAGS_figures;
   const std::string out_path = FLAGS_out.empty() ? source_dir + "/docs/ERROR_ANALYSIS.md" : FLAGS_out;
+  std::error_code mkdir_error;
+  std::filesystem::create_directories(figures_dir, mkdir_error);
+  if (mkdir_error) return Fail(figures_dir + ": " + mkdir_error.message());
   for (size_t m = 0; m < maneuvers.size(); ++m) {
     const SourceResult& r = results[paper][m];
     const std::string name = maneuvers[m].name();
@@ -841,7 +847,8 @@ int main(int argc, char** argv) {
      << "build/bin/error_analysis_report --runs=" << FLAGS_runs
      << (gn ? " --estimator=gn" : "") << (FLAGS_seed != 20260101 ? " --seed=" + std::to_string(FLAGS_seed) : "")
      << "\n```\n\n"
-     << "(" << Fmt(total_s, 0) << " s on this machine; `--runs=50 --short` prints a short "
+     << "(" << Fmt(cpu_s, 0) << " s of CPU, " << Fmt(total_s, 0)
+     << " s wall on the shared 2-core build machine; `--runs=50 --short` prints a short "
      << "version for scripts/demo.) Layout `" << layout.name << "` (" << layout_path.substr(layout_path.rfind('/') + 1)
      << "), maneuvers `advance` and `crosscut` of SCENARIO.md sampled at 5 Hz ("
      << results[0][0].samples << " and " << results[0][1].samples << " samples), estimator: "
@@ -925,8 +932,15 @@ int main(int argc, char** argv) {
        << Fmt(c.p95_pos, 3) << " ft / " << Fmt(c.p95_head_deg, 2) << " deg, max "
        << Fmt(c.max_pos, 3) << " ft / " << Fmt(c.max_head_deg, 2) << " deg).\n";
   }
-  md << "- Sampling, paper 0.1 ft / 0.6 deg: see the two sampling rows and the explanation "
-        "above.\n\n"
+  for (size_t c = 0; c < cases.size(); ++c) {
+    if (cases[c].name != "sampling latency 5 Hz" && cases[c].name != "sampling hold 5 Hz") continue;
+    md << "- Sampling, paper 0.1 ft / 0.6 deg at 0.54 ft/s and 3.23 deg/s; measured (" << cases[c].name
+       << "): max " << Fmt(results[c][0].max_pos, 4) << " ft on the advance, "
+       << Fmt(results[c][1].max_pos, 4) << " ft / " << Fmt(results[c][1].max_head_deg, 3)
+       << " deg on the crosscut (RMS " << Fmt(results[c][0].rms_pos, 4) << " / "
+       << Fmt(results[c][1].rms_pos, 4) << " ft).\n";
+  }
+  md << "\n"
      ;
   // Hand-written discussion below the marker survives regeneration.
   const std::string marker = "<!-- hand-written below: kept when the report is regenerated -->";
