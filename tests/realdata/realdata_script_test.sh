@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# scripts/realdata on an 8 s excerpt of the shipped fast run
+# (tests/realdata/data: UWB rows 1801-2600 of uwb_fast.csv, one dropout row,
+# and the mocap rows around them), copied to a temporary directory.
+# Usage: bash realdata_script_test.sh <bin_dir> <source_root>
+set -uo pipefail
+BIN="$1"
+SRC="$2"
+TMP="$(mktemp -d)"
+trap 'chmod -R u+w "$TMP"; rm -rf "$TMP"' EXIT
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+for app in wirepose_uwb_convert wirepose_calibrate wirepose_estimate wirepose_compare; do
+  [ -x "$BIN/$app" ] || fail "missing $BIN/$app"
+done
+DATA="$TMP/data"
+mkdir -p "$DATA"
+cp "$SRC/tests/realdata/data/uwb_short.csv" "$DATA/uwb_short.csv"
+cp "$SRC/tests/realdata/data/mocap_short.csv" "$DATA/mocap_short.csv"
+
+# 1. The run itself. 800 rows: the first 240 calibrate, 560 are evaluated.
+# Only zero lengths are calibrated: 2.4 s of motion cannot pin scales down.
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length "$DATA" short \
+  >"$TMP/out" 2>"$TMP/err" || { cat "$TMP/err" >&2; fail "scripts/realdata exited non-zero"; }
+LAST="$(tail -n 1 "$TMP/out")"
+echo "last line: $LAST"
+[[ "$LAST" =~ ^translation_rmse_cm=([0-9]+\.[0-9]{2})\ heading_rmse_deg=([0-9]+\.[0-9]{2})\ epochs=([0-9]+)\ flagged_pct=([0-9]+\.[0-9]{2})$ ]] ||
+  fail "last line has not the issue-7 format: '$LAST'"
+RMSE_CM="${BASH_REMATCH[1]}"
+EPOCHS="${BASH_REMATCH[3]}"
+[ "$EPOCHS" = 560 ] || fail "epochs=$EPOCHS, want 560 (every evaluated row counted)"
+# Sanity, not a target: bias-calibrated fits of this excerpt are a few cm off
+# (docs/REAL_DATA.md); a broken frame or heading convention gives metres.
+awk -v r="$RMSE_CM" 'BEGIN { exit !(r < 10.0) }' || fail "translation RMSE $RMSE_CM cm >= 10 cm"
+
+# 2. The poses file: FORMATS.md columns plus stamp, one row per evaluated row.
+POSES="$DATA/poses_short.csv"
+[ -f "$POSES" ] || fail "no $POSES"
+HEADER="$(head -n 1 "$POSES")"
+for col in t x y heading_deg sigma_x sigma_y sigma_heading_deg status excluded stamp; do
+  tr ',' '\n' <<<"$HEADER" | grep -qx "$col" || fail "poses header lacks '$col': $HEADER"
+done
+ROWS=$(($(wc -l <"$POSES") - 1))
+[ "$ROWS" = 560 ] || fail "poses has $ROWS rows, want 560"
+STAMP_COL=$(tr ',' '\n' <<<"$HEADER" | grep -nx stamp | cut -d: -f1)
+STATUS_COL=$(tr ',' '\n' <<<"$HEADER" | grep -nx status | cut -d: -f1)
+# The stamps are the dataset's, as printed: rows 241.. of the UWB excerpt
+# (row 241 is line 2041 of uwb_fast.csv, 2022-08-15 9:42:45.174).
+cut -d, -f1 "$DATA/uwb_short.csv" | tail -n 560 >"$TMP/want_stamps"
+tail -n +2 "$POSES" | cut -d, -f"$STAMP_COL" >"$TMP/got_stamps"
+cmp -s "$TMP/want_stamps" "$TMP/got_stamps" || fail "stamp column differs from the UWB stamps"
+[ "$(head -n 1 "$TMP/got_stamps")" = "2022-08-15 9:42:45.174" ] ||
+  fail "first evaluated stamp $(head -n 1 "$TMP/got_stamps"), want 2022-08-15 9:42:45.174"
+BAD_STATUS=$(tail -n +2 "$POSES" | cut -d, -f"$STATUS_COL" | grep -cvxE 'ok|excluded|alarm|invalid')
+[ "$BAD_STATUS" = 0 ] || fail "$BAD_STATUS rows with an unknown status"
+SVG="$DATA/realdata_short.svg"
+head -c 5 "$SVG" | grep -q '<svg' || fail "no SVG at $SVG"
+grep -q '<polyline' "$SVG" || fail "SVG has no trajectory"
+[ -f "$DATA/calibrated_short.json" ] || fail "no calibrated layout"
+
+# 3. A read-only data directory is refused (not written to, even as root),
+# and --out sends the outputs elsewhere.
+RO="$TMP/ro"
+mkdir -p "$RO"
+cp "$DATA/uwb_short.csv" "$DATA/mocap_short.csv" "$RO/"
+chmod 555 "$RO"
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length "$RO" short \
+  >"$TMP/out2" 2>"$TMP/err2"; then
+  fail "a read-only DIR was accepted"
+fi
+grep -q "read-only: pass --out=OUTDIR" "$TMP/err2" || fail "unclear message: $(cat "$TMP/err2")"
+[ ! -e "$RO/poses_short.csv" ] || fail "wrote into the read-only directory"
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --out="$TMP/o" "$RO" short \
+  >"$TMP/out3" 2>"$TMP/err3" || fail "--out run failed: $(tail -n 3 "$TMP/err3")"
+[ "$(tail -n 1 "$TMP/out3")" = "$LAST" ] || fail "--out run differs: $(tail -n 1 "$TMP/out3")"
+[ -f "$TMP/o/poses_short.csv" ] || fail "--out wrote no poses"
+
+# 4. Bad input: one clear line, non-zero.
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" "$DATA" nosuch >/dev/null 2>"$TMP/err4"; then
+  fail "a missing run was accepted"
+fi
+grep -q "realdata: no UWB file" "$TMP/err4" || fail "unclear message: $(cat "$TMP/err4")"
+echo "PASS"
