@@ -11,6 +11,7 @@
 // Prints a table; writes every output atomically; one error line and a
 // non-zero exit on bad input or when the data cannot identify the request.
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <sstream>
@@ -20,6 +21,7 @@
 #include <glog/logging.h>
 
 #include "calibration/bench_calibration.h"
+#include "calibration/calibration_planner.h"
 #include "calibration/geometric_calibration.h"
 #include "calibration/survey_log.h"
 #include "estimator/csv.h"
@@ -63,6 +65,17 @@ DEFINE_double(max_time_offset_s, 1.0,
 DEFINE_string(initial_pose, "",
               "geometric self-calibration: x,y,heading_deg start of the first row's pose");
 
+DEFINE_string(plan_out, "",
+              "plan mode (with --layout, --solve, no --readings): write the poses to drive "
+              "to (poses CSV t,x,y,heading_deg; t = pose number, usable as "
+              "wirepose_simulate --maneuver)");
+DEFINE_bool(plan_self_calibration, false, "plan: the poses will not be surveyed");
+DEFINE_double(plan_target_std_dev, 0.02, "plan: target 1-sigma of lengths (layout units)");
+DEFINE_double(plan_target_scale_std_dev, 1e-3, "plan: target 1-sigma of scales");
+DEFINE_string(plan_region, "10,45,-6,6,-30,90",
+              "plan: candidate region x_min,x_max,y_min,y_max,heading_min_deg,heading_max_deg");
+DEFINE_int32(plan_max_poses, 60, "plan: most poses to plan");
+
 namespace {
 
 const char kUsage[] =
@@ -70,7 +83,9 @@ const char kUsage[] =
     "  bench:     wirepose_calibrate --bench=FILE.csv --out=FILE.json [--bench_step_travel=3:375]\n"
     "             [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,...]]\n"
     "  geometric: wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]\n"
-    "             --solve=anchors,zero_length,... --out=CALIBRATED.json";
+    "             --solve=anchors,zero_length,... --out=CALIBRATED.json\n"
+    "  plan:      wirepose_calibrate --layout=L.json --solve=LIST --plan_out=POSES.csv\n"
+    "             [--plan_self_calibration] [--plan_target_std_dev=0.02] [--plan_region=...]";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_calibrate: " << message << "\n";
@@ -122,6 +137,47 @@ int RunBench() {
     for (const std::string& line : merge_report) std::cout << "merged " << line << "\n";
     std::cout << "wrote " << target << "\n";
   }
+  return 0;
+}
+
+int RunPlan() {
+  wirepose::CalibrationPlanOptions options;
+  wirepose::Status s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
+  if (!s.ok()) return Fail(s.message());
+  std::vector<std::string> f;
+  wirepose::SplitCsvLine(FLAGS_plan_region, &f);
+  double v[6];
+  bool ok = f.size() == 6;
+  for (size_t k = 0; ok && k < 6; ++k) ok = wirepose::ParseDouble(f[k], &v[k]) && std::isfinite(v[k]);
+  if (!ok) return Fail("--plan_region: expected x_min,x_max,y_min,y_max,heading_min_deg,heading_max_deg");
+  options.x_min = v[0];
+  options.x_max = v[1];
+  options.y_min = v[2];
+  options.y_max = v[3];
+  options.heading_min_rad = wirepose::DegToRad(v[4]);
+  options.heading_max_rad = wirepose::DegToRad(v[5]);
+  options.surveyed_poses = !FLAGS_plan_self_calibration;
+  options.target_length_std_dev = FLAGS_plan_target_std_dev;
+  options.target_scale_std_dev = FLAGS_plan_target_scale_std_dev;
+  options.max_poses = FLAGS_plan_max_poses;
+  wirepose::Layout layout;
+  s = wirepose::LoadLayout(FLAGS_layout, &layout);
+  if (!s.ok()) return Fail(s.message());
+  const wirepose::CalibrationPlan plan = wirepose::PlanCalibrationPoses(layout, options);
+  if (plan.poses.empty()) return Fail(plan.status.ToString());
+  std::ostringstream o;
+  o << "t,x,y,heading_deg\n";
+  o.precision(10);
+  for (size_t k = 0; k < plan.poses.size(); ++k)
+    o << k << "," << plan.poses[k].x << "," << plan.poses[k].y << ","
+      << wirepose::RadToDeg(plan.poses[k].heading_rad) << "\n";
+  if (!plan.status.ok()) return Fail(plan.status.ToString());
+  s = wirepose::WriteFileAtomically(FLAGS_plan_out, o.str());
+  if (!s.ok()) return Fail(s.message());
+  std::cout << plan.poses.size() << " poses; predicted 1-sigma at the plan:\n";
+  for (const wirepose::CalibratedParameter& p : plan.predicted)
+    std::printf("  %-34s %12.4g\n", p.name.c_str(), p.std_dev);
+  std::cout << "wrote " << FLAGS_plan_out << "\n";
   return 0;
 }
 
@@ -212,6 +268,11 @@ int main(int argc, char** argv) {
   const bool geometric = !FLAGS_layout.empty();
   if (bench && geometric) return Fail("give either --bench or --layout, not both");
   if (bench) return RunBench();
+  if (geometric && !FLAGS_plan_out.empty()) {
+    if (!FLAGS_readings.empty()) return Fail("--plan_out plans a survey: give no --readings");
+    if (FLAGS_solve.empty()) return Fail("--plan_out needs --solve=LIST");
+    return RunPlan();
+  }
   if (geometric) return RunGeometric();
   return Fail("give --bench=FILE (bench calibration) or --layout=FILE (geometric; see --help)");
 }

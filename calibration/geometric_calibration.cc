@@ -1,5 +1,7 @@
 #include "calibration/geometric_calibration.h"
 
+#include "calibration/calibration_planner.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -158,8 +160,14 @@ class Calibrator {
       : layout_(layout), log_(log), truth_(truth), options_(options) {}
 
   GeometricCalibrationResult Run();
+  CalibrationPlan Plan(const CalibrationPlanOptions& plan_options);
 
  private:
+  bool Reachable(const Pose2& p) const;
+  // Predicted 1-sigma per calibration column from information S (NaN when
+  // singular), and the smallest normalised eigenvalue.
+  void Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eigen::VectorXd* sd,
+               double* min_eig) const;
   Status Setup();
   Status SelectRows();
   Status InitialSelfCalibrationPoses();
@@ -801,6 +809,152 @@ double MinNormalizedEigen(const Eigen::MatrixXd& S, const Eigen::VectorXd& d) {
       .minCoeff();
 }
 
+// Poses the cables can reach (readings within 0..range).
+bool Calibrator::Reachable(const Pose2& p) const {
+  for (int k = 0; k < layout_.num_transducers(); ++k) {
+    const Transducer& t = layout_.transducers[k];
+    const double pose[3] = {p.x, p.y, p.heading_rad};
+    const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
+                                   blocks_[attachment_block_[t.attachment]].value.data());
+    const double reading =
+        (d - blocks_[zero_block_[k]].value[0]) / blocks_[scale_block_[k]].value[0];
+    if (!(reading >= 0 && reading <= t.range)) return false;
+  }
+  return true;
+}
+
+void Calibrator::Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eigen::VectorXd* sd,
+                         double* min_eig) const {
+  const Eigen::MatrixXd n = d.asDiagonal() * S * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(n);
+  *min_eig = es.eigenvalues().minCoeff();
+  sd->resize(S.rows());
+  if (!(*min_eig > options_.rank_tolerance)) {
+    sd->setConstant(kNaN);
+    return;
+  }
+  const Eigen::MatrixXd cov = d.asDiagonal() *
+                              (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+                               es.eigenvectors().transpose()) *
+                              d.asDiagonal();
+  *sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+}
+
+CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
+  CalibrationPlan plan;
+  if (po.solve.time_offset) {
+    plan.status = InvalidArgument(
+        "the planner does not plan time_offset (it needs motion, not poses); drop it");
+    return plan;
+  }
+  Status s = Setup();
+  if (!s.ok()) {
+    plan.status = s;
+    return plan;
+  }
+  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || po.max_poses < 1 ||
+      !(po.x_max >= po.x_min) || !(po.y_max >= po.y_min) ||
+      !(po.heading_max_rad >= po.heading_min_rad) || !(po.target_length_std_dev > 0) ||
+      !(po.target_scale_std_dev > 0)) {
+    plan.status = InvalidArgument("planner: empty region, grid or target");
+    return plan;
+  }
+  const int C = num_calib_columns_;
+  if (C == 0) {
+    plan.status = InvalidArgument("planner: nothing to solve for after fixing the gauge");
+    return plan;
+  }
+  auto lerp = [](double a, double b, int i, int n) { return n == 1 ? 0.5 * (a + b) : a + (b - a) * i / (n - 1); };
+  std::vector<Pose2> candidates;
+  std::vector<Eigen::MatrixXd> infos;
+  for (int i = 0; i < po.nx; ++i)
+    for (int j = 0; j < po.ny; ++j)
+      for (int h = 0; h < po.nheading; ++h) {
+        const Pose2 p(lerp(po.x_min, po.x_max, i, po.nx), lerp(po.y_min, po.y_max, j, po.ny),
+                      lerp(po.heading_min_rad, po.heading_max_rad, h, po.nheading));
+        if (!Reachable(p)) continue;
+        candidates.push_back(p);
+        infos.push_back(CandidateInformation(p));
+      }
+  if (candidates.empty()) {
+    plan.status = InvalidArgument("planner: no pose of the region is reachable by every cable");
+    return plan;
+  }
+  // Targets per column.
+  Eigen::VectorXd target(C);
+  for (const ParamBlock& b : blocks_) {
+    if (!b.used) continue;
+    for (int c = 0; c < b.tangent(); ++c)
+      target[b.first_column + c] =
+          b.coords[0] == "scale" ? po.target_scale_std_dev : po.target_length_std_dev;
+  }
+  Eigen::VectorXd total = Eigen::VectorXd::Zero(C);
+  for (const Eigen::MatrixXd& h : infos) total += h.diagonal();
+  Eigen::VectorXd d(C);
+  for (int i = 0; i < C; ++i) d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
+  std::vector<int> dead;
+  for (int i = 0; i < C; ++i)
+    if (!(total[i] > 0)) dead.push_back(i);
+  if (!dead.empty()) {
+    std::string names;
+    for (int c : dead) names += (names.empty() ? "" : ", ") + ColumnName(c);
+    plan.status = Status(StatusCode::kNotIdentifiable,
+                         "no pose of the region informs " + names +
+                             " (planar readings do not depend on them here)");
+    return plan;
+  }
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(C, C);
+  Eigen::VectorXd sd;
+  double worst = std::numeric_limits<double>::infinity();
+  for (int round = 0; round < po.max_poses; ++round) {
+    int best = -1;
+    bool best_full = false;
+    double best_value = 0;
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      Eigen::VectorXd sdk;
+      double min_eig;
+      Predict(S + infos[k], d, &sdk, &min_eig);
+      const bool full = sdk.allFinite();
+      const double value = full ? (sdk.array() / target.array()).maxCoeff() : -min_eig;
+      if (best < 0 || (full && !best_full) || (full == best_full && value < best_value)) {
+        best = static_cast<int>(k);
+        best_full = full;
+        best_value = value;
+      }
+    }
+    S += infos[best];
+    plan.poses.push_back(candidates[best]);
+    if (best_full) {
+      worst = best_value;
+      if (worst <= 1.0) break;
+    }
+  }
+  double min_eig;
+  Predict(S, d, &sd, &min_eig);
+  for (const ParamBlock& b : blocks_) {
+    if (!b.used) continue;
+    for (int c = 0; c < b.tangent(); ++c) {
+      CalibratedParameter p;
+      p.name = ColumnName(b.first_column + c);
+      int axis = 0;
+      for (int i = 0; i < b.basis.rows(); ++i)
+        if (b.basis(i, c) != 0.0) axis = i;
+      p.initial = p.value = b.value[axis];
+      p.std_dev = sd[b.first_column + c];
+      plan.predicted.push_back(p);
+    }
+  }
+  if (!(worst <= 1.0)) {
+    plan.status = Status(StatusCode::kNotIdentifiable,
+                         std::to_string(plan.poses.size()) + " poses do not reach the targets" +
+                             (sd.allFinite() ? " (worst predicted std dev " +
+                                                   Fmt("%.3g", worst) + " x its target)"
+                                             : std::string(" (still rank-deficient)")) +
+                             "; widen the region or raise max_poses");
+  }
+  return plan;
+}
+
 std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
   // Candidate poses: a grid over (and around) the poses of the log, headings
   // turned from their mean. Greedy: add the pose that most raises the smallest
@@ -829,18 +983,7 @@ std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
         const Pose2 p(x_lo - 0.5 * extent + (x_hi - x_lo + extent) * i / 4.0,
                       y_lo - 0.5 * extent + (y_hi - y_lo + extent) * j / 4.0,
                       WrapAngle(mean_heading + DegToRad(dh)));
-        // Keep poses the cables can reach (readings within 0..range).
-        bool feasible = true;
-        for (int k = 0; k < layout_.num_transducers() && feasible; ++k) {
-          const Transducer& t = layout_.transducers[k];
-          const double pose[3] = {p.x, p.y, p.heading_rad};
-          const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
-                                         blocks_[attachment_block_[t.attachment]].value.data());
-          const double reading = (d - blocks_[zero_block_[k]].value[0]) /
-                                 blocks_[scale_block_[k]].value[0];
-          feasible = reading >= 0 && reading <= t.range;
-        }
-        if (feasible) candidates.push_back(p);
+        if (Reachable(p)) candidates.push_back(p);
       }
   std::vector<Pose2> chosen;
   if (candidates.empty()) return chosen;
@@ -1231,6 +1374,24 @@ std::string GeometricCalibrationResult::ToJson() const {
     j["suggested_poses"].push_back(
         {{"x", p.x}, {"y", p.y}, {"heading_deg", RadToDeg(p.heading_rad)}});
   return j.dump(2) + "\n";
+}
+
+CalibrationPlan PlanCalibrationPoses(const Layout& layout, const CalibrationPlanOptions& options) {
+  CalibrationPlan plan;
+  plan.status = ValidateLayout(layout, "layout");
+  if (!plan.status.ok()) return plan;
+  // The calibrator's set-up needs a log: one row of zeros (never solved).
+  ReadingsLog log;
+  log.source = "plan";
+  log.t = {0.0};
+  log.readings = {Eigen::VectorXd::Zero(layout.num_transducers())};
+  TruthLog truth;
+  truth.t = {0.0};
+  truth.poses = {Pose2()};
+  GeometricCalibrationOptions go;
+  go.solve = options.solve;
+  Calibrator calibrator(layout, log, options.surveyed_poses ? &truth : nullptr, go);
+  return calibrator.Plan(options);
 }
 
 GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,

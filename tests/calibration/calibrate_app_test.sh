@@ -78,4 +78,11 @@ if "$APP" --layout="$TMP/init.json" --readings="$TMP/same.csv" --solve=anchors,a
 grep -q "not_identifiable" "$TMP/err.txt" || fail "refusal message: $(cat "$TMP/err.txt")"
 grep -q "A2" "$TMP/err.txt" || fail "refusal does not name the parameters"
 [ ! -e "$TMP/refused.json" ] || fail "a layout was written on refusal"
+# Plan: poses for anchors + zero lengths to 0.02 ft with surveyed poses.
+"$APP" --layout="$SRC/data/layouts/ic9254_nominal.json" --solve=anchors,zero_length \
+  --plan_out="$TMP/plan.csv" > "$TMP/plan.txt" 2> "$TMP/err.txt" || fail "plan failed: $(cat "$TMP/err.txt")"
+[ "$(head -1 "$TMP/plan.csv")" = "t,x,y,heading_deg" ] || fail "plan CSV header"
+[ "$(wc -l < "$TMP/plan.csv")" -ge 3 ] || fail "plan has too few poses"
+awk 'NR > 1 && /zero_length|\.x|\.y/ { if ($2 > 0.02) bad = 1 } END { exit bad }' "$TMP/plan.txt" \
+  || fail "plan misses its target: $(cat "$TMP/plan.txt")"
 echo PASS
