@@ -71,9 +71,10 @@ struct Geometry {
   Eigen::Vector2d normal;   // unit normal of the anchor line, machine side
   // Side (+1 / -1) of the directed line A1 -> A2 on which the machine side
   // lies: the sign of alpha in eq. 21 (and of gamma in eq. 35) that puts the
-  // attachment on the machine side. The paper takes "+" (its figure has the
-  // machine to the left of A1 -> A2); SCENARIO.md's nominal layout has it to
-  // the right, so this is -1 there. Derived as sign(cross(R3, normal)).
+  // attachment on the machine side. The paper takes "+" (so its lost figure 9
+  // must have had the machine to the left of A1 -> A2); SCENARIO.md's nominal
+  // layout has it to the right, so this is -1 there. Derived as sign(cross(R3,
+  // normal)).
   int machine_side = 1;
   std::array<std::string, 4> ids;  // transducer ids of T1..T4, for messages
   std::string id_a1, id_a2, id_m9, id_m10;  // point ids, for messages

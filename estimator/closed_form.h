@@ -63,8 +63,8 @@ namespace wirepose {
 // The paper's roles, as transducer indices into the layout.
 struct ClosedFormTopology {
   int anchor1 = -1, anchor2 = -1;  // A1, A2 (layout anchor indices)
-  int attachment9 = -1,
-      attachment10 = -1;  // M9, M10 (layout attachment indices)
+  // M9, M10 (layout attachment indices).
+  int attachment9 = -1, attachment10 = -1;
   // Transducer indices of T1 = A1-M9, T2 = A1-M10, T3 = A2-M9, T4 = A2-M10.
   std::array<int, 4> transducer = {-1, -1, -1, -1};
   // Unit normal of the anchor line pointing into the machine side (local xy).
