@@ -187,6 +187,11 @@ ClosedFormSolution HorizontalOfRole(const Layout& layout,
   } else {
     *horizontal = std::sqrt(h2);
   }
+  if (!std::isfinite(*horizontal)) {  // d^2 overflowed
+    return Fail(ClosedFormStatus::kInvalidReading,
+                "closed form: reading " + Num(reading) + " of " + g.ids[role] +
+                    " is out of range");
+  }
   return ClosedFormSolution{ClosedFormStatus::kOk, Pose2(), ""};
 }
 

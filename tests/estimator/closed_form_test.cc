@@ -790,6 +790,14 @@ TEST(ClosedForm, BadReadingsGetTheirStatus) {
   EXPECT_EQ(SolveFourTransducer(layout, topo, r).status,
             ClosedFormStatus::kInvalidReading);
 
+  // Absurdly long readings (their squares overflow).
+  r = good;
+  r[0] = 1e300;
+  r[2] = 1e300;
+  s = SolveFourTransducer(layout, topo, r);
+  EXPECT_EQ(s.status, ClosedFormStatus::kInvalidReading) << s.message;
+  EXPECT_TRUE(Finite(s.pose));
+
   // Shorter than the height difference: every nominal cable drops 0.5 ft
   // (anchors at z = 4, attachments at z = 3.5), so a 0.3 ft cable is
   // impossible.
