@@ -20,6 +20,14 @@ int FindControlByte(const std::string& line) {
   return -1;
 }
 
+// IsBlankLine without its copy of the line (this runs on every row).
+bool Blank(const std::string& line) {
+  for (char c : line) {
+    if (c != ' ' && c != '\t' && c != '\r' && c != '\n') return false;
+  }
+  return true;
+}
+
 Status NotText(const std::string& source, int line_number, const std::string& line,
                int offset) {
   char byte[8];
@@ -97,7 +105,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     if (line_number == 1 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
     const int bad = FindControlByte(line);
     if (bad >= 0) return NotText(source, line_number, line, bad);
-    if (IsBlankLine(line)) continue;
+    if (Blank(line)) continue;
     have_header = true;
     break;
   }
@@ -123,7 +131,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     ++line_number;
     const int bad = FindControlByte(line);
     if (bad >= 0) return NotText(source, line_number, line, bad);
-    if (IsBlankLine(line)) continue;
+    if (Blank(line)) continue;
     if (options.max_rows > 0 && summary->rows >= options.max_rows) break;
     if (!(s = parser.Parse(line, line_number, &t, &values)).ok()) return s;
     if (options.volts && !(s = VoltsToReadings(layout, &values)).ok()) {

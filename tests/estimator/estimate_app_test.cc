@@ -181,3 +181,39 @@ TEST(EstimateApp, ParsingAndFormattingAllocateNothingPerRow) {
 
 }  // namespace
 }  // namespace wirepose
+
+namespace wirepose {
+namespace {
+
+class NullSink : public TextSink {
+ public:
+  Status Write(const std::string&) override { return Status::Ok(); }
+  Status Flush() override { return Status::Ok(); }
+};
+
+long RunAllocations(const Layout& layout, int rows) {
+  const std::string text = ReadingsText(layout, Path(rows), false, 10);
+  std::istringstream in(text);
+  NullSink sink;
+  const long before = g_allocations.load();
+  Status s = RunEstimation(layout, in, "r.csv", &sink, EstimateRunOptions());
+  const long after = g_allocations.load();
+  EXPECT_TRUE(s.ok()) << s.message();
+  return after - before;
+}
+
+TEST(EstimateApp, WholeRunAllocatesNothingPerRow) {
+  // RunEstimation with the estimator (whose header promises no allocation per
+  // Update in steady state): 200 more rows must not mean more allocations
+  // (one per row would add 200; a few may come from buffers growing).
+  for (const Layout& layout : {testing_util::NominalLayout(), FiveLayout()}) {
+    const long short_run = RunAllocations(layout, 30);
+    const long long_run = RunAllocations(layout, 230);
+    EXPECT_LT(long_run - short_run, 20)
+        << layout.num_transducers() << " transducers: " << short_run << " allocations for 30 rows, "
+        << long_run << " for 230";
+  }
+}
+
+}  // namespace
+}  // namespace wirepose
