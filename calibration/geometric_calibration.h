@@ -3,7 +3,8 @@
 //
 // Every reading is one measurement of one cable (IC 9254 loop equations 3-6
 // with 3-D points, estimator/cable_model.h):
-//   zero_length_i + scale_i * reading_i = |anchor_i - (pose + R(heading) attachment_i)|,
+//   zero_length_i + scale_i * reading_i = |anchor_i - (pose + R(heading)
+//   attachment_i)|,
 // weighted by the transducer's sigma. Any subset of the layout's numbers can be
 // unknowns (CalibrationParameterSet); the poses are either surveyed (a truth
 // log, interpolated at the reading times, optionally with an unknown time
@@ -54,8 +55,8 @@ struct CalibrationParameterSet {
   bool time_offset = false;    // readings clock vs truth clock (needs truth)
 
   bool empty() const {
-    return !(anchors || anchors_z || attachments || attachments_z || zero_length || scale ||
-             time_offset);
+    return !(anchors || anchors_z || attachments || attachments_z ||
+             zero_length || scale || time_offset);
   }
   // "anchors,zero_length".
   std::string ToString() const;
@@ -63,7 +64,8 @@ struct CalibrationParameterSet {
 
 // Parses a comma list of anchors, anchors_z, attachments, attachments_z,
 // zero_length, scale, time_offset.
-Status ParseCalibrationParameterSet(const std::string& list, CalibrationParameterSet* set);
+Status ParseCalibrationParameterSet(const std::string& list,
+                                    CalibrationParameterSet* set);
 
 struct GeometricCalibrationOptions {
   CalibrationParameterSet solve;
@@ -102,7 +104,8 @@ struct GeometricCalibrationOptions {
 };
 
 struct CalibratedParameter {
-  std::string name;     // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s"
+  std::string
+      name;  // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s"
   double initial = 0.0;
   double value = 0.0;
   double std_dev = 0.0;  // 1-sigma
@@ -112,11 +115,11 @@ struct GeometricCalibrationResult {
   Status status;
   Layout layout;  // the calibrated layout (the initial one on refusal)
   std::vector<CalibratedParameter> parameters;  // empty on refusal
-  std::string gauge;       // how the frame was fixed ("" with truth poses)
+  std::string gauge;  // how the frame was fixed ("" with truth poses)
   int rows_in_log = 0;
   int rows_used = 0;
-  int readings_used = 0;   // in the final fit
-  int outliers = 0;        // readings dropped as outliers
+  int readings_used = 0;                 // in the final fit
+  int outliers = 0;                      // readings dropped as outliers
   double rms_normalized_residual = 0.0;  // final fit, in sigmas
   double variance_factor = 1.0;          // chi2 / dof of the final fit
   // On refusal: the parameters the data cannot determine, and poses (local
@@ -138,9 +141,9 @@ struct GeometricCalibrationResult {
 
 // `truth` may be null (self-calibration). The initial layout gives the
 // starting values and everything not solved for.
-GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,
-                                             const TruthLog* truth,
-                                             const GeometricCalibrationOptions& options);
+GeometricCalibrationResult CalibrateGeometry(
+    const Layout& initial, const ReadingsLog& readings, const TruthLog* truth,
+    const GeometricCalibrationOptions& options);
 
 }  // namespace wirepose
 

@@ -10,10 +10,9 @@
 #ifndef WIREPOSE_CALIBRATION_SURVEY_LOG_H_
 #define WIREPOSE_CALIBRATION_SURVEY_LOG_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -23,27 +22,31 @@ namespace wirepose {
 
 struct ReadingsLog {
   std::string source;
-  std::vector<double> t;                  // seconds, non-decreasing
-  std::vector<Eigen::VectorXd> readings;  // per layout transducer; NaN = missing
+  std::vector<double> t;  // seconds, non-decreasing
+  std::vector<Eigen::VectorXd>
+      readings;  // per layout transducer; NaN = missing
   int num_rows() const { return static_cast<int>(t.size()); }
 };
 
 struct TruthLog {
   std::string source;
-  std::vector<double> t;      // seconds, strictly increasing
-  std::vector<Pose2> poses;   // heading unwrapped (continuous)
+  std::vector<double> t;     // seconds, strictly increasing
+  std::vector<Pose2> poses;  // heading unwrapped (continuous)
   int num_rows() const { return static_cast<int>(t.size()); }
 };
 
 // Reads a whole readings CSV (layout units).
-Status LoadReadingsLog(const std::string& path, const Layout& layout, ReadingsLog* log);
+Status LoadReadingsLog(const std::string& path, const Layout& layout,
+                       ReadingsLog* log);
 Status ParseReadingsLog(const std::string& text, const std::string& source,
                         const Layout& layout, ReadingsLog* log);
 // Reads a truth CSV; times must increase strictly.
 Status LoadTruthLog(const std::string& path, TruthLog* log);
-Status ParseTruthLog(const std::string& text, const std::string& source, TruthLog* log);
+Status ParseTruthLog(const std::string& text, const std::string& source,
+                     TruthLog* log);
 
-// Linear interpolation at time t; false when t is outside [t.front(), t.back()].
+// Linear interpolation at time t; false when t is outside [t.front(),
+// t.back()].
 bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose);
 
 }  // namespace wirepose
