@@ -10,12 +10,12 @@
 // error flags the IC 9254 error model is used (estimator/sensor_model.h;
 // docs/ERROR_ANALYSIS.md). A poses CSV (t, x, y, heading_deg) as the maneuver
 // is interpolated linearly and resampled at --rate_hz from its first time.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
 #include <cstring>
 #include <iostream>
 #include <string>
-
-#include <gflags/gflags.h>
-#include <glog/logging.h>
 
 #include "estimator/fault_model.h"
 #include "estimator/file_util.h"
@@ -174,8 +174,7 @@ int main(int argc, char** argv) {
   }
 
   wirepose::SimulationResult run;
-  s = wirepose::Simulate(layout, trajectory, trajectory.SampleTimes(FLAGS_rate_hz), options,
-                         &run);
+  s = wirepose::Simulate(layout, trajectory, trajectory.SampleTimes(FLAGS_rate_hz), options, &run);
   if (!s.ok()) return Fail(s.message());
 
   // Both files or neither: write both temporaries, then commit.
@@ -192,7 +191,7 @@ int main(int argc, char** argv) {
             << " samples at " << FLAGS_rate_hz << " Hz, errors transducer="
             << wirepose::TransducerErrorKindName(errors.transducer.kind)
             << " adc=" << (errors.adc.enabled ? "on" : "off")
-            << " sampling=" << wirepose::SamplingErrorName(errors.sampling)
-            << ", faults " << options.faults.size() << "\n";
+            << " sampling=" << wirepose::SamplingErrorName(errors.sampling) << ", faults "
+            << options.faults.size() << "\n";
   return 0;
 }

@@ -11,6 +11,10 @@
 // prediction beside the Monte Carlo, a fault campaign, and SVG plots.
 // Progress goes to stderr. Seeds are fixed: the same command gives the same
 // numbers.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,10 +26,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
-#include <gflags/gflags.h>
-#include <glog/logging.h>
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
@@ -148,6 +148,34 @@ std::string Pct(double fraction) {
   return buf;
 }
 
+// Small rates (false alarms) with three decimals and the count scale.
+std::string PctFine(double fraction) {
+  if (!std::isfinite(fraction)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.3f%%", 100.0 * fraction);
+  return buf;
+}
+
+// The source tree's commit, and whether estimator/ has uncommitted changes
+// (the figures name the estimator that produced them).
+std::string SourceRevision(const std::string& source_dir) {
+  auto run = [](const std::string& command) {
+    std::string out;
+    if (FILE* p = popen(command.c_str(), "r")) {
+      char buf[256];
+      while (std::fgets(buf, sizeof(buf), p)) out += buf;
+      pclose(p);
+    }
+    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+    return out;
+  };
+  const std::string head = run("git -C '" + source_dir + "' rev-parse --short HEAD 2>/dev/null");
+  if (head.empty()) return "unknown (not a git checkout)";
+  const std::string dirty =
+      run("git -C '" + source_dir + "' status --porcelain -- estimator 2>/dev/null");
+  return "commit " + head + (dirty.empty() ? "" : " with uncommitted changes in estimator/");
+}
+
 // ------------------------------------------------------------------ cases
 
 struct SourceCase {
@@ -171,30 +199,32 @@ std::vector<SourceCase> SourceCases(bool short_mode, double layout_sigma_fractio
     return m;
   };
   if (!short_mode) {
-    cases.push_back({"transducer typical", "non-linearity within +-0.05 pct FS (+-0.031 ft)",
-                     only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kTypical; })});
-    cases.push_back({"transducer stated", "non-linearity within +-0.1 pct FS (+-0.063 ft)",
-                     only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kStated; })});
-    cases.push_back({"transducer appendix", "appendix A curves through the appendix B lines",
-                     only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kAppendix; })});
+    cases.push_back(
+        {"transducer typical", "non-linearity within +-0.05 pct FS (+-0.031 ft)",
+         only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kTypical; })});
+    cases.push_back(
+        {"transducer stated", "non-linearity within +-0.1 pct FS (+-0.063 ft)",
+         only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kStated; })});
+    cases.push_back(
+        {"transducer appendix", "appendix A curves through the appendix B lines",
+         only([](SensorErrorModel* m) { m->transducer.kind = TransducerErrorKind::kAppendix; })});
     cases.push_back({"general calibration line", "appendix A curves through the one general line",
                      only([](SensorErrorModel* m) {
                        m->transducer.kind = TransducerErrorKind::kAppendixGeneral;
                      })});
-    cases.push_back({"A/D accuracy", "static +-0.035 pct FSR per channel",
-                     only([](SensorErrorModel* m) {
-                       m->adc.enabled = true;
-                       m->adc.quantize = false;
-                       m->adc.noise_lsb_rms = 0;
-                     })});
-    cases.push_back({"A/D quantisation", "12 bits over 10 V, +-0.5 LSB",
-                     only([](SensorErrorModel* m) {
-                       m->adc.enabled = true;
-                       m->adc.noise_lsb_rms = 0;
-                       m->adc.accuracy_fraction_fsr = 0;
-                     })});
-    cases.push_back({"A/D noise", "0.2 LSB RMS",
-                     only([](SensorErrorModel* m) {
+    cases.push_back(
+        {"A/D accuracy", "static +-0.035 pct FSR per channel", only([](SensorErrorModel* m) {
+           m->adc.enabled = true;
+           m->adc.quantize = false;
+           m->adc.noise_lsb_rms = 0;
+         })});
+    cases.push_back(
+        {"A/D quantisation", "12 bits over 10 V, +-0.5 LSB", only([](SensorErrorModel* m) {
+           m->adc.enabled = true;
+           m->adc.noise_lsb_rms = 0;
+           m->adc.accuracy_fraction_fsr = 0;
+         })});
+    cases.push_back({"A/D noise", "0.2 LSB RMS", only([](SensorErrorModel* m) {
                        m->adc.enabled = true;
                        m->adc.quantize = false;
                        m->adc.accuracy_fraction_fsr = 0;
@@ -211,8 +241,8 @@ std::vector<SourceCase> SourceCases(bool short_mode, double layout_sigma_fractio
                        m->transducer.noise_fraction_fs = layout_sigma_fraction_fs;
                      })});
   }
-  cases.push_back({"paper: all together", "typical transducer + A/D + 5 Hz hold",
-                   SensorErrorModel::Paper()});
+  cases.push_back(
+      {"paper: all together", "typical transducer + A/D + 5 Hz hold", SensorErrorModel::Paper()});
   if (!short_mode) {
     SensorErrorModel worst = SensorErrorModel::Paper();
     worst.transducer.kind = TransducerErrorKind::kStated;
@@ -242,9 +272,9 @@ struct SourceResult {
   std::map<std::string, long> status_counts;
   // Covariance: per sample, across runs.
   double mean_ratio_sd_x = 0, mean_ratio_sd_y = 0, mean_ratio_sd_h = 0;  // MC / predicted
-  double nees = 0;            // mean e^T P^-1 e with the reported covariance (3 if consistent)
-  double efficiency = 0;      // trace of the bound with measured reading sd / MC trace
-  double max_bias_pos = 0;    // largest |mean error| (position) over the samples
+  double nees = 0;              // mean e^T P^-1 e with the reported covariance (3 if consistent)
+  double efficiency = 0;        // trace of the bound with measured reading sd / MC trace
+  double max_bias_pos = 0;      // largest |mean error| (position) over the samples
   double reading_error_sd = 0;  // RMS reading error (all transducers, samples, runs)
   // Per sample (for plots).
   std::vector<double> t, rms_pos_t, rms_head_t, pred_pos_t, pred_head_t;
@@ -395,11 +425,12 @@ struct FaultCell {
 std::vector<FaultCell> FaultCells(bool short_mode) {
   using wp::FaultKind;
   if (short_mode) return {{FaultKind::kJump, 0.5}};
-  return {{FaultKind::kJump, 0.05},      {FaultKind::kJump, 0.1},       {FaultKind::kJump, 0.25},
-          {FaultKind::kJump, 0.5},       {FaultKind::kJump, 2.0},       {FaultKind::kDrift, 0.005},
-          {FaultKind::kDrift, 0.02},     {FaultKind::kDrift, 0.1},      {FaultKind::kStuck, 0.0},
-          {FaultKind::kSnapped, 0.0},    {FaultKind::kObstructed, 0.1}, {FaultKind::kObstructed, 0.5},
-          {FaultKind::kObstructed, 2.0}, {FaultKind::kDropout, 0.0}};
+  return {
+      {FaultKind::kJump, 0.05},      {FaultKind::kJump, 0.1},       {FaultKind::kJump, 0.25},
+      {FaultKind::kJump, 0.5},       {FaultKind::kJump, 2.0},       {FaultKind::kDrift, 0.005},
+      {FaultKind::kDrift, 0.02},     {FaultKind::kDrift, 0.1},      {FaultKind::kStuck, 0.0},
+      {FaultKind::kSnapped, 0.0},    {FaultKind::kObstructed, 0.1}, {FaultKind::kObstructed, 0.5},
+      {FaultKind::kObstructed, 2.0}, {FaultKind::kDropout, 0.0}};
 }
 
 struct FaultResult {
@@ -413,12 +444,12 @@ struct FaultResult {
   double median_delay_s = 0;   // first flag after the fault start (runs that flag)
   double max_pos_trusted = 0;  // largest position error of an ok / excluded pose
   double max_head_trusted_deg = 0;
-  double max_pos_ok = 0;       // the same, ok poses only (missed detections)
+  double max_pos_ok = 0;  // the same, ok poses only (missed detections)
 };
 
-FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver,
-                         int maneuver_index, const FaultCell& cell, int cell_index, int runs,
-                         bool gn, uint64_t base_seed) {
+FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver, int maneuver_index,
+                         const FaultCell& cell, int cell_index, int runs, bool gn,
+                         uint64_t base_seed) {
   // Each run: a 30 s window at a random place of the maneuver, the fault from
   // 10 s into it (the tracker has settled) to the end, on transducer r mod 4;
   // the paper's error model.
@@ -437,7 +468,8 @@ FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver,
     const double t0 =
         std::floor(pick.Uniform(0.0, std::max(0.0, maneuver.duration() - window_s)) * 5.0) / 5.0;
     std::vector<double> times;
-    for (int k = 0; k <= static_cast<int>(window_s * 5.0 + 1e-9); ++k) times.push_back(t0 + k / 5.0);
+    for (int k = 0; k <= static_cast<int>(window_s * 5.0 + 1e-9); ++k)
+      times.push_back(t0 + k / 5.0);
     wp::Fault fault;
     fault.kind = cell.kind;
     fault.transducer = r % layout.num_transducers();
@@ -493,11 +525,16 @@ FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver,
 std::string FaultSizeText(const FaultCell& c, const std::string& units) {
   switch (c.kind) {
     case wp::FaultKind::kJump:
-    case wp::FaultKind::kObstructed: return Fmt(c.size, 2) + " " + units;
-    case wp::FaultKind::kDrift: return Fmt(c.size, 3) + " " + units + "/s";
-    case wp::FaultKind::kStuck: return "held";
-    case wp::FaultKind::kSnapped: return "reads " + Fmt(c.size, 2);
-    case wp::FaultKind::kDropout: return "missing";
+    case wp::FaultKind::kObstructed:
+      return Fmt(c.size, 2) + " " + units;
+    case wp::FaultKind::kDrift:
+      return Fmt(c.size, 3) + " " + units + "/s";
+    case wp::FaultKind::kStuck:
+      return "held";
+    case wp::FaultKind::kSnapped:
+      return "reads " + Fmt(c.size, 2);
+    case wp::FaultKind::kDropout:
+      return "missing";
   }
   return "";
 }
@@ -517,8 +554,8 @@ class Svg {
   }
   void Raw(const std::string& s) { out_ << s << "\n"; }
   void Line(double x1, double y1, double x2, double y2, const std::string& style) {
-    out_ << "<line x1=\"" << x1 << "\" y1=\"" << y1 << "\" x2=\"" << x2 << "\" y2=\"" << y2
-         << "\" " << style << "/>\n";
+    out_ << "<line x1=\"" << x1 << "\" y1=\"" << y1 << "\" x2=\"" << x2 << "\" y2=\"" << y2 << "\" "
+         << style << "/>\n";
   }
   void Text(double x, double y, const std::string& text, const std::string& extra = "") {
     out_ << "<text x=\"" << x << "\" y=\"" << y << "\" " << extra << ">" << text << "</text>\n";
@@ -572,8 +609,8 @@ std::string PlanSvg(const wp::Layout& layout, const SourceResult& r, const std::
   // Machine body outline (0..34, +-5.5) and its boom at the first and last pose.
   auto outline = [&](const wp::Pose2& p, const std::string& style) {
     std::vector<std::pair<double, double>> pts;
-    for (const auto& c : std::vector<Eigen::Vector2d>{
-             {0, -5.5}, {34, -5.5}, {34, 5.5}, {0, 5.5}, {0, -5.5}}) {
+    for (const auto& c :
+         std::vector<Eigen::Vector2d>{{0, -5.5}, {34, -5.5}, {34, 5.5}, {0, 5.5}, {0, -5.5}}) {
       const Eigen::Vector2d q = p.TransformToLocal(c);
       pts.emplace_back(X(q.x()), Y(q.y()));
     }
@@ -678,10 +715,10 @@ std::string SourceTable(const std::vector<SourceCase>& cases,
       md << "| " << cases[c].name << " | " << r.maneuver << " | " << Fmt(r.rms_pos, 4) << " | "
          << Fmt(r.p95_pos, 4) << " | " << Fmt(r.max_pos, 4) << " | " << Fmt(r.rms_head_deg, 3)
          << " | " << Fmt(r.p95_head_deg, 3) << " | " << Fmt(r.max_head_deg, 3) << " | "
-         << Fmt(r.worst_t, 1) << " s, (" << Fmt(r.worst_pose.x, 1) << ", "
-         << Fmt(r.worst_pose.y, 1) << ", " << Fmt(wp::RadToDeg(r.worst_pose.heading_rad), 0)
-         << "), " << Fmt(r.worst_rms_pos, 4) << " / " << Fmt(r.worst_rms_head_deg, 3) << " | "
-         << Pct(r.not_ok_fraction) << " |\n";
+         << Fmt(r.worst_t, 1) << " s, (" << Fmt(r.worst_pose.x, 1) << ", " << Fmt(r.worst_pose.y, 1)
+         << ", " << Fmt(wp::RadToDeg(r.worst_pose.heading_rad), 0) << "), "
+         << Fmt(r.worst_rms_pos, 4) << " / " << Fmt(r.worst_rms_head_deg, 3) << " | "
+         << PctFine(r.not_ok_fraction) << " |\n";
     }
   }
   (void)full;
@@ -715,10 +752,9 @@ std::string FaultTable(const std::vector<FaultResult>& results, const std::strin
   for (const FaultResult& r : results) {
     md << "| " << wp::FaultKindName(r.cell.kind) << " | " << FaultSizeText(r.cell, units) << " | "
        << r.maneuver << " | " << r.runs << " | " << Pct(r.run_detect) << " | "
-       << Pct(r.sample_detect) << " | " << Pct(r.sample_isolate) << " | "
-       << Pct(r.wrong_isolation) << " | " << Fmt(r.median_delay_s, 1) << " | "
-       << Fmt(r.max_pos_trusted, 3) << " | " << Fmt(r.max_head_trusted_deg, 2) << " | "
-       << Fmt(r.max_pos_ok, 3) << " |\n";
+       << Pct(r.sample_detect) << " | " << Pct(r.sample_isolate) << " | " << Pct(r.wrong_isolation)
+       << " | " << Fmt(r.median_delay_s, 1) << " | " << Fmt(r.max_pos_trusted, 3) << " | "
+       << Fmt(r.max_head_trusted_deg, 2) << " | " << Fmt(r.max_pos_ok, 3) << " |\n";
   }
   return md.str();
 }
@@ -751,8 +787,7 @@ int main(int argc, char** argv) {
   wp::Status s = wp::LoadLayout(layout_path, &layout);
   if (!s.ok()) return Fail(s.message());
   const std::string units = wp::LengthUnitName(layout.units);
-  const int fault_runs =
-      FLAGS_fault_runs > 0 ? FLAGS_fault_runs : std::max(20, FLAGS_runs / 10);
+  const int fault_runs = FLAGS_fault_runs > 0 ? FLAGS_fault_runs : std::max(20, FLAGS_runs / 10);
 
   const auto started = std::chrono::steady_clock::now();
   auto elapsed = [&] {
@@ -808,14 +843,16 @@ int main(int argc, char** argv) {
          << FaultTable(fault_results, units) << "\n";
 
   if (FLAGS_short) {
-    std::cout << "wirepose error analysis (short): layout " << layout.name << ", estimator: "
-              << estimator_name << ", " << Fmt(total_s, 1) << " s\n\n"
+    std::cout << "wirepose error analysis (short): layout " << layout.name
+              << ", estimator: " << estimator_name << ", " << Fmt(total_s, 1) << " s\n\n"
               << tables.str();
     return 0;
   }
 
-  const std::string figures_dir = FLAGS_figures.empty() ? source_dir + "/docs/figures" : FLAGS_figures;
-  const std::string out_path = FLAGS_out.empty() ? source_dir + "/docs/ERROR_ANALYSIS.md" : FLAGS_out;
+  const std::string figures_dir =
+      FLAGS_figures.empty() ? source_dir + "/docs/figures" : FLAGS_figures;
+  const std::string out_path =
+      FLAGS_out.empty() ? source_dir + "/docs/ERROR_ANALYSIS.md" : FLAGS_out;
   std::error_code mkdir_error;
   std::filesystem::create_directories(figures_dir, mkdir_error);
   if (mkdir_error) return Fail(figures_dir + ": " + mkdir_error.message());
@@ -824,8 +861,9 @@ int main(int argc, char** argv) {
     const std::string name = maneuvers[m].name();
     s = wp::WriteFileAtomically(
         figures_dir + "/error_plan_" + name + ".svg",
-        PlanSvg(layout, r, "wirepose " + name + ": 2-sigma position ellipses, paper error model, " +
-                               std::to_string(FLAGS_runs) + " runs",
+        PlanSvg(layout, r,
+                "wirepose " + name + ": 2-sigma position ellipses, paper error model, " +
+                    std::to_string(FLAGS_runs) + " runs",
                 20.0));
     if (!s.ok()) return Fail(s.message());
     s = wp::WriteFileAtomically(
@@ -844,21 +882,24 @@ int main(int argc, char** argv) {
   md << "# Error analysis\n\n"
      << "Generated by `bench/error_analysis_report.cc`; do not edit by hand. Reproduce with\n\n"
      << "```\ncmake --build build --target error_analysis_report\n"
-     << "build/bin/error_analysis_report --runs=" << FLAGS_runs
-     << (gn ? " --estimator=gn" : "") << (FLAGS_seed != 20260101 ? " --seed=" + std::to_string(FLAGS_seed) : "")
-     << "\n```\n\n"
+     << "build/bin/error_analysis_report --runs=" << FLAGS_runs << (gn ? " --estimator=gn" : "")
+     << (FLAGS_seed != 20260101 ? " --seed=" + std::to_string(FLAGS_seed) : "") << "\n```\n\n"
      << "(" << Fmt(cpu_s, 0) << " s of CPU, " << Fmt(total_s, 0)
      << " s wall on the shared 2-core build machine; `--runs=50 --short` prints a short "
-     << "version for scripts/demo.) Layout `" << layout.name << "` (" << layout_path.substr(layout_path.rfind('/') + 1)
+     << "version for scripts/demo.) Layout `" << layout.name << "` ("
+     << layout_path.substr(layout_path.rfind('/') + 1)
      << "), maneuvers `advance` and `crosscut` of SCENARIO.md sampled at 5 Hz ("
-     << results[0][0].samples << " and " << results[0][1].samples << " samples), estimator: "
-     << estimator_name << ". Errors are of every pose the estimator reports `ok` or "
-     << "`excluded` against the truth at the row time; heading in degrees.\n\n"
+     << results[0][0].samples << " and " << results[0][1].samples
+     << " samples), estimator: " << estimator_name
+     << ". Errors are of every pose the estimator reports `ok` or "
+     << "`excluded` against the truth at the row time; heading in degrees. Source tree: "
+     << SourceRevision(source_dir) << ".\n\n"
      << "## The error model and its sources (estimator/sensor_model.h)\n\n"
      << "| source | model | parameter | size in length (" << units << ") | IC 9254 source |\n"
      << "| --- | --- | --- | --- | --- |\n"
      << "| transducer, typical | static non-linearity per transducer and run, zero at both "
-        "ends: bound * (c1 sin(pi u) + c2 sin(2 pi u)) / (abs(c1) + abs(c2)), c ~ N(0,1) | +-0.05 pct FS | +-"
+        "ends: bound * (c1 sin(pi u) + c2 sin(2 pi u)) / (abs(c1) + abs(c2)), c ~ N(0,1) | +-0.05 "
+        "pct FS | +-"
      << Fmt(5e-4 * t1.range, 4) << " | ERROR ANALYSIS, linear transducers (typical) |\n"
      << "| transducer, stated | the same | +-0.1 pct FS | +-" << Fmt(1e-3 * t1.range, 4)
      << " | the same (stated) |\n"
@@ -867,8 +908,10 @@ int main(int argc, char** argv) {
      << "| general calibration line | appendix A curves through the one general line of "
         "appendix B | residuals up to 1.7 in | up to 0.14 | appendix B |\n"
      << "| A/D accuracy | static offset + gain per channel, each within half the bound | "
-        "+-0.035 pct FSR = +-3.5 mV | +-" << Fmt(3.5e-3 / slope, 4) << " | appendix C |\n"
-     << "| A/D quantisation | 12 bits over 10 V, round to nearest | +-0.5 LSB, LSB = 2.44 mV | LSB = "
+        "+-0.035 pct FSR = +-3.5 mV | +-"
+     << Fmt(3.5e-3 / slope, 4) << " | appendix C |\n"
+     << "| A/D quantisation | 12 bits over 10 V, round to nearest | +-0.5 LSB, LSB = 2.44 mV | LSB "
+        "= "
      << Fmt(lsb_units, 4) << ", sd " << Fmt(lsb_units / std::sqrt(12.0), 4) << " | appendix C |\n"
      << "| A/D noise | white Gaussian | 0.2 LSB RMS | " << Fmt(0.2 * lsb_units, 4)
      << " | appendix C |\n"
@@ -902,7 +945,9 @@ int main(int argc, char** argv) {
         "its RMS errors. *not ok*: fraction of fault-free samples not reported `ok` (false "
         "alarms and exclusions). *MC/pred sd*: the Monte Carlo standard deviation (second "
         "moment about the truth, so bias counts) over the predicted one (PoseCovariance with "
-        "the layout sigma " << Fmt(t1.sigma, 4) << " " << units << "), averaged over the "
+        "the layout sigma "
+     << Fmt(t1.sigma, 4) << " " << units
+     << "), averaged over the "
         "samples: 1 = the covariance is right, < 1 = it is pessimistic. *NEES*: mean of "
         "e^T P^-1 e with the covariance the estimator reported (3 = consistent). *efficiency*: "
         "trace of the least-squares bound computed with the reading errors actually simulated "
@@ -925,23 +970,22 @@ int main(int argc, char** argv) {
     const SourceResult& c = results[paper][1];
     md << "- Overall, paper \"of the order of 0.25 ft and 3 deg\"; measured with the paper's "
           "model: advance RMS "
-       << Fmt(a.rms_pos, 3) << " ft / " << Fmt(a.rms_head_deg, 2) << " deg (95%: "
-       << Fmt(a.p95_pos, 3) << " ft / " << Fmt(a.p95_head_deg, 2) << " deg, max "
+       << Fmt(a.rms_pos, 3) << " ft / " << Fmt(a.rms_head_deg, 2)
+       << " deg (95%: " << Fmt(a.p95_pos, 3) << " ft / " << Fmt(a.p95_head_deg, 2) << " deg, max "
        << Fmt(a.max_pos, 3) << " ft / " << Fmt(a.max_head_deg, 2) << " deg); crosscut RMS "
-       << Fmt(c.rms_pos, 3) << " ft / " << Fmt(c.rms_head_deg, 2) << " deg (95%: "
-       << Fmt(c.p95_pos, 3) << " ft / " << Fmt(c.p95_head_deg, 2) << " deg, max "
+       << Fmt(c.rms_pos, 3) << " ft / " << Fmt(c.rms_head_deg, 2)
+       << " deg (95%: " << Fmt(c.p95_pos, 3) << " ft / " << Fmt(c.p95_head_deg, 2) << " deg, max "
        << Fmt(c.max_pos, 3) << " ft / " << Fmt(c.max_head_deg, 2) << " deg).\n";
   }
   for (size_t c = 0; c < cases.size(); ++c) {
     if (cases[c].name != "sampling latency 5 Hz" && cases[c].name != "sampling hold 5 Hz") continue;
-    md << "- Sampling, paper 0.1 ft / 0.6 deg at 0.54 ft/s and 3.23 deg/s; measured (" << cases[c].name
-       << "): max " << Fmt(results[c][0].max_pos, 4) << " ft on the advance, "
+    md << "- Sampling, paper 0.1 ft / 0.6 deg at 0.54 ft/s and 3.23 deg/s; measured ("
+       << cases[c].name << "): max " << Fmt(results[c][0].max_pos, 4) << " ft on the advance, "
        << Fmt(results[c][1].max_pos, 4) << " ft / " << Fmt(results[c][1].max_head_deg, 3)
        << " deg on the crosscut (RMS " << Fmt(results[c][0].rms_pos, 4) << " / "
        << Fmt(results[c][1].rms_pos, 4) << " ft).\n";
   }
-  md << "\n"
-     ;
+  md << "\n";
   // Hand-written discussion below the marker survives regeneration.
   const std::string marker = "<!-- hand-written below: kept when the report is regenerated -->";
   std::string previous, kept;

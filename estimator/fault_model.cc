@@ -26,19 +26,25 @@ void Split(const std::string& text, char sep, std::vector<std::string>* parts) {
 
 const char* FaultKindName(FaultKind kind) {
   switch (kind) {
-    case FaultKind::kStuck: return "stuck";
-    case FaultKind::kJump: return "jump";
-    case FaultKind::kDrift: return "drift";
-    case FaultKind::kSnapped: return "snapped";
-    case FaultKind::kObstructed: return "obstructed";
-    case FaultKind::kDropout: return "dropout";
+    case FaultKind::kStuck:
+      return "stuck";
+    case FaultKind::kJump:
+      return "jump";
+    case FaultKind::kDrift:
+      return "drift";
+    case FaultKind::kSnapped:
+      return "snapped";
+    case FaultKind::kObstructed:
+      return "obstructed";
+    case FaultKind::kDropout:
+      return "dropout";
   }
   return "?";
 }
 
 const std::vector<FaultKind>& AllFaultKinds() {
-  static const std::vector<FaultKind> kinds = {FaultKind::kStuck,   FaultKind::kJump,
-                                               FaultKind::kDrift,   FaultKind::kSnapped,
+  static const std::vector<FaultKind> kinds = {FaultKind::kStuck,      FaultKind::kJump,
+                                               FaultKind::kDrift,      FaultKind::kSnapped,
                                                FaultKind::kObstructed, FaultKind::kDropout};
   return kinds;
 }
@@ -102,8 +108,7 @@ Status ParseFault(const std::string& text, const Layout& layout, Fault* fault) {
   return Status::Ok();
 }
 
-Status ParseFaultList(const std::string& text, const Layout& layout,
-                      std::vector<Fault>* faults) {
+Status ParseFaultList(const std::string& text, const Layout& layout, std::vector<Fault>* faults) {
   faults->clear();
   if (text.find_first_not_of(" \t") == std::string::npos) return Status::Ok();
   std::vector<std::string> items;
@@ -133,12 +138,18 @@ std::string FaultToString(const Fault& f, const Layout& layout) {
 double ApplyFault(const Fault& f, double t, double true_travel, double stuck_travel) {
   if (!f.ActiveAt(t)) return true_travel;
   switch (f.kind) {
-    case FaultKind::kStuck: return stuck_travel + f.size;
-    case FaultKind::kJump: return true_travel + f.size;
-    case FaultKind::kDrift: return true_travel + f.size * (t - f.start_s);
-    case FaultKind::kSnapped: return f.size;
-    case FaultKind::kObstructed: return true_travel + f.size;
-    case FaultKind::kDropout: return std::numeric_limits<double>::quiet_NaN();
+    case FaultKind::kStuck:
+      return stuck_travel + f.size;
+    case FaultKind::kJump:
+      return true_travel + f.size;
+    case FaultKind::kDrift:
+      return true_travel + f.size * (t - f.start_s);
+    case FaultKind::kSnapped:
+      return f.size;
+    case FaultKind::kObstructed:
+      return true_travel + f.size;
+    case FaultKind::kDropout:
+      return std::numeric_limits<double>::quiet_NaN();
   }
   return true_travel;
 }

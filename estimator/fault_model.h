@@ -39,10 +39,10 @@ const std::vector<FaultKind>& AllFaultKinds();
 
 struct Fault {
   FaultKind kind = FaultKind::kJump;
-  int transducer = -1;       // index into Layout::transducers
-  double start_s = 0.0;      // active for start_s <= t < end_s
+  int transducer = -1;   // index into Layout::transducers
+  double start_s = 0.0;  // active for start_s <= t < end_s
   double end_s = std::numeric_limits<double>::infinity();
-  double size = 0.0;         // layout units (drift: layout units per second)
+  double size = 0.0;  // layout units (drift: layout units per second)
 
   bool ActiveAt(double t) const { return t >= start_s && t < end_s; }
 };
@@ -51,8 +51,7 @@ struct Fault {
 // (the transducer by id). Messages name the text and the bad field.
 Status ParseFault(const std::string& text, const Layout& layout, Fault* fault);
 // Parses a comma-separated list (empty text gives no faults).
-Status ParseFaultList(const std::string& text, const Layout& layout,
-                      std::vector<Fault>* faults);
+Status ParseFaultList(const std::string& text, const Layout& layout, std::vector<Fault>* faults);
 // Checks sizes and times (finite, start < end, snapped size >= 0, obstructed
 // size > 0, transducer in range).
 Status ValidateFault(const Fault& fault, const Layout& layout);

@@ -28,10 +28,8 @@ inline uint64_t Rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 constexpr double kAppendixTravelIn[5] = {0.0, 187.5, 375.0, 562.5, 750.0};
 // Appendix A, "Output, V", transducers 1-5.
 constexpr double kAppendixVolts[5][5] = {
-    {0.035, 2.463, 4.889, 7.314, 9.747},
-    {0.028, 2.462, 4.891, 7.321, 9.758},
-    {0.034, 2.454, 4.887, 7.314, 9.743},
-    {0.030, 2.461, 4.898, 7.339, 9.771},
+    {0.035, 2.463, 4.889, 7.314, 9.747}, {0.028, 2.462, 4.891, 7.321, 9.758},
+    {0.034, 2.454, 4.887, 7.314, 9.743}, {0.030, 2.461, 4.898, 7.339, 9.771},
     {0.026, 2.448, 4.877, 7.298, 9.731},
 };
 // Appendix B: Q_i = (Q_o - offset) / slope, transducers 1-5, then "general".
@@ -79,20 +77,24 @@ double SimRandom::Gaussian() {
 
 const char* TransducerErrorKindName(TransducerErrorKind kind) {
   switch (kind) {
-    case TransducerErrorKind::kNone: return "none";
-    case TransducerErrorKind::kTypical: return "typical";
-    case TransducerErrorKind::kStated: return "stated";
-    case TransducerErrorKind::kAppendix: return "appendix";
-    case TransducerErrorKind::kAppendixGeneral: return "appendix_general";
+    case TransducerErrorKind::kNone:
+      return "none";
+    case TransducerErrorKind::kTypical:
+      return "typical";
+    case TransducerErrorKind::kStated:
+      return "stated";
+    case TransducerErrorKind::kAppendix:
+      return "appendix";
+    case TransducerErrorKind::kAppendixGeneral:
+      return "appendix_general";
   }
   return "?";
 }
 
 bool ParseTransducerErrorKind(const std::string& name, TransducerErrorKind* kind) {
   for (TransducerErrorKind k :
-       {TransducerErrorKind::kNone, TransducerErrorKind::kTypical,
-        TransducerErrorKind::kStated, TransducerErrorKind::kAppendix,
-        TransducerErrorKind::kAppendixGeneral}) {
+       {TransducerErrorKind::kNone, TransducerErrorKind::kTypical, TransducerErrorKind::kStated,
+        TransducerErrorKind::kAppendix, TransducerErrorKind::kAppendixGeneral}) {
     if (name == TransducerErrorKindName(k)) {
       *kind = k;
       return true;
@@ -103,9 +105,12 @@ bool ParseTransducerErrorKind(const std::string& name, TransducerErrorKind* kind
 
 const char* SamplingErrorName(SamplingError kind) {
   switch (kind) {
-    case SamplingError::kNone: return "none";
-    case SamplingError::kHold: return "hold";
-    case SamplingError::kLatency: return "latency";
+    case SamplingError::kNone:
+      return "none";
+    case SamplingError::kHold:
+      return "hold";
+    case SamplingError::kLatency:
+      return "latency";
   }
   return "?";
 }
@@ -131,9 +136,7 @@ SensorErrorModel SensorErrorModel::None() {
   return m;
 }
 
-const AppendixCalibration& AppendixBLine(int index) {
-  return kAppendixB[std::clamp(index, 0, 5)];
-}
+const AppendixCalibration& AppendixBLine(int index) { return kAppendixB[std::clamp(index, 0, 5)]; }
 
 double AppendixAVolts(int k, double travel_in) {
   const double* v = kAppendixVolts[((k % 5) + 5) % 5];
@@ -228,8 +231,7 @@ SensorOutput SensorChannel::Measure(double true_travel, SimRandom* rng) const {
                         model_.transducer.kind == TransducerErrorKind::kAppendixGeneral;
   // Without an A/D and on the calibration line itself the round trip through
   // volts is the identity: skip it so an exact model is exact to the bit.
-  out.reading = (!adc.enabled && !appendix) ? travel
-                                            : (volts - offset_v_) / slope_v_per_unit_;
+  out.reading = (!adc.enabled && !appendix) ? travel : (volts - offset_v_) / slope_v_per_unit_;
   return out;
 }
 

@@ -38,9 +38,9 @@ class SimRandom {
  public:
   explicit SimRandom(uint64_t seed = 1);
   uint64_t NextU64();
-  double Uniform01();                 // [0, 1)
+  double Uniform01();  // [0, 1)
   double Uniform(double lo, double hi);
-  double Gaussian();                  // N(0, 1), Box-Muller
+  double Gaussian();  // N(0, 1), Box-Muller
  private:
   uint64_t s_[4];
   bool have_spare_ = false;
@@ -49,11 +49,11 @@ class SimRandom {
 
 // Transducer accuracy (ERROR ANALYSIS, "Linear transducers"; appendices A, B).
 enum class TransducerErrorKind {
-  kNone,      // exact transducer
-  kTypical,   // static non-linearity within +-0.05 pct full scale ("typically")
-  kStated,    // static non-linearity within +-0.1 pct full scale (stated accuracy)
-  kAppendix,  // the measured transfer curves of appendix A through the
-              // per-transducer calibration lines of appendix B
+  kNone,             // exact transducer
+  kTypical,          // static non-linearity within +-0.05 pct full scale ("typically")
+  kStated,           // static non-linearity within +-0.1 pct full scale (stated accuracy)
+  kAppendix,         // the measured transfer curves of appendix A through the
+                     // per-transducer calibration lines of appendix B
   kAppendixGeneral,  // appendix A curves through the one "general" line of
                      // appendix B (Q_o = 0.02944 V + 0.012959 V/in * Q_i)
 };
@@ -77,10 +77,10 @@ struct TransducerErrorModel {
 // A/D converter of the iRCB 44/20A at gain 1 (appendix C).
 struct AdcErrorModel {
   bool enabled = true;
-  int bits = 12;                    // "Resolution 12 bits"
-  double full_scale_v = 10.0;       // 0..10 V input (10 V excitation, appendix A)
-  bool quantize = true;             // "Inherent quantizing error +-0.5 LSB"
-  double noise_lsb_rms = 0.2;       // "Noise (A/D converter) 0.2 LSB RMS"
+  int bits = 12;               // "Resolution 12 bits"
+  double full_scale_v = 10.0;  // 0..10 V input (10 V excitation, appendix A)
+  bool quantize = true;        // "Inherent quantizing error +-0.5 LSB"
+  double noise_lsb_rms = 0.2;  // "Noise (A/D converter) 0.2 LSB RMS"
   // "System accuracy, gain = 1: to within +-0.035 pct FSR": a static error per
   // channel and run, half as offset (uniform in +-a/2) and half as gain (full
   // scale error uniform in +-a/2), so |error| <= a. This bound already covers

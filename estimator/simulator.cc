@@ -1,8 +1,8 @@
 #include "estimator/simulator.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -29,8 +29,8 @@ Trajectory Trajectory::FromManeuver(const Maneuver& maneuver) {
   return t;
 }
 
-Status Trajectory::FromSamples(const std::vector<double>& times,
-                               const std::vector<Pose2>& poses, Trajectory* trajectory) {
+Status Trajectory::FromSamples(const std::vector<double>& times, const std::vector<Pose2>& poses,
+                               Trajectory* trajectory) {
   if (times.size() != poses.size()) {
     return InvalidArgument("trajectory: times and poses differ in number");
   }
@@ -43,8 +43,7 @@ Status Trajectory::FromSamples(const std::vector<double>& times,
       return InvalidArgument("trajectory: pose " + std::to_string(i) + " is not finite");
     }
     if (i > 0 && !(times[i] > times[i - 1])) {
-      return InvalidArgument("trajectory: times must increase (pose " + std::to_string(i) +
-                             ")");
+      return InvalidArgument("trajectory: times must increase (pose " + std::to_string(i) + ")");
     }
     Pose2 q = p;
     if (i > 0) {
@@ -74,8 +73,8 @@ Status Trajectory::FromPosesCsv(const std::string& path, Trajectory* trajectory)
       s = table.GetDouble(static_cast<int>(r), col[k], &v[k]);
       if (!s.ok()) return s;
       if (!std::isfinite(v[k])) {
-        return InvalidArgument(path + ": line " + std::to_string(table.line_numbers[r]) +
-                               ": " + table.columns[col[k]] + " must be finite");
+        return InvalidArgument(path + ": line " + std::to_string(table.line_numbers[r]) + ": " +
+                               table.columns[col[k]] + " must be finite");
       }
     }
     if (!times.empty() && !(v[0] > times.back())) {
@@ -92,9 +91,7 @@ Status Trajectory::FromPosesCsv(const std::string& path, Trajectory* trajectory)
 }
 
 double Trajectory::start_time() const { return is_maneuver_ ? 0.0 : times_.front(); }
-double Trajectory::end_time() const {
-  return is_maneuver_ ? maneuver_.duration() : times_.back();
-}
+double Trajectory::end_time() const { return is_maneuver_ ? maneuver_.duration() : times_.back(); }
 
 Pose2 Trajectory::PoseAt(double t) const {
   if (is_maneuver_) return maneuver_.PoseAt(t);
@@ -158,9 +155,15 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
     sample.t = t;
     sample.truth = trajectory.PoseAt(t);
     switch (options.errors.sampling) {
-      case SamplingError::kNone: sample.reading_age_s = 0.0; break;
-      case SamplingError::kHold: sample.reading_age_s = period_s * rng.Uniform01(); break;
-      case SamplingError::kLatency: sample.reading_age_s = period_s; break;
+      case SamplingError::kNone:
+        sample.reading_age_s = 0.0;
+        break;
+      case SamplingError::kHold:
+        sample.reading_age_s = period_s * rng.Uniform01();
+        break;
+      case SamplingError::kLatency:
+        sample.reading_age_s = period_s;
+        break;
     }
     const double t_read = t - sample.reading_age_s;
     PredictReadings(layout, trajectory.PoseAt(t_read), &travel);
@@ -192,8 +195,7 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
   return Status::Ok();
 }
 
-std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result,
-                                 bool volts) {
+std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result, bool volts) {
   std::string out = ReadingsHeader(layout);
   if (out.empty() || out.back() != '\n') out += "\n";
   for (const SimulatedSample& s : result.samples) {

@@ -24,11 +24,10 @@
 #ifndef WIREPOSE_ESTIMATOR_SIMULATOR_H_
 #define WIREPOSE_ESTIMATOR_SIMULATOR_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/fault_model.h"
 #include "estimator/layout.h"
@@ -45,8 +44,8 @@ class Trajectory {
  public:
   static Trajectory FromManeuver(const Maneuver& maneuver);
   // Fails when the times do not increase strictly or a value is not finite.
-  static Status FromSamples(const std::vector<double>& times,
-                            const std::vector<Pose2>& poses, Trajectory* trajectory);
+  static Status FromSamples(const std::vector<double>& times, const std::vector<Pose2>& poses,
+                            Trajectory* trajectory);
   // Reads a poses / truth CSV (columns t, x, y, heading_deg by name).
   static Status FromPosesCsv(const std::string& path, Trajectory* trajectory);
 
@@ -95,8 +94,7 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
 
 // CSV text as in FORMATS.md: readings `t,<ids>` (volts instead of layout units
 // when `volts`), and truth `t,x,y,heading_deg,fault`.
-std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result,
-                                 bool volts);
+std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result, bool volts);
 std::string SimulatedTruthCsv(const SimulationResult& result);
 
 }  // namespace wirepose

@@ -1,10 +1,10 @@
 #include "estimator/simulator.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "estimator/cable_model.h"
 #include "estimator/csv.h"
@@ -22,7 +22,7 @@ Maneuver Reference(const std::string& name) {
 }
 
 SimulationResult RunManeuver(const Layout& layout, const std::string& maneuver,
-                     const SimulationOptions& options) {
+                             const SimulationOptions& options) {
   const Maneuver m = Reference(maneuver);
   SimulationResult run;
   const Status s = Simulate(layout, Trajectory::FromManeuver(m), m.SampleTimes(5.0), options, &run);
@@ -338,14 +338,13 @@ TEST(Simulator, FaultsBehaveAsSpecified) {
     const char* text;
     FaultKind kind;
   };
-  for (const Case& c : {Case{"stuck:T2:10:0", FaultKind::kStuck},
-                        Case{"stuck:T2:10:0.3", FaultKind::kStuck},
-                        Case{"jump:T2:10:0.5", FaultKind::kJump},
-                        Case{"jump:T2:10:-0.25:50", FaultKind::kJump},
-                        Case{"drift:T2:10:0.01", FaultKind::kDrift},
-                        Case{"snapped:T2:10:0.05", FaultKind::kSnapped},
-                        Case{"obstructed:T2:10:1.5", FaultKind::kObstructed},
-                        Case{"dropout:T2:10:0:20", FaultKind::kDropout}}) {
+  for (const Case& c :
+       {Case{"stuck:T2:10:0", FaultKind::kStuck}, Case{"stuck:T2:10:0.3", FaultKind::kStuck},
+        Case{"jump:T2:10:0.5", FaultKind::kJump}, Case{"jump:T2:10:-0.25:50", FaultKind::kJump},
+        Case{"drift:T2:10:0.01", FaultKind::kDrift},
+        Case{"snapped:T2:10:0.05", FaultKind::kSnapped},
+        Case{"obstructed:T2:10:1.5", FaultKind::kObstructed},
+        Case{"dropout:T2:10:0:20", FaultKind::kDropout}}) {
     SCOPED_TRACE(c.text);
     Fault f;
     ASSERT_TRUE(ParseFault(c.text, layout, &f).ok());
@@ -370,12 +369,24 @@ TEST(Simulator, FaultsBehaveAsSpecified) {
         continue;
       }
       switch (c.kind) {
-        case FaultKind::kStuck: EXPECT_DOUBLE_EQ(r, at_start[1] + f.size); break;
-        case FaultKind::kJump: EXPECT_DOUBLE_EQ(r, exact[1] + f.size); break;
-        case FaultKind::kDrift: EXPECT_NEAR(r, exact[1] + 0.01 * (s.t - 10.0), 1e-12); break;
-        case FaultKind::kSnapped: EXPECT_EQ(r, 0.05); break;
-        case FaultKind::kObstructed: EXPECT_DOUBLE_EQ(r, exact[1] + 1.5); break;
-        case FaultKind::kDropout: EXPECT_TRUE(std::isnan(r)); break;
+        case FaultKind::kStuck:
+          EXPECT_DOUBLE_EQ(r, at_start[1] + f.size);
+          break;
+        case FaultKind::kJump:
+          EXPECT_DOUBLE_EQ(r, exact[1] + f.size);
+          break;
+        case FaultKind::kDrift:
+          EXPECT_NEAR(r, exact[1] + 0.01 * (s.t - 10.0), 1e-12);
+          break;
+        case FaultKind::kSnapped:
+          EXPECT_EQ(r, 0.05);
+          break;
+        case FaultKind::kObstructed:
+          EXPECT_DOUBLE_EQ(r, exact[1] + 1.5);
+          break;
+        case FaultKind::kDropout:
+          EXPECT_TRUE(std::isnan(r));
+          break;
       }
     }
   }
@@ -422,18 +433,20 @@ TEST(FaultModel, BadFaultTextIsAnError) {
   options.faults = {Fault{FaultKind::kJump, 7, 0.0}};
   SimulationResult run;
   const Maneuver m = Reference("advance");
-  EXPECT_FALSE(
-      Simulate(layout, Trajectory::FromManeuver(m), m.SampleTimes(5), options, &run).ok());
+  EXPECT_FALSE(Simulate(layout, Trajectory::FromManeuver(m), m.SampleTimes(5), options, &run).ok());
 }
 
 TEST(Simulator, SameSeedSameOutputDifferentSeedDifferent) {
   const Layout layout = testing_util::NominalLayout();
   SimulationOptions options;  // paper model: every random source on
   options.seed = 42;
-  const std::string a = SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
-  const std::string b = SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
+  const std::string a =
+      SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
+  const std::string b =
+      SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
   options.seed = 43;
-  const std::string c = SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
+  const std::string c =
+      SimulatedReadingsCsv(layout, RunManeuver(layout, "crosscut", options), false);
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
 }
@@ -484,9 +497,8 @@ TEST(Simulator, CsvOutputsFollowFormats) {
 
 TEST(Trajectory, InterpolatesPoseTablesTheShortWay) {
   Trajectory t;
-  ASSERT_TRUE(Trajectory::FromSamples({0.0, 2.0}, {Pose2(0, 0, DegToRad(170)),
-                                                   Pose2(4, 2, DegToRad(-170))},
-                                      &t)
+  ASSERT_TRUE(Trajectory::FromSamples({0.0, 2.0},
+                                      {Pose2(0, 0, DegToRad(170)), Pose2(4, 2, DegToRad(-170))}, &t)
                   .ok());
   const Pose2 mid = t.PoseAt(1.0);
   EXPECT_NEAR(mid.x, 2.0, 1e-12);
