@@ -43,44 +43,29 @@ DEFINE_string(bench_use_ideal_for, "",
               "bench: transducer ids whose volts come from the ideal_v column "
               "(5 reproduces "
               "appendix B's transducer 5 and general equations)");
-DEFINE_string(
-    merge_into, "",
-    "bench: layout JSON whose transducers get the fitted `calibration` (slope "
-    "converted to the layout's units); rewritten in place unless --merged_out");
-DEFINE_string(
-    merged_out, "",
-    "bench: write the merged layout here instead of over --merge_into");
-DEFINE_string(
-    map, "",
-    "bench: BENCH_ID:TRANSDUCER_ID,... for --merge_into; empty: by order (the "
-    "layout's i-th transducer takes the bench data's i-th transducer)");
-DEFINE_string(
-    out, "",
-    "bench: calibration JSON to write; geometric: calibrated layout JSON");
+DEFINE_string(merge_into, "",
+              "bench: layout JSON whose transducers get the fitted `calibration` (slope "
+              "converted to the layout's units); rewritten in place unless --merged_out");
+DEFINE_string(merged_out, "", "bench: write the merged layout here instead of over --merge_into");
+DEFINE_string(map, "",
+              "bench: BENCH_ID:TRANSDUCER_ID,... for --merge_into; empty: by order (the "
+              "layout's i-th transducer takes the bench data's i-th transducer)");
+DEFINE_string(out, "", "bench: calibration JSON to write; geometric: calibrated layout JSON");
 DEFINE_string(layout, "", "geometric mode: initial layout JSON (FORMATS.md)");
-DEFINE_string(readings, "",
-              "geometric: readings CSV (t,<transducer ids>, layout units)");
-DEFINE_string(
-    truth, "",
-    "geometric: surveyed poses CSV (t,x,y,heading_deg), interpolated at the "
-    "reading times; without it the poses are estimated too (self-calibration)");
-DEFINE_string(
-    solve, "",
-    "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
-    "zero_length, scale, time_offset");
-DEFINE_string(
-    report_json, "",
-    "geometric: write the parameters with standard deviations (JSON)");
-DEFINE_string(poses_out, "",
-              "geometric self-calibration: write the estimated poses (CSV)");
-DEFINE_int32(
-    max_rows, 0,
-    "geometric: rows used at most, evenly subsampled (0: 300 self-calibration, "
-    "3000 with truth)");
-DEFINE_double(huber_sigmas, 3.0,
-              "geometric: Huber loss threshold of the robust pass (sigmas)");
-DEFINE_double(outlier_sigmas, 5.0,
-              "geometric: readings beyond this are dropped (sigmas)");
+DEFINE_string(readings, "", "geometric: readings CSV (t,<transducer ids>, layout units)");
+DEFINE_string(truth, "",
+              "geometric: surveyed poses CSV (t,x,y,heading_deg), interpolated at the "
+              "reading times; without it the poses are estimated too (self-calibration)");
+DEFINE_string(solve, "",
+              "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
+              "zero_length, scale, time_offset");
+DEFINE_string(report_json, "", "geometric: write the parameters with standard deviations (JSON)");
+DEFINE_string(poses_out, "", "geometric self-calibration: write the estimated poses (CSV)");
+DEFINE_int32(max_rows, 0,
+             "geometric: rows used at most, evenly subsampled (0: 300 self-calibration, "
+             "3000 with truth)");
+DEFINE_double(huber_sigmas, 3.0, "geometric: Huber loss threshold of the robust pass (sigmas)");
+DEFINE_double(outlier_sigmas, 5.0, "geometric: readings beyond this are dropped (sigmas)");
 DEFINE_double(max_time_offset_s, 1.0,
               "geometric: largest time offset expected; rows this close to the "
               "ends of the "
@@ -94,12 +79,9 @@ DEFINE_string(plan_out, "",
               "poses to drive "
               "to (poses CSV t,x,y,heading_deg; t = pose number, usable as "
               "wirepose_simulate --maneuver)");
-DEFINE_bool(plan_self_calibration, false,
-            "plan: the poses will not be surveyed");
-DEFINE_double(plan_target_std_dev, 0.02,
-              "plan: target 1-sigma of lengths (layout units)");
-DEFINE_double(plan_target_scale_std_dev, 1e-3,
-              "plan: target 1-sigma of scales");
+DEFINE_bool(plan_self_calibration, false, "plan: the poses will not be surveyed");
+DEFINE_double(plan_target_std_dev, 0.02, "plan: target 1-sigma of lengths (layout units)");
+DEFINE_double(plan_target_scale_std_dev, 1e-3, "plan: target 1-sigma of scales");
 DEFINE_string(plan_region, "10,45,-6,6,-30,90",
               "plan: candidate region "
               "x_min,x_max,y_min,y_max,heading_min_deg,heading_max_deg");
@@ -128,14 +110,12 @@ int Fail(const std::string& message) {
 
 int RunBench() {
   if (FLAGS_out.empty() && FLAGS_merge_into.empty())
-    return Fail(
-        "--bench needs --out=FILE.json and/or --merge_into=LAYOUT.json");
+    return Fail("--bench needs --out=FILE.json and/or --merge_into=LAYOUT.json");
   wirepose::BenchOptions options;
   options.volts_column = FLAGS_bench_volts_column;
-  wirepose::ParseIdList(FLAGS_bench_use_ideal_for,
-                        &options.ideal_for_transducers);
-  wirepose::Status s = wirepose::ParseStepTravelOverrides(
-      FLAGS_bench_step_travel, &options.step_travel_overrides);
+  wirepose::ParseIdList(FLAGS_bench_use_ideal_for, &options.ideal_for_transducers);
+  wirepose::Status s =
+      wirepose::ParseStepTravelOverrides(FLAGS_bench_step_travel, &options.step_travel_overrides);
   if (!s.ok()) return Fail("--bench_step_travel: " + s.message());
   std::vector<std::pair<std::string, std::string>> mapping;
   s = wirepose::ParseBenchMapping(FLAGS_map, &mapping);
@@ -143,8 +123,7 @@ int RunBench() {
   wirepose::BenchData data;
   s = wirepose::LoadBenchCsv(FLAGS_bench, options, &data);
   if (!s.ok()) return Fail(s.message());
-  for (const std::string& w : data.warnings)
-    std::cerr << "warning: " << w << "\n";
+  for (const std::string& w : data.warnings) std::cerr << "warning: " << w << "\n";
   wirepose::BenchCalibration cal;
   s = wirepose::FitBenchCalibration(data, &cal);
   if (!s.ok()) return Fail(s.message());
@@ -164,17 +143,14 @@ int RunBench() {
   }
   std::cout << wirepose::BenchCalibrationTable(cal);
   if (!FLAGS_out.empty()) {
-    s = wirepose::WriteFileAtomically(FLAGS_out,
-                                      wirepose::BenchCalibrationToJson(cal));
+    s = wirepose::WriteFileAtomically(FLAGS_out, wirepose::BenchCalibrationToJson(cal));
     if (!s.ok()) return Fail(s.message());
   }
   if (!FLAGS_merge_into.empty()) {
-    const std::string target =
-        FLAGS_merged_out.empty() ? FLAGS_merge_into : FLAGS_merged_out;
+    const std::string target = FLAGS_merged_out.empty() ? FLAGS_merge_into : FLAGS_merged_out;
     s = wirepose::SaveLayout(layout, target);
     if (!s.ok()) return Fail(s.message());
-    for (const std::string& line : merge_report)
-      std::cout << "merged " << line << "\n";
+    for (const std::string& line : merge_report) std::cout << "merged " << line << "\n";
     std::cout << "wrote " << target << "\n";
   }
   return 0;
@@ -182,8 +158,7 @@ int RunBench() {
 
 int RunPlan() {
   wirepose::CalibrationPlanOptions options;
-  wirepose::Status s =
-      wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
+  wirepose::Status s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
   if (!s.ok()) return Fail(s.message());
   std::vector<std::string> f;
   wirepose::SplitCsvLine(FLAGS_plan_region, &f);
@@ -208,8 +183,7 @@ int RunPlan() {
   wirepose::Layout layout;
   s = wirepose::LoadLayout(FLAGS_layout, &layout);
   if (!s.ok()) return Fail(s.message());
-  const wirepose::CalibrationPlan plan =
-      wirepose::PlanCalibrationPoses(layout, options);
+  const wirepose::CalibrationPlan plan = wirepose::PlanCalibrationPoses(layout, options);
   if (plan.poses.empty()) return Fail(plan.status.ToString());
   std::ostringstream o;
   o << "t,x,y,heading_deg\n";
@@ -228,13 +202,11 @@ int RunPlan() {
 }
 
 int RunGeometric() {
-  if (FLAGS_readings.empty())
-    return Fail("--layout needs --readings=R.csv (see --help)");
+  if (FLAGS_readings.empty()) return Fail("--layout needs --readings=R.csv (see --help)");
   if (FLAGS_solve.empty()) return Fail("--solve=LIST is required (see --help)");
   if (FLAGS_out.empty()) return Fail("--out=CALIBRATED.json is required");
   wirepose::GeometricCalibrationOptions options;
-  wirepose::Status s =
-      wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
+  wirepose::Status s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
   if (!s.ok()) return Fail(s.message());
   if (FLAGS_max_rows < 0) return Fail("--max_rows must be >= 0");
   if (FLAGS_max_rows > 0) {
@@ -243,8 +215,7 @@ int RunGeometric() {
   }
   if (!(FLAGS_huber_sigmas > 0)) return Fail("--huber_sigmas must be > 0");
   if (!(FLAGS_outlier_sigmas > 0)) return Fail("--outlier_sigmas must be > 0");
-  if (!(FLAGS_max_time_offset_s >= 0))
-    return Fail("--max_time_offset_s must be >= 0");
+  if (!(FLAGS_max_time_offset_s >= 0)) return Fail("--max_time_offset_s must be >= 0");
   options.huber_sigmas = FLAGS_huber_sigmas;
   options.outlier_sigmas = FLAGS_outlier_sigmas;
   options.max_time_offset_s = FLAGS_max_time_offset_s;
@@ -253,13 +224,10 @@ int RunGeometric() {
     wirepose::SplitCsvLine(FLAGS_initial_pose, &f);
     double v[3];
     if (f.size() != 3 || !wirepose::ParseDouble(f[0], &v[0]) ||
-        !wirepose::ParseDouble(f[1], &v[1]) ||
-        !wirepose::ParseDouble(f[2], &v[2]) || !std::isfinite(v[0]) ||
-        !std::isfinite(v[1]) || !std::isfinite(v[2]))
-      return Fail("--initial_pose: expected x,y,heading_deg, got '" +
-                  FLAGS_initial_pose + "'");
-    options.initial_pose =
-        wirepose::Pose2(v[0], v[1], wirepose::DegToRad(v[2]));
+        !wirepose::ParseDouble(f[1], &v[1]) || !wirepose::ParseDouble(f[2], &v[2]) ||
+        !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+      return Fail("--initial_pose: expected x,y,heading_deg, got '" + FLAGS_initial_pose + "'");
+    options.initial_pose = wirepose::Pose2(v[0], v[1], wirepose::DegToRad(v[2]));
   }
 
   wirepose::Layout initial;
@@ -273,10 +241,8 @@ int RunGeometric() {
     s = wirepose::LoadTruthLog(FLAGS_truth, &truth);
     if (!s.ok()) return Fail(s.message());
   }
-  LOG(INFO) << "calibrating " << options.solve.ToString() << " from "
-            << readings.num_rows() << " rows"
-            << (FLAGS_truth.empty() ? " (self-calibration)"
-                                    : " with truth poses");
+  LOG(INFO) << "calibrating " << options.solve.ToString() << " from " << readings.num_rows()
+            << " rows" << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses");
   const wirepose::GeometricCalibrationResult r = wirepose::CalibrateGeometry(
       initial, readings, FLAGS_truth.empty() ? nullptr : &truth, options);
   if (!FLAGS_report_json.empty()) {
@@ -288,8 +254,7 @@ int RunGeometric() {
   if (!r.status.ok()) return Fail(r.status.ToString());
   std::cout << r.Report();
   if (!FLAGS_poses_out.empty()) {
-    if (r.poses.empty())
-      return Fail("--poses_out: only self-calibration estimates poses");
+    if (r.poses.empty()) return Fail("--poses_out: only self-calibration estimates poses");
     std::ostringstream o;
     o << "t,x,y,heading_deg\n";
     o.precision(10);
@@ -310,8 +275,8 @@ int RunGeometric() {
 int main(int argc, char** argv) {
   gflags::SetUsageMessage(kUsage);
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 ||
-        std::strcmp(argv[i], "-help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
+        std::strcmp(argv[i], "-h") == 0) {
       gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_calibrate");
       return 0;
     }
@@ -319,17 +284,13 @@ int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);
-  if (argc > 1)
-    return Fail(std::string("unexpected argument \"") + argv[1] +
-                "\" (see --help)");
+  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
   const bool bench = !FLAGS_bench.empty();
   const bool geometric = !FLAGS_layout.empty();
-  if (bench && geometric)
-    return Fail("give either --bench or --layout, not both");
+  if (bench && geometric) return Fail("give either --bench or --layout, not both");
   if (bench) return RunBench();
   if (geometric && !FLAGS_plan_out.empty()) {
-    if (!FLAGS_readings.empty())
-      return Fail("--plan_out plans a survey: give no --readings");
+    if (!FLAGS_readings.empty()) return Fail("--plan_out plans a survey: give no --readings");
     if (FLAGS_solve.empty()) return Fail("--plan_out needs --solve=LIST");
     return RunPlan();
   }

@@ -79,8 +79,7 @@ struct BenchData {
 
 Status ParseBenchCsv(const std::string& text, const std::string& source,
                      const BenchOptions& options, BenchData* data);
-Status LoadBenchCsv(const std::string& path, const BenchOptions& options,
-                    BenchData* data);
+Status LoadBenchCsv(const std::string& path, const BenchOptions& options, BenchData* data);
 
 // One fitted line. Errors in data units (see the header comment).
 struct BenchLine {
@@ -88,7 +87,7 @@ struct BenchLine {
   int num_points = 0;
   double offset_v = 0.0;
   double slope_v_per_unit = 0.0;
-  double sigma = 0.0;  // residual standard deviation, n - 2 degrees of freedom
+  double sigma = 0.0;      // residual standard deviation, n - 2 degrees of freedom
   double max_error = 0.0;  // max |e_k|
   // RMS (divisor n) of this transducer's errors when read with the pooled
   // line instead of its own, data units. Three times it is appendix B's "+-"
@@ -104,12 +103,10 @@ struct BenchCalibration {
 
 // Least-squares line of (travel, volts) points; fails when fewer than three
 // points or all travels equal. `id` names the line in messages.
-Status FitBenchLine(const std::vector<double>& travel,
-                    const std::vector<double>& volts, const std::string& id,
-                    BenchLine* line);
+Status FitBenchLine(const std::vector<double>& travel, const std::vector<double>& volts,
+                    const std::string& id, BenchLine* line);
 // Every transducer's line and the pooled line.
-Status FitBenchCalibration(const BenchData& data,
-                           BenchCalibration* calibration);
+Status FitBenchCalibration(const BenchData& data, BenchCalibration* calibration);
 
 // {"units": "in", "transducers": [{"id": ..., "offset_v": ...,
 // "slope_v_per_unit": ...,
@@ -126,20 +123,17 @@ std::string BenchCalibrationTable(const BenchCalibration& calibration);
 // transducer the first bench transducer, ...), which needs at least as many
 // bench transducers as layout transducers (extra bench ones are left unused).
 // `report` (optional) receives one line per transducer set.
-Status MergeBenchCalibration(
-    const BenchCalibration& calibration,
-    const std::vector<std::pair<std::string, std::string>>& mapping,
-    Layout* layout, std::vector<std::string>* report = nullptr);
+Status MergeBenchCalibration(const BenchCalibration& calibration,
+                             const std::vector<std::pair<std::string, std::string>>& mapping,
+                             Layout* layout, std::vector<std::string>* report = nullptr);
 
 // Parses "1:T1,2:T2" into pairs; an empty string gives an empty list.
-Status ParseBenchMapping(
-    const std::string& text,
-    std::vector<std::pair<std::string, std::string>>* mapping);
+Status ParseBenchMapping(const std::string& text,
+                         std::vector<std::pair<std::string, std::string>>* mapping);
 // Parses "5,6" into a list of ids (empty string: empty list).
 void ParseIdList(const std::string& text, std::vector<std::string>* ids);
 // Parses "3:375,4:562.5" into step -> travel.
-Status ParseStepTravelOverrides(const std::string& text,
-                                std::map<int, double>* overrides);
+Status ParseStepTravelOverrides(const std::string& text, std::map<int, double>* overrides);
 
 }  // namespace wirepose
 

@@ -51,8 +51,7 @@ struct CalibrationPlan {
   std::vector<CalibratedParameter> predicted;
 };
 
-CalibrationPlan PlanCalibrationPoses(const Layout& layout,
-                                     const CalibrationPlanOptions& options);
+CalibrationPlan PlanCalibrationPoses(const Layout& layout, const CalibrationPlanOptions& options);
 
 }  // namespace wirepose
 

@@ -40,30 +40,24 @@ class LinearManifold : public ceres::Manifold {
   explicit LinearManifold(const Eigen::MatrixXd& basis) : basis_(basis) {}
   int AmbientSize() const override { return static_cast<int>(basis_.rows()); }
   int TangentSize() const override { return static_cast<int>(basis_.cols()); }
-  bool Plus(const double* x, const double* delta,
-            double* x_plus_delta) const override {
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
     Eigen::Map<const Eigen::VectorXd> xv(x, basis_.rows());
     Eigen::Map<const Eigen::VectorXd> d(delta, basis_.cols());
     Eigen::Map<Eigen::VectorXd>(x_plus_delta, basis_.rows()) = xv + basis_ * d;
     return true;
   }
   bool PlusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         jacobian, basis_.rows(), basis_.cols()) = basis_;
     return true;
   }
-  bool Minus(const double* y, const double* x,
-             double* y_minus_x) const override {
-    Eigen::Map<const Eigen::VectorXd> yv(y, basis_.rows()),
-        xv(x, basis_.rows());
-    Eigen::Map<Eigen::VectorXd>(y_minus_x, basis_.cols()) =
-        basis_.transpose() * (yv - xv);
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    Eigen::Map<const Eigen::VectorXd> yv(y, basis_.rows()), xv(x, basis_.rows());
+    Eigen::Map<Eigen::VectorXd>(y_minus_x, basis_.cols()) = basis_.transpose() * (yv - xv);
     return true;
   }
   bool MinusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         jacobian, basis_.cols(), basis_.rows()) = basis_.transpose();
     return true;
   }
@@ -79,11 +73,10 @@ struct ReadingCost {
   double reading;
   double inv_sigma;
   template <typename T>
-  bool operator()(const T* pose, const T* anchor, const T* attachment,
-                  const T* zero_length, const T* scale, T* residual) const {
-    residual[0] = (CableDistance(pose, anchor, attachment) - zero_length[0] -
-                   scale[0] * reading) *
-                  inv_sigma;
+  bool operator()(const T* pose, const T* anchor, const T* attachment, const T* zero_length,
+                  const T* scale, T* residual) const {
+    residual[0] =
+        (CableDistance(pose, anchor, attachment) - zero_length[0] - scale[0] * reading) * inv_sigma;
     return true;
   }
 };
@@ -97,8 +90,8 @@ struct TimedReadingCost {
   double reading;
   double inv_sigma;
   template <typename T>
-  bool operator()(const T* dt, const T* anchor, const T* attachment,
-                  const T* zero_length, const T* scale, T* residual) const {
+  bool operator()(const T* dt, const T* anchor, const T* attachment, const T* zero_length,
+                  const T* scale, T* residual) const {
     const std::vector<double>& ts = truth->t;
     T pose[3];
     if (ts.size() == 1) {
@@ -116,24 +109,20 @@ struct TimedReadingCost {
       pose[1] = T(a.y) + u * T(b.y - a.y);
       pose[2] = T(a.heading_rad) + u * T(b.heading_rad - a.heading_rad);
     }
-    residual[0] = (CableDistance(pose, anchor, attachment) - zero_length[0] -
-                   scale[0] * reading) *
-                  inv_sigma;
+    residual[0] =
+        (CableDistance(pose, anchor, attachment) - zero_length[0] - scale[0] * reading) * inv_sigma;
     return true;
   }
 };
 
-using ReadingCostFunction =
-    ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1>;
-using TimedCostFunction =
-    ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1>;
+using ReadingCostFunction = ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1>;
+using TimedCostFunction = ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1>;
 
 // A group of calibration unknowns: an anchor, an attachment, a zero length, a
 // scale or the time offset. `basis` spans its free directions.
 struct ParamBlock {
-  std::string name;  // "A1", "T2.zero_length", ...
-  std::vector<std::string>
-      coords;  // ambient coordinate names ("x", "y", "z" or "")
+  std::string name;                 // "A1", "T2.zero_length", ...
+  std::vector<std::string> coords;  // ambient coordinate names ("x", "y", "z" or "")
   std::vector<double> value;
   std::vector<double> initial;
   Eigen::MatrixXd basis;  // ambient x tangent
@@ -158,14 +147,14 @@ struct Measurement {
 };
 
 struct Information {
-  Eigen::MatrixXd S;  // calibration information with the poses eliminated
+  Eigen::MatrixXd S;                        // calibration information with the poses eliminated
   std::vector<std::string> singular_poses;  // rows whose pose is undetermined
 };
 
 class Calibrator {
  public:
-  Calibrator(const Layout& layout, const ReadingsLog& log,
-             const TruthLog* truth, const GeometricCalibrationOptions& options)
+  Calibrator(const Layout& layout, const ReadingsLog& log, const TruthLog* truth,
+             const GeometricCalibrationOptions& options)
       : layout_(layout), log_(log), truth_(truth), options_(options) {}
 
   GeometricCalibrationResult Run();
@@ -175,8 +164,8 @@ class Calibrator {
   bool Reachable(const Pose2& p) const;
   // Predicted 1-sigma per calibration column from information S (NaN when
   // singular), and the smallest normalised eigenvalue.
-  void Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d,
-               Eigen::VectorXd* sd, double* min_eig) const;
+  void Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eigen::VectorXd* sd,
+               double* min_eig) const;
   Status Setup();
   Status SelectRows();
   Status InitialSelfCalibrationPoses();
@@ -185,14 +174,13 @@ class Calibrator {
   void CurrentPose(const Row& row, double pose[3]) const;
   // Jacobian rows of one measurement: calibration tangent columns (dense C)
   // and pose tangent columns (dense, 3 wide, the row's basis applied).
-  void MeasurementJacobian(int transducer, const double pose[3], double reading,
-                           double t, Eigen::RowVectorXd* j_calib,
-                           Eigen::RowVector3d* j_pose, double* residual) const;
+  void MeasurementJacobian(int transducer, const double pose[3], double reading, double t,
+                           Eigen::RowVectorXd* j_calib, Eigen::RowVector3d* j_pose,
+                           double* residual) const;
   Information ComputeInformation() const;
   // Names of the tangent coordinates of the calibration columns.
   std::string ColumnName(int column) const;
-  GeometricCalibrationResult Refuse(const Information& info,
-                                    const std::vector<int>& bad_columns,
+  GeometricCalibrationResult Refuse(const Information& info, const std::vector<int>& bad_columns,
                                     const std::string& why);
   std::vector<Pose2> SuggestPoses(const Eigen::MatrixXd& S) const;
   int CountDistinctPoses();
@@ -231,8 +219,7 @@ Eigen::MatrixXd SubsetBasis(int ambient, const std::vector<bool>& free) {
 
 Status Calibrator::Setup() {
   const CalibrationParameterSet& solve = options_.solve;
-  if (solve.empty())
-    return InvalidArgument("nothing to solve for (empty --solve list)");
+  if (solve.empty()) return InvalidArgument("nothing to solve for (empty --solve list)");
   self_calibration_ = truth_ == nullptr;
   timed_ = solve.time_offset;
   if (self_calibration_ && solve.time_offset)
@@ -240,26 +227,23 @@ Status Calibrator::Setup() {
         "time_offset needs surveyed poses (a truth log): without them every "
         "row's pose is "
         "free and absorbs any time shift");
-  if (log_.num_rows() == 0)
-    return InvalidArgument(log_.source + ": no readings");
+  if (log_.num_rows() == 0) return InvalidArgument(log_.source + ": no readings");
   for (const Eigen::VectorXd& r : log_.readings)
     if (r.size() != layout_.num_transducers())
-      return InvalidArgument(
-          log_.source + ": readings do not match the layout's transducers");
+      return InvalidArgument(log_.source + ": readings do not match the layout's transducers");
 
   // Which anchors / attachments the transducers use, in transducer order.
   std::vector<int> anchors_used, attachments_used;
   for (const Transducer& t : layout_.transducers) {
-    if (std::find(anchors_used.begin(), anchors_used.end(), t.anchor) ==
-        anchors_used.end())
+    if (std::find(anchors_used.begin(), anchors_used.end(), t.anchor) == anchors_used.end())
       anchors_used.push_back(t.anchor);
-    if (std::find(attachments_used.begin(), attachments_used.end(),
-                  t.attachment) == attachments_used.end())
+    if (std::find(attachments_used.begin(), attachments_used.end(), t.attachment) ==
+        attachments_used.end())
       attachments_used.push_back(t.attachment);
   }
 
-  auto point_block = [&](const std::string& name, const Eigen::Vector3d& xyz,
-                         bool xy_free, bool z_free) {
+  auto point_block = [&](const std::string& name, const Eigen::Vector3d& xyz, bool xy_free,
+                         bool z_free) {
     ParamBlock b;
     b.name = name;
     b.coords = {"x", "y", "z"};
@@ -272,14 +256,12 @@ Status Calibrator::Setup() {
   attachment_block_.assign(layout_.attachments.size(), -1);
   for (size_t a = 0; a < layout_.anchors.size(); ++a) {
     anchor_block_[a] = static_cast<int>(blocks_.size());
-    blocks_.push_back(point_block(layout_.anchors[a].id,
-                                  layout_.anchors[a].xyz_local, solve.anchors,
-                                  solve.anchors_z));
+    blocks_.push_back(point_block(layout_.anchors[a].id, layout_.anchors[a].xyz_local,
+                                  solve.anchors, solve.anchors_z));
   }
   for (size_t b = 0; b < layout_.attachments.size(); ++b) {
     attachment_block_[b] = static_cast<int>(blocks_.size());
-    blocks_.push_back(point_block(layout_.attachments[b].id,
-                                  layout_.attachments[b].xyz_machine,
+    blocks_.push_back(point_block(layout_.attachments[b].id, layout_.attachments[b].xyz_machine,
                                   solve.attachments, solve.attachments_z));
   }
   for (const Transducer& t : layout_.transducers) {
@@ -311,8 +293,8 @@ Status Calibrator::Setup() {
   // Gauge. A point on a fixed bearing from the first: basis along the bearing
   // (and z when free).
   std::vector<std::string> gauge;
-  auto fix_frame = [&](const std::vector<int>& used,
-                       const std::vector<int>& block_of, const char* frame) {
+  auto fix_frame = [&](const std::vector<int>& used, const std::vector<int>& block_of,
+                       const char* frame) {
     if (used.empty()) return;
     ParamBlock& first = blocks_[block_of[used[0]]];
     const bool z_free = first.basis.cols() == 1 || first.basis.cols() == 3;
@@ -321,8 +303,7 @@ Status Calibrator::Setup() {
     const Eigen::Vector2d p0(first.value[0], first.value[1]);
     for (size_t k = 1; k < used.size(); ++k) {
       ParamBlock& second = blocks_[block_of[used[k]]];
-      const Eigen::Vector2d d =
-          Eigen::Vector2d(second.value[0], second.value[1]) - p0;
+      const Eigen::Vector2d d = Eigen::Vector2d(second.value[0], second.value[1]) - p0;
       if (d.norm() < 1e-9) continue;
       const Eigen::Vector2d u = d.normalized();
       const bool z2 = second.basis.cols() == 1 || second.basis.cols() == 3;
@@ -331,15 +312,13 @@ Status Calibrator::Setup() {
       b(1, 0) = u.y();
       if (z2) b(2, 1) = 1.0;
       second.basis = b;
-      text += " and " + second.name +
-              " stays on its initial bearing from it (" +
+      text += " and " + second.name + " stays on its initial bearing from it (" +
               Fmt("%.4g", RadToDeg(std::atan2(u.y(), u.x()))) + " deg)";
       break;
     }
     gauge.push_back(std::string(frame) + " frame: " + text);
   };
-  if (self_calibration_ && solve.anchors)
-    fix_frame(anchors_used, anchor_block_, "local");
+  if (self_calibration_ && solve.anchors) fix_frame(anchors_used, anchor_block_, "local");
   if (self_calibration_ && solve.attachments)
     fix_frame(attachments_used, attachment_block_, "machine");
   if (solve.anchors_z && solve.attachments_z) {
@@ -353,12 +332,10 @@ Status Calibrator::Setup() {
         nb.col(nb.cols() - 1) = b.col(c);
       }
     first.basis = nb;
-    gauge.push_back(
-        "heights: " + first.name +
-        " keeps its initial z (only height differences reach a cable)");
+    gauge.push_back("heights: " + first.name +
+                    " keeps its initial z (only height differences reach a cable)");
   }
-  for (size_t k = 0; k < gauge.size(); ++k)
-    gauge_ += (k ? "; " : "") + gauge[k];
+  for (size_t k = 0; k < gauge.size(); ++k) gauge_ += (k ? "; " : "") + gauge[k];
 
   for (size_t a : anchors_used) blocks_[anchor_block_[a]].used = true;
   for (size_t b : attachments_used) blocks_[attachment_block_[b]].used = true;
@@ -391,30 +368,28 @@ Status Calibrator::SelectRows() {
     eligible.push_back(r);
   }
   if (eligible.empty())
-    return Status(
-        StatusCode::kNotIdentifiable,
-        log_.source + ": no usable rows (" +
-            (self_calibration_ ? std::string("each needs at least 3 readings")
-                               : std::string("each needs a reading and a truth "
-                                             "pose at its time")) +
-            ")");
-  const int max_rows = self_calibration_ ? options_.max_rows_self_calibration
-                                         : options_.max_rows_with_truth;
+    return Status(StatusCode::kNotIdentifiable,
+                  log_.source + ": no usable rows (" +
+                      (self_calibration_ ? std::string("each needs at least 3 readings")
+                                         : std::string("each needs a reading and a truth "
+                                                       "pose at its time")) +
+                      ")");
+  const int max_rows =
+      self_calibration_ ? options_.max_rows_self_calibration : options_.max_rows_with_truth;
   std::vector<int> chosen;
   if (static_cast<int>(eligible.size()) <= max_rows || max_rows < 2) {
     chosen = eligible;
   } else {
     for (int j = 0; j < max_rows; ++j)
-      chosen.push_back(eligible[static_cast<size_t>(std::llround(
-          static_cast<double>(j) * (eligible.size() - 1) / (max_rows - 1)))]);
+      chosen.push_back(eligible[static_cast<size_t>(
+          std::llround(static_cast<double>(j) * (eligible.size() - 1) / (max_rows - 1)))]);
   }
   for (int r : chosen) {
     Row row;
     row.log_index = r;
     row.t = log_.t[r];
     row.pose[0] = row.pose[1] = row.pose[2] = 0.0;
-    row.pose_basis = self_calibration_ ? Eigen::MatrixXd::Identity(3, 3)
-                                       : Eigen::MatrixXd(3, 0);
+    row.pose_basis = self_calibration_ ? Eigen::MatrixXd::Identity(3, 3) : Eigen::MatrixXd(3, 0);
     if (!self_calibration_ && !timed_) {
       Pose2 p;
       InterpolateTruth(*truth_, row.t + layout_.time_offset_s, &p);
@@ -435,8 +410,8 @@ Status Calibrator::SelectRows() {
       anchors_used += blocks_[anchor_block_[a]].used;
     if (anchors_used < 2) {
       rows_[0].pose_basis = SubsetBasis(3, {true, true, false});
-      gauge_ += std::string(gauge_.empty() ? "" : "; ") +
-                "the first pose keeps its initial heading";
+      gauge_ +=
+          std::string(gauge_.empty() ? "" : "; ") + "the first pose keeps its initial heading";
     }
   }
   for (Row& row : rows_) {
@@ -450,8 +425,7 @@ Status Calibrator::SelectRows() {
 
 // Robust Gauss-Newton (Huber IRLS, Levenberg damping) for one row's pose with
 // the initial layout.
-double FitPose(const Layout& layout, const Eigen::VectorXd& readings,
-               double huber, Pose2* pose) {
+double FitPose(const Layout& layout, const Eigen::VectorXd& readings, double huber, Pose2* pose) {
   const int m = layout.num_transducers();
   double lambda = 1e-3;
   auto cost_of = [&](const Pose2& p, Eigen::VectorXd* e, Eigen::MatrixXd* J) {
@@ -552,8 +526,8 @@ Status Calibrator::InitialSelfCalibrationPoses() {
       for (int k = 0; k < 8 && !done; ++k) {
         const double ang = 2 * kPi * k / 8;
         for (int h = 0; h < 8 && !done; ++h) {
-          Pose2 p(center.x() + radius * std::cos(ang),
-                  center.y() + radius * std::sin(ang), 2 * kPi * h / 8 - kPi);
+          Pose2 p(center.x() + radius * std::cos(ang), center.y() + radius * std::sin(ang),
+                  2 * kPi * h / 8 - kPi);
           const double c = FitPose(layout_, readings, huber, &p);
           if (!std::isfinite(c)) continue;
           found.push_back({c, p});
@@ -610,9 +584,9 @@ Status Calibrator::InitialSelfCalibrationPoses() {
       cost = multi_start(readings, &pose);
     }
     if (!std::isfinite(cost))
-      return Status(StatusCode::kNotConverged,
-                    log_.source + ": no initial pose fits the readings at t=" +
-                        Fmt("%.6g", rows_[r].t));
+      return Status(
+          StatusCode::kNotConverged,
+          log_.source + ": no initial pose fits the readings at t=" + Fmt("%.6g", rows_[r].t));
     rows_[r].pose[0] = pose.x;
     rows_[r].pose[1] = pose.y;
     rows_[r].pose[2] = pose.heading_rad;
@@ -649,9 +623,8 @@ double Calibrator::NormalizedResidual(const Measurement& m) const {
   const Transducer& t = layout_.transducers[m.transducer];
   double pose[3];
   CurrentPose(rows_[m.row], pose);
-  const double d =
-      CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
-                    blocks_[attachment_block_[t.attachment]].value.data());
+  const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
+                                 blocks_[attachment_block_[t.attachment]].value.data());
   return (d - blocks_[zero_block_[m.transducer]].value[0] -
           blocks_[scale_block_[m.transducer]].value[0] * m.reading) /
          t.sigma;
@@ -660,8 +633,7 @@ double Calibrator::NormalizedResidual(const Measurement& m) const {
 void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   ceres::Problem::Options problem_options;
   ceres::Problem problem(problem_options);
-  ceres::LossFunction* loss =
-      robust ? new ceres::HuberLoss(options_.huber_sigmas) : nullptr;
+  ceres::LossFunction* loss = robust ? new ceres::HuberLoss(options_.huber_sigmas) : nullptr;
   bool loss_used = false;
   for (const Measurement& m : measurements_) {
     if (!m.active) continue;
@@ -672,14 +644,12 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
     double* zero = blocks_[zero_block_[m.transducer]].value.data();
     double* scale = blocks_[scale_block_[m.transducer]].value.data();
     if (timed_) {
-      problem.AddResidualBlock(new TimedCostFunction(new TimedReadingCost{
-                                   truth_, row.t, m.reading, 1.0 / t.sigma}),
-                               loss, blocks_[dt_block_].value.data(), anchor,
-                               attachment, zero, scale);
-    } else {
       problem.AddResidualBlock(
-          new ReadingCostFunction(new ReadingCost{m.reading, 1.0 / t.sigma}),
-          loss, row.pose, anchor, attachment, zero, scale);
+          new TimedCostFunction(new TimedReadingCost{truth_, row.t, m.reading, 1.0 / t.sigma}),
+          loss, blocks_[dt_block_].value.data(), anchor, attachment, zero, scale);
+    } else {
+      problem.AddResidualBlock(new ReadingCostFunction(new ReadingCost{m.reading, 1.0 / t.sigma}),
+                               loss, row.pose, anchor, attachment, zero, scale);
     }
     loss_used = loss_used || loss != nullptr;
   }
@@ -713,16 +683,13 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   ceres::Solve(solver_options, &problem, summary);
 }
 
-void Calibrator::MeasurementJacobian(int transducer, const double pose[3],
-                                     double reading, double t,
-                                     Eigen::RowVectorXd* j_calib,
-                                     Eigen::RowVector3d* j_pose,
+void Calibrator::MeasurementJacobian(int transducer, const double pose[3], double reading, double t,
+                                     Eigen::RowVectorXd* j_calib, Eigen::RowVector3d* j_pose,
                                      double* residual) const {
   const Transducer& tr = layout_.transducers[transducer];
-  const ParamBlock* parts[5] = {nullptr, &blocks_[anchor_block_[tr.anchor]],
-                                &blocks_[attachment_block_[tr.attachment]],
-                                &blocks_[zero_block_[transducer]],
-                                &blocks_[scale_block_[transducer]]};
+  const ParamBlock* parts[5] = {
+      nullptr, &blocks_[anchor_block_[tr.anchor]], &blocks_[attachment_block_[tr.attachment]],
+      &blocks_[zero_block_[transducer]], &blocks_[scale_block_[transducer]]};
   double pose_copy[3] = {pose[0], pose[1], pose[2]};
   const double* params[5];
   params[0] = timed_ ? blocks_[dt_block_].value.data() : pose_copy;
@@ -731,8 +698,7 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3],
   double J0[3], J1[3], J2[3], J3[1], J4[1];
   double* jac[5] = {J0, J1, J2, J3, J4};
   if (timed_) {
-    TimedCostFunction cf(
-        new TimedReadingCost{truth_, t, reading, 1.0 / tr.sigma});
+    TimedCostFunction cf(new TimedReadingCost{truth_, t, reading, 1.0 / tr.sigma});
     cf.Evaluate(params, residual, jac);
   } else {
     ReadingCostFunction cf(new ReadingCost{reading, 1.0 / tr.sigma});
@@ -770,8 +736,7 @@ Information Calibrator::ComputeInformation() const {
     if (!m.active) continue;
     const Row& row = rows_[m.row];
     double residual;
-    MeasurementJacobian(m.transducer, row.pose, m.reading, row.t, &jc, &jp,
-                        &residual);
+    MeasurementJacobian(m.transducer, row.pose, m.reading, row.t, &jc, &jp, &residual);
     info.S.noalias() += jc.transpose() * jc;
     if (row.pose_basis.cols() > 0) {
       const Eigen::RowVectorXd jpt = jp * row.pose_basis;
@@ -787,8 +752,7 @@ Information Calibrator::ComputeInformation() const {
       info.singular_poses.push_back("t=" + Fmt("%.6g", rows_[r].t));
       continue;
     }
-    info.S.noalias() -= Hcp[r] * es.eigenvectors() *
-                        es.eigenvalues().cwiseInverse().asDiagonal() *
+    info.S.noalias() -= Hcp[r] * es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
                         es.eigenvectors().transpose() * Hcp[r].transpose();
   }
   return info;
@@ -796,9 +760,7 @@ Information Calibrator::ComputeInformation() const {
 
 std::string Calibrator::ColumnName(int column) const {
   for (const ParamBlock& b : blocks_) {
-    if (!b.used || column < b.first_column ||
-        column >= b.first_column + b.tangent())
-      continue;
+    if (!b.used || column < b.first_column || column >= b.first_column + b.tangent()) continue;
     const Eigen::VectorXd dir = b.basis.col(column - b.first_column);
     int nonzero = 0, which = 0;
     for (int i = 0; i < dir.size(); ++i)
@@ -806,8 +768,7 @@ std::string Calibrator::ColumnName(int column) const {
         ++nonzero;
         which = i;
       }
-    if (b.coords.size() == 1)
-      return b.name + (b.coords[0].empty() ? "" : "." + b.coords[0]);
+    if (b.coords.size() == 1) return b.name + (b.coords[0].empty() ? "" : "." + b.coords[0]);
     if (nonzero == 1) return b.name + "." + b.coords[which];
     return b.name + ".xy (along its gauge bearing)";
   }
@@ -833,16 +794,14 @@ Eigen::MatrixXd Calibrator::CandidateInformation(const Pose2& pose) const {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Hpp);
   if (!(es.eigenvalues().minCoeff() > 1e-10 * es.eigenvalues().maxCoeff()))
     return Eigen::MatrixXd::Zero(C, C);
-  return Hcc - Hcp * es.eigenvectors() *
-                   es.eigenvalues().cwiseInverse().asDiagonal() *
+  return Hcc - Hcp * es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
                    es.eigenvectors().transpose() * Hcp.transpose();
 }
 
 // Smallest eigenvalue of the information normalised by `d` (diagonal scaling).
 double MinNormalizedEigen(const Eigen::MatrixXd& S, const Eigen::VectorXd& d) {
   const Eigen::MatrixXd n = d.asDiagonal() * S * d.asDiagonal();
-  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n,
-                                                        Eigen::EigenvaluesOnly)
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n, Eigen::EigenvaluesOnly)
       .eigenvalues()
       .minCoeff();
 }
@@ -852,18 +811,17 @@ bool Calibrator::Reachable(const Pose2& p) const {
   for (int k = 0; k < layout_.num_transducers(); ++k) {
     const Transducer& t = layout_.transducers[k];
     const double pose[3] = {p.x, p.y, p.heading_rad};
-    const double d =
-        CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
-                      blocks_[attachment_block_[t.attachment]].value.data());
-    const double reading = (d - blocks_[zero_block_[k]].value[0]) /
-                           blocks_[scale_block_[k]].value[0];
+    const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
+                                   blocks_[attachment_block_[t.attachment]].value.data());
+    const double reading =
+        (d - blocks_[zero_block_[k]].value[0]) / blocks_[scale_block_[k]].value[0];
     if (!(reading >= 0 && reading <= t.range)) return false;
   }
   return true;
 }
 
-void Calibrator::Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d,
-                         Eigen::VectorXd* sd, double* min_eig) const {
+void Calibrator::Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eigen::VectorXd* sd,
+                         double* min_eig) const {
   const Eigen::MatrixXd n = d.asDiagonal() * S * d.asDiagonal();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(n);
   *min_eig = es.eigenvalues().minCoeff();
@@ -872,11 +830,10 @@ void Calibrator::Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d,
     sd->setConstant(kNaN);
     return;
   }
-  const Eigen::MatrixXd cov =
-      d.asDiagonal() *
-      (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-       es.eigenvectors().transpose()) *
-      d.asDiagonal();
+  const Eigen::MatrixXd cov = d.asDiagonal() *
+                              (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+                               es.eigenvectors().transpose()) *
+                              d.asDiagonal();
   *sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
 }
 
@@ -893,17 +850,15 @@ CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
     plan.status = s;
     return plan;
   }
-  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || po.max_poses < 1 ||
-      !(po.x_max >= po.x_min) || !(po.y_max >= po.y_min) ||
-      !(po.heading_max_rad >= po.heading_min_rad) ||
+  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || po.max_poses < 1 || !(po.x_max >= po.x_min) ||
+      !(po.y_max >= po.y_min) || !(po.heading_max_rad >= po.heading_min_rad) ||
       !(po.target_length_std_dev > 0) || !(po.target_scale_std_dev > 0)) {
     plan.status = InvalidArgument("planner: empty region, grid or target");
     return plan;
   }
   const int C = num_calib_columns_;
   if (C == 0) {
-    plan.status =
-        InvalidArgument("planner: nothing to solve for after fixing the gauge");
+    plan.status = InvalidArgument("planner: nothing to solve for after fixing the gauge");
     return plan;
   }
   auto lerp = [](double a, double b, int i, int n) {
@@ -914,17 +869,14 @@ CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
   for (int i = 0; i < po.nx; ++i)
     for (int j = 0; j < po.ny; ++j)
       for (int h = 0; h < po.nheading; ++h) {
-        const Pose2 p(
-            lerp(po.x_min, po.x_max, i, po.nx),
-            lerp(po.y_min, po.y_max, j, po.ny),
-            lerp(po.heading_min_rad, po.heading_max_rad, h, po.nheading));
+        const Pose2 p(lerp(po.x_min, po.x_max, i, po.nx), lerp(po.y_min, po.y_max, j, po.ny),
+                      lerp(po.heading_min_rad, po.heading_max_rad, h, po.nheading));
         if (!Reachable(p)) continue;
         candidates.push_back(p);
         infos.push_back(CandidateInformation(p));
       }
   if (candidates.empty()) {
-    plan.status = InvalidArgument(
-        "planner: no pose of the region is reachable by every cable");
+    plan.status = InvalidArgument("planner: no pose of the region is reachable by every cable");
     return plan;
   }
   // Targets per column.
@@ -932,24 +884,22 @@ CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
   for (const ParamBlock& b : blocks_) {
     if (!b.used) continue;
     for (int c = 0; c < b.tangent(); ++c)
-      target[b.first_column + c] = b.coords[0] == "scale"
-                                       ? po.target_scale_std_dev
-                                       : po.target_length_std_dev;
+      target[b.first_column + c] =
+          b.coords[0] == "scale" ? po.target_scale_std_dev : po.target_length_std_dev;
   }
   Eigen::VectorXd total = Eigen::VectorXd::Zero(C);
   for (const Eigen::MatrixXd& h : infos) total += h.diagonal();
   Eigen::VectorXd d(C);
-  for (int i = 0; i < C; ++i)
-    d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
+  for (int i = 0; i < C; ++i) d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
   std::vector<int> dead;
   for (int i = 0; i < C; ++i)
     if (!(total[i] > 0)) dead.push_back(i);
   if (!dead.empty()) {
     std::string names;
     for (int c : dead) names += (names.empty() ? "" : ", ") + ColumnName(c);
-    plan.status = Status(StatusCode::kNotIdentifiable,
-                         "no pose of the region informs " + names +
-                             " (planar readings do not depend on them here)");
+    plan.status =
+        Status(StatusCode::kNotIdentifiable, "no pose of the region informs " + names +
+                                                 " (planar readings do not depend on them here)");
     return plan;
   }
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(C, C);
@@ -964,10 +914,8 @@ CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
       double min_eig;
       Predict(S + infos[k], d, &sdk, &min_eig);
       const bool full = sdk.allFinite();
-      const double value =
-          full ? (sdk.array() / target.array()).maxCoeff() : -min_eig;
-      if (best < 0 || (full && !best_full) ||
-          (full == best_full && value < best_value)) {
+      const double value = full ? (sdk.array() / target.array()).maxCoeff() : -min_eig;
+      if (best < 0 || (full && !best_full) || (full == best_full && value < best_value)) {
         best = static_cast<int>(k);
         best_full = full;
         best_value = value;
@@ -999,8 +947,7 @@ CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
     plan.status = Status(
         StatusCode::kNotIdentifiable,
         std::to_string(plan.poses.size()) + " poses do not reach the targets" +
-            (sd.allFinite() ? " (worst predicted std dev " +
-                                  Fmt("%.3g", worst) + " x its target)"
+            (sd.allFinite() ? " (worst predicted std dev " + Fmt("%.3g", worst) + " x its target)"
                             : std::string(" (still rank-deficient)")) +
             "; widen the region or raise max_poses");
   }
@@ -1026,8 +973,7 @@ std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
   double spread = 0;
   for (const Attachment& a : layout_.attachments)
     for (const Attachment& b : layout_.attachments)
-      spread =
-          std::max(spread, (a.xyz_machine - b.xyz_machine).head<2>().norm());
+      spread = std::max(spread, (a.xyz_machine - b.xyz_machine).head<2>().norm());
   const double extent = std::max({x_hi - x_lo, y_hi - y_lo, spread, 1e-3});
   std::vector<Pose2> candidates;
   for (int i = 0; i < 5; ++i)
@@ -1047,8 +993,7 @@ std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
   Eigen::VectorXd total = S0.diagonal();
   for (const Eigen::MatrixXd& h : infos) total += h.diagonal();
   Eigen::VectorXd d(total.size());
-  for (int i = 0; i < total.size(); ++i)
-    d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
+  for (int i = 0; i < total.size(); ++i) d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
   double current = MinNormalizedEigen(S, d);
   for (int round = 0; round < 4; ++round) {
     int best = -1;
@@ -1069,17 +1014,16 @@ std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
   return chosen;
 }
 
-GeometricCalibrationResult Calibrator::Refuse(
-    const Information& info, const std::vector<int>& bad_columns,
-    const std::string& why) {
+GeometricCalibrationResult Calibrator::Refuse(const Information& info,
+                                              const std::vector<int>& bad_columns,
+                                              const std::string& why) {
   GeometricCalibrationResult r = result_;
   r.layout = layout_;
   r.parameters.clear();
   r.gauge = gauge_;
   for (int c : bad_columns) {
     const std::string n = ColumnName(c);
-    if (std::find(r.unidentified.begin(), r.unidentified.end(), n) ==
-        r.unidentified.end())
+    if (std::find(r.unidentified.begin(), r.unidentified.end(), n) == r.unidentified.end())
       r.unidentified.push_back(n);
   }
   std::string names;
@@ -1087,8 +1031,7 @@ GeometricCalibrationResult Calibrator::Refuse(
     names += (k ? ", " : "") + r.unidentified[k];
   if (r.unidentified.size() > 24)
     names += ", ... (" + std::to_string(r.unidentified.size()) + " in all)";
-  std::string message = "the data cannot identify " +
-                        (names.empty() ? "the request" : names) +
+  std::string message = "the data cannot identify " + (names.empty() ? "the request" : names) +
                         " (--solve=" + options_.solve.ToString() + "): " + why;
   if (!info.singular_poses.empty())
     message += "; " + std::to_string(info.singular_poses.size()) +
@@ -1116,11 +1059,9 @@ GeometricCalibrationResult Calibrator::Refuse(
 int Calibrator::CountDistinctPoses() {
   std::vector<double> sigmas;
   for (const Transducer& t : layout_.transducers) sigmas.push_back(t.sigma);
-  std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2,
-                   sigmas.end());
-  distinct_separation_ = options_.distinct_pose_separation > 0
-                             ? options_.distinct_pose_separation
-                             : 10.0 * sigmas[sigmas.size() / 2];
+  std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+  distinct_separation_ = options_.distinct_pose_separation > 0 ? options_.distinct_pose_separation
+                                                               : 10.0 * sigmas[sigmas.size() / 2];
   double lever = 0;
   for (const Attachment& a : layout_.attachments)
     lever = std::max(lever, a.xyz_machine.head<2>().norm());
@@ -1158,39 +1099,33 @@ GeometricCalibrationResult Calibrator::Run() {
     return n;
   };
   if (num_calib_columns_ == 0) {
-    result_.status =
-        InvalidArgument("nothing left to solve for after fixing the gauge");
+    result_.status = InvalidArgument("nothing left to solve for after fixing the gauge");
     return result_;
   }
   // Counting rule on distinct poses: rows at the same pose repeat the same
   // equations, so only distinct poses count.
   const int distinct = CountDistinctPoses();
   const int rows = static_cast<int>(rows_.size());
-  const int distinct_equations = static_cast<int>(std::llround(
-      static_cast<double>(active_count()) * distinct / std::max(rows, 1)));
-  const int distinct_unknowns =
-      num_calib_columns_ + (self_calibration_ ? 3 * distinct : 0);
+  const int distinct_equations = static_cast<int>(
+      std::llround(static_cast<double>(active_count()) * distinct / std::max(rows, 1)));
+  const int distinct_unknowns = num_calib_columns_ + (self_calibration_ ? 3 * distinct : 0);
   std::vector<int> all_columns;
   for (int c = 0; c < num_calib_columns_; ++c) all_columns.push_back(c);
   if (distinct < rows && distinct_equations <= distinct_unknowns) {
-    return Refuse(
-        ComputeInformation(), all_columns,
-        "the " + std::to_string(rows) + " rows hold only " +
-            std::to_string(distinct) + " distinct pose(s) (closer than " +
-            Fmt("%.3g", distinct_separation_) + " " +
-            LengthUnitName(layout_.units) + "), about " +
-            std::to_string(distinct_equations) + " independent readings for " +
-            std::to_string(distinct_unknowns) + " unknowns");
+    return Refuse(ComputeInformation(), all_columns,
+                  "the " + std::to_string(rows) + " rows hold only " + std::to_string(distinct) +
+                      " distinct pose(s) (closer than " + Fmt("%.3g", distinct_separation_) + " " +
+                      LengthUnitName(layout_.units) + "), about " +
+                      std::to_string(distinct_equations) + " independent readings for " +
+                      std::to_string(distinct_unknowns) + " unknowns");
   }
   if (active_count() <= unknowns) {
-    return Refuse(
-        ComputeInformation(), all_columns,
-        std::to_string(active_count()) + " readings for " +
-            std::to_string(unknowns) + " unknowns (" +
-            std::to_string(num_calib_columns_) + " calibration + " +
-            std::to_string(num_pose_columns_) +
-            " pose); more poses are needed (FIELD_NOTES counting rule: "
-            "K (m - 3) >= 4m - 6, + m with zero lengths)");
+    return Refuse(ComputeInformation(), all_columns,
+                  std::to_string(active_count()) + " readings for " + std::to_string(unknowns) +
+                      " unknowns (" + std::to_string(num_calib_columns_) + " calibration + " +
+                      std::to_string(num_pose_columns_) +
+                      " pose); more poses are needed (FIELD_NOTES counting rule: "
+                      "K (m - 3) >= 4m - 6, + m with zero lengths)");
   }
 
   // Robust pass, outlier rejection, plain refits.
@@ -1199,8 +1134,7 @@ GeometricCalibrationResult Calibrator::Run() {
   for (int round = 0; round < 3; ++round) {
     bool changed = false;
     for (Measurement& m : measurements_) {
-      const bool inlier =
-          std::fabs(NormalizedResidual(m)) <= options_.outlier_sigmas;
+      const bool inlier = std::fabs(NormalizedResidual(m)) <= options_.outlier_sigmas;
       if (inlier != m.active) changed = true;
       m.active = inlier;
     }
@@ -1233,8 +1167,7 @@ GeometricCalibrationResult Calibrator::Run() {
     }
   }
   int pose_unknowns = 0;
-  for (const Row& row : rows_)
-    pose_unknowns += static_cast<int>(row.pose_basis.cols());
+  for (const Row& row : rows_) pose_unknowns += static_cast<int>(row.pose_basis.cols());
   const int dof = result_.readings_used - num_calib_columns_ - pose_unknowns;
   double chi2 = 0;
   for (const Measurement& m : measurements_)
@@ -1243,11 +1176,10 @@ GeometricCalibrationResult Calibrator::Run() {
       result_.readings_used ? std::sqrt(chi2 / result_.readings_used) : 0.0;
   result_.variance_factor = dof > 0 ? chi2 / dof : 1.0;
   if (dof <= 0)
-    return Refuse(
-        ComputeInformation(), {},
-        "after dropping " + std::to_string(outliers) + " outlier readings, " +
-            std::to_string(result_.readings_used) + " readings remain for " +
-            std::to_string(num_calib_columns_ + pose_unknowns) + " unknowns");
+    return Refuse(ComputeInformation(), {},
+                  "after dropping " + std::to_string(outliers) + " outlier readings, " +
+                      std::to_string(result_.readings_used) + " readings remain for " +
+                      std::to_string(num_calib_columns_ + pose_unknowns) + " unknowns");
 
   // Identifiability: information with the poses eliminated.
   Information info = ComputeInformation();
@@ -1264,9 +1196,7 @@ GeometricCalibrationResult Calibrator::Run() {
       d[i] = 1.0 / std::sqrt(diag[i]);
     }
   }
-  if (!bad.empty())
-    return Refuse(info, bad,
-                  "the readings do not depend on them at these poses");
+  if (!bad.empty()) return Refuse(info, bad, "the readings do not depend on them at these poses");
   const Eigen::MatrixXd normalized = d.asDiagonal() * info.S * d.asDiagonal();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(normalized);
   for (int k = 0; k < C; ++k) {
@@ -1276,17 +1206,14 @@ GeometricCalibrationResult Calibrator::Run() {
   }
   if (!bad.empty() || !info.singular_poses.empty()) {
     std::sort(bad.begin(), bad.end());
-    return Refuse(
-        info, bad,
-        "their information is rank-deficient (smallest normalised eigenvalue " +
-            Fmt("%.2g", es.eigenvalues()[0]) +
-            "): they trade off against each other");
+    return Refuse(info, bad,
+                  "their information is rank-deficient (smallest normalised eigenvalue " +
+                      Fmt("%.2g", es.eigenvalues()[0]) + "): they trade off against each other");
   }
-  Eigen::MatrixXd cov =
-      d.asDiagonal() *
-      (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-       es.eigenvectors().transpose()) *
-      d.asDiagonal();
+  Eigen::MatrixXd cov = d.asDiagonal() *
+                        (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+                         es.eigenvectors().transpose()) *
+                        d.asDiagonal();
   if (options_.scale_covariance_by_fit) cov *= result_.variance_factor;
 
   // Bounds on the standard deviations.
@@ -1294,8 +1221,7 @@ GeometricCalibrationResult Calibrator::Run() {
   if (max_length_sd <= 0) {
     std::vector<double> ranges;
     for (const Transducer& t : layout_.transducers) ranges.push_back(t.range);
-    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2,
-                     ranges.end());
+    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
     max_length_sd = 0.05 * ranges[ranges.size() / 2];
   }
   std::vector<CalibratedParameter> params;
@@ -1305,8 +1231,7 @@ GeometricCalibrationResult Calibrator::Run() {
     const ParamBlock& b = blocks_[bi];
     if (!b.used || b.tangent() == 0) continue;
     const Eigen::MatrixXd block_cov =
-        b.basis *
-        cov.block(b.first_column, b.first_column, b.tangent(), b.tangent()) *
+        b.basis * cov.block(b.first_column, b.first_column, b.tangent(), b.tangent()) *
         b.basis.transpose();
     const bool is_scale = b.coords[0] == "scale";
     const bool is_time = static_cast<int>(bi) == dt_block_;
@@ -1323,20 +1248,18 @@ GeometricCalibrationResult Calibrator::Run() {
       if (!(p.std_dev <= bound)) {
         for (int c = 0; c < b.tangent(); ++c)
           if (b.basis(i, c) != 0.0) too_loose.push_back(b.first_column + c);
-        loose_text += (loose_text.empty() ? "" : ", ") + p.name + " +- " +
-                      Fmt("%.3g", p.std_dev);
+        loose_text += (loose_text.empty() ? "" : ", ") + p.name + " +- " + Fmt("%.3g", p.std_dev);
       }
       params.push_back(p);
     }
   }
   if (!too_loose.empty())
-    return Refuse(
-        info, too_loose,
-        "badly spread poses leave standard deviations above the bounds (" +
-            loose_text + "; bounds " + Fmt("%.3g", max_length_sd) + " " +
-            LengthUnitName(layout_.units) + ", scale " +
-            Fmt("%.3g", options_.max_scale_std_dev) + ", time " +
-            Fmt("%.3g", options_.max_time_offset_std_dev_s) + " s)");
+    return Refuse(info, too_loose,
+                  "badly spread poses leave standard deviations above the bounds (" + loose_text +
+                      "; bounds " + Fmt("%.3g", max_length_sd) + " " +
+                      LengthUnitName(layout_.units) + ", scale " +
+                      Fmt("%.3g", options_.max_scale_std_dev) + ", time " +
+                      Fmt("%.3g", options_.max_time_offset_std_dev_s) + " s)");
 
   // Accepted: the calibrated layout.
   GeometricCalibrationResult r = result_;
@@ -1367,8 +1290,7 @@ GeometricCalibrationResult Calibrator::Run() {
   Status v = ValidateLayout(out, "calibrated layout");
   if (!v.ok()) r.status = Status(StatusCode::kNotConverged, v.message());
   if (summary.termination_type == ceres::FAILURE)
-    r.status =
-        Status(StatusCode::kNotConverged, "Ceres failed: " + summary.message);
+    r.status = Status(StatusCode::kNotConverged, "Ceres failed: " + summary.message);
   return r;
 }
 
@@ -1389,8 +1311,7 @@ std::string CalibrationParameterSet::ToString() const {
   return s;
 }
 
-Status ParseCalibrationParameterSet(const std::string& list,
-                                    CalibrationParameterSet* set) {
+Status ParseCalibrationParameterSet(const std::string& list, CalibrationParameterSet* set) {
   *set = CalibrationParameterSet();
   std::vector<std::string> items;
   SplitCsvLine(list, &items);
@@ -1411,10 +1332,9 @@ Status ParseCalibrationParameterSet(const std::string& list,
     else if (item == "time_offset")
       set->time_offset = true;
     else
-      return InvalidArgument(
-          "--solve: unknown parameter group '" + item +
-          "' (known: anchors, anchors_z, attachments, attachments_z, "
-          "zero_length, scale, time_offset)");
+      return InvalidArgument("--solve: unknown parameter group '" + item +
+                             "' (known: anchors, anchors_z, attachments, attachments_z, "
+                             "zero_length, scale, time_offset)");
   }
   if (set->empty()) return InvalidArgument("--solve: empty list");
   return Status::Ok();
@@ -1423,16 +1343,16 @@ Status ParseCalibrationParameterSet(const std::string& list,
 std::string GeometricCalibrationResult::Report() const {
   std::ostringstream o;
   char line[256];
-  std::snprintf(line, sizeof(line), "%-26s %14s %14s %12s\n", "parameter",
-                "initial", "estimate", "std_dev");
+  std::snprintf(line, sizeof(line), "%-26s %14s %14s %12s\n", "parameter", "initial", "estimate",
+                "std_dev");
   o << line;
   for (const CalibratedParameter& p : parameters) {
-    std::snprintf(line, sizeof(line), "%-26s %14.6f %14.6f %12.3g\n",
-                  p.name.c_str(), p.initial, p.value, p.std_dev);
+    std::snprintf(line, sizeof(line), "%-26s %14.6f %14.6f %12.3g\n", p.name.c_str(), p.initial,
+                  p.value, p.std_dev);
     o << line;
   }
-  o << "rows used " << rows_used << " of " << rows_in_log << ", readings "
-    << readings_used << ", outliers dropped " << outliers << ", rms residual "
+  o << "rows used " << rows_used << " of " << rows_in_log << ", readings " << readings_used
+    << ", outliers dropped " << outliers << ", rms residual "
     << Fmt("%.3f", rms_normalized_residual) << " sigma, variance factor "
     << Fmt("%.3f", variance_factor) << "\n";
   if (!gauge.empty()) o << "gauge: " << gauge << "\n";
@@ -1445,10 +1365,8 @@ std::string GeometricCalibrationResult::ToJson() const {
   j["message"] = status.message();
   j["parameters"] = nlohmann::json::array();
   for (const CalibratedParameter& p : parameters)
-    j["parameters"].push_back({{"name", p.name},
-                               {"initial", p.initial},
-                               {"value", p.value},
-                               {"std_dev", p.std_dev}});
+    j["parameters"].push_back(
+        {{"name", p.name}, {"initial", p.initial}, {"value", p.value}, {"std_dev", p.std_dev}});
   j["units"] = LengthUnitName(layout.units);
   j["rows_in_log"] = rows_in_log;
   j["rows_used"] = rows_used;
@@ -1465,8 +1383,7 @@ std::string GeometricCalibrationResult::ToJson() const {
   return j.dump(2) + "\n";
 }
 
-CalibrationPlan PlanCalibrationPoses(const Layout& layout,
-                                     const CalibrationPlanOptions& options) {
+CalibrationPlan PlanCalibrationPoses(const Layout& layout, const CalibrationPlanOptions& options) {
   CalibrationPlan plan;
   plan.status = ValidateLayout(layout, "layout");
   if (!plan.status.ok()) return plan;
@@ -1480,14 +1397,13 @@ CalibrationPlan PlanCalibrationPoses(const Layout& layout,
   truth.poses = {Pose2()};
   GeometricCalibrationOptions go;
   go.solve = options.solve;
-  Calibrator calibrator(layout, log, options.surveyed_poses ? &truth : nullptr,
-                        go);
+  Calibrator calibrator(layout, log, options.surveyed_poses ? &truth : nullptr, go);
   return calibrator.Plan(options);
 }
 
-GeometricCalibrationResult CalibrateGeometry(
-    const Layout& initial, const ReadingsLog& readings, const TruthLog* truth,
-    const GeometricCalibrationOptions& options) {
+GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,
+                                             const TruthLog* truth,
+                                             const GeometricCalibrationOptions& options) {
   Status v = ValidateLayout(initial, "initial layout");
   if (!v.ok()) {
     GeometricCalibrationResult r;

@@ -55,8 +55,8 @@ struct CalibrationParameterSet {
   bool time_offset = false;    // readings clock vs truth clock (needs truth)
 
   bool empty() const {
-    return !(anchors || anchors_z || attachments || attachments_z ||
-             zero_length || scale || time_offset);
+    return !(anchors || anchors_z || attachments || attachments_z || zero_length || scale ||
+             time_offset);
   }
   // "anchors,zero_length".
   std::string ToString() const;
@@ -64,8 +64,7 @@ struct CalibrationParameterSet {
 
 // Parses a comma list of anchors, anchors_z, attachments, attachments_z,
 // zero_length, scale, time_offset.
-Status ParseCalibrationParameterSet(const std::string& list,
-                                    CalibrationParameterSet* set);
+Status ParseCalibrationParameterSet(const std::string& list, CalibrationParameterSet* set);
 
 struct GeometricCalibrationOptions {
   CalibrationParameterSet solve;
@@ -104,8 +103,7 @@ struct GeometricCalibrationOptions {
 };
 
 struct CalibratedParameter {
-  std::string
-      name;  // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s"
+  std::string name;  // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s"
   double initial = 0.0;
   double value = 0.0;
   double std_dev = 0.0;  // 1-sigma
@@ -115,7 +113,7 @@ struct GeometricCalibrationResult {
   Status status;
   Layout layout;  // the calibrated layout (the initial one on refusal)
   std::vector<CalibratedParameter> parameters;  // empty on refusal
-  std::string gauge;  // how the frame was fixed ("" with truth poses)
+  std::string gauge;                            // how the frame was fixed ("" with truth poses)
   int rows_in_log = 0;
   int rows_used = 0;
   int readings_used = 0;                 // in the final fit
@@ -141,9 +139,9 @@ struct GeometricCalibrationResult {
 
 // `truth` may be null (self-calibration). The initial layout gives the
 // starting values and everything not solved for.
-GeometricCalibrationResult CalibrateGeometry(
-    const Layout& initial, const ReadingsLog& readings, const TruthLog* truth,
-    const GeometricCalibrationOptions& options);
+GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,
+                                             const TruthLog* truth,
+                                             const GeometricCalibrationOptions& options);
 
 }  // namespace wirepose
 

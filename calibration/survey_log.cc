@@ -9,8 +9,8 @@
 
 namespace wirepose {
 
-Status ParseReadingsLog(const std::string& text, const std::string& source,
-                        const Layout& layout, ReadingsLog* log) {
+Status ParseReadingsLog(const std::string& text, const std::string& source, const Layout& layout,
+                        ReadingsLog* log) {
   *log = ReadingsLog();
   log->source = source;
   std::istringstream in(text);
@@ -34,22 +34,19 @@ Status ParseReadingsLog(const std::string& text, const std::string& source,
     log->t.push_back(t);
     log->readings.push_back(r);
   }
-  if (!have_header)
-    return InvalidArgument(source + ": empty readings file (no header)");
+  if (!have_header) return InvalidArgument(source + ": empty readings file (no header)");
   if (log->t.empty()) return InvalidArgument(source + ": no readings rows");
   return Status::Ok();
 }
 
-Status LoadReadingsLog(const std::string& path, const Layout& layout,
-                       ReadingsLog* log) {
+Status LoadReadingsLog(const std::string& path, const Layout& layout, ReadingsLog* log) {
   std::string text;
   Status s = ReadFileToString(path, &text);
   if (!s.ok()) return s;
   return ParseReadingsLog(text, path, layout, log);
 }
 
-Status ParseTruthLog(const std::string& text, const std::string& source,
-                     TruthLog* log) {
+Status ParseTruthLog(const std::string& text, const std::string& source, TruthLog* log) {
   *log = TruthLog();
   log->source = source;
   CsvTable table;
@@ -65,17 +62,14 @@ Status ParseTruthLog(const std::string& text, const std::string& source,
       s = table.GetDouble(r, cols[k], &v[k]);
       if (!s.ok()) return s;
       if (!std::isfinite(v[k]))
-        return InvalidArgument(source + ":" +
-                               std::to_string(table.line_numbers[r]) + ": " +
+        return InvalidArgument(source + ":" + std::to_string(table.line_numbers[r]) + ": " +
                                table.columns[cols[k]] + ": must be finite");
     }
     if (!log->t.empty() && !(v[0] > log->t.back()))
-      return InvalidArgument(source + ":" +
-                             std::to_string(table.line_numbers[r]) +
+      return InvalidArgument(source + ":" + std::to_string(table.line_numbers[r]) +
                              ": t must increase strictly");
     double heading = DegToRad(v[3]);
-    if (!log->t.empty())
-      heading = previous_heading + WrapAngle(heading - previous_heading);
+    if (!log->t.empty()) heading = previous_heading + WrapAngle(heading - previous_heading);
     previous_heading = heading;
     log->t.push_back(v[0]);
     log->poses.emplace_back(v[1], v[2], heading);
@@ -92,14 +86,12 @@ Status LoadTruthLog(const std::string& path, TruthLog* log) {
 }
 
 bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose) {
-  if (truth.t.empty() || !(t >= truth.t.front()) || !(t <= truth.t.back()))
-    return false;
+  if (truth.t.empty() || !(t >= truth.t.front()) || !(t <= truth.t.back())) return false;
   if (truth.t.size() == 1) {
     *pose = truth.poses[0];
     return true;
   }
-  size_t k =
-      std::upper_bound(truth.t.begin(), truth.t.end(), t) - truth.t.begin();
+  size_t k = std::upper_bound(truth.t.begin(), truth.t.end(), t) - truth.t.begin();
   if (k == 0) k = 1;
   if (k >= truth.t.size()) k = truth.t.size() - 1;
   const double u = (t - truth.t[k - 1]) / (truth.t[k] - truth.t[k - 1]);

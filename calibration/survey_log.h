@@ -22,9 +22,8 @@ namespace wirepose {
 
 struct ReadingsLog {
   std::string source;
-  std::vector<double> t;  // seconds, non-decreasing
-  std::vector<Eigen::VectorXd>
-      readings;  // per layout transducer; NaN = missing
+  std::vector<double> t;                  // seconds, non-decreasing
+  std::vector<Eigen::VectorXd> readings;  // per layout transducer; NaN = missing
   int num_rows() const { return static_cast<int>(t.size()); }
 };
 
@@ -36,14 +35,12 @@ struct TruthLog {
 };
 
 // Reads a whole readings CSV (layout units).
-Status LoadReadingsLog(const std::string& path, const Layout& layout,
-                       ReadingsLog* log);
-Status ParseReadingsLog(const std::string& text, const std::string& source,
-                        const Layout& layout, ReadingsLog* log);
+Status LoadReadingsLog(const std::string& path, const Layout& layout, ReadingsLog* log);
+Status ParseReadingsLog(const std::string& text, const std::string& source, const Layout& layout,
+                        ReadingsLog* log);
 // Reads a truth CSV; times must increase strictly.
 Status LoadTruthLog(const std::string& path, TruthLog* log);
-Status ParseTruthLog(const std::string& text, const std::string& source,
-                     TruthLog* log);
+Status ParseTruthLog(const std::string& text, const std::string& source, TruthLog* log);
 
 // Linear interpolation at time t; false when t is outside [t.front(),
 // t.back()].

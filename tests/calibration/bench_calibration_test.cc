@@ -99,8 +99,7 @@ TEST(BenchCalibration, ReproducesAppendixBTransducers1To4) {
 TEST(BenchCalibration, PrintedTravelCannotGiveAppendixB) {
   const BenchCalibration cal = Fit(BenchOptions());
   for (int k = 0; k < 4; ++k) {
-    EXPECT_GT(std::fabs(cal.transducers[k].offset_v - kAppendixB[k].offset_v),
-              0.04);
+    EXPECT_GT(std::fabs(cal.transducers[k].offset_v - kAppendixB[k].offset_v), 0.04);
     EXPECT_GT(cal.transducers[k].max_error, 14.0);
   }
   EXPECT_NEAR(cal.transducers[0].offset_v, 0.08474, 0.5e-5);
@@ -147,10 +146,8 @@ TEST(BenchCalibration, PlusMinusIsNotTheResidualSigma) {
   // Independent computation (docs/CALIBRATION.md): 0.182238 in.
   EXPECT_NEAR(cal.transducers[0].sigma, 0.182238, 0.5e-6);
   for (int k = 0; k < 4; ++k) {
-    EXPECT_LE(cal.transducers[k].sigma,
-              std::sqrt(5.0 / 3.0) * cal.transducers[k].max_error);
-    EXPECT_GT(kAppendixB[k].plus_minus_in,
-              std::sqrt(5.0 / 3.0) * kAppendixB[k].max_error_in);
+    EXPECT_LE(cal.transducers[k].sigma, std::sqrt(5.0 / 3.0) * cal.transducers[k].max_error);
+    EXPECT_GT(kAppendixB[k].plus_minus_in, std::sqrt(5.0 / 3.0) * kAppendixB[k].max_error_in);
   }
 }
 
@@ -164,8 +161,8 @@ TEST(BenchCalibration, PlusMinusIsThreeRmsAboutTheGeneralLine) {
   const BenchCalibration cal = Fit(options);
   const double printed_digits[5] = {0.5e-5, 0.5e-6, 0.5e-6, 0.5e-6, 0.5e-6};
   for (int k = 0; k < 5; ++k)
-    EXPECT_NEAR(3.0 * cal.transducers[k].rms_about_pooled,
-                kAppendixB[k].plus_minus_in, printed_digits[k])
+    EXPECT_NEAR(3.0 * cal.transducers[k].rms_about_pooled, kAppendixB[k].plus_minus_in,
+                printed_digits[k])
         << "transducer " << k + 1;
   EXPECT_NEAR(3.0 * cal.pooled.rms_about_pooled, 2.050786, 0.5e-6);
 }
@@ -176,10 +173,9 @@ TEST(BenchCalibration, JsonHasTheDocumentedKeys) {
   EXPECT_EQ(j["units"], "in");
   ASSERT_EQ(j["transducers"].size(), 5u);
   EXPECT_EQ(j["transducers"][0]["id"], "1");
-  EXPECT_DOUBLE_EQ(j["transducers"][0]["offset_v"].get<double>(),
-                   cal.transducers[0].offset_v);
-  for (const char* key : {"offset_v", "slope_v_per_unit", "sigma", "max_error",
-                          "rms_about_pooled"}) {
+  EXPECT_DOUBLE_EQ(j["transducers"][0]["offset_v"].get<double>(), cal.transducers[0].offset_v);
+  for (const char* key :
+       {"offset_v", "slope_v_per_unit", "sigma", "max_error", "rms_about_pooled"}) {
     EXPECT_TRUE(j["transducers"][3].contains(key)) << key;
     EXPECT_TRUE(j["pooled"].contains(key)) << key;
   }
@@ -193,18 +189,15 @@ TEST(BenchCalibration, MergeConvertsSlopeToLayoutUnits) {
   for (Transducer& t : layout.transducers) t.calibration.reset();
   ASSERT_TRUE(MergeBenchCalibration(cal, {}, &layout).ok());
   ASSERT_TRUE(layout.transducers[0].calibration.has_value());
-  EXPECT_NEAR(layout.transducers[0].calibration->slope_v_per_unit, 0.155364,
-              12 * 0.5e-6);
+  EXPECT_NEAR(layout.transducers[0].calibration->slope_v_per_unit, 0.155364, 12 * 0.5e-6);
   EXPECT_DOUBLE_EQ(layout.transducers[0].calibration->slope_v_per_unit,
                    12.0 * cal.transducers[0].slope_v_per_unit);
-  EXPECT_DOUBLE_EQ(layout.transducers[3].calibration->offset_v,
-                   cal.transducers[3].offset_v);
+  EXPECT_DOUBLE_EQ(layout.transducers[3].calibration->offset_v, cal.transducers[3].offset_v);
 
   std::vector<std::pair<std::string, std::string>> mapping;
   ASSERT_TRUE(ParseBenchMapping("5:T2", &mapping).ok());
   ASSERT_TRUE(MergeBenchCalibration(cal, mapping, &layout).ok());
-  EXPECT_DOUBLE_EQ(layout.transducers[1].calibration->offset_v,
-                   cal.transducers[4].offset_v);
+  EXPECT_DOUBLE_EQ(layout.transducers[1].calibration->offset_v, cal.transducers[4].offset_v);
 
   ASSERT_TRUE(ParseBenchMapping("9:T1", &mapping).ok());
   EXPECT_FALSE(MergeBenchCalibration(cal, mapping, &layout).ok());
@@ -215,27 +208,23 @@ TEST(BenchCalibration, MergeConvertsSlopeToLayoutUnits) {
 
 TEST(BenchCalibration, BadInputIsAStatus) {
   BenchData data;
-  Status s = ParseBenchCsv("transducer,travel_in\n1,0\n", "x.csv",
-                           BenchOptions(), &data);
+  Status s = ParseBenchCsv("transducer,travel_in\n1,0\n", "x.csv", BenchOptions(), &data);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("output_v"), std::string::npos) << s.message();
-  s = ParseBenchCsv("transducer,output_v\n1,0\n", "x.csv", BenchOptions(),
-                    &data);
+  s = ParseBenchCsv("transducer,output_v\n1,0\n", "x.csv", BenchOptions(), &data);
   EXPECT_NE(s.message().find("travel_in"), std::string::npos) << s.message();
-  s = ParseBenchCsv("transducer,travel_in,output_v\n1,0,abc\n", "x.csv",
-                    BenchOptions(), &data);
+  s = ParseBenchCsv("transducer,travel_in,output_v\n1,0,abc\n", "x.csv", BenchOptions(), &data);
   EXPECT_FALSE(s.ok());
-  ASSERT_TRUE(ParseBenchCsv("transducer,travel_in,output_v\n1,0,0\n1,1,1\n",
-                            "x.csv", BenchOptions(), &data)
-                  .ok());
+  ASSERT_TRUE(
+      ParseBenchCsv("transducer,travel_in,output_v\n1,0,0\n1,1,1\n", "x.csv", BenchOptions(), &data)
+          .ok());
   BenchCalibration cal;
   s = FitBenchCalibration(data, &cal);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("at least 3"), std::string::npos) << s.message();
-  ASSERT_TRUE(
-      ParseBenchCsv("transducer,travel_m,output_v\n1,2,0\n1,2,1\n1,2,2\n",
-                    "x.csv", BenchOptions(), &data)
-          .ok());
+  ASSERT_TRUE(ParseBenchCsv("transducer,travel_m,output_v\n1,2,0\n1,2,1\n1,2,2\n", "x.csv",
+                            BenchOptions(), &data)
+                  .ok());
   EXPECT_EQ(data.units, LengthUnit::kMeters);
   EXPECT_FALSE(FitBenchCalibration(data, &cal).ok());
 }
