@@ -124,6 +124,16 @@ int RunBench() {
   s = wirepose::LoadBenchCsv(FLAGS_bench, options, &data);
   if (!s.ok()) return Fail(s.message());
   for (const std::string& w : data.warnings) std::cerr << "warning: " << w << "\n";
+  if (!data.implied_step_travel.empty()) {
+    std::string hint;
+    for (const auto& [step, travel] : data.implied_step_travel) {
+      char item[64];
+      std::snprintf(item, sizeof(item), "%s%d:%g", hint.empty() ? "" : ",", step, travel);
+      hint += item;
+    }
+    std::cerr << "hint: the ideal_v column implies other travels; --bench_step_travel=" << hint
+              << " fits them (docs/CALIBRATION.md)\n";
+  }
   wirepose::BenchCalibration cal;
   s = wirepose::FitBenchCalibration(data, &cal);
   if (!s.ok()) return Fail(s.message());

@@ -137,6 +137,7 @@ Status ParseBenchCsv(const std::string& text, const std::string& source,
   // each transducer's first and last points, and delta is |ideal - output|.
   // Read on the printed output column whatever column is fitted.
   const int output_col = table.Column("output_v");
+  std::map<int, std::vector<double>> implied_by_step;
   for (const std::string& id : data->transducer_ids) {
     std::vector<size_t> idx;
     for (size_t k = 0; k < data->points.size(); ++k)
@@ -164,6 +165,7 @@ Status ParseBenchCsv(const std::string& text, const std::string& source,
         const double line_v = p_lo.ideal_v + slope * (p.travel - p_lo.travel);
         if (std::fabs(line_v - p.ideal_v) > options.ideal_tolerance_v) {
           const double implied = p_lo.travel + (p.ideal_v - p_lo.ideal_v) / slope;
+          if (step_col >= 0) implied_by_step[p.step].push_back(implied);
           data->warnings.push_back(where + ": ideal_v " + Fmt("%.3f", p.ideal_v) +
                                    " is not on the endpoint line at travel " +
                                    Fmt("%.2f", p.travel) + " (" + Fmt("%.3f", line_v) +
@@ -177,6 +179,12 @@ Status ParseBenchCsv(const std::string& text, const std::string& source,
                                    " but |ideal_v - output_v| = " + Fmt("%.1f", diff_mv) + " mV");
       }
     }
+  }
+  for (auto& [step, travels] : implied_by_step) {
+    std::sort(travels.begin(), travels.end());
+    const size_t n = travels.size();
+    const double median = n % 2 ? travels[n / 2] : 0.5 * (travels[n / 2 - 1] + travels[n / 2]);
+    data->implied_step_travel[step] = std::round(median * 100.0) / 100.0;
   }
   return Status::Ok();
 }

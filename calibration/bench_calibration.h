@@ -75,6 +75,10 @@ struct BenchData {
   std::vector<std::string> transducer_ids;
   // Cross-check findings, one line each ("line 4: transducer 1 step 3: ...").
   std::vector<std::string> warnings;
+  // For steps whose ideal_v is off the endpoint line: the median over the
+  // transducers of the travel the ideal column implies, rounded to 0.01 (what
+  // BenchOptions::step_travel_overrides would take; appendix A: {3: 375}).
+  std::map<int, double> implied_step_travel;
 };
 
 Status ParseBenchCsv(const std::string& text, const std::string& source,

@@ -73,9 +73,12 @@ TEST(BenchCalibration, CrossChecksFlagStep3TravelOnly) {
     EXPECT_NE(w.find("step 3"), std::string::npos) << w;
     EXPECT_NE(w.find("implies travel 37"), std::string::npos) << w;
   }
+  ASSERT_EQ(data.implied_step_travel.size(), 1u);
+  EXPECT_DOUBLE_EQ(data.implied_step_travel.at(3), 375.0);  // median of 374.96 ... 375.04
   BenchData fixed;
   ASSERT_TRUE(LoadBenchCsv(SourcePath(kAppendixA), Step3At375(), &fixed).ok());
   EXPECT_TRUE(fixed.warnings.empty());
+  EXPECT_TRUE(fixed.implied_step_travel.empty());
 }
 
 // Appendix B transducers 1-4: offset, slope and maximum error to the printed
