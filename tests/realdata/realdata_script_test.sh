@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # scripts/realdata on an 8 s excerpt of the shipped fast run
-# (tests/realdata/data: UWB rows 1801-2600 of uwb_fast.csv, one dropout row,
+# (tests/realdata/data: UWB rows 1801-2600 of uwb_fast.csv, one row with empty fields,
 # and the mocap rows around them), copied to a temporary directory.
 # Usage: bash realdata_script_test.sh <bin_dir> <source_root>
 set -uo pipefail

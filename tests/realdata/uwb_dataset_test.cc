@@ -262,7 +262,9 @@ TEST(UwbDataset, ConvertedTruthExplainsTheRealRanges) {
   ASSERT_TRUE(ConvertUwbRun(r.uwb, r.mocap, r.layout, {}, &run).ok());
   EXPECT_EQ(run.num_uwb_rows, 800);
   EXPECT_EQ(run.num_rows_without_truth, 0);
-  EXPECT_EQ(run.num_dropouts, 3);  // 9:42:45.050 has a7-t0..t2 empty
+  // 9:42:45.050 has its last three fields empty (the dataset's a0 dropout with
+  // the row shifted left, docs/REAL_DATA.md); the converter keeps it as printed.
+  EXPECT_EQ(run.num_dropouts, 3);
   EXPECT_EQ(run.epoch_stamp, "2022-08-15 9:42:42.769");
   EXPECT_DOUBLE_EQ(run.t_s.front(), 0.0);
   EXPECT_NEAR(run.t_s.back(), 7.985, 1e-9);  // 9:42:50.754 - 9:42:42.769
