@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
               wirepose::RadToDeg(result.dense.worst_heading_rad),
               result.dense.worst_guaranteed_position,
               wirepose::RadToDeg(result.dense.worst_guaranteed_heading_rad),
-              result.dense.constraints.Describe().c_str(), result.dense_agrees ? 1 : 0);
+              result.dense.constraints.Describe(options.constraint_tolerance).c_str(), result.dense_agrees ? 1 : 0);
   if (FLAGS_verify) {
     std::printf("monte_carlo: poses=%d predicted_position=%.4f measured_position=%.4f "
                 "predicted_heading_deg=%.3f measured_heading_deg=%.3f vertex_position=%.4f "

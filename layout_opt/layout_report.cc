@@ -199,7 +199,7 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
   if (problem.objective.fault_target > 0)
     row("largest minimal detectable fault (" + unit + ")",
         Fmt("%.4f", n.worst_min_detectable_fault), Fmt("%.4f", o.worst_min_detectable_fault));
-  row("constraints violated", n.constraints.Describe(), o.constraints.Describe());
+  row("constraints violated (tolerance 1e-6)", n.constraints.Describe(1e-6), o.constraints.Describe(1e-6));
   if (verify != nullptr && verify->status.ok()) {
     row("Monte Carlo (optimised, " + std::to_string(verify->poses) + " poses at 5 Hz)",
         "predicted", "measured", true);

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "estimator/closed_form.h"
 #include "estimator/covariance_model.h"
 #include "tests/estimator/test_util.h"
 
@@ -213,6 +214,32 @@ TEST(LayoutObjective, AngleSideAndSpacingConstraints) {
   EXPECT_NEAR(c.angle_deg, 10.0 - RadToDeg(std::atan(8.0 / 50.0)), 1e-9);
   EXPECT_NEAR(c.spacing, 1.0, 1e-12);
   EXPECT_NE(c.Describe().find("angle_deg"), std::string::npos);
+}
+
+TEST(LayoutObjective, SideConstraintAgreesWithClosedForm) {
+  // The side test here and estimator/closed_form.h SideConditionHolds state the
+  // same rule; they must agree on random layouts and poses.
+  const LayoutProblem p = Reference();
+  const LayoutEvaluator ev(p);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(-20, 8), uy(-10, 10), uz(0, 6), bx(0, 34),
+      by(-5.5, 5.5), px(-15, 50), py(-10, 10), ph(-3.0, 3.0);
+  int disagreements = 0, holds = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Layout layout = InitialLayout(p);
+    for (auto& a : layout.anchors) a.xyz_local = Eigen::Vector3d(ux(rng), uy(rng), uz(rng));
+    for (auto& m : layout.attachments) m.xyz_machine = Eigen::Vector3d(bx(rng), by(rng), 3.5);
+    ClosedFormTopology topo;
+    ASSERT_TRUE(FindClosedFormTopology(layout, &topo).ok());
+    const Pose2 pose(px(rng), py(rng), ph(rng));
+    const bool here = ev.PoseConstraints(layout, pose).side < 0;
+    const bool there = SideConditionHolds(layout, topo, pose, p.constraints.side_margin);
+    disagreements += here != there;
+    holds += there;
+  }
+  EXPECT_EQ(disagreements, 0);
+  EXPECT_GT(holds, 20);   // both outcomes exercised
+  EXPECT_LT(holds, 180);
 }
 
 }  // namespace
