@@ -19,7 +19,8 @@
 //   finite time that never goes backwards; RunEstimation (readings, then
 //   volts) either fails naming the source, or writes one poses row per data
 //   row that ParsePosesCsv reads back, with a finite pose for every ok /
-//   excluded row.
+//   excluded row. An input whose header is refused also runs behind a valid
+//   header, so that mutated rows reach the estimator.
 #ifndef WIREPOSE_TESTS_FUZZ_FUZZ_BODIES_H_
 #define WIREPOSE_TESTS_FUZZ_FUZZ_BODIES_H_
 
@@ -178,6 +179,7 @@ inline std::string FuzzReadings(const std::string& text) {
   bool have_t = false;
   double previous_t = 0.0;
   int rows = 0;
+  bool header_ok = false;
   while (std::getline(in, line) && rows < 4 * kMaxRows) {
     ++line_number;
     if (!have_header) {
@@ -189,6 +191,7 @@ inline std::string FuzzReadings(const std::string& text) {
         }
         break;
       }
+      header_ok = true;
       if (parser.num_transducers() != layout.num_transducers()) {
         return "parser has " + std::to_string(parser.num_transducers()) + " transducers";
       }
@@ -217,6 +220,12 @@ inline std::string FuzzReadings(const std::string& text) {
   if (!problem.empty()) return problem;
   problem = CheckRun(layout, text, true);
   if (!problem.empty()) return "--volts: " + problem;
+  // Most mutated headers are refused; to reach the estimator with mutated
+  // rows as well, such inputs also run behind a valid header.
+  if (!header_ok) {
+    problem = CheckRun(layout, ReadingsHeader(layout) + text, false);
+    if (!problem.empty()) return "behind a valid header: " + problem;
+  }
   return "";
 }
 
