@@ -169,7 +169,7 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
 
   // Table: nominal vs optimised.
   double y = header + 2 * (panel_h + margin) + 20;
-  const double c0 = margin, c1 = margin + 430, c2 = margin + 640;
+  const double c0 = margin, c1 = margin + 420, c2 = margin + 700;
   auto row = [&](const std::string& a, const std::string& b, const std::string& c,
                  bool bold = false) {
     svg << "<text x='" << c0 << "' y='" << y << "' font-size='13'"
