@@ -48,6 +48,8 @@ DEFINE_string(figures, "", "SVG directory (default: docs/figures in the source t
 DEFINE_string(estimator, "pose",
               "pose: wirepose::PoseEstimator (default options); gn: a plain Gauss-Newton "
               "least-squares fit of the four cables (no fault detection)");
+DEFINE_string(revision, "",
+              "source revision to name in the report (default: asked of git in the source tree)");
 DEFINE_uint64(seed, 20260101, "base seed (run r of a case uses a seed derived from it)");
 
 namespace wp = wirepose;
@@ -893,7 +895,7 @@ int main(int argc, char** argv) {
      << " samples), estimator: " << estimator_name
      << ". Errors are of every pose the estimator reports `ok` or "
      << "`excluded` against the truth at the row time; heading in degrees. Source tree: "
-     << SourceRevision(source_dir) << ".\n\n"
+     << (FLAGS_revision.empty() ? SourceRevision(source_dir) : FLAGS_revision) << ".\n\n"
      << "## The error model and its sources (estimator/sensor_model.h)\n\n"
      << "| source | model | parameter | size in length (" << units << ") | IC 9254 source |\n"
      << "| --- | --- | --- | --- | --- |\n"
