@@ -7,12 +7,12 @@
 //
 //   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json]
 //     [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
 #include <cstdio>
 #include <iostream>
 #include <string>
-
-#include <gflags/gflags.h>
-#include <glog/logging.h>
 
 #include "calibration/pose_comparison.h"
 #include "estimator/csv.h"

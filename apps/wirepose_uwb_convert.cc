@@ -5,11 +5,11 @@
 //   wirepose_uwb_convert --uwb=uwb_fast.csv --mocap=mocap_fast.csv
 //     --layout=data/layouts/uwb_planar_rbl.json --readings=R.csv --truth=T.csv
 //     [--stamps=S.csv] [--time_offset_s=0]
-#include <cstdio>
-#include <string>
-
 #include <gflags/gflags.h>
 #include <glog/logging.h>
+
+#include <cstdio>
+#include <string>
 
 #include "calibration/uwb_dataset.h"
 #include "estimator/file_util.h"
@@ -17,12 +17,14 @@
 
 DEFINE_string(uwb, "", "the dataset's uwb_RUN.csv (stamp + one range per anchor-tag pair)");
 DEFINE_string(mocap, "", "the dataset's mocap_RUN.csv (motion-capture truth)");
-DEFINE_string(layout, "", "layout JSON whose transducers are the UWB file's range columns, in order");
-DEFINE_string(readings, "", "output readings CSV (t,<transducer ids>), t in s since the first UWB stamp");
-DEFINE_string(truth, "", "output truth CSV (t,x,y,heading_deg,fault) interpolated at the UWB times");
+DEFINE_string(layout, "",
+              "layout JSON whose transducers are the UWB file's range columns, in order");
+DEFINE_string(readings, "",
+              "output readings CSV (t,<transducer ids>), t in s since the first UWB stamp");
+DEFINE_string(truth, "",
+              "output truth CSV (t,x,y,heading_deg,fault) interpolated at the UWB times");
 DEFINE_string(stamps, "", "optional output CSV t,stamp: each row's UWB stamp as printed");
-DEFINE_double(time_offset_s, 0.0,
-              "readings stamped t were taken at t + offset on the mocap clock");
+DEFINE_double(time_offset_s, 0.0, "readings stamped t were taken at t + offset on the mocap clock");
 DEFINE_double(max_truth_gap_s, 0.1, "longest mocap interval interpolated across (s)");
 
 namespace {
@@ -43,8 +45,8 @@ int main(int argc, char** argv) {
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);
   if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'");
-  if (FLAGS_uwb.empty() || FLAGS_mocap.empty() || FLAGS_layout.empty() ||
-      FLAGS_readings.empty() || FLAGS_truth.empty()) {
+  if (FLAGS_uwb.empty() || FLAGS_mocap.empty() || FLAGS_layout.empty() || FLAGS_readings.empty() ||
+      FLAGS_truth.empty()) {
     return Fail("--uwb, --mocap, --layout, --readings and --truth are required (see --help)");
   }
   wirepose::Layout layout;
@@ -61,8 +63,7 @@ int main(int argc, char** argv) {
   wirepose::AtomicOutputFile readings, truth, stamps;
   if (!(s = readings.Open(FLAGS_readings)).ok() ||
       !(s = readings.Write(wirepose::UwbReadingsCsv(layout, run))).ok() ||
-      !(s = truth.Open(FLAGS_truth)).ok() ||
-      !(s = truth.Write(wirepose::UwbTruthCsv(run))).ok()) {
+      !(s = truth.Open(FLAGS_truth)).ok() || !(s = truth.Write(wirepose::UwbTruthCsv(run))).ok()) {
     return Fail(s.message());
   }
   if (!FLAGS_stamps.empty() && (!(s = stamps.Open(FLAGS_stamps)).ok() ||
@@ -73,9 +74,8 @@ int main(int argc, char** argv) {
       (!FLAGS_stamps.empty() && !(s = stamps.Commit()).ok())) {
     return Fail(s.message());
   }
-  LOG(INFO) << "converted " << run.t_s.size() << " of " << run.num_uwb_rows
-            << " UWB rows (" << run.num_rows_without_truth << " without truth left out, "
-            << run.num_dropouts << " dropouts kept as empty readings); t = 0 at "
-            << run.epoch_stamp;
+  LOG(INFO) << "converted " << run.t_s.size() << " of " << run.num_uwb_rows << " UWB rows ("
+            << run.num_rows_without_truth << " without truth left out, " << run.num_dropouts
+            << " dropouts kept as empty readings); t = 0 at " << run.epoch_stamp;
   return 0;
 }

@@ -67,8 +67,9 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
                     const PoseComparisonOptions& options, PoseComparison* comparison) {
   *comparison = PoseComparison();
   if (!(options.meters_per_unit > 0) || !(options.time_tolerance_s >= 0)) {
-    return InvalidArgument("pose comparison: meters_per_unit must be > 0 and the time "
-                           "tolerance >= 0");
+    return InvalidArgument(
+        "pose comparison: meters_per_unit must be > 0 and the time "
+        "tolerance >= 0");
   }
   std::vector<int> pc, tc;
   Status s = poses.RequireColumns({"t", "x", "y", "heading_deg", "status", "excluded"}, &pc);
@@ -90,9 +91,9 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
     if (!(s = poses.GetDouble(row, pc[0], &e.t)).ok()) return s;
     if (!(s = truth.GetDouble(row, tc[0], &t_truth)).ok()) return s;
     if (!std::isfinite(e.t) || !(std::fabs(e.t - t_truth) <= options.time_tolerance_s)) {
-      return InvalidArgument(Where(poses, row) + ": t=" + poses.rows[i][pc[0]] +
-                             " but " + Where(truth, row) + " has t=" +
-                             truth.rows[i][tc[0]] + ": the tables are not aligned");
+      return InvalidArgument(Where(poses, row) + ": t=" + poses.rows[i][pc[0]] + " but " +
+                             Where(truth, row) + " has t=" + truth.rows[i][tc[0]] +
+                             ": the tables are not aligned");
     }
     if (!(s = truth.GetDouble(row, tc[1], &e.truth_x)).ok() ||
         !(s = truth.GetDouble(row, tc[2], &e.truth_y)).ok() ||
@@ -118,15 +119,13 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
     }
     const bool finite = FieldDouble(poses, row, pc[1], &e.x) &&
                         FieldDouble(poses, row, pc[2], &e.y) &&
-                        FieldDouble(poses, row, pc[3], &e.heading_deg) &&
-                        std::isfinite(e.x) && std::isfinite(e.y) &&
-                        std::isfinite(e.heading_deg);
+                        FieldDouble(poses, row, pc[3], &e.heading_deg) && std::isfinite(e.x) &&
+                        std::isfinite(e.y) && std::isfinite(e.heading_deg);
     e.scored = finite && (e.status == "ok" || e.status == "excluded");
     if (finite) {
       e.translation_error_m =
           std::hypot(e.x - e.truth_x, e.y - e.truth_y) * options.meters_per_unit;
-      e.heading_error_deg =
-          RadToDeg(WrapAngle(DegToRad(e.heading_deg - e.truth_heading_deg)));
+      e.heading_error_deg = RadToDeg(WrapAngle(DegToRad(e.heading_deg - e.truth_heading_deg)));
     } else {
       e.translation_error_m = e.heading_error_deg = std::numeric_limits<double>::quiet_NaN();
     }
@@ -147,8 +146,8 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
   comparison->num_scored = static_cast<int>(trans_cm.size());
   comparison->translation_cm = Stats(trans_cm);
   comparison->heading_deg = Stats(head_deg);
-  comparison->flagged_pct = 100.0 * (comparison->num_alarm + comparison->num_invalid) /
-                            comparison->num_epochs();
+  comparison->flagged_pct =
+      100.0 * (comparison->num_alarm + comparison->num_invalid) / comparison->num_epochs();
   comparison->exclusions.assign(exclusions.begin(), exclusions.end());
   std::stable_sort(comparison->exclusions.begin(), comparison->exclusions.end(),
                    [](const auto& a, const auto& b) { return a.second > b.second; });
@@ -158,19 +157,18 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
 std::string ComparisonSummaryLine(const PoseComparison& c) {
   return "translation_rmse_cm=" + Fixed(c.translation_cm.rmse, 2) +
          " heading_rmse_deg=" + Fixed(c.heading_deg.rmse, 2) +
-         " epochs=" + std::to_string(c.num_epochs()) +
-         " flagged_pct=" + Fixed(c.flagged_pct, 2);
+         " epochs=" + std::to_string(c.num_epochs()) + " flagged_pct=" + Fixed(c.flagged_pct, 2);
 }
 
 std::string ComparisonReport(const PoseComparison& c) {
   std::string r;
   r += "epochs " + std::to_string(c.num_epochs()) + ": ok " + std::to_string(c.num_ok) +
-       ", excluded " + std::to_string(c.num_excluded) + ", alarm " +
-       std::to_string(c.num_alarm) + ", invalid " + std::to_string(c.num_invalid) +
-       "; scored " + std::to_string(c.num_scored) + "\n";
+       ", excluded " + std::to_string(c.num_excluded) + ", alarm " + std::to_string(c.num_alarm) +
+       ", invalid " + std::to_string(c.num_invalid) + "; scored " + std::to_string(c.num_scored) +
+       "\n";
   r += "translation error cm: rmse " + Fixed(c.translation_cm.rmse, 2) + ", median " +
-       Fixed(c.translation_cm.median, 2) + ", p95 " + Fixed(c.translation_cm.p95, 2) +
-       ", max " + Fixed(c.translation_cm.max, 2) + "\n";
+       Fixed(c.translation_cm.median, 2) + ", p95 " + Fixed(c.translation_cm.p95, 2) + ", max " +
+       Fixed(c.translation_cm.max, 2) + "\n";
   r += "heading error deg: rmse " + Fixed(c.heading_deg.rmse, 2) + ", median |e| " +
        Fixed(c.heading_deg.median, 2) + ", p95 " + Fixed(c.heading_deg.p95, 2) + ", max " +
        Fixed(c.heading_deg.max, 2) + "\n";
@@ -182,8 +180,8 @@ std::string ComparisonReport(const PoseComparison& c) {
   return r + "\n";
 }
 
-Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps,
-                       double time_tolerance_s, std::string* csv) {
+Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double time_tolerance_s,
+                       std::string* csv) {
   csv->clear();
   std::vector<int> sc;
   Status s = stamps.RequireColumns({"t", "stamp"}, &sc);
@@ -246,8 +244,7 @@ std::string Polyline(const std::vector<std::pair<double, double>>& pts, const ch
 }
 
 // Per pixel column: min and max (keeps every spike visible at any length).
-std::string MinMaxPolyline(const std::vector<std::pair<double, double>>& pts,
-                           const char* style) {
+std::string MinMaxPolyline(const std::vector<std::pair<double, double>>& pts, const char* style) {
   std::vector<std::pair<double, double>> out;
   size_t i = 0;
   while (i < pts.size()) {
@@ -272,11 +269,20 @@ std::string XmlEscape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -310,10 +316,10 @@ std::string ComparisonSvg(const PoseComparison& c, const std::string& title) {
   const double box = 460, left = 50, top = 50;
   const Axis ax{cx - span / 2, cx + span / 2, left, left + box};
   const Axis ay{cy - span / 2, cy + span / 2, top + box, top};  // y up
-  svg += "<defs><clipPath id=\"traj\"><rect x=\"" + Px(left) + "\" y=\"" + Px(top) +
-         "\" width=\"" + Px(box) + "\" height=\"" + Px(box) + "\"/></clipPath></defs>\n";
-  svg += "<rect x=\"" + Px(left) + "\" y=\"" + Px(top) + "\" width=\"" + Px(box) +
-         "\" height=\"" + Px(box) + "\" fill=\"none\" stroke=\"#888\"/>\n";
+  svg += "<defs><clipPath id=\"traj\"><rect x=\"" + Px(left) + "\" y=\"" + Px(top) + "\" width=\"" +
+         Px(box) + "\" height=\"" + Px(box) + "\"/></clipPath></defs>\n";
+  svg += "<rect x=\"" + Px(left) + "\" y=\"" + Px(top) + "\" width=\"" + Px(box) + "\" height=\"" +
+         Px(box) + "\" fill=\"none\" stroke=\"#888\"/>\n";
   std::vector<std::pair<double, double>> truth_pts, est_pts;
   std::string flagged;
   for (const EpochError& e : c.epochs) {
@@ -362,15 +368,14 @@ std::string ComparisonSvg(const PoseComparison& c, const std::string& title) {
   // --- Errors against time: two strips. ---
   const double t0 = c.epochs.front().t, t1 = std::max(c.epochs.back().t, t0 + 1e-6);
   const double sl = 60, sw = width - sl - 30, sh = 150;
-  auto strip = [&](double st, const std::string& label, double ymin, double ymax,
-                   bool is_heading) {
+  auto strip = [&](double st, const std::string& label, double ymin, double ymax, bool is_heading) {
     const Axis at{t0, t1, sl, sl + sw};
     const Axis ae{ymin, ymax, st + sh, st};
     const std::string id = is_heading ? "eh" : "et";
     svg += "<defs><clipPath id=\"" + id + "\"><rect x=\"" + Px(sl) + "\" y=\"" + Px(st) +
            "\" width=\"" + Px(sw) + "\" height=\"" + Px(sh) + "\"/></clipPath></defs>\n";
-    svg += "<rect x=\"" + Px(sl) + "\" y=\"" + Px(st) + "\" width=\"" + Px(sw) +
-           "\" height=\"" + Px(sh) + "\" fill=\"none\" stroke=\"#888\"/>\n";
+    svg += "<rect x=\"" + Px(sl) + "\" y=\"" + Px(st) + "\" width=\"" + Px(sw) + "\" height=\"" +
+           Px(sh) + "\" fill=\"none\" stroke=\"#888\"/>\n";
     if (ymin < 0) {
       svg += "<line x1=\"" + Px(sl) + "\" y1=\"" + Px(ae(0)) + "\" x2=\"" + Px(sl + sw) +
              "\" y2=\"" + Px(ae(0)) + "\" stroke=\"#ccc\"/>\n";
@@ -379,8 +384,8 @@ std::string ComparisonSvg(const PoseComparison& c, const std::string& title) {
     std::string ticks;
     for (const EpochError& e : c.epochs) {
       if (e.scored) {
-        pts.push_back({at(e.t), ae(is_heading ? e.heading_error_deg
-                                              : 100.0 * e.translation_error_m)});
+        pts.push_back(
+            {at(e.t), ae(is_heading ? e.heading_error_deg : 100.0 * e.translation_error_m)});
       } else {
         ticks += "<line x1=\"" + Px(at(e.t)) + "\" y1=\"" + Px(st + sh - 8) + "\" x2=\"" +
                  Px(at(e.t)) + "\" y2=\"" + Px(st + sh) + "\" stroke=\"red\"/>\n";

@@ -37,12 +37,12 @@ struct PoseComparisonOptions {
 // One epoch.
 struct EpochError {
   double t = 0;
-  std::string status;          // ok / excluded / alarm / invalid
-  bool scored = false;         // status ok or excluded, with a finite pose
-  double x = 0, y = 0, heading_deg = 0;              // estimate
+  std::string status;                    // ok / excluded / alarm / invalid
+  bool scored = false;                   // status ok or excluded, with a finite pose
+  double x = 0, y = 0, heading_deg = 0;  // estimate
   double truth_x = 0, truth_y = 0, truth_heading_deg = 0;
-  double translation_error_m = 0;   // |(x, y) - truth|, metres
-  double heading_error_deg = 0;     // wrapped estimate - truth
+  double translation_error_m = 0;  // |(x, y) - truth|, metres
+  double heading_error_deg = 0;    // wrapped estimate - truth
 };
 
 struct ErrorStats {
@@ -52,10 +52,10 @@ struct ErrorStats {
 struct PoseComparison {
   std::vector<EpochError> epochs;
   int num_ok = 0, num_excluded = 0, num_alarm = 0, num_invalid = 0;
-  int num_scored = 0;        // ok + excluded with finite poses
+  int num_scored = 0;         // ok + excluded with finite poses
   ErrorStats translation_cm;  // over scored epochs
   ErrorStats heading_deg;
-  double flagged_pct = 0;    // (alarm + invalid) / epochs * 100
+  double flagged_pct = 0;  // (alarm + invalid) / epochs * 100
   // How often each transducer id appears in the `excluded` column (any
   // status), most frequent first.
   std::vector<std::pair<std::string, int>> exclusions;
@@ -77,8 +77,8 @@ std::string ComparisonReport(const PoseComparison& comparison);
 
 // The poses table with a column `stamp` (replaced if present) taken row by row
 // from `stamps` (`t,stamp`, same rows and times as the poses). CSV text.
-Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps,
-                       double time_tolerance_s, std::string* csv);
+Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double time_tolerance_s,
+                       std::string* csv);
 
 // SVG: the trajectory (truth line, estimate line, flagged epochs marked) and
 // the translation and heading errors against time.

@@ -28,8 +28,7 @@ int64_t DaysFromCivil(int64_t y, int64_t m, int64_t d) {
 bool IsLeap(int64_t y) { return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0; }
 
 // Reads 1..max_digits decimal digits from s[*pos]; false if none.
-bool ReadDigits(const std::string& s, size_t* pos, int min_digits, int max_digits,
-                int64_t* value) {
+bool ReadDigits(const std::string& s, size_t* pos, int min_digits, int max_digits, int64_t* value) {
   int n = 0;
   int64_t v = 0;
   while (*pos < s.size() && n < max_digits && s[*pos] >= '0' && s[*pos] <= '9') {
@@ -68,8 +67,7 @@ std::string Num(double v, int precision) {
 // Seconds of (a - b) nanoseconds, exact to the nanosecond for spans of days.
 double SecondsBetween(int64_t a_ns, int64_t b_ns) {
   const int64_t d = a_ns - b_ns;
-  return static_cast<double>(d / kNsPerSecond) +
-         static_cast<double>(d % kNsPerSecond) * 1e-9;
+  return static_cast<double>(d / kNsPerSecond) + static_cast<double>(d % kNsPerSecond) * 1e-9;
 }
 
 }  // namespace
@@ -191,8 +189,8 @@ Status ParseMocapCsv(const std::string& text, const std::string& source, MocapTr
     double v[7];
     for (int j = 0; j < 7; ++j) {
       if (!ParseDouble(fields[j + 1], &v[j]) || !std::isfinite(v[j])) {
-        return InvalidArgument(where + ": column " + std::to_string(j + 2) + " '" +
-                               fields[j + 1] + "' is not a finite number");
+        return InvalidArgument(where + ": column " + std::to_string(j + 2) + " '" + fields[j + 1] +
+                               "' is not a finite number");
       }
     }
     if (v[4] == 0.0 && v[5] == 0.0) {
@@ -270,8 +268,9 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
     run->truth.push_back(pose);
   }
   if (kept.empty()) {
-    return InvalidArgument("no UWB row falls inside the mocap time span (check the files "
-                           "belong to the same run, and the time offset)");
+    return InvalidArgument(
+        "no UWB row falls inside the mocap time span (check the files "
+        "belong to the same run, and the time offset)");
   }
   run->readings.resize(static_cast<int>(kept.size()), uwb.ranges.cols());
   for (int k = 0; k < static_cast<int>(kept.size()); ++k) {
@@ -283,9 +282,8 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
   return Status::Ok();
 }
 
-Status LoadUwbRun(const std::string& uwb_path, const std::string& mocap_path,
-                  const Layout& layout, const UwbConversionOptions& options,
-                  UwbConversion* run) {
+Status LoadUwbRun(const std::string& uwb_path, const std::string& mocap_path, const Layout& layout,
+                  const UwbConversionOptions& options, UwbConversion* run) {
   std::string text;
   Status s = ReadFileToString(uwb_path, &text);
   if (!s.ok()) return s;
@@ -313,8 +311,8 @@ std::string UwbReadingsCsv(const Layout& layout, const UwbConversion& run) {
 std::string UwbTruthCsv(const UwbConversion& run) {
   std::string out = "t,x,y,heading_deg,fault\n";
   for (size_t i = 0; i < run.t_s.size(); ++i) {
-    out += Seconds(run.t_s[i]) + "," + Num(run.truth[i].x, 9) + "," + Num(run.truth[i].y, 9) +
-           "," + Num(RadToDeg(run.truth[i].heading_rad), 9) + ",\n";
+    out += Seconds(run.t_s[i]) + "," + Num(run.truth[i].x, 9) + "," + Num(run.truth[i].y, 9) + "," +
+           Num(RadToDeg(run.truth[i].heading_rad), 9) + ",\n";
   }
   return out;
 }

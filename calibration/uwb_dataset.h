@@ -26,11 +26,10 @@
 #ifndef WIREPOSE_CALIBRATION_UWB_DATASET_H_
 #define WIREPOSE_CALIBRATION_UWB_DATASET_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -65,8 +64,8 @@ Status ParseUwbCsv(const std::string& text, const std::string& source, int num_r
 // kept (the dataset has some); interpolation skips the zero-length interval.
 struct MocapTrack {
   std::vector<int64_t> stamp_ns;
-  std::vector<double> x, y, z;       // body-frame origin, local frame (m)
-  std::vector<double> heading_rad;   // MocapHeadingRad
+  std::vector<double> x, y, z;      // body-frame origin, local frame (m)
+  std::vector<double> heading_rad;  // MocapHeadingRad
 };
 
 // An optional first line that does not start with a stamp is the header.
@@ -107,9 +106,8 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
                      const UwbConversionOptions& options, UwbConversion* run);
 
 // Reads both files and converts (messages name the files).
-Status LoadUwbRun(const std::string& uwb_path, const std::string& mocap_path,
-                  const Layout& layout, const UwbConversionOptions& options,
-                  UwbConversion* run);
+Status LoadUwbRun(const std::string& uwb_path, const std::string& mocap_path, const Layout& layout,
+                  const UwbConversionOptions& options, UwbConversion* run);
 
 // FORMATS.md readings (`t,<transducer ids>`), truth (`t,x,y,heading_deg,fault`)
 // and the stamps table (`t,stamp`) of a converted run.

@@ -1,9 +1,9 @@
 #include "calibration/pose_comparison.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "estimator/csv.h"
 

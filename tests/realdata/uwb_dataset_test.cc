@@ -1,12 +1,12 @@
 #include "calibration/uwb_dataset.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "estimator/cable_model.h"
 #include "estimator/csv.h"
@@ -123,7 +123,7 @@ TEST(UwbDataset, MalformedUwbLinesAreStatuses) {
 
 const char kMocap[] =
     "time,x,y,z,rotation,,,\n"
-    "2022-08-15 9:42:24.000,0.0,1.0,0.96,0.0,0.99984769,0.01745241,0.0\n"   // 2 deg
+    "2022-08-15 9:42:24.000,0.0,1.0,0.96,0.0,0.99984769,0.01745241,0.0\n"  // 2 deg
     "2022-08-15 9:42:24.010,0.1,1.2,0.98,0.0,0.99984769,0.01745241,0.0\n"
     "2022-08-15 9:42:24.010,0.1,1.2,0.98,0.0,0.99984769,0.01745241,0.0\n"   // repeated stamp
     "2022-08-15 9:42:24.020,0.2,1.0,0.96,0.0,-0.00872654,0.99996192,0.0\n"  // 181 deg
@@ -173,8 +173,7 @@ TEST(UwbDataset, MalformedMocapLinesAreStatuses) {
   Status s = ParseMocapCsv(h + row + "2022-08-15 9:42:23.000,0,1,0.9,0,1,0,0\n", "m.csv", &m);
   EXPECT_NE(s.message().find("m.csv:3: time goes backwards"), std::string::npos) << s.message();
   s = ParseMocapCsv(h + row + "2022-08-15 9:42:25.000,0,1,0.9,0,1,0\n", "m.csv", &m);
-  EXPECT_NE(s.message().find("m.csv:3: expected time, x, y, z"), std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("m.csv:3: expected time, x, y, z"), std::string::npos) << s.message();
   s = ParseMocapCsv(h + row + "2022-08-15 9:42:25.000,0,y,0.9,0,1,0,0\n", "m.csv", &m);
   EXPECT_NE(s.message().find("m.csv:3: column 3 'y'"), std::string::npos) << s.message();
   s = ParseMocapCsv(h + row + "2022-08-15 9:42:25.000,0,1,0.9,0,0,0,1\n", "m.csv", &m);
