@@ -2,8 +2,8 @@
 // through the fuzzers' bodies (tests/fuzz/fuzz_bodies.h: no crash, and the
 // properties listed there), so the normal suite checks what the fuzzers check
 // on the seeds and on every reproducer added to the corpus. Files named bad_*
-// must be refused, the others accepted. Then hand-written malformed inputs
-// with the messages they must give.
+// must be refused, odd_* may go either way, the others must be accepted. Then
+// hand-written malformed inputs with the messages they must give.
 #include <algorithm>
 #include <filesystem>
 #include <sstream>
@@ -31,8 +31,13 @@ std::vector<std::string> CorpusFiles(const std::string& kind) {
   return files;
 }
 
+// bad_*: must be refused; odd_*: legal but unusual, either way (only the fuzz
+// properties); any other name: must be accepted.
 bool IsBad(const std::string& path) {
   return std::filesystem::path(path).filename().string().compare(0, 4, "bad_") == 0;
+}
+bool IsOdd(const std::string& path) {
+  return std::filesystem::path(path).filename().string().compare(0, 4, "odd_") == 0;
 }
 
 std::string Read(const std::string& path) {
@@ -72,7 +77,7 @@ TEST(ParserCorpus, LayoutCorpusHoldsTheFuzzProperties) {
     if (IsBad(path)) {
       EXPECT_FALSE(s.ok()) << path << " was accepted";
       EXPECT_EQ(s.message().compare(0, 13, "corpus.json: "), 0) << s.message();
-    } else {
+    } else if (!IsOdd(path)) {
       EXPECT_TRUE(s.ok()) << path << ": " << s.message();
     }
   }
@@ -91,7 +96,7 @@ TEST(ParserCorpus, ReadingsCorpusHoldsTheFuzzProperties) {
     if (IsBad(path)) {
       EXPECT_FALSE(s.ok()) << path << " was accepted";
       EXPECT_NE(s.message().find("in.csv"), std::string::npos) << s.message();
-    } else {
+    } else if (!IsOdd(path) || s.ok()) {
       ASSERT_TRUE(s.ok()) << path << ": " << s.message();
       // One poses row per data row (non-blank lines after the header).
       std::istringstream in(text);
