@@ -10,13 +10,13 @@
 // (the optimised layout's worst 2-sigma bounds on the dense verification grid,
 // as scored by the objective: with the one-transducer-lost and sample-rate
 // options when the problem turns them on).
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <string>
-
-#include <gflags/gflags.h>
-#include <glog/logging.h>
 
 #include "estimator/file_util.h"
 #include "estimator/layout.h"
@@ -117,30 +117,31 @@ int main(int argc, char** argv) {
   }
 
   const double ft_per_unit = wirepose::MetersPerUnit(problem.units) / 0.3048;
-  std::printf("search: %d evaluations (%d global), %.2f s, %d dense-grid rounds, global=%s local=%s\n",
-              result.evaluations, result.global_evaluations, result.seconds,
-              result.refinement_rounds, result.global_result.c_str(),
-              result.local_result.c_str());
+  std::printf(
+      "search: %d evaluations (%d global), %.2f s, %d dense-grid rounds, global=%s local=%s\n",
+      result.evaluations, result.global_evaluations, result.seconds, result.refinement_rounds,
+      result.global_result.c_str(), result.local_result.c_str());
   std::printf("nominal:   worst_score=%.4f position=%.4f heading_deg=%.3f\n",
               result.initial_dense.worst_score, result.initial_dense.worst_position,
               wirepose::RadToDeg(result.initial_dense.worst_heading_rad));
-  std::printf("optimised: worst_score=%.4f position=%.4f heading_deg=%.3f guaranteed_position=%.4f "
-              "guaranteed_heading_deg=%.3f constraints_violated=%s dense_agrees=%d\n",
-              result.dense.worst_score, result.dense.worst_position,
-              wirepose::RadToDeg(result.dense.worst_heading_rad),
-              result.dense.worst_guaranteed_position,
-              wirepose::RadToDeg(result.dense.worst_guaranteed_heading_rad),
-              result.dense.constraints.Describe(options.constraint_tolerance).c_str(), result.dense_agrees ? 1 : 0);
+  std::printf(
+      "optimised: worst_score=%.4f position=%.4f heading_deg=%.3f guaranteed_position=%.4f "
+      "guaranteed_heading_deg=%.3f constraints_violated=%s dense_agrees=%d\n",
+      result.dense.worst_score, result.dense.worst_position,
+      wirepose::RadToDeg(result.dense.worst_heading_rad), result.dense.worst_guaranteed_position,
+      wirepose::RadToDeg(result.dense.worst_guaranteed_heading_rad),
+      result.dense.constraints.Describe(options.constraint_tolerance).c_str(),
+      result.dense_agrees ? 1 : 0);
   if (FLAGS_verify) {
-    std::printf("monte_carlo: poses=%d predicted_position=%.4f measured_position=%.4f "
-                "predicted_heading_deg=%.3f measured_heading_deg=%.3f vertex_position=%.4f "
-                "vertex_heading_deg=%.3f\n",
-                verify.poses, verify.predicted_position_2sigma,
-                verify.gauss_newton.mc_position_2sigma,
-                wirepose::RadToDeg(verify.predicted_heading_2sigma_rad),
-                wirepose::RadToDeg(verify.gauss_newton.mc_heading_2sigma_rad),
-                verify.gauss_newton.vertex_position,
-                wirepose::RadToDeg(verify.gauss_newton.vertex_heading_rad));
+    std::printf(
+        "monte_carlo: poses=%d predicted_position=%.4f measured_position=%.4f "
+        "predicted_heading_deg=%.3f measured_heading_deg=%.3f vertex_position=%.4f "
+        "vertex_heading_deg=%.3f\n",
+        verify.poses, verify.predicted_position_2sigma, verify.gauss_newton.mc_position_2sigma,
+        wirepose::RadToDeg(verify.predicted_heading_2sigma_rad),
+        wirepose::RadToDeg(verify.gauss_newton.mc_heading_2sigma_rad),
+        verify.gauss_newton.vertex_position,
+        wirepose::RadToDeg(verify.gauss_newton.vertex_heading_rad));
   }
   std::printf("worst_position_ft=%.4f worst_heading_deg=%.4f\n",
               result.dense.worst_position * ft_per_unit,

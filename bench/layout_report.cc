@@ -15,18 +15,19 @@
 //    layout, measured beside predicted.
 // Writes the SVG reports of the best 4- and 6-transducer layouts to
 // --figures_dir (layout_reference.svg, layout_reference_6t.svg) when given.
+#include "layout_opt/layout_report.h"
+
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
 
-#include <gflags/gflags.h>
-#include <glog/logging.h>
-
 #include "estimator/file_util.h"
 #include "layout_opt/layout_objective.h"
 #include "layout_opt/layout_problem.h"
-#include "layout_opt/layout_report.h"
 #include "layout_opt/layout_search.h"
 #include "layout_opt/layout_verify.h"
 
@@ -42,8 +43,8 @@ using namespace wirepose;
 
 LayoutProblem Load(const std::string& name) {
   LayoutProblem p;
-  Status s = LoadLayoutProblem(std::string(WIREPOSE_SOURCE_DIR) + "/data/layout_problems/" + name,
-                               &p);
+  Status s =
+      LoadLayoutProblem(std::string(WIREPOSE_SOURCE_DIR) + "/data/layout_problems/" + name, &p);
   if (!s.ok()) LOG(FATAL) << s.ToString();
   return p;
 }
@@ -83,8 +84,8 @@ LayoutSearchResult Run(const LayoutProblem& p, uint32_t seed, const std::string&
 void PrintRun(const char* label, const LayoutSearchResult& r) {
   std::printf("| %s | %s | %.4f | %.4f | %.3f | %d | %.1f | %d | %s | %d |\n", label,
               r.status.ok() ? "ok" : r.status.ToString().c_str(), r.dense.worst_score,
-              r.dense.worst_position, RadToDeg(r.dense.worst_heading_rad), r.evaluations,
-              r.seconds, r.refinement_rounds, r.dense.constraints.Describe(1e-6).c_str(),
+              r.dense.worst_position, RadToDeg(r.dense.worst_heading_rad), r.evaluations, r.seconds,
+              r.refinement_rounds, r.dense.constraints.Describe(1e-6).c_str(),
               r.dense_agrees ? 1 : 0);
 }
 
@@ -93,13 +94,16 @@ void WriteFigure(const LayoutProblem& p, const LayoutSearchResult& r, const Veri
   if (FLAGS_figures_dir.empty()) return;
   const std::string path = FLAGS_figures_dir + "/" + name;
   Status s = WriteFileAtomically(path, LayoutReportSvg(p, r, v));
-  if (!s.ok()) LOG(ERROR) << s.ToString();
-  else std::printf("wrote %s\n", path.c_str());
+  if (!s.ok())
+    LOG(ERROR) << s.ToString();
+  else
+    std::printf("wrote %s\n", path.c_str());
 }
 
 const char kHeader[] =
     "| run | status | worst score | worst position (ft) | worst heading (deg) | evaluations | "
-    "seconds | dense rounds | violated | dense agrees |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    "seconds | dense rounds | violated | dense agrees "
+    "|\n|---|---|---|---|---|---|---|---|---|---|\n";
 
 }  // namespace
 
@@ -115,11 +119,12 @@ int main(int argc, char** argv) {
     const LayoutEvaluator ev(ref);
     const LayoutEvaluation e = ev.Evaluate(nominal, SamplePoses(ref, 1000), true);
     std::printf("## 1. Nominal layout (SCENARIO.md), dense grid 2 x 1000 poses\n");
-    std::printf("worst position bound %.4f ft, worst heading bound %.3f deg, score %.3f, "
-                "guaranteed (|e| <= %.4f ft) %.4f ft / %.3f deg, constraints violated: %s\n\n",
-                e.worst_position, RadToDeg(e.worst_heading_rad), e.worst_score,
-                ref.transducer.accuracy, e.worst_guaranteed_position,
-                RadToDeg(e.worst_guaranteed_heading_rad), e.constraints.Describe(1e-6).c_str());
+    std::printf(
+        "worst position bound %.4f ft, worst heading bound %.3f deg, score %.3f, "
+        "guaranteed (|e| <= %.4f ft) %.4f ft / %.3f deg, constraints violated: %s\n\n",
+        e.worst_position, RadToDeg(e.worst_heading_rad), e.worst_score, ref.transducer.accuracy,
+        e.worst_guaranteed_position, RadToDeg(e.worst_guaranteed_heading_rad),
+        e.constraints.Describe(1e-6).c_str());
   }
 
   // 2. Seeds.
@@ -156,9 +161,10 @@ int main(int argc, char** argv) {
   // 5 (before 4, to give the figure its Monte Carlo rows). Monte Carlo.
   VerifyOptions vo;
   VerifyResult v = VerifyLayout(ref, best.layout, vo);
-  std::printf("## 5. Monte Carlo of the best 4-transducer layout (%d poses at 5 Hz; "
-              "%d Gauss-Newton draws per pose, %d PoseEstimator runs; error box +-%.4f ft)\n",
-              v.poses, vo.draws, vo.estimator_draws, ref.transducer.accuracy);
+  std::printf(
+      "## 5. Monte Carlo of the best 4-transducer layout (%d poses at 5 Hz; "
+      "%d Gauss-Newton draws per pose, %d PoseEstimator runs; error box +-%.4f ft)\n",
+      v.poses, vo.draws, vo.estimator_draws, ref.transducer.accuracy);
   if (!v.status.ok()) {
     std::printf("failed: %s\n", v.status.ToString().c_str());
   } else {
@@ -190,8 +196,9 @@ int main(int argc, char** argv) {
 
   // 4. Variants.
   std::printf("## 4. What extra transducers buy (one-transducer-lost objective for 5 and 6)\n");
-  std::printf("| layout | all-in position (ft) | all-in heading (deg) | one lost position (ft) | "
-              "one lost heading (deg) |\n|---|---|---|---|---|\n");
+  std::printf(
+      "| layout | all-in position (ft) | all-in heading (deg) | one lost position (ft) | "
+      "one lost heading (deg) |\n|---|---|---|---|---|\n");
   const Bounds b4 = Score(ref, best.layout);
   std::printf("| 4 transducers, optimised all-in | %.4f | %.3f | %.4f | %.3f |\n", b4.position,
               b4.heading_deg, b4.lost_position, b4.lost_heading_deg);
@@ -221,7 +228,8 @@ int main(int argc, char** argv) {
                 b.lost_heading_deg);
     std::printf("|   runs: %s | | | | |\n", runs.c_str());
     variant_runs.emplace_back(file, vbest);
-    if (vbest.layout.num_transducers() == 6) WriteFigure(p, vbest, nullptr, "layout_reference_6t.svg");
+    if (vbest.layout.num_transducers() == 6)
+      WriteFigure(p, vbest, nullptr, "layout_reference_6t.svg");
   }
   for (const auto& [file, r] : variant_runs) {
     std::printf("%s best:", file.c_str());

@@ -79,8 +79,7 @@ double SegmentLengthOutside(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
   return outside;
 }
 
-double SegmentLengthInsideBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                              const Box3& box) {
+double SegmentLengthInsideBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Box3& box) {
   const Eigen::Vector3d d = b - a;
   double t0 = 0.0, t1 = 1.0;
   for (int k = 0; k < 3; ++k) {

@@ -15,9 +15,8 @@
 #ifndef WIREPOSE_LAYOUT_OPT_GEOMETRY_H_
 #define WIREPOSE_LAYOUT_OPT_GEOMETRY_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace wirepose {
 
@@ -33,8 +32,7 @@ struct Box3 {
 };
 
 // True when p is inside the polygon or on its boundary (within `tolerance`).
-bool PointInPolygon(const Eigen::Vector2d& p, const Polygon2& polygon,
-                    double tolerance = 1e-9);
+bool PointInPolygon(const Eigen::Vector2d& p, const Polygon2& polygon, double tolerance = 1e-9);
 // True when p is inside (or on the boundary of) any polygon of the union.
 bool PointInFreeSpace(const Eigen::Vector2d& p, const std::vector<Polygon2>& free_space,
                       double tolerance = 1e-9);
@@ -47,8 +45,7 @@ double SegmentLengthOutside(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
 
 // Length of the 3-D segment a-b strictly inside the box (Liang-Barsky slab
 // clipping). A segment that runs along a face or touches it is outside.
-double SegmentLengthInsideBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                              const Box3& box);
+double SegmentLengthInsideBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Box3& box);
 
 // The box grown by `margin` on every side.
 Box3 InflateBox(const Box3& box, double margin);

@@ -1,12 +1,11 @@
 #include "layout_opt/layout_objective.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <set>
-
-#include <Eigen/Dense>
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
@@ -47,8 +46,7 @@ std::string ConstraintValues::Describe(double tolerance) const {
   for (int k = 0; k < kCount; ++k) {
     if (values[k] > tolerance) {
       char buf[64];
-      std::snprintf(buf, sizeof(buf), "%s%s=%.4g", out.empty() ? "" : " ", Names()[k],
-                    values[k]);
+      std::snprintf(buf, sizeof(buf), "%s%s=%.4g", out.empty() ? "" : " ", Names()[k], values[k]);
       out += buf;
     }
   }
@@ -99,14 +97,13 @@ double LayoutEvaluator::SpacingConstraint(const Layout& layout) const {
                           (layout.anchors[i].xyz_local - layout.anchors[j].xyz_local).norm());
   for (size_t i = 0; i < layout.attachments.size(); ++i)
     for (size_t j = i + 1; j < layout.attachments.size(); ++j)
-      v = std::max(v, c.min_attachment_spacing - (layout.attachments[i].xyz_machine -
-                                                  layout.attachments[j].xyz_machine)
-                                                     .norm());
+      v = std::max(
+          v, c.min_attachment_spacing -
+                 (layout.attachments[i].xyz_machine - layout.attachments[j].xyz_machine).norm());
   return std::isfinite(v) ? v : -1.0;
 }
 
-ConstraintValues LayoutEvaluator::PoseConstraints(const Layout& layout,
-                                                  const Pose2& pose) const {
+ConstraintValues LayoutEvaluator::PoseConstraints(const Layout& layout, const Pose2& pose) const {
   ConstraintValues c;
   c.length = -std::numeric_limits<double>::infinity();
   c.angle_deg = -std::numeric_limits<double>::infinity();
@@ -137,12 +134,10 @@ ConstraintValues LayoutEvaluator::PoseConstraints(const Layout& layout,
   // Cables meeting at one attachment: plan-view angle between them.
   const double min_angle = problem_.constraints.min_cable_angle_deg;
   for (int m = 0; m < static_cast<int>(layout.attachments.size()); ++m) {
-    const Eigen::Vector2d p =
-        pose.TransformToLocal(layout.attachments[m].xyz_machine.head<2>());
+    const Eigen::Vector2d p = pose.TransformToLocal(layout.attachments[m].xyz_machine.head<2>());
     std::vector<Eigen::Vector2d> dirs;
     for (int k = 0; k < layout.num_transducers(); ++k)
-      if (layout.transducers[k].attachment == m)
-        dirs.push_back(layout.AnchorOf(k).head<2>() - p);
+      if (layout.transducers[k].attachment == m) dirs.push_back(layout.AnchorOf(k).head<2>() - p);
     for (size_t i = 0; i < dirs.size(); ++i)
       for (size_t j = i + 1; j < dirs.size(); ++j) {
         const double cross = dirs[i].x() * dirs[j].y() - dirs[i].y() * dirs[j].x();
@@ -152,9 +147,9 @@ ConstraintValues LayoutEvaluator::PoseConstraints(const Layout& layout,
   }
   if (!std::isfinite(c.angle_deg)) c.angle_deg = -1.0;
   if (problem_.constraints.side_condition && has_closed_form_topology()) {
-    c.side = problem_.constraints.side_margin -
-             std::min(SideDistance(layout, pose, cf_attachment_[0]),
-                      SideDistance(layout, pose, cf_attachment_[1]));
+    c.side =
+        problem_.constraints.side_margin - std::min(SideDistance(layout, pose, cf_attachment_[0]),
+                                                    SideDistance(layout, pose, cf_attachment_[1]));
   }
   c.spacing = SpacingConstraint(layout);
   return c;
@@ -236,8 +231,7 @@ PoseScore LayoutEvaluator::ScorePose(const Layout& layout, const PoseSample& sam
       double best = 0.0;
       for (long v = 0; v < (1L << m); ++v) {
         Eigen::Vector2d e_xy = Eigen::Vector2d::Zero();
-        for (int i = 0; i < m; ++i)
-          e_xy += ((v >> i) & 1 ? eps : -eps) * J_pinv.col(i).head<2>();
+        for (int i = 0; i < m; ++i) e_xy += ((v >> i) & 1 ? eps : -eps) * J_pinv.col(i).head<2>();
         best = std::max(best, e_xy.norm());
       }
       out.guaranteed_position = best;

@@ -26,11 +26,10 @@
 #ifndef WIREPOSE_LAYOUT_OPT_LAYOUT_OBJECTIVE_H_
 #define WIREPOSE_LAYOUT_OPT_LAYOUT_OBJECTIVE_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -50,10 +49,10 @@ struct PoseSample {
 std::vector<PoseSample> SamplePoses(const LayoutProblem& problem, int per_maneuver);
 
 struct PoseScore {
-  bool ok = false;                  // false: the cables cannot fix the pose (singular)
-  double position_bound = 0.0;      // layout units, with the options included
+  bool ok = false;              // false: the cables cannot fix the pose (singular)
+  double position_bound = 0.0;  // layout units, with the options included
   double heading_bound_rad = 0.0;
-  double score = 0.0;               // max(position / target, heading / target, fault / target)
+  double score = 0.0;                 // max(position / target, heading / target, fault / target)
   double min_detectable_fault = 0.0;  // largest over transducers (0 unless enabled)
   // Guaranteed metric (computed only when asked for).
   double guaranteed_position = 0.0;
@@ -65,13 +64,13 @@ struct ConstraintValues {
   // Names, in the order of ToArray.
   static const std::array<const char*, kCount>& Names();
 
-  double length = -1.0;      // max over poses and cables of the range excess (units)
-  double free_space = 0.0;   // summed length of cable inside pillars (units)
-  double body = 0.0;         // summed length of cable inside the body
-  double keep_out = 0.0;     // summed length of cable inside keep-out boxes
-  double angle_deg = -1.0;   // max of (min angle - angle) at an attachment (deg)
-  double side = -1.0;        // max of (side margin - attachment distance from anchor line)
-  double spacing = -1.0;     // max of (min spacing - spacing), anchors and attachments
+  double length = -1.0;     // max over poses and cables of the range excess (units)
+  double free_space = 0.0;  // summed length of cable inside pillars (units)
+  double body = 0.0;        // summed length of cable inside the body
+  double keep_out = 0.0;    // summed length of cable inside keep-out boxes
+  double angle_deg = -1.0;  // max of (min angle - angle) at an attachment (deg)
+  double side = -1.0;       // max of (side margin - attachment distance from anchor line)
+  double spacing = -1.0;    // max of (min spacing - spacing), anchors and attachments
 
   std::array<double, kCount> ToArray() const {
     return {length, free_space, body, keep_out, angle_deg, side, spacing};
@@ -83,10 +82,10 @@ struct ConstraintValues {
 };
 
 struct LayoutEvaluation {
-  std::vector<PoseScore> scores;   // one per pose
+  std::vector<PoseScore> scores;  // one per pose
   double worst_score = 0.0;
   int worst_index = -1;
-  double worst_position = 0.0;     // max over poses, each component on its own
+  double worst_position = 0.0;  // max over poses, each component on its own
   double worst_heading_rad = 0.0;
   double worst_guaranteed_position = 0.0;
   double worst_guaranteed_heading_rad = 0.0;
@@ -107,8 +106,8 @@ class LayoutEvaluator {
   LayoutEvaluation Evaluate(const Layout& layout, const std::vector<PoseSample>& poses,
                             bool with_guaranteed = false) const;
 
-  // Transducer indices of the 2 x 2 sub-topology used for the side condition
-  // (anchor1, anchor2 layout indices first), or empty when there is none.
+  // True when two anchors are both joined to the same two attachments (the
+  // 2 x 2 sub-topology of closed_form.h; the side condition applies to the first).
   bool has_closed_form_topology() const { return cf_anchor_[0] >= 0; }
   // Signed distance of attachment `attachment` (at `pose`) from the anchor line,
   // positive on the machine side (the side local +x points into).
@@ -118,8 +117,8 @@ class LayoutEvaluator {
 
  private:
   const LayoutProblem& problem_;
-  Box3 body_;                             // grown by the body clearance
-  std::vector<Box3> keep_out_;            // grown by the clearance
+  Box3 body_;                   // grown by the body clearance
+  std::vector<Box3> keep_out_;  // grown by the clearance
   std::array<int, 2> cf_anchor_ = {-1, -1};
   std::array<int, 2> cf_attachment_ = {-1, -1};
 };

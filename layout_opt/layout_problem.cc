@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
-
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "estimator/csv.h"
 #include "estimator/file_util.h"
@@ -29,14 +28,13 @@ class Reader {
     return Status::Ok();
   }
   // Optional number member `name` of object `obj` (path `key`).
-  Status OptNumber(const Json& obj, const std::string& key, const char* name,
-                   double* out) const {
+  Status OptNumber(const Json& obj, const std::string& key, const char* name, double* out) const {
     auto it = obj.find(name);
     if (it == obj.end()) return Status::Ok();
     return Number(*it, key + "." + name, out);
   }
-  Status OptPositive(const Json& obj, const std::string& key, const char* name,
-                     double* out, bool allow_zero = false) const {
+  Status OptPositive(const Json& obj, const std::string& key, const char* name, double* out,
+                     bool allow_zero = false) const {
     Status s = OptNumber(obj, key, name, out);
     if (!s.ok()) return s;
     if (allow_zero ? !(*out >= 0) : !(*out > 0))
@@ -70,8 +68,7 @@ class Reader {
                 const Json** out) const {
     auto it = parent.find(name);
     if (it == parent.end()) return Error(key.empty() ? name : key + "." + name, "missing");
-    if (!it->is_object())
-      return Error(key.empty() ? name : key + "." + name, "expected an object");
+    if (!it->is_object()) return Error(key.empty() ? name : key + "." + name, "expected an object");
     *out = &*it;
     return Status::Ok();
   }
@@ -147,8 +144,7 @@ Status ParsePoseFile(const Reader& r, const std::string& key, const std::string&
       if (!s.ok()) return r.Error(key, s.message());
       if (!std::isfinite(v[c])) return r.Error(key, path + ": non-finite value");
     }
-    if (!t.empty() && !(v[0] > t.back()))
-      return r.Error(key, path + ": t must increase strictly");
+    if (!t.empty() && !(v[0] > t.back())) return r.Error(key, path + ": t must increase strictly");
     t.push_back(v[0]);
     poses.emplace_back(v[1], v[2], DegToRad(v[3]));
   }
@@ -219,8 +215,7 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
   p.source = source;
   p.name = root.value("name", std::string("layout-problem"));
   if (root.contains("units")) {
-    if (!root["units"].is_string() ||
-        !ParseLengthUnit(root["units"].get<std::string>(), &p.units))
+    if (!root["units"].is_string() || !ParseLengthUnit(root["units"].get<std::string>(), &p.units))
       return r.Error("units", "expected \"ft\", \"in\" or \"m\"");
   }
 
@@ -349,7 +344,8 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
       p.pairs.emplace_back(a, m);
     }
   } else {
-    return r.Error("topology", "expected \"2x2\", \"all\" or {\"pairs\": [[anchor, attachment], ...]}");
+    return r.Error("topology",
+                   "expected \"2x2\", \"all\" or {\"pairs\": [[anchor, attachment], ...]}");
   }
   if (p.pairs.size() < 3) return r.Error("topology", "needs at least 3 transducers");
 
@@ -364,8 +360,7 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
     if (s.ok()) s = r.OptBool(o, "objective", "sample_rate_error", &ob.sample_rate_error);
     if (s.ok()) s = r.OptPositive(o, "objective", "sample_rate_hz", &ob.sample_rate_hz);
     if (s.ok()) s = r.OptPositive(o, "objective", "fault_target", &ob.fault_target, true);
-    if (s.ok())
-      s = r.OptPositive(o, "objective", "fault_noncentrality", &ob.fault_noncentrality);
+    if (s.ok()) s = r.OptPositive(o, "objective", "fault_noncentrality", &ob.fault_noncentrality);
     if (!s.ok()) return s;
     if (ob.one_transducer_lost && p.pairs.size() < 4)
       return r.Error("objective.one_transducer_lost", "needs at least 4 transducers");
@@ -386,8 +381,8 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
       s = r.OptPositive(c, "constraints", "keep_out_clearance", &cs.keep_out_clearance, true);
     if (s.ok()) s = r.OptPositive(c, "constraints", "body_clearance", &cs.body_clearance, true);
     if (s.ok())
-      s = r.OptPositive(c, "constraints", "attachment_exempt_length",
-                        &cs.attachment_exempt_length, true);
+      s = r.OptPositive(c, "constraints", "attachment_exempt_length", &cs.attachment_exempt_length,
+                        true);
     if (s.ok()) s = r.OptBool(c, "constraints", "side_condition", &cs.side_condition);
     if (s.ok()) s = r.OptPositive(c, "constraints", "side_margin", &cs.side_margin, true);
     if (!s.ok()) return s;

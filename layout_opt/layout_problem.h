@@ -18,10 +18,9 @@
 #ifndef WIREPOSE_LAYOUT_OPT_LAYOUT_PROBLEM_H_
 #define WIREPOSE_LAYOUT_OPT_LAYOUT_PROBLEM_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/maneuver.h"
@@ -54,7 +53,7 @@ class ManeuverPath {
   double duration_ = 0.0;
   bool is_smoothstep_ = false;
   Maneuver maneuver_;
-  std::vector<double> t_;       // pose file rows, t_[0] == 0 after shifting
+  std::vector<double> t_;  // pose file rows, t_[0] == 0 after shifting
   std::vector<Pose2> poses_;
 };
 
@@ -74,11 +73,11 @@ struct PointSpec {
 };
 
 struct TransducerSpec {
-  double range = 62.5;        // full-scale travel
-  double sigma = 0.0208;      // 1-sigma length error
-  double accuracy = 0.0625;   // bound |e| <= accuracy for the guaranteed metric
-  double zero_length = 0.0;   // distance at reading 0 (distance = zero_length + reading)
-  double min_length = 0.5;    // shortest allowed cable (distance)
+  double range = 62.5;       // full-scale travel
+  double sigma = 0.0208;     // 1-sigma length error
+  double accuracy = 0.0625;  // bound |e| <= accuracy for the guaranteed metric
+  double zero_length = 0.0;  // distance at reading 0 (distance = zero_length + reading)
+  double min_length = 0.5;   // shortest allowed cable (distance)
 };
 
 struct ObjectiveSpec {
@@ -143,8 +142,7 @@ Status LoadLayoutProblem(const std::string& path, LayoutProblem* problem);
 // problem, transducers T1..Tn in pair order, range/sigma/zero_length from the
 // problem's transducer spec).
 Layout MakeLayout(const LayoutProblem& problem, const std::vector<Eigen::Vector3d>& anchors_local,
-                  const std::vector<Eigen::Vector3d>& attachments_machine,
-                  const std::string& name);
+                  const std::vector<Eigen::Vector3d>& attachments_machine, const std::string& name);
 // The layout at every point's `initial` position.
 Layout InitialLayout(const LayoutProblem& problem);
 

@@ -19,11 +19,16 @@ std::string Fmt(const char* format, double v) {
 std::string Escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
   }
   return out;
 }
@@ -66,12 +71,12 @@ std::vector<Eigen::Vector2d> BoxOutline(const Box3& box, const Pose2& pose) {
   return out;
 }
 
-void Panel(std::ostringstream& svg, const LayoutProblem& problem, const View& v,
-           double width, double height, const std::string& title, const Layout& layout,
+void Panel(std::ostringstream& svg, const LayoutProblem& problem, const View& v, double width,
+           double height, const std::string& title, const Layout& layout,
            const std::vector<PoseSample>& poses, const LayoutEvaluation& eval) {
   // Pillars are everything outside the free space.
-  svg << "<rect x='" << v.left << "' y='" << v.top << "' width='" << width << "' height='"
-      << height << "' fill='#8c7a66'/>\n";
+  svg << "<rect x='" << v.left << "' y='" << v.top << "' width='" << width << "' height='" << height
+      << "' fill='#8c7a66'/>\n";
   for (const Polygon2& poly : problem.free_space)
     svg << "<polygon points='" << PointsAttr(v, poly.vertices)
         << "' fill='#f4f1ea' stroke='#5a4a3a' stroke-width='1'/>\n";
@@ -98,8 +103,7 @@ void Panel(std::ostringstream& svg, const LayoutProblem& problem, const View& v,
       for (const Attachment& at : layout.attachments) {
         const Eigen::Vector3d b = AttachmentInLocal(at.xyz_machine, pose);
         svg << "<rect x='" << Fmt("%.1f", v.X(b.x()) - 2.5) << "' y='"
-            << Fmt("%.1f", v.Y(b.y()) - 2.5)
-            << "' width='5' height='5' fill='#1f5fa8'/>\n";
+            << Fmt("%.1f", v.Y(b.y()) - 2.5) << "' width='5' height='5' fill='#1f5fa8'/>\n";
       }
     }
   }
@@ -113,9 +117,9 @@ void Panel(std::ostringstream& svg, const LayoutProblem& problem, const View& v,
     svg << "<circle cx='" << Fmt("%.1f", v.X(a.xyz_local.x())) << "' cy='"
         << Fmt("%.1f", v.Y(a.xyz_local.y())) << "' r='5' fill='#d62728' stroke='black'/>\n";
     svg << "<text x='" << Fmt("%.1f", v.X(a.xyz_local.x()) + 7) << "' y='"
-        << Fmt("%.1f", v.Y(a.xyz_local.y()) + 4) << "' font-size='11'>" << Escape(a.id)
-        << " (" << Fmt("%.2f", a.xyz_local.x()) << ", " << Fmt("%.2f", a.xyz_local.y())
-        << ", " << Fmt("%.2f", a.xyz_local.z()) << ")</text>\n";
+        << Fmt("%.1f", v.Y(a.xyz_local.y()) + 4) << "' font-size='11'>" << Escape(a.id) << " ("
+        << Fmt("%.2f", a.xyz_local.x()) << ", " << Fmt("%.2f", a.xyz_local.y()) << ", "
+        << Fmt("%.2f", a.xyz_local.z()) << ")</text>\n";
   }
 }
 
@@ -135,8 +139,8 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
   const double scale = 900.0 / std::max(1e-9, max_x - min_x);
   const double panel_w = (max_x - min_x) * scale, panel_h = (max_y - min_y) * scale;
   const double margin = 20, header = 66;
-  const int table_rows = 14 + static_cast<int>(result.layout.anchors.size() +
-                                               result.layout.attachments.size());
+  const int table_rows =
+      14 + static_cast<int>(result.layout.anchors.size() + result.layout.attachments.size());
   const double table_h = 22.0 * table_rows + 40;
   const double width = panel_w + 2 * margin;
   const double height = header + 2 * (panel_h + margin) + table_h + 60;
@@ -144,8 +148,8 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
 
   std::ostringstream svg;
   svg << "<?xml version='1.0' encoding='UTF-8'?>\n"
-      << "<svg xmlns='http://www.w3.org/2000/svg' width='" << Fmt("%.0f", width)
-      << "' height='" << Fmt("%.0f", height) << "' font-family='sans-serif'>\n"
+      << "<svg xmlns='http://www.w3.org/2000/svg' width='" << Fmt("%.0f", width) << "' height='"
+      << Fmt("%.0f", height) << "' font-family='sans-serif'>\n"
       << "<rect width='100%' height='100%' fill='white'/>\n";
   svg << "<text x='" << margin << "' y='28' font-size='18' font-weight='bold'>"
       << Escape("Layout design: " + problem.name) << "</text>\n";
@@ -155,8 +159,9 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
                 "dashed: body (black), keep-out boxes (red).")
       << "</text>\n";
   svg << "<text x='" << margin << "' y='56' font-size='11'>"
-      << Escape("Dots: machine origin along the maneuvers, coloured by score = max(bound / "
-                "target): green 0, yellow 1 (on target), red 2 or more.")
+      << Escape(
+             "Dots: machine origin along the maneuvers, coloured by score = max(bound / "
+             "target): green 0, yellow 1 (on target), red 2 or more.")
       << "</text>\n";
   View v{min_x, max_y, scale, margin, header};
   Panel(svg, problem, v, panel_w, panel_h,
@@ -191,18 +196,18 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
   row("worst score (bound / target, targets " + Fmt("%.3g", problem.objective.target_position) +
           " " + unit + ", " + Fmt("%.3g", problem.objective.target_heading_deg) + " deg)",
       Fmt("%.3f", n.worst_score), Fmt("%.3f", o.worst_score));
-  row("guaranteed position, |e| <= " + Fmt("%.4g", problem.transducer.accuracy) + " (" + unit +
-          ")",
+  row("guaranteed position, |e| <= " + Fmt("%.4g", problem.transducer.accuracy) + " (" + unit + ")",
       Fmt("%.4f", n.worst_guaranteed_position), Fmt("%.4f", o.worst_guaranteed_position));
   row("guaranteed heading (deg)", Fmt("%.3f", RadToDeg(n.worst_guaranteed_heading_rad)),
       Fmt("%.3f", RadToDeg(o.worst_guaranteed_heading_rad)));
   if (problem.objective.fault_target > 0)
     row("largest minimal detectable fault (" + unit + ")",
         Fmt("%.4f", n.worst_min_detectable_fault), Fmt("%.4f", o.worst_min_detectable_fault));
-  row("constraints violated (tolerance 1e-6)", n.constraints.Describe(1e-6), o.constraints.Describe(1e-6));
+  row("constraints violated (tolerance 1e-6)", n.constraints.Describe(1e-6),
+      o.constraints.Describe(1e-6));
   if (verify != nullptr && verify->status.ok()) {
-    row("Monte Carlo (optimised, " + std::to_string(verify->poses) + " poses at 5 Hz)",
-        "predicted", "measured", true);
+    row("Monte Carlo (optimised, " + std::to_string(verify->poses) + " poses at 5 Hz)", "predicted",
+        "measured", true);
     row("worst 2-sigma position, Gauss-Newton fit (" + unit + ")",
         Fmt("%.4f", verify->predicted_position_2sigma),
         Fmt("%.4f", verify->gauss_newton.mc_position_2sigma) + " (mean ratio " +
@@ -211,7 +216,7 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
         Fmt("%.3f", RadToDeg(verify->predicted_heading_2sigma_rad)),
         Fmt("%.3f", RadToDeg(verify->gauss_newton.mc_heading_2sigma_rad)) + " (mean ratio " +
             Fmt("%.3f", verify->gauss_newton.mc_mean_ratio_heading) + ")");
-    row("error-box vertices, position / heading", 
+    row("error-box vertices, position / heading",
         Fmt("%.4f", verify->predicted_guaranteed_position) + " / " +
             Fmt("%.3f", RadToDeg(verify->predicted_guaranteed_heading_rad)),
         Fmt("%.4f", verify->gauss_newton.vertex_position) + " / " +

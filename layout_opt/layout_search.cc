@@ -5,9 +5,8 @@
 #include <cmath>
 #include <limits>
 #include <new>
-#include <stdexcept>
-
 #include <nlopt.hpp>
+#include <stdexcept>
 
 #include "layout_opt/layout_design.h"
 
@@ -22,18 +21,30 @@ double SumOfViolations(const ConstraintValues& c) {
 
 const char* ResultName(nlopt::result r) {
   switch (r) {
-    case nlopt::SUCCESS: return "success";
-    case nlopt::STOPVAL_REACHED: return "stopval_reached";
-    case nlopt::FTOL_REACHED: return "ftol_reached";
-    case nlopt::XTOL_REACHED: return "xtol_reached";
-    case nlopt::MAXEVAL_REACHED: return "maxeval_reached";
-    case nlopt::MAXTIME_REACHED: return "maxtime_reached";
-    case nlopt::FAILURE: return "failure";
-    case nlopt::INVALID_ARGS: return "invalid_args";
-    case nlopt::OUT_OF_MEMORY: return "out_of_memory";
-    case nlopt::ROUNDOFF_LIMITED: return "roundoff_limited";
-    case nlopt::FORCED_STOP: return "forced_stop";
-    default: return "unknown";
+    case nlopt::SUCCESS:
+      return "success";
+    case nlopt::STOPVAL_REACHED:
+      return "stopval_reached";
+    case nlopt::FTOL_REACHED:
+      return "ftol_reached";
+    case nlopt::XTOL_REACHED:
+      return "xtol_reached";
+    case nlopt::MAXEVAL_REACHED:
+      return "maxeval_reached";
+    case nlopt::MAXTIME_REACHED:
+      return "maxtime_reached";
+    case nlopt::FAILURE:
+      return "failure";
+    case nlopt::INVALID_ARGS:
+      return "invalid_args";
+    case nlopt::OUT_OF_MEMORY:
+      return "out_of_memory";
+    case nlopt::ROUNDOFF_LIMITED:
+      return "roundoff_limited";
+    case nlopt::FORCED_STOP:
+      return "forced_stop";
+    default:
+      return "unknown";
   }
 }
 
@@ -72,9 +83,9 @@ class SearchState {
       best_worst_ = cache_.worst_score;
       best_violation_ = violation;
     }
-    if (archive_enabled_) Archive(cache_x_, cache_.worst_score +
-                                             options_.penalty_weight *
-                                                 SumOfViolations(cache_.constraints));
+    if (archive_enabled_)
+      Archive(cache_x_,
+              cache_.worst_score + options_.penalty_weight * SumOfViolations(cache_.constraints));
     if (options_.progress && options_.progress_every > 0 &&
         evaluations_ % options_.progress_every == 0)
       Report();
@@ -119,8 +130,7 @@ class SearchState {
     const bool feasible = violation <= tol, best_feasible = best_violation_ <= tol;
     if (feasible != best_feasible) return feasible;
     if (feasible) return worst < best_worst_;
-    return violation < best_violation_ ||
-           (violation == best_violation_ && worst < best_worst_);
+    return violation < best_violation_ || (violation == best_violation_ && worst < best_worst_);
   }
 
   void Archive(const std::vector<double>& x, double merit) {
@@ -137,7 +147,7 @@ class SearchState {
     for (size_t k = 0; k < archive_.size(); ++k) {
       if (distance(archive_[k].second, x) < kArchiveDistance) {
         if (merit >= archive_[k].first) return;  // a better neighbour is kept
-        archive_.erase(archive_.begin() + k);     // replace the worse neighbour
+        archive_.erase(archive_.begin() + k);    // replace the worse neighbour
         break;
       }
     }
@@ -173,8 +183,8 @@ double WorstObjective(unsigned, const double* x, double* grad, void* data) {
   if (grad != nullptr) throw std::invalid_argument("layout search: gradients not provided");
   return static_cast<SearchState*>(data)->Evaluate(x).worst_score;
 }
-void FeasibilityConstraints(unsigned m, double* result, unsigned, const double* x,
-                            double* grad, void* data) {
+void FeasibilityConstraints(unsigned m, double* result, unsigned, const double* x, double* grad,
+                            void* data) {
   if (grad != nullptr) throw std::invalid_argument("layout search: gradients not provided");
   const auto values = static_cast<SearchState*>(data)->Evaluate(x).constraints.ToArray();
   for (unsigned j = 0; j < m; ++j) result[j] = values[j];
@@ -215,8 +225,7 @@ Status RunNlopt(const std::string& what, F body, std::string* result_name) {
     return Status(StatusCode::kInternal, "layout search: NLopt " + what + ": out of memory");
   } catch (const std::exception& e) {
     *result_name = "failure";
-    return Status(StatusCode::kInternal,
-                  "layout search: NLopt " + what + ": failure: " + e.what());
+    return Status(StatusCode::kInternal, "layout search: NLopt " + what + ": failure: " + e.what());
   } catch (...) {
     *result_name = "failure";
     return Status(StatusCode::kInternal, "layout search: NLopt " + what + ": unknown error");
@@ -243,8 +252,7 @@ Status GlobalStage(const LayoutDesign& design, const LayoutSearchOptions& option
   }
   // NLopt refuses nonlinear constraints on CRS2 and DIRECT (it throws).
   constrained = constrained || options.global_native_constraints;
-  const int budget =
-      std::max(1, static_cast<int>(options.max_evals * options.global_fraction));
+  const int budget = std::max(1, static_cast<int>(options.max_evals * options.global_fraction));
   return RunNlopt(
       "global stage (" + name + ")",
       [&]() {
@@ -276,8 +284,8 @@ Status LocalStage(const LayoutDesign& design, const LayoutSearchOptions& options
     return Status::Ok();
   }
   if (options.local_algorithm != "cobyla")
-    return InvalidArgument("layout search: unknown local algorithm \"" +
-                           options.local_algorithm + "\" (cobyla, none)");
+    return InvalidArgument("layout search: unknown local algorithm \"" + options.local_algorithm +
+                           "\" (cobyla, none)");
   const int n = design.num_variables();
   std::vector<double> x = start;
   const double t0 = state->Evaluate(start.data()).worst_score * 1.05 + 1e-6;
@@ -296,8 +304,7 @@ Status LocalStage(const LayoutDesign& design, const LayoutSearchOptions& options
         opt.set_lower_bounds(lower);
         opt.set_upper_bounds(upper);
         opt.set_min_objective(EpigraphObjective, nullptr);
-        opt.add_inequality_mconstraint(EpigraphScores, state,
-                                       std::vector<double>(m, 1e-9));
+        opt.add_inequality_mconstraint(EpigraphScores, state, std::vector<double>(m, 1e-9));
         opt.add_inequality_mconstraint(
             FeasibilityConstraints, state,
             std::vector<double>(ConstraintValues::kCount, options.constraint_tolerance * 0.1));
@@ -328,8 +335,7 @@ int WorstConstraintPose(const LayoutEvaluator& evaluator, const Layout& layout,
 
 }  // namespace
 
-LayoutSearchResult SearchLayout(const LayoutProblem& problem,
-                                const LayoutSearchOptions& options) {
+LayoutSearchResult SearchLayout(const LayoutProblem& problem, const LayoutSearchOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   LayoutSearchResult r;
   const LayoutDesign design(problem);
@@ -339,7 +345,8 @@ LayoutSearchResult SearchLayout(const LayoutProblem& problem,
   r.dense_poses = SamplePoses(problem, std::max(2, options.dense_poses_per_maneuver));
   r.initial_dense = evaluator.Evaluate(r.initial_layout, r.dense_poses, true);
   if (design.num_variables() == 0) {
-    r.status = InvalidArgument(problem.source + ": every anchor and attachment is pinned: "
+    r.status = InvalidArgument(problem.source +
+                               ": every anchor and attachment is pinned: "
                                "nothing to search");
     return r;
   }
@@ -412,8 +419,7 @@ LayoutSearchResult SearchLayout(const LayoutProblem& problem,
     if (bad_pose >= 0) r.searched_poses.push_back(r.dense_poses[bad_pose]);
     state.SetPoses(&r.searched_poses);
     state.set_stage("refine-" + std::to_string(round + 1));
-    r.status =
-        LocalStage(design, options, state.best_x(), round_budget, &state, &r.local_result);
+    r.status = LocalStage(design, options, state.best_x(), round_budget, &state, &r.local_result);
     state.Report();
     ++r.refinement_rounds;
     if (!r.status.ok()) return r;
@@ -428,10 +434,11 @@ LayoutSearchResult SearchLayout(const LayoutProblem& problem,
     return r;
   }
   if (!r.feasible) {
-    r.status = Status(StatusCode::kNotConverged,
-                      problem.source + ": no layout found that satisfies every constraint "
-                                       "(violated on the dense grid: " +
-                          r.dense.constraints.Describe(tol) + ")");
+    r.status =
+        Status(StatusCode::kNotConverged, problem.source +
+                                              ": no layout found that satisfies every constraint "
+                                              "(violated on the dense grid: " +
+                                              r.dense.constraints.Describe(tol) + ")");
   }
   return r;
 }

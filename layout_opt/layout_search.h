@@ -37,16 +37,16 @@
 namespace wirepose {
 
 struct LayoutSearchProgress {
-  std::string stage;           // "global", "local", "refine-N"
-  int evaluations = 0;         // layout evaluations so far, all stages
-  double best_worst = 0.0;     // worst score of the best layout so far
-  double violation = 0.0;      // its largest constraint violation
+  std::string stage;        // "global", "local", "refine-N"
+  int evaluations = 0;      // layout evaluations so far, all stages
+  double best_worst = 0.0;  // worst score of the best layout so far
+  double violation = 0.0;   // its largest constraint violation
 };
 
 struct LayoutSearchOptions {
-  uint32_t seed = 1;                  // NLopt's random seed (global stage)
-  int max_evals = 20000;              // layout evaluations, all stages together
-  double global_fraction = 0.6;       // share of max_evals for the global stage
+  uint32_t seed = 1;             // NLopt's random seed (global stage)
+  int max_evals = 20000;         // layout evaluations, all stages together
+  double global_fraction = 0.6;  // share of max_evals for the global stage
   // "crs2" (GN_CRS2_LM, penalised), "direct" (GN_DIRECT_L, penalised),
   // "isres" (GN_ISRES, constrained), "ags" (GN_AGS, penalised; meant for few
   // variables), or "none" (start the local stage at the initial layout).
@@ -60,13 +60,13 @@ struct LayoutSearchOptions {
   // Local runs, each from one of the best mutually distant points of the
   // global stage (the budget is shared among them).
   int local_starts = 4;
-  int search_poses_per_maneuver = 40;    // poses searched (evenly in time)
-  int dense_poses_per_maneuver = 1000;   // verification grid
-  int max_refinement_rounds = 6;         // dense-grid rounds after the first local stage
-  int poses_added_per_round = 4;         // highest dense-grid peaks added per round
-  double agreement_tolerance = 0.005;    // dense worst may exceed searched by this (relative)
-  double penalty_weight = 10.0;          // per unit of violation (global stage)
-  double constraint_tolerance = 1e-6;    // a constraint <= this counts as satisfied
+  int search_poses_per_maneuver = 40;   // poses searched (evenly in time)
+  int dense_poses_per_maneuver = 1000;  // verification grid
+  int max_refinement_rounds = 6;        // dense-grid rounds after the first local stage
+  int poses_added_per_round = 4;        // highest dense-grid peaks added per round
+  double agreement_tolerance = 0.005;   // dense worst may exceed searched by this (relative)
+  double penalty_weight = 10.0;         // per unit of violation (global stage)
+  double constraint_tolerance = 1e-6;   // a constraint <= this counts as satisfied
   // Called about every `progress_every` evaluations and at each stage's end.
   std::function<void(const LayoutSearchProgress&)> progress;
   int progress_every = 2000;
@@ -74,21 +74,21 @@ struct LayoutSearchOptions {
 
 struct LayoutSearchResult {
   Status status;
-  Layout initial_layout;               // the problem's starting (nominal) layout
-  Layout layout;                       // the best layout found
-  std::vector<double> x;               // its design vector (LayoutDesign order)
+  Layout initial_layout;                   // the problem's starting (nominal) layout
+  Layout layout;                           // the best layout found
+  std::vector<double> x;                   // its design vector (LayoutDesign order)
   std::vector<PoseSample> searched_poses;  // final searched set (with added poses)
   std::vector<PoseSample> dense_poses;
-  LayoutEvaluation searched;           // best layout on the searched poses
-  LayoutEvaluation dense;              // best layout on the dense grid (with guaranteed)
-  LayoutEvaluation initial_dense;      // initial layout on the dense grid
-  bool feasible = false;               // every constraint holds on the dense grid
-  bool dense_agrees = false;           // dense worst within tolerance of the searched
+  LayoutEvaluation searched;       // best layout on the searched poses
+  LayoutEvaluation dense;          // best layout on the dense grid (with guaranteed)
+  LayoutEvaluation initial_dense;  // initial layout on the dense grid
+  bool feasible = false;           // every constraint holds on the dense grid
+  bool dense_agrees = false;       // dense worst within tolerance of the searched
   int evaluations = 0;
   int global_evaluations = 0;
-  int refinement_rounds = 0;           // local re-runs after adding dense poses
+  int refinement_rounds = 0;  // local re-runs after adding dense poses
   double seconds = 0.0;
-  std::string global_result;           // NLopt's result code (or the exception caught)
+  std::string global_result;  // NLopt's result code (or the exception caught)
   std::string local_result;
 };
 

@@ -1,9 +1,8 @@
 #include "layout_opt/layout_verify.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
@@ -115,10 +114,10 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
   for (size_t k = 0; k < poses.size(); ++k) {
     predicted.push_back(PoseCovariance(layout, poses[k].pose));
     if (!predicted.back().ok) {
-      r.status = Status(StatusCode::kDegenerate,
-                        "verify: the cables cannot fix the pose at t=" +
-                            std::to_string(poses[k].t) + " s of maneuver " +
-                            problem.maneuvers[poses[k].maneuver].name());
+      r.status =
+          Status(StatusCode::kDegenerate,
+                 "verify: the cables cannot fix the pose at t=" + std::to_string(poses[k].t) +
+                     " s of maneuver " + problem.maneuvers[poses[k].maneuver].name());
       return r;
     }
     r.predicted_position_2sigma =
@@ -209,7 +208,8 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
       }
     };
     for (int d = 0; d < options.estimator_draws; ++d) {
-      run([&](size_t) {
+      run(
+          [&](size_t) {
             Eigen::VectorXd e(m);
             for (int i = 0; i < m; ++i) e[i] = sigma[i] * rng.Gaussian();
             return e;

@@ -27,31 +27,31 @@
 namespace wirepose {
 
 struct VerifyOptions {
-  double rate_hz = 5.0;          // poses per second along each maneuver
-  int draws = 200;               // Monte Carlo runs (Gauss-Newton fit)
-  int estimator_draws = 20;      // Monte Carlo runs through PoseEstimator (0: skip)
+  double rate_hz = 5.0;            // poses per second along each maneuver
+  int draws = 200;                 // Monte Carlo runs (Gauss-Newton fit)
+  int estimator_draws = 20;        // Monte Carlo runs through PoseEstimator (0: skip)
   bool estimator_vertices = true;  // also run the error-box vertices through it
   uint64_t seed = 1;
 };
 
 // One fitter's figures (layout units; headings in radians).
 struct VerifyFigures {
-  double mc_position_2sigma = 0.0;   // worst over poses of the measured 2-sigma bound
+  double mc_position_2sigma = 0.0;  // worst over poses of the measured 2-sigma bound
   double mc_heading_2sigma_rad = 0.0;
   double mc_mean_ratio_position = 0.0;  // mean over poses of measured / predicted
   double mc_mean_ratio_heading = 0.0;
-  double mc_max_position_error = 0.0;   // largest single error seen
+  double mc_max_position_error = 0.0;  // largest single error seen
   double mc_max_heading_error_rad = 0.0;
-  double vertex_position = 0.0;      // worst error over every vertex and pose
+  double vertex_position = 0.0;  // worst error over every vertex and pose
   double vertex_heading_rad = 0.0;
-  int non_ok = 0;                    // PoseEstimator samples not kOk (0 for Gauss-Newton)
-  int samples = 0;                   // fits run
+  int non_ok = 0;   // PoseEstimator samples not kOk (0 for Gauss-Newton)
+  int samples = 0;  // fits run
 };
 
 struct VerifyResult {
   Status status;
   int poses = 0;
-  double predicted_position_2sigma = 0.0;   // worst over the same poses
+  double predicted_position_2sigma = 0.0;  // worst over the same poses
   double predicted_heading_2sigma_rad = 0.0;
   double predicted_guaranteed_position = 0.0;
   double predicted_guaranteed_heading_rad = 0.0;

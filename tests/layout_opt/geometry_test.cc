@@ -1,8 +1,8 @@
 #include "layout_opt/geometry.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace wirepose {
 namespace {
@@ -70,8 +70,8 @@ TEST(Geometry, CableAboveBoomIsClearBelowIsNot) {
   EXPECT_DOUBLE_EQ(SegmentLengthInsideBox({-10, -4, 4}, {0, 4, 3.5}, boom), 0.0);
   // The same cable at z = 3 passes through it for |y| <= 1.5, i.e. for
   // t in [2.5/8, 5.5/8] of |(10, 8, 0)|.
-  EXPECT_NEAR(SegmentLengthInsideBox({-10, -4, 3}, {0, 4, 3}, boom),
-              (3.0 / 8.0) * std::sqrt(164.0), 1e-12);
+  EXPECT_NEAR(SegmentLengthInsideBox({-10, -4, 3}, {0, 4, 3}, boom), (3.0 / 8.0) * std::sqrt(164.0),
+              1e-12);
   // Grown by 0.25 the boom reaches z = 3.75 and catches the first cable where
   // z < 3.75 and |y| <= 1.75, i.e. t in [0.5, 5.75/8].
   EXPECT_NEAR(SegmentLengthInsideBox({-10, -4, 4}, {0, 4, 3.5}, InflateBox(boom, 0.25)),

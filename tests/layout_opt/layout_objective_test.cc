@@ -1,10 +1,10 @@
 #include "layout_opt/layout_objective.h"
 
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 #include "estimator/closed_form.h"
 #include "estimator/covariance_model.h"
@@ -172,8 +172,8 @@ TEST(LayoutObjective, ConstraintsDetectPillarAndBoom) {
   layout.attachments[0].xyz_machine = Eigen::Vector3d(34, 0, 3.5);
   const Pose2 crosscut_end(40, -4, DegToRad(90));
   const ConstraintValues c = ev.PoseConstraints(layout, crosscut_end);
-  const double cable_in_pillar = (30.0 - (0.0 + 40.0 * 14.0 / 34.0)) / 40.0 *
-                                 std::sqrt(40.0 * 40.0 + 34.0 * 34.0);
+  const double cable_in_pillar =
+      (30.0 - (0.0 + 40.0 * 14.0 / 34.0)) / 40.0 * std::sqrt(40.0 * 40.0 + 34.0 * 34.0);
   // T1 = A1-M9 is the one; T3 = A2-M9 from (0, 4) crosses y = 10 at x = 8 too.
   const double t3_in_pillar = (30.0 - 40.0 * 6.0 / 26.0) / 40.0 * std::sqrt(1600.0 + 676.0);
   EXPECT_NEAR(c.free_space, cable_in_pillar + t3_in_pillar, 1e-9);
@@ -238,7 +238,7 @@ TEST(LayoutObjective, SideConstraintAgreesWithClosedForm) {
     holds += there;
   }
   EXPECT_EQ(disagreements, 0);
-  EXPECT_GT(holds, 20);   // both outcomes exercised
+  EXPECT_GT(holds, 20);  // both outcomes exercised
   EXPECT_LT(holds, 180);
 }
 

@@ -1,8 +1,8 @@
 #include "layout_opt/layout_problem.h"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "estimator/file_util.h"
 #include "tests/estimator/test_util.h"
