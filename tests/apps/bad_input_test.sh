@@ -629,6 +629,20 @@ U "truth in missing directory" "nodir" $UA --readings="$O/r.csv" --truth="$O/nod
 U "stamps in missing directory" "nodir" $UA $UO --stamps="$O/nodir/s.csv"
 SETUP="mkdir '$O/t.csv'"
 U "truth is a directory" "t.csv" $UA $UO
+# A gap limit longer than the run interpolates across everything, as 1e9 s does
+# (not an int64 overflow of the limit in nanoseconds that rejects every row).
+reset_out
+ok "uwb_convert: --max_truth_gap_s=1e12" "$UWB" $UA $UO --max_truth_gap_s=1e12
+# CRLF line endings: the same outputs as LF.
+sed 's/$/\r/' "$UWB_CSV" > "$D/u_crlf.csv"
+sed 's/$/\r/' "$MOCAP_CSV" > "$D/mocap_crlf.csv"
+reset_out
+if ok "uwb_convert: LF" "$UWB" $UA $UO --stamps="$O/s.csv" &&
+   ok "uwb_convert: CRLF" "$UWB" --uwb="$D/u_crlf.csv" --mocap="$D/mocap_crlf.csv" \
+     --layout="$UWB_LAYOUT" --readings="$O/r2.csv" --truth="$O/t2.csv" --stamps="$O/s2.csv"; then
+  cmp -s "$O/r.csv" "$O/r2.csv" && cmp -s "$O/t.csv" "$O/t2.csv" && cmp -s "$O/s.csv" "$O/s2.csv" \
+    || fail "uwb_convert: CRLF input gives other outputs than LF"
+fi
 PRE="r.csv t.csv"
 U "bad uwb keeps old outputs" "garbage" --uwb="$D/garbage" --mocap="$MOCAP_CSV" \
   --layout="$UWB_LAYOUT" $UO
@@ -670,6 +684,14 @@ M "svg fails, out_poses not written" "nodir" --poses="$D/poses3.csv" --truth="$D
 SETUP="mkdir '$O/x.svg'"
 M "svg is a directory, out_poses not written" "x.svg" --poses="$D/poses3.csv" --truth="$D/truth.csv" \
   --stamps="$D/stamps.csv" --out_poses="$O/p.csv" --svg="$O/x.svg"
+sed 's/$/\r/' "$D/poses3.csv" > "$D/poses3_crlf.csv"
+sed 's/$/\r/' "$D/truth.csv" > "$D/truth_crlf.csv"
+if ok "compare: LF" "$CMP" --poses="$D/poses3.csv" --truth="$D/truth.csv"; then
+  tail -n 1 "$W/stdout" > "$W/summary_lf"
+  if ok "compare: CRLF" "$CMP" --poses="$D/poses3_crlf.csv" --truth="$D/truth_crlf.csv"; then
+    tail -n 1 "$W/stdout" | cmp -s - "$W/summary_lf" || fail "compare: CRLF gives another summary than LF"
+  fi
+fi
 PRE="x.svg"
 M "bad truth keeps old svg" "truth_text.csv" --poses="$D/poses3.csv" --truth="$D/truth_text.csv" \
   --svg="$O/x.svg"
