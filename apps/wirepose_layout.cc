@@ -92,6 +92,11 @@ int main(int argc, char** argv) {
   }
   const wirepose::LayoutSearchResult result = wirepose::SearchLayout(problem, options);
   if (!result.status.ok()) return Fail(result.status.message());
+  if (!result.dense_agrees)
+    std::fprintf(stderr,
+                 "wirepose_layout: warning: after %d dense-grid rounds the dense worst score "
+                 "%.4f still exceeds the searched %.4f (try more --max_evals or --search_poses)\n",
+                 result.refinement_rounds, result.dense.worst_score, result.searched.worst_score);
 
   wirepose::VerifyResult verify;
   if (FLAGS_verify) {
