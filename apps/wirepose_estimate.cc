@@ -7,13 +7,13 @@
 // stderr naming the line, exit 1, and no output file (the rows go to a
 // temporary file renamed over --poses only at the end). A summary line (rows,
 // counts by status) goes to stderr at the end.
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <string>
-
-#include <gflags/gflags.h>
-#include <glog/logging.h>
 
 #include "estimator/estimate_app.h"
 #include "estimator/file_util.h"

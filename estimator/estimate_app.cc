@@ -28,14 +28,12 @@ bool Blank(const std::string& line) {
   return true;
 }
 
-Status NotText(const std::string& source, int line_number, const std::string& line,
-               int offset) {
+Status NotText(const std::string& source, int line_number, const std::string& line, int offset) {
   char byte[8];
   std::snprintf(byte, sizeof(byte), "0x%02x",
                 static_cast<unsigned>(static_cast<unsigned char>(line[offset])));
   return InvalidArgument(source + ":" + std::to_string(line_number) + ": byte " + byte +
-                         " at column " + std::to_string(offset + 1) +
-                         ": not a CSV text file");
+                         " at column " + std::to_string(offset + 1) + ": not a CSV text file");
 }
 
 }  // namespace
@@ -110,10 +108,9 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     break;
   }
   if (!have_header) {
-    return InvalidArgument(source + ": empty input: no header line (expected t," +
-                           (layout.transducers.empty() ? std::string("...")
-                                                       : layout.transducers[0].id) +
-                           ",...)");
+    return InvalidArgument(
+        source + ": empty input: no header line (expected t," +
+        (layout.transducers.empty() ? std::string("...") : layout.transducers[0].id) + ",...)");
   }
   ReadingsParser parser;
   s = parser.Init(line, layout, source);
@@ -144,14 +141,21 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     if (options.flush_every_row && !(s = sink->Flush()).ok()) return s;
     ++summary->rows;
     switch (report.status) {
-      case PoseStatus::kOk: ++summary->ok; break;
-      case PoseStatus::kExcluded: ++summary->excluded; break;
-      case PoseStatus::kAlarm: ++summary->alarm; break;
-      case PoseStatus::kInvalid: ++summary->invalid; break;
+      case PoseStatus::kOk:
+        ++summary->ok;
+        break;
+      case PoseStatus::kExcluded:
+        ++summary->excluded;
+        break;
+      case PoseStatus::kAlarm:
+        ++summary->alarm;
+        break;
+      case PoseStatus::kInvalid:
+        ++summary->invalid;
+        break;
     }
   }
-  if (readings.bad()) return IoError(source + ":" + std::to_string(line_number) +
-                                     ": read failed");
+  if (readings.bad()) return IoError(source + ":" + std::to_string(line_number) + ": read failed");
   return sink->Flush();
 }
 

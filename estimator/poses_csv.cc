@@ -2,8 +2,8 @@
 
 #include <charconv>
 #include <cmath>
-#include <system_error>
 #include <limits>
+#include <system_error>
 
 #include "estimator/csv.h"
 #include "estimator/file_util.h"
@@ -35,8 +35,10 @@ void AppendNumber(double v, int digits, std::string* out) {
 // Appends text that cannot break the row: ',' -> ';', line breaks -> ' '.
 void AppendText(const std::string& text, std::string* out) {
   for (char c : text) {
-    if (c == ',') c = ';';
-    else if (c == '\n' || c == '\r') c = ' ';
+    if (c == ',')
+      c = ';';
+    else if (c == '\n' || c == '\r')
+      c = ' ';
     out->push_back(c);
   }
 }
@@ -55,14 +57,14 @@ constexpr int kTimeDigits = 15;
 
 const std::vector<std::string>& RequiredPosesColumns() {
   static const std::vector<std::string>* columns = new std::vector<std::string>{
-      "t",       "x",      "y", "heading_deg", "sigma_x", "sigma_y", "sigma_heading_deg",
+      "t",      "x",       "y", "heading_deg", "sigma_x", "sigma_y", "sigma_heading_deg",
       "status", "excluded"};
   return *columns;
 }
 
 bool ParsePoseStatusName(const std::string& name, PoseStatus* status) {
-  for (PoseStatus s : {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm,
-                       PoseStatus::kInvalid}) {
+  for (PoseStatus s :
+       {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm, PoseStatus::kInvalid}) {
     if (name == PoseStatusName(s)) {
       *status = s;
       return true;
@@ -169,8 +171,12 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
     const std::vector<std::string>& f = table.rows[r];
     PosesCsvRow out;
     out.line_number = table.line_numbers[r];
-    double* const required_numbers[] = {&out.t,       &out.x,       &out.y,
-                                        &out.heading_deg, &out.sigma_x, &out.sigma_y,
+    double* const required_numbers[] = {&out.t,
+                                        &out.x,
+                                        &out.y,
+                                        &out.heading_deg,
+                                        &out.sigma_x,
+                                        &out.sigma_y,
                                         &out.sigma_heading_deg};
     for (int k = 0; k < 7; ++k) {
       if (!(s = number(row, required[k], false, required_numbers[k])).ok()) return s;
@@ -194,8 +200,7 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
     out.reason.resize(n);
     for (size_t i = 0; i < n; ++i) {
       if (!(s = number(row, res_column[i], true, &out.residual[i])).ok()) return s;
-      if (!(s = number(row, nres_column[i], true, &out.normalized_residual[i])).ok())
-        return s;
+      if (!(s = number(row, nres_column[i], true, &out.normalized_residual[i])).ok()) return s;
       if (why_column[i] >= 0) out.reason[i] = f[why_column[i]];
     }
     if (message_column >= 0) out.message = f[message_column];

@@ -3,6 +3,8 @@
 // budget of its per-row work.
 #include "estimator/estimate_app.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -10,8 +12,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "estimator/cable_model.h"
 #include "estimator/csv.h"
@@ -101,9 +101,7 @@ TEST(EstimateApp, NominalLayoutGivesTheTruePoses) {
   ExpectTruePoses(testing_util::NominalLayout(), false);
 }
 
-TEST(EstimateApp, VoltsGiveTheTruePoses) {
-  ExpectTruePoses(testing_util::NominalLayout(), true);
-}
+TEST(EstimateApp, VoltsGiveTheTruePoses) { ExpectTruePoses(testing_util::NominalLayout(), true); }
 
 TEST(EstimateApp, FiveTransducersGiveTheTruePoses) { ExpectTruePoses(FiveLayout(), false); }
 
@@ -113,8 +111,8 @@ TEST(EstimateApp, ColumnsMatchedByIdInAnyOrder) {
   Eigen::VectorXd r;
   PredictReadings(layout, Pose2(15.0, 0.5, DegToRad(10.0)), &r);
   char line[256];
-  std::snprintf(line, sizeof(line), "T3,note,T1,t,T4,T2\n%.12f,x,%.12f,0.0,%.12f,%.12f\n",
-                r[2], r[0], r[3], r[1]);
+  std::snprintf(line, sizeof(line), "T3,note,T1,t,T4,T2\n%.12f,x,%.12f,0.0,%.12f,%.12f\n", r[2],
+                r[0], r[3], r[1]);
   std::istringstream in(line);
   StringSink sink;
   Status s = RunEstimation(layout, in, "r.csv", &sink, EstimateRunOptions());
@@ -132,8 +130,7 @@ TEST(EstimateApp, RejectedOptionsAreAnError) {
   options.estimator.false_alarm_probability = -1.0;
   std::istringstream in("t,T1,T2,T3,T4\n");
   StringSink sink;
-  Status s =
-      RunEstimation(testing_util::NominalLayout(), in, "r.csv", &sink, options);
+  Status s = RunEstimation(testing_util::NominalLayout(), in, "r.csv", &sink, options);
   EXPECT_FALSE(s.ok());
   EXPECT_TRUE(sink.text().empty());
 }
@@ -175,8 +172,7 @@ TEST(EstimateApp, ParsingAndFormattingAllocateNothingPerRow) {
     writer.AppendRow(report, &row);
   }
   ASSERT_EQ(line_number, 201);
-  EXPECT_EQ(g_allocations.load() - allocations_after_warmup, 0)
-      << "heap allocations in 191 rows";
+  EXPECT_EQ(g_allocations.load() - allocations_after_warmup, 0) << "heap allocations in 191 rows";
 }
 
 }  // namespace
@@ -209,9 +205,8 @@ TEST(EstimateApp, WholeRunAllocatesNothingPerRow) {
   for (const Layout& layout : {testing_util::NominalLayout(), FiveLayout()}) {
     const long short_run = RunAllocations(layout, 30);
     const long long_run = RunAllocations(layout, 230);
-    EXPECT_LT(long_run - short_run, 20)
-        << layout.num_transducers() << " transducers: " << short_run << " allocations for 30 rows, "
-        << long_run << " for 230";
+    EXPECT_LT(long_run - short_run, 20) << layout.num_transducers() << " transducers: " << short_run
+                                        << " allocations for 30 rows, " << long_run << " for 230";
   }
 }
 

@@ -4,13 +4,13 @@
 // on the seeds and on every reproducer added to the corpus. Files named bad_*
 // must be refused, odd_* may go either way, the others must be accepted. Then
 // hand-written malformed inputs with the messages they must give.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "estimator/estimate_app.h"
 #include "estimator/file_util.h"
@@ -56,7 +56,7 @@ Layout EmbeddedLayout(bool five) {
 }
 
 Status RunText(const Layout& layout, const std::string& text, bool volts = false,
-           std::string* output = nullptr, EstimateRunSummary* summary = nullptr) {
+               std::string* output = nullptr, EstimateRunSummary* summary = nullptr) {
   std::istringstream in(text);
   StringSink sink;
   EstimateRunOptions options;
@@ -135,8 +135,8 @@ TEST(ParserCorpus, MalformedReadingsGiveMessagesNamingTheLine) {
   ExpectRunError(h + "0,10,12,12,ten\n", "in.csv:2: column T4: reading \"ten\" is not a number");
   ExpectRunError(h + "0,10,12,12\n", "in.csv:2: 4 fields, header has 5");
   // --volts needs every transducer's calibration (T5 of the five layout has none).
-  ExpectRunError("t,T1,T2,T3,T4,T5\n0,2,2,2,2,2\n", "transducer \"T5\" has no calibration",
-                 true, true);
+  ExpectRunError("t,T1,T2,T3,T4,T5\n0,2,2,2,2,2\n", "transducer \"T5\" has no calibration", true,
+                 true);
 }
 
 TEST(ParserCorpus, VoltsConvertThroughEachCalibration) {
@@ -158,8 +158,8 @@ TEST(ParserCorpus, RowsBeforeAnErrorAreWrittenAndCounted) {
   std::string output;
   EstimateRunSummary summary;
   Status s = RunText(EmbeddedLayout(false),
-                 "t,T1,T2,T3,T4\n0,12.8,10.0,10.0,12.8\n0.2,12.8,10.0,10.0,12.8\n0.1,1,1,1,1\n",
-                 false, &output, &summary);
+                     "t,T1,T2,T3,T4\n0,12.8,10.0,10.0,12.8\n0.2,12.8,10.0,10.0,12.8\n0.1,1,1,1,1\n",
+                     false, &output, &summary);
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(summary.rows, 2);
   EXPECT_EQ(std::count(output.begin(), output.end(), '\n'), 3);  // header + 2 rows

@@ -1,11 +1,11 @@
 #include "estimator/poses_csv.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "estimator/csv.h"
 #include "estimator/pose2.h"
@@ -93,7 +93,7 @@ TEST(PosesCsv, RowRoundTripsEveryField) {
 TEST(PosesCsv, KeepsTenSignificantDigitsAndFifteenForTime) {
   const Layout layout = testing_util::NominalLayout();
   PoseReport r = SampleReport();
-  r.t = 1700000000.125;         // an epoch time stamp with milliseconds
+  r.t = 1700000000.125;        // an epoch time stamp with milliseconds
   r.pose.x = 12345.678901234;  // 10 digits: 12345.67890, within half of 1e-5
   PosesCsv poses;
   ASSERT_TRUE(ParsePosesCsv(WriteOne(layout, r), "p", &poses).ok());
@@ -209,7 +209,8 @@ void ExpectError(const std::string& text, const std::string& needle) {
 }
 
 TEST(PosesCsv, RejectsMalformedFilesNamingLineAndColumn) {
-  const std::string header = "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded\n";
+  const std::string header =
+      "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded\n";
   ExpectError("", "p.csv: empty file");
   ExpectError("t,x,y,heading_deg,sigma_x,sigma_heading_deg,status,excluded\n",
               "missing column \"sigma_y\"");
@@ -219,9 +220,10 @@ TEST(PosesCsv, RejectsMalformedFilesNamingLineAndColumn) {
               "p.csv:3: column x");
   ExpectError(header + "0,1,2,3,0.1,0.1,0.1,ok\n", "p.csv:2: 8 fields, header has 9");
   ExpectError(header + "0,1,2,3,0.1,0.1,0.1,ok,,hpl\n", "p.csv:2: 10 fields");
-  ExpectError("t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,hpl\n"
-              "0,1,2,3,0.1,0.1,0.1,ok,,abc\n",
-              "p.csv:2: column hpl");
+  ExpectError(
+      "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,hpl\n"
+      "0,1,2,3,0.1,0.1,0.1,ok,,abc\n",
+      "p.csv:2: column hpl");
 }
 
 TEST(PosesCsv, ReadPosesCsvNamesAMissingFile) {
@@ -253,8 +255,8 @@ TEST(PosesCsv, AppendRowReusesTheCallersBuffer) {
 }
 
 TEST(PosesCsv, StatusNamesRoundTrip) {
-  for (PoseStatus s : {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm,
-                       PoseStatus::kInvalid}) {
+  for (PoseStatus s :
+       {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm, PoseStatus::kInvalid}) {
     PoseStatus back = PoseStatus::kOk;
     ASSERT_TRUE(ParsePoseStatusName(PoseStatusName(s), &back));
     EXPECT_EQ(back, s);

@@ -24,11 +24,10 @@
 #ifndef WIREPOSE_TESTS_FUZZ_FUZZ_BODIES_H_
 #define WIREPOSE_TESTS_FUZZ_FUZZ_BODIES_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <sstream>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "estimator/cable_model.h"
 #include "estimator/csv.h"
@@ -82,8 +81,7 @@ constexpr int kMaxRows = 64;
 constexpr int kMaxLayoutTransducers = 32;
 
 inline bool PoseFinite(const PoseReport& r) {
-  return std::isfinite(r.pose.x) && std::isfinite(r.pose.y) &&
-         std::isfinite(r.pose.heading_rad);
+  return std::isfinite(r.pose.x) && std::isfinite(r.pose.y) && std::isfinite(r.pose.heading_rad);
 }
 
 inline std::string CheckReport(const PoseReport& r, int num_transducers) {
@@ -146,8 +144,8 @@ inline std::string CheckRun(const Layout& layout, const std::string& text, bool 
   s = ParsePosesCsv(sink.text(), "out.csv", &poses);
   if (!s.ok()) return "poses output does not parse back: " + s.message();
   if (static_cast<int>(poses.rows.size()) != summary.rows) {
-    return std::to_string(poses.rows.size()) + " poses rows for " +
-           std::to_string(summary.rows) + " data rows";
+    return std::to_string(poses.rows.size()) + " poses rows for " + std::to_string(summary.rows) +
+           " data rows";
   }
   if (summary.ok + summary.excluded + summary.alarm + summary.invalid != summary.rows) {
     return "summary counts do not add up: " + summary.ToString();
@@ -166,8 +164,8 @@ inline std::string FuzzReadings(const std::string& text) {
   const std::string first_line = text.substr(0, text.find('\n'));
   const bool five = first_line.find("T5") != std::string::npos;
   Layout layout;
-  Status s = ParseLayoutJson(five ? FiveTransducerLayoutJson() : NominalLayoutJson(),
-                             "embedded", &layout);
+  Status s =
+      ParseLayoutJson(five ? FiveTransducerLayoutJson() : NominalLayoutJson(), "embedded", &layout);
   if (!s.ok()) return "embedded layout: " + s.message();
 
   // The parser alone, line by line.
