@@ -1,6 +1,7 @@
 #include "estimator/pose_estimator.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -134,12 +135,17 @@ class PoseEstimatorImpl {
   std::vector<uint8_t> quarantined_;
   std::vector<int> consistent_count_;
   std::vector<ReadingCheck> check_;
+  // Exponentially weighted mean of each used transducer's standardised
+  // residual: a persistent bias too small for one snapshot (slow drift).
+  std::vector<double> ewma_;
+  double ewma_threshold_ = 0.0;
 
   // Work buffers (sized once).
   std::vector<uint8_t> usable_, set_, sub_, final_;
   Eigen::MatrixXd A_;
   Eigen::VectorXd e_, pred_reading_;
   Eigen::VectorXd last_readings_;
+  std::array<RobustFit::Result, RobustFit::kMaxSolutions> roots_;
 
   bool has_last_t_ = false;
   double last_t_ = 0.0;
@@ -202,6 +208,13 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
   quarantined_.assign(n_, 0);
   consistent_count_.assign(n_, 0);
   check_.assign(n_, ReadingCheck::kPass);
+  ewma_.assign(n_, 0.0);
+  {
+    // Stationary sigma of an EWMA of unit white noise: sqrt(lambda / (2 - lambda)).
+    const double l = options_.bias_ewma_lambda;
+    ewma_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / (2.0 * n_)) *
+                      std::sqrt(l / (2.0 - l));
+  }
   usable_.assign(n_, 0);
   set_.assign(n_, 0);
   sub_.assign(n_, 0);
@@ -218,6 +231,7 @@ void PoseEstimatorImpl::Reset() {
   std::fill(last_good_t_.begin(), last_good_t_.end(), kNaN);
   std::fill(quarantined_.begin(), quarantined_.end(), 0);
   std::fill(consistent_count_.begin(), consistent_count_.end(), 0);
+  std::fill(ewma_.begin(), ewma_.end(), 0.0);
   has_last_t_ = false;
 }
 
@@ -455,7 +469,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // 4. Consistency: chi-square on the weighted residuals and solution separation.
   ProtectionLevelResult pl0 =
       protection_->Compute(A_, set_, all.covariance, e_, false);
-  bool detected = inconsistent(all, dof) || (dof >= 1 && pl0.separation_alarm);
+  const bool snapshot_inconsistent =
+      inconsistent(all, dof) || (dof >= 1 && pl0.separation_alarm);
 
   Fit final_fit = all;
   std::copy(set_.begin(), set_.end(), final_.begin());
@@ -463,11 +478,48 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   int isolated = -1;
   bool prior_disagrees = false;
   if (have_prior) {
+    // Innovation test of the snapshot against the prediction (3 dof).
     const Eigen::Vector3d nu(all.pose.x - pred.x, all.pose.y - pred.y,
                              WrapAngle(all.pose.heading_rad - pred.heading_rad));
     const Eigen::Matrix3d S = all.covariance + P_pred;
     prior_disagrees = !(nu.dot(S.ldlt().solve(nu)) <= Threshold(3));
   }
+  // A consistent snapshot that jumps away from a settled prediction is a
+  // fault the snapshot cannot see (a cable with a small redundancy number) or
+  // a motion the model did not expect: it is never reported ok silently.
+  // Persistent-bias test: update each used cable's EWMA of its standardised
+  // residual (Baarda's w) in this fit; a mean the noise cannot explain is a
+  // slow fault one snapshot misses.
+  int bias_suspect = -1;
+  bool bias_ambiguous = false;
+  if (dof >= 1 && options_.bias_ewma_lambda > 0) {
+    double best = 0.0, second = 0.0;
+    for (int i = 0; i < n_; ++i) {
+      if (!set_[i]) {
+        ewma_[i] = 0.0;
+        continue;
+      }
+      const Eigen::Vector3d a = A_.row(i).transpose();
+      const double r_i = 1.0 - a.dot(all.covariance * a);
+      const double w = r_i > 1e-9 ? e_[i] / std::sqrt(r_i) : 0.0;
+      ewma_[i] = (1.0 - options_.bias_ewma_lambda) * ewma_[i] + options_.bias_ewma_lambda * w;
+      const double mag = std::abs(ewma_[i]);
+      if (mag > best) {
+        second = best;
+        best = mag;
+        bias_suspect = i;
+      } else if (mag > second) {
+        second = mag;
+      }
+    }
+    if (!(best > ewma_threshold_)) {
+      bias_suspect = -1;
+    } else {
+      // With one redundancy all |w_i| are equal: not isolable.
+      bias_ambiguous = m < 5 || second > 0.9 * best;
+    }
+  }
+  const bool detected = snapshot_inconsistent || prior_disagrees || bias_suspect >= 0;
 
   RobustFit::Prior prior;
   if (have_prior) {
@@ -481,7 +533,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   if (detected) {
     // 5. Identification by leave-one-out fits.
     int passing = 0, candidate = -1;
-    if (m >= std::max(4, options_.min_transducers_for_snapshot_isolation)) {
+    if (snapshot_inconsistent &&
+        m >= std::max(4, options_.min_transducers_for_snapshot_isolation)) {
       for (int i = 0; i < n_; ++i) {
         if (!set_[i]) continue;
         std::copy(set_.begin(), set_.end(), sub_.begin());
@@ -504,7 +557,12 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         }
       }
     }
-    if (passing != 1 && have_prior) {
+    if (passing != 1 && !snapshot_inconsistent && !prior_disagrees && bias_suspect >= 0 &&
+        !bias_ambiguous) {
+      passing = 1;
+      candidate = bias_suspect;
+    }
+    if (passing != 1 && have_prior && (snapshot_inconsistent || prior_disagrees)) {
       // The prediction as three pseudo-measurements.
       passing = 0;
       candidate = -1;
@@ -534,19 +592,54 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     }
     if (isolated < 0) {
       status = PoseStatus::kAlarm;
-      Message("readings inconsistent (chi2 %.4g, threshold %.4g, %d dof)%s: fault not isolable",
-              all.chi2, Threshold(dof), dof,
-              pl0.separation_alarm ? ", solution separation exceeded" : "");
+      if (bias_suspect >= 0 && !snapshot_inconsistent && !prior_disagrees) {
+        Message("persistent residual bias on %s (mean w %.3g, threshold %.3g)%s",
+                layout_.transducers[bias_suspect].id.c_str(), ewma_[bias_suspect],
+                ewma_threshold_, bias_ambiguous ? ": not isolable" : "");
+      } else if (snapshot_inconsistent) {
+        Message("readings inconsistent (chi2 %.4g, threshold %.4g, %d dof)%s: fault not isolable",
+                all.chi2, Threshold(dof), dof,
+                pl0.separation_alarm ? ", solution separation exceeded" : "");
+      } else {
+        Message("the pose disagrees with the prediction and no single cable explains it");
+      }
     }
-  } else if (dof == 0 && have_prior && prior_disagrees) {
-    status = PoseStatus::kAlarm;
-    Message("no redundant cable and the pose disagrees with the prediction");
+  }
+
+  // 5b. No redundancy left after leaving cables out: three cables can have
+  // several exact solutions (the paper's branches, eqs. 57-60), and near a
+  // singular pose the track can slip onto the wrong one. Enumerate the exact
+  // solutions; if another one is as consistent with the prediction (or there
+  // is no prediction), the branch is ambiguous: alarm.
+  if (status != PoseStatus::kAlarm && final_fit.ok && final_fit.m == 3 && n_ >= 4) {
+    RobustFit::Options o;
+    o.max_iterations = options_.max_iterations;
+    const int num_roots = fit_->SolveGlobalAll(readings, final_, o, &roots_);
+    // Another exact solution near ours is a branch the track could slip to
+    // unseen (they meet at singular poses): alarm while one exists. Far ones
+    // (e.g. behind the anchors) cannot be reached by a moving machine.
+    const double radius = options_.branch_ambiguity_radius_m / MetersPerUnit(layout_.units);
+    const double radius_heading = DegToRad(options_.branch_ambiguity_heading_deg);
+    for (int q = 0; q < num_roots; ++q) {
+      const RobustFit::Result& g = roots_[q];
+      if (!(g.chi2 <= Threshold(1))) continue;
+      const Eigen::Vector3d d(g.pose.x - final_fit.pose.x, g.pose.y - final_fit.pose.y,
+                              WrapAngle(g.pose.heading_rad - final_fit.pose.heading_rad));
+      if (!(d.dot(final_fit.covariance.ldlt().solve(d)) > 25.0)) continue;  // same root
+      if (d.head<2>().norm() <= radius && std::abs(d[2]) <= radius_heading) {
+        status = PoseStatus::kAlarm;
+        Message("three cables left and another solution %.3g away fits: branch ambiguous",
+                d.head<2>().norm());
+        break;
+      }
+    }
   }
 
   // 6. The reported fit.
   if (status != PoseStatus::kAlarm && isolated >= 0) {
     quarantined_[isolated] = 1;
     consistent_count_[isolated] = 0;
+    std::fill(ewma_.begin(), ewma_.end(), 0.0);
     report_.transducers[isolated].reason.assign("isolated");
     Message("isolated %s%s", layout_.transducers[isolated].id.c_str(),
             report_.prior_used ? " (with the predicted pose)" : "");
@@ -578,6 +671,33 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     }
   }
   if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
+  if ((status == PoseStatus::kOk || status == PoseStatus::kExcluded) && used >= 4) {
+    // Weak geometry: a bias on cable i just below the chi-square threshold
+    // moves pose component k by |(P a_i)_k| sqrt(thr / r_i) (r_i its
+    // redundancy number). When that exceeds max_undetected_error_sigmas
+    // component sigmas, a fault could hide: do not call the pose good.
+    const double sqrt_thr = std::sqrt(Threshold(used - 3));
+    double worst = 0.0;
+    int worst_i = -1;
+    for (int i = 0; i < n_; ++i) {
+      if (!final_[i]) continue;
+      const Eigen::Vector3d a = A_.row(i).transpose();
+      const Eigen::Vector3d Pa = P * a;
+      const double r_i = 1.0 - a.dot(Pa);
+      for (int k = 0; k < 3; ++k) {
+        const double slope = r_i > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r_i) : kInf;
+        if (slope * sqrt_thr > worst) {
+          worst = slope * sqrt_thr;
+          worst_i = i;
+        }
+      }
+    }
+    if (worst > options_.max_undetected_error_sigmas) {
+      status = PoseStatus::kAlarm;
+      Message("weak geometry: an undetected fault on %s could move the pose %.3g sigma",
+              layout_.transducers[worst_i].id.c_str(), worst);
+    }
+  }
   report_.status = status;
   report_.pose = final_fit.pose;
   report_.covariance = P;
@@ -601,7 +721,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       last_good_t_[i] = t;
     }
     if (!quarantined_[i] || i == isolated || check_[i] != ReadingCheck::kPass) continue;
-    const double z = report_.transducers[i].normalized_residual;
+    // Residual in the transducer's own sigma, not inflated by the others'
+    // uncertainty about its prediction: where the others cannot predict it
+    // well (weak geometry) a bias could hide in that uncertainty, so the
+    // transducer waits for a geometry that can vouch for it.
+    const double z = report_.transducers[i].residual / layout_.transducers[i].sigma;
     if (good && std::isfinite(z) && std::abs(z) <= w_threshold_) {
       last_good_reading_[i] = readings[i];
       last_good_t_[i] = t;
@@ -614,15 +738,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     }
   }
   if (good) {
-    if (have_pred && prior_disagrees && isolated < 0) {
-      // Consistent cables win over the prediction: start a new track on them.
-      tracker_.Restart(t, final_fit.pose, P);
-      report_.restarted = true;
-      if (report_.message.empty())
-        Message("the pose disagrees with the prediction: track restarted");
-    } else {
-      tracker_.Update(t, final_fit.pose, P);
-    }
+    tracker_.Update(t, final_fit.pose, P);
   } else if (status == PoseStatus::kAlarm && dof == 0) {
     // No redundancy to judge: follow the cables so an alarm does not latch.
     tracker_.Restart(t, all.pose, all.covariance);

@@ -134,9 +134,25 @@ struct PoseEstimatorOptions {
   // Two transducers whose fault signatures in parity space are closer than
   // this angle (degrees) cannot be told apart from the snapshot.
   double min_signature_angle_deg = 10.0;
+  // Persistent-bias test: an EWMA (this weight per sample) of each used
+  // cable's standardised residual, tested at false_alarm_probability; catches
+  // slow drifts a single snapshot misses. 0 disables it.
+  double bias_ewma_lambda = 0.1;
+  // With redundancy, a pose is reported good only if no single-cable bias
+  // small enough to pass the chi-square test could move it more than this
+  // many sigmas in x, y or heading (else kAlarm, "weak geometry"). Off by
+  // default: on the nominal 4-cable layout the bound is ~6-9 sigma even in
+  // good geometry (docs/ESTIMATOR.md), so any useful setting alarms often.
+  double max_undetected_error_sigmas = std::numeric_limits<double>::infinity();
   // A transducer isolated (or out of range) is taken back after this many
   // consecutive samples consistent with the pose of the others.
   int recovery_samples = 10;
+
+  // With only three cables left (no redundancy) another exact solution within
+  // this distance and heading of the fitted one makes the branch ambiguous
+  // (kAlarm): the branches of eqs. 57-60 meet at singular poses.
+  double branch_ambiguity_radius_m = 1.5;
+  double branch_ambiguity_heading_deg = 45.0;
 
   // --- Tracking (tracker.h) ---
   // A gap longer than this (s) between samples (or with no good pose) restarts
@@ -144,8 +160,9 @@ struct PoseEstimatorOptions {
   double max_gap_s = 1.0;
   // White-acceleration process noise of the constant-velocity model: linear
   // (m/s^2) and angular (deg/s^2) 1-sigma accelerations.
-  double accel_sigma_m_per_s2 = 0.05;
-  double angular_accel_sigma_deg_per_s2 = 1.0;
+  // (SCENARIO.md maneuvers peak at 0.03 ft/s^2 = 0.009 m/s^2 and 0.1 deg/s^2.)
+  double accel_sigma_m_per_s2 = 0.02;
+  double angular_accel_sigma_deg_per_s2 = 0.3;
   // Samples a restarted tracker needs before its prediction serves as a prior
   // for isolation (its velocity must have settled).
   int tracker_warmup_samples = 5;

@@ -274,10 +274,25 @@ RobustFit::Result RobustFit::Solve(const Eigen::VectorXd& readings,
   return result;
 }
 
+int RobustFit::SolveGlobalAll(const Eigen::VectorXd& readings,
+                              const std::vector<uint8_t>& used, const Options& options,
+                              std::array<Result, kMaxSolutions>* solutions) {
+  int count = 0;
+  Scan(readings, used, options, Eigen::Vector2d::UnitX(), solutions, &count);
+  return count;
+}
+
 RobustFit::Result RobustFit::SolveGlobal(const Eigen::VectorXd& readings,
                                          const std::vector<uint8_t>& used,
                                          const Options& options,
                                          const Eigen::Vector2d& machine_side_local) {
+  return Scan(readings, used, options, machine_side_local, nullptr, nullptr);
+}
+
+RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings,
+                                  const std::vector<uint8_t>& used, const Options& options,
+                                  const Eigen::Vector2d& machine_side_local,
+                                  std::array<Result, kMaxSolutions>* all_out, int* num_out) {
   // Heading scan. For a fixed heading h the attachment of cable i sits at
   // q + R(h) b_i, so |q - c_i|^2 = rho_i with c_i = a_i - R(h) b_i and rho_i
   // the squared horizontal cable length: linear in (q_x, q_y, |q|^2)
@@ -348,6 +363,23 @@ RobustFit::Result RobustFit::SolveGlobal(const Eigen::VectorXd& readings,
   std::sort(minima.begin(), minima.begin() + num_minima,
             [&](int a, int b) { return grid_cost[a] < grid_cost[b]; });
   num_minima = std::min(num_minima, kMaxRefine);
+  if (all_out != nullptr) {
+    int count = 0;
+    for (int j = 0; j < num_minima; ++j) {
+      const Result r = Solve(readings, used, grid_pose[minima[j]], options);
+      if (!r.ok) continue;
+      bool duplicate = false;
+      for (int q = 0; q < count; ++q) {
+        const Result& o = (*all_out)[q];
+        if (std::abs(o.pose.x - r.pose.x) + std::abs(o.pose.y - r.pose.y) +
+                std::abs(WrapAngle(o.pose.heading_rad - r.pose.heading_rad)) < 1e-6)
+          duplicate = true;
+      }
+      if (!duplicate && count < kMaxSolutions) (*all_out)[count++] = r;
+    }
+    *num_out = count;
+    return best;
+  }
   for (int j = 0; j < num_minima; ++j) {
     Result r = Solve(readings, used, grid_pose[minima[j]], options);
     if (!r.ok) continue;

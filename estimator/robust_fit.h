@@ -28,6 +28,7 @@
 #ifndef WIREPOSE_ESTIMATOR_ROBUST_FIT_H_
 #define WIREPOSE_ESTIMATOR_ROBUST_FIT_H_
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -97,6 +98,12 @@ class RobustFit {
                      const Options& options,
                      const Eigen::Vector2d& machine_side_local = Eigen::Vector2d::UnitX());
 
+  // Every distinct local solution the heading scan reaches (at most
+  // kMaxSolutions, best cost first): with three cables, the branches.
+  static constexpr int kMaxSolutions = 6;
+  int SolveGlobalAll(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                     const Options& options, std::array<Result, kMaxSolutions>* solutions);
+
   // Predicted reading of transducer i at `pose` and (optionally) its Jacobian
   // d reading / d (x, y, heading_rad).
   double PredictReading(int i, const Pose2& pose, Eigen::RowVector3d* J = nullptr) const;
@@ -106,6 +113,9 @@ class RobustFit {
               const Pose2& pose) const;
 
  private:
+  Result Scan(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+              const Options& options, const Eigen::Vector2d& machine_side_local,
+              std::array<Result, kMaxSolutions>* all_out, int* num_out);
   int RobustLevenbergMarquardt(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
                                const ceres::LossFunction* loss, const Prior* prior,
                                const Options& options, Eigen::Vector3d* x) const;

@@ -16,6 +16,7 @@
 #include "estimator/covariance_model.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
+#include "tests/estimator/test_util.h"
 
 namespace wirepose {
 namespace testing_util {
@@ -57,6 +58,24 @@ inline Layout RandomLayout(int m, std::mt19937* rng) {
     t.zero_length = 0.0;
     layout.transducers.push_back(t);
   }
+  return layout;
+}
+
+// The nominal layout plus a fifth cable T5 from an anchor A3 = (-2, 0, 1) low
+// on the reference to an attachment M11 = (20, 0, 3.5) mid-way along the top
+// of the body: the snapshot then has two redundant readings.
+inline Layout FiveCableLayout() {
+  Layout layout;
+  Status s = LoadLayout(SourcePath("data/layouts/ic9254_nominal.json"), &layout);
+  if (!s.ok()) throw std::runtime_error(s.ToString());
+  layout.anchors.push_back({"A3", {-2.0, 0.0, 1.0}});
+  layout.attachments.push_back({"M11", {20.0, 0.0, 3.5}});
+  Transducer t = layout.transducers[0];
+  t.id = "T5";
+  t.anchor = 2;
+  t.attachment = 2;
+  t.calibration.reset();
+  layout.transducers.push_back(t);
   return layout;
 }
 

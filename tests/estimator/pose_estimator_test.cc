@@ -1,6 +1,7 @@
 #include "estimator/pose_estimator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -120,6 +121,7 @@ struct MonteCarloStats {
   Eigen::Vector3d predicted_var = Eigen::Vector3d::Zero();
   int not_ok = 0;
   int hpl_exceeded = 0;
+  int geometry_alarms = 0;
 };
 
 // Gaussian noise on a layout along a maneuver: NEES and efficiency of the
@@ -136,6 +138,9 @@ MonteCarloStats RunMonteCarlo(const Layout& layout, const Maneuver& maneuver, in
       ExpectTrustworthy(r, truth, "monte carlo");
       if (r.status != PoseStatus::kOk) {
         ++s.not_ok;
+        if (r.message.find("weak geometry") != std::string::npos ||
+            r.message.find("degenerate") != std::string::npos)
+          ++s.geometry_alarms;
         continue;
       }
       const Eigen::Vector3d e = testing_util::PoseError(r.pose, truth);
@@ -162,9 +167,15 @@ void ExpectHonest(const MonteCarloStats& s, const char* what) {
     const double predicted = std::sqrt(s.predicted_var[k] / s.n);
     EXPECT_NEAR(rms / predicted, 1.0, 0.1) << what << " component " << k;
   }
-  // False alarms: at p_fa = 1e-4 per test, a handful at most.
-  EXPECT_LT(s.not_ok, 0.01 * s.n) << what;
+  // False alarms: at p_fa = 1e-3 per test, a handful at most (weak-geometry
+  // and branch alarms of the crosscut's near-singular poses are counted apart).
+  EXPECT_LT(s.not_ok - s.geometry_alarms, 0.01 * s.n) << what;
   EXPECT_EQ(s.hpl_exceeded, 0) << what;
+  std::printf("%s: %d samples, NEES %.3f, RMS/predicted x %.3f y %.3f heading %.3f, "
+              "%d not ok (%d weak geometry)\n", what, s.n, nees,
+              std::sqrt(s.sq_error[0] / s.predicted_var[0]),
+              std::sqrt(s.sq_error[1] / s.predicted_var[1]),
+              std::sqrt(s.sq_error[2] / s.predicted_var[2]), s.not_ok, s.geometry_alarms);
 }
 
 TEST(PoseEstimator, MonteCarloNeesAndEfficiencyNominalCrosscut) {
@@ -193,6 +204,7 @@ TEST(PoseEstimator, MonteCarloNeesAndEfficiencyRandomLayouts) {
     total.predicted_var += s.predicted_var;
     total.not_ok += s.not_ok;
     total.hpl_exceeded += s.hpl_exceeded;
+    total.geometry_alarms += s.geometry_alarms;
   }
   ExpectHonest(total, "random layouts");
 }

@@ -1,0 +1,255 @@
+#include "estimator/fault_detection.h"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <string>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "estimator/covariance_model.h"
+#include "estimator/maneuver.h"
+#include "estimator/pose_estimator.h"
+#include "tests/estimator/estimator_test_util.h"
+#include "tests/estimator/test_util.h"
+
+namespace wirepose {
+namespace {
+
+using testing_util::NoisyReadings;
+using testing_util::SigmaErrors;
+using testing_util::TrueReadings;
+
+// Chi-square and normal quantiles against printed tables (e.g. NIST/SEMATECH
+// e-Handbook 1.3.6.7.4 and 1.3.6.7.1).
+TEST(FaultDetection, QuantilesMatchTables) {
+  EXPECT_NEAR(ChiSquareUpperQuantile(0.05, 1), 3.841, 1e-3);
+  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 1), 10.828, 1e-3);
+  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 2), 13.816, 1e-3);
+  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 3), 16.266, 1e-3);
+  EXPECT_NEAR(ChiSquareUpperQuantile(0.05, 10), 18.307, 1e-3);
+  EXPECT_NEAR(ChiSquareUpperQuantile(0.01, 30), 50.892, 1e-3);
+  // dof 2: P(chi2 > x) = exp(-x / 2) exactly.
+  EXPECT_NEAR(ChiSquareUpperQuantile(1e-4, 2), -2 * std::log(1e-4), 1e-9);
+  EXPECT_NEAR(NormalUpperQuantile(0.025), 1.959964, 1e-6);
+  EXPECT_NEAR(NormalUpperQuantile(0.5), 0.0, 1e-12);
+  // Q(5.199338) = 1e-7 (standard normal tail).
+  EXPECT_NEAR(NormalUpperQuantile(1e-7), 5.199338, 1e-5);
+  EXPECT_TRUE(std::isnan(ChiSquareUpperQuantile(0.1, 0)));
+  EXPECT_TRUE(std::isnan(NormalUpperQuantile(0.0)));
+}
+
+TEST(FaultDetection, ReadingChecks) {
+  const Layout layout = testing_util::NominalLayout();
+  ReadingCheckLimits limits;
+  ReadingChecker checker(layout, limits);
+  EXPECT_EQ(checker.Check(0, std::nan(""), 10, 0.2), ReadingCheck::kMissing);
+  EXPECT_EQ(checker.Check(0, INFINITY, 10, 0.2), ReadingCheck::kMissing);
+  EXPECT_EQ(checker.Check(0, -0.2, -0.2, 0.2), ReadingCheck::kUnderRange);  // < -5 sigma
+  EXPECT_EQ(checker.Check(0, 62.5 + 0.2, 62.5, 0.2), ReadingCheck::kOverRange);
+  EXPECT_EQ(checker.Check(0, -0.05, std::nan(""), 0), ReadingCheck::kPass);  // within tolerance
+  // Rate: M9 is at |b_xy| = 4 ft: bound (0.54 + 0.05637 * 4) ft/s = 0.7655 ft/s
+  // (SCENARIO.md limits), times margin 1.2, plus 5 sqrt(2) sigma of noise.
+  EXPECT_NEAR(checker.MaxRate(0), 0.54 + DegToRad(3.23) * 4.0, 1e-12);
+  const double bound = 1.2 * checker.MaxRate(0) * 0.2 + 5 * std::sqrt(2.0) * 0.0208;
+  EXPECT_EQ(checker.Check(0, 10 + 0.99 * bound, 10, 0.2), ReadingCheck::kPass);
+  EXPECT_EQ(checker.Check(0, 10 - 1.01 * bound, 10, 0.2), ReadingCheck::kRate);
+  EXPECT_EQ(checker.Check(0, 10 - 1.01 * bound, 10, 0.0), ReadingCheck::kPass);  // no history
+}
+
+// Parity-space signatures: with 4 cables and 3 unknowns there is one parity
+// direction, so all signatures are parallel (|cos| = 1): a snapshot cannot
+// isolate. A fifth cable makes them separable.
+TEST(FaultDetection, SignatureAngles) {
+  const Layout four = testing_util::NominalLayout();
+  const Pose2 pose(25, 1, 0.3);
+  auto whitened = [](const Layout& layout, const Pose2& p, Eigen::MatrixXd* A,
+                     Eigen::Matrix3d* P) {
+    Eigen::VectorXd r;
+    PredictReadings(layout, p, &r, A);
+    for (int i = 0; i < layout.num_transducers(); ++i) A->row(i) /= layout.transducers[i].sigma;
+    *P = (A->transpose() * *A).inverse();
+  };
+  Eigen::MatrixXd A;
+  Eigen::Matrix3d P;
+  whitened(four, pose, &A, &P);
+  std::vector<uint8_t> used(4, 1);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR(SignatureCosine(A, used, P, i, j), 1.0, 1e-9);
+  const Layout five = testing_util::FiveCableLayout();
+  whitened(five, pose, &A, &P);
+  used.assign(5, 1);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(SignatureCosine(A, used, P, i, i), 1.0, 1e-12);
+    for (int j = i + 1; j < 5; ++j) EXPECT_LT(SignatureCosine(A, used, P, i, j), 0.99);
+  }
+}
+
+enum class Fault { kStuck, kJump, kDrift, kSnapped, kObstructed, kDropout };
+const char* FaultName(Fault f) {
+  switch (f) {
+    case Fault::kStuck: return "stuck";
+    case Fault::kJump: return "jump";
+    case Fault::kDrift: return "drift";
+    case Fault::kSnapped: return "snapped";
+    case Fault::kObstructed: return "obstructed";
+    case Fault::kDropout: return "dropout";
+  }
+  return "";
+}
+
+struct FaultRun {
+  int samples_after = 0;      // samples once the fault is large (> 20 sigma)
+  int excluded_right = 0;     // ... with status excluded and the faulty cable out
+  int alarm = 0;              // ... with status alarm
+  int invalid = 0;            // ... with status invalid
+  int faulty_used_trusted = 0;  // ... ok/excluded with the faulty cable used (must be 0)
+  int first_detect_delay = -1;  // samples from onset to the first non-ok status
+  int trusted = 0;            // samples reported ok / excluded
+  int over_5_sigma = 0;       // ... of which more than 5 sigma off
+};
+
+// Runs the crosscut with a fault on transducer `k` from t = 20 s.
+FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
+                  bool allow_slow_fault_misses) {
+  Maneuver crosscut;
+  Maneuver::Reference("crosscut", &crosscut);
+  std::mt19937 rng(seed);
+  PoseEstimator estimator(layout);
+  const double onset = 20.0;
+  const double sigma = layout.transducers[k].sigma;
+  double stuck_value = std::nan("");
+  FaultRun run;
+  int sample = 0;
+  for (double t : crosscut.SampleTimes(5.0)) {
+    const Pose2 truth = crosscut.PoseAt(t);
+    Eigen::VectorXd r = NoisyReadings(layout, truth, &rng);
+    const double clean = TrueReadings(layout, truth)[k];
+    double magnitude = 0.0;  // |faulty - true| (layout units)
+    if (t >= onset) {
+      switch (fault) {
+        case Fault::kStuck:
+          if (std::isnan(stuck_value)) stuck_value = r[k];
+          r[k] = stuck_value;
+          break;
+        case Fault::kJump: r[k] += 0.5; break;                    // 24 sigma
+        case Fault::kDrift: r[k] += 0.02 * (t - onset); break;    // 1 sigma / s
+        case Fault::kSnapped: r[k] = 0.05; break;                 // retracted to ~0
+        case Fault::kObstructed: r[k] += 3.0; break;              // wrapped round a prop
+        case Fault::kDropout: r[k] = std::nan(""); break;
+      }
+      magnitude = fault == Fault::kDropout ? 1e9 : std::abs(r[k] - clean);
+    }
+    const PoseReport& rep = estimator.Update(t, r);
+    // The suite-wide rule, everywhere (see FaultCampaign for the one
+    // documented exception).
+    if (rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded) {
+      const Eigen::Vector3d z = SigmaErrors(rep.pose, truth, rep.covariance);
+      ++run.trusted;
+      if (z.maxCoeff() >= 5.0) ++run.over_5_sigma;
+      if (!allow_slow_fault_misses || (fault != Fault::kStuck && fault != Fault::kDrift))
+        EXPECT_LT(z.maxCoeff(), 5.0) << FaultName(fault) << " on " << layout.transducers[k].id
+                                   << " t " << t << " z " << z.transpose() << " " << PoseStatusName(rep.status)
+                                   << " excluded '" << rep.excluded_ids << "' "
+                                   << rep.message;
+    }
+    if (t >= onset && run.first_detect_delay < 0 && rep.status != PoseStatus::kOk)
+      run.first_detect_delay = sample;
+    if (t >= onset) ++sample;
+    if (magnitude > 20 * sigma) {
+      ++run.samples_after;
+      const bool faulty_used = rep.transducers[k].used;
+      if (rep.status == PoseStatus::kAlarm) ++run.alarm;
+      if (rep.status == PoseStatus::kInvalid) ++run.invalid;
+      if (rep.status == PoseStatus::kExcluded && !faulty_used) ++run.excluded_right;
+      if ((rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded) && faulty_used)
+        ++run.faulty_used_trusted;
+    }
+  }
+  return run;
+}
+
+// `allow_slow_fault_misses`: with one redundant cable (4 cables), a slowly
+// growing bias (stuck, drift) passes the chi-square test until it moves the
+// pose by up to ~6 sigma (sqrt(threshold (1 - r_i) / r_i), r_i ~ 0.25; the
+// table in docs/ESTIMATOR.md) and, where a cable's redundancy number nears 0,
+// further. There the 5-sigma rule is asserted as a rate (< 5 pct of trusted
+// samples) instead of per sample: a documented limit of 4-cable layouts.
+void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
+                   double min_isolated_fraction_slow, bool allow_slow_fault_misses) {
+  const int n = layout.num_transducers();
+  for (Fault fault : {Fault::kStuck, Fault::kJump, Fault::kDrift, Fault::kSnapped,
+                      Fault::kObstructed, Fault::kDropout}) {
+    for (int k = 0; k < n; ++k) {
+      const FaultRun run = RunFault(layout, fault, k, 100 + 10 * k + static_cast<int>(fault),
+                                    allow_slow_fault_misses);
+      const bool slow = fault == Fault::kStuck || fault == Fault::kDrift;
+      EXPECT_LT(run.over_5_sigma, (allow_slow_fault_misses && slow ? 0.05 : 0.0) * run.trusted + 0.5) << FaultName(fault) << " on " << k;
+      std::printf("%d cables %-10s on %s: %3d samples > 20 sigma, %3d excluded, %3d alarm, "
+                  "%3d invalid, %3d trusted with it, first non-ok after %d samples, "
+                  "%d of %d trusted over 5 sigma\n",
+                  n, FaultName(fault), layout.transducers[k].id.c_str(), run.samples_after,
+                  run.excluded_right, run.alarm, run.invalid, run.faulty_used_trusted,
+                  run.first_detect_delay, run.over_5_sigma, run.trusted);
+      ASSERT_GT(run.samples_after, 20) << FaultName(fault);
+      // Detected: once large, the faulty cable never contributes to a pose
+      // reported as trustworthy (but see allow_slow_fault_misses).
+      if (!(allow_slow_fault_misses && slow))
+        EXPECT_EQ(run.faulty_used_trusted, 0) << FaultName(fault) << " on " << k;
+      else
+        EXPECT_LT(run.faulty_used_trusted, 0.05 * run.samples_after) << FaultName(fault);
+      // Isolated: most of those samples are "excluded" with the right cable out.
+      const double fraction = static_cast<double>(run.excluded_right) / run.samples_after;
+      EXPECT_GE(fraction, slow ? min_isolated_fraction_slow : min_isolated_fraction_fast)
+          << FaultName(fault) << " on " << layout.transducers[k].id;
+    }
+  }
+}
+
+// Five cables: every single fault is isolable from the snapshot.
+TEST(FaultDetection, FiveCableFaultsAreIsolated) {
+  FaultCampaign(testing_util::FiveCableLayout(), 0.95, 0.95, false);
+}
+
+// Four cables: a snapshot detects only; the tracker's prediction isolates, or
+// the estimator raises an alarm. Never a trusted pose from the faulty cable.
+TEST(FaultDetection, FourCableFaultsAreIsolatedWithThePriorOrAlarmed) {
+  // Late in the crosscut the nominal layout nears singular poses where three
+  // cables have two nearby solutions: alarms there, isolation before.
+  FaultCampaign(testing_util::NominalLayout(), 0.4, 0.0, true);
+}
+
+// A cable that drops out and comes back is taken back after
+// recovery_samples consistent samples.
+TEST(FaultDetection, RecoveredTransducerIsTakenBack) {
+  const Layout layout = testing_util::FiveCableLayout();
+  PoseEstimatorOptions options;
+  options.recovery_samples = 10;
+  PoseEstimator estimator(layout, options);
+  std::mt19937 rng(51);
+  Maneuver advance;
+  Maneuver::Reference("advance", &advance);
+  int last_excluded = -1, sample = 0;
+  for (double t : advance.SampleTimes(5.0)) {
+    if (t > 30) break;
+    Eigen::VectorXd r = NoisyReadings(layout, advance.PoseAt(t), &rng);
+    if (t >= 10 && t < 12) r[2] += 1.0;  // a 2 s jump of 1 ft on T3
+    const PoseReport& rep = estimator.Update(t, r);
+    if (t >= 10 && t < 12) {
+      EXPECT_EQ(rep.status, PoseStatus::kExcluded);
+      EXPECT_FALSE(rep.transducers[2].used);
+    }
+    if (t >= 12 && !rep.transducers[2].used) {
+      EXPECT_EQ(rep.transducers[2].reason, "recovering");
+      last_excluded = sample;
+    }
+    if (t >= 12) ++sample;
+  }
+  // Back after exactly 10 consistent samples (then used from the 11th).
+  EXPECT_EQ(last_excluded, 9);
+}
+
+}  // namespace
+}  // namespace wirepose
