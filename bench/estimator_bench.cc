@@ -1,0 +1,162 @@
+// Time and heap allocations per sample of the stateful PoseEstimator::Update
+// (fit + covariance + checks + isolation + protection level) for 4 and 8
+// cables, beside the IC 9254 closed form alone. Allocations are counted by
+// replacing the global operator new in this binary.
+//
+//   build/bin/estimator_bench --benchmark_repetitions=5 \
+//       --benchmark_report_aggregates_only=true
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <random>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "estimator/cable_model.h"
+#include "estimator/closed_form.h"
+#include "estimator/covariance_model.h"
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+
+namespace {
+std::atomic<long long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t size, std::align_val_t align) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t a = static_cast<std::size_t>(align);
+  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace wirepose {
+namespace {
+
+// A slow back-and-forth motion inside the SCENARIO.md limits (peak 0.31 ft/s,
+// 0.9 deg/s), so the run can last as long as the benchmark wants.
+Pose2 TruePose(double t) {
+  return Pose2(25.0 + 10.0 * std::sin(0.031 * t), 1.0 * std::sin(0.017 * t),
+               DegToRad(15.0) * std::sin(0.011 * t));
+}
+
+Layout NominalLayout() {
+  Layout layout;
+  LoadLayout(std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_nominal.json", &layout);
+  return layout;
+}
+
+// Eight cables: the nominal four plus four from two more anchors to two more
+// attachments (a fixed, well-conditioned choice).
+Layout EightCableLayout() {
+  Layout layout = NominalLayout();
+  layout.anchors.push_back({"A3", {-2.0, -8.0, 1.0}});
+  layout.anchors.push_back({"A4", {-2.0, 8.0, 5.5}});
+  layout.attachments.push_back({"M11", {20.0, 5.5, 3.0}});
+  layout.attachments.push_back({"M12", {20.0, -5.5, 1.0}});
+  int k = 5;
+  for (int a : {2, 3})
+    for (int b : {2, 3}) {
+      Transducer t = layout.transducers[0];
+      t.id = "T" + std::to_string(k++);
+      t.anchor = a;
+      t.attachment = b;
+      t.calibration.reset();
+      layout.transducers.push_back(t);
+    }
+  return layout;
+}
+
+std::vector<Eigen::VectorXd> MakeReadings(const Layout& layout, int samples) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 1);
+  std::vector<Eigen::VectorXd> out(samples);
+  for (int k = 0; k < samples; ++k) {
+    PredictReadings(layout, TruePose(0.2 * k), &out[k]);
+    for (int i = 0; i < layout.num_transducers(); ++i)
+      out[k][i] += layout.transducers[i].sigma * noise(rng);
+  }
+  return out;
+}
+
+void RunUpdate(benchmark::State& state, const Layout& layout, int dropped) {
+  constexpr int kSamples = 20000;
+  std::vector<Eigen::VectorXd> readings = MakeReadings(layout, kSamples);
+  if (dropped >= 0)
+    for (auto& r : readings) r[dropped] = std::nan("");
+  PoseEstimator estimator(layout);
+  int k = 0;
+  // Warm up (the first samples size buffers and settle the track).
+  for (; k < 50; ++k) estimator.Update(0.2 * k, readings[k]);
+  long long not_ok = 0, samples = 0;
+  const long long allocations_before = g_allocations.load();
+  for (auto _ : state) {
+    if (k == kSamples) {
+      state.PauseTiming();
+      estimator.Reset();
+      k = 0;
+      state.ResumeTiming();
+    }
+    const PoseReport& r = estimator.Update(0.2 * k, readings[k]);
+    benchmark::DoNotOptimize(r.pose.x);
+    not_ok += r.status != (dropped >= 0 ? PoseStatus::kExcluded : PoseStatus::kOk);
+    ++samples;
+    ++k;
+  }
+  const long long allocations = g_allocations.load() - allocations_before;
+  state.counters["allocs_per_update"] =
+      static_cast<double>(allocations) / std::max<long long>(1, samples);
+  state.counters["unexpected_status_pct"] = 100.0 * not_ok / std::max<long long>(1, samples);
+}
+
+void BM_UpdateNominal4(benchmark::State& state) { RunUpdate(state, NominalLayout(), -1); }
+void BM_UpdateNominal4OneDropped(benchmark::State& state) {
+  RunUpdate(state, NominalLayout(), 2);
+}
+void BM_Update8(benchmark::State& state) { RunUpdate(state, EightCableLayout(), -1); }
+
+void BM_ClosedFormFourTransducer(benchmark::State& state) {
+  const Layout layout = NominalLayout();
+  ClosedFormTopology topology;
+  FindClosedFormTopology(layout, &topology);
+  const std::vector<Eigen::VectorXd> readings = MakeReadings(layout, 1000);
+  int k = 0;
+  const long long allocations_before = g_allocations.load();
+  long long samples = 0;
+  for (auto _ : state) {
+    const ClosedFormSolution s = SolveFourTransducer(layout, topology, readings[k]);
+    benchmark::DoNotOptimize(s.pose.x);
+    k = (k + 1) % 1000;
+    ++samples;
+  }
+  state.counters["allocs_per_update"] =
+      static_cast<double>(g_allocations.load() - allocations_before) /
+      std::max<long long>(1, samples);
+}
+
+BENCHMARK(BM_UpdateNominal4)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UpdateNominal4OneDropped)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ClosedFormFourTransducer)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace wirepose
+
+BENCHMARK_MAIN();
