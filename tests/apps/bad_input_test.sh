@@ -136,7 +136,7 @@ echo '{"name": "x", "units": "ft", "anchors": [], "attachments": [], "transducer
   > "$D/l_none.json"
 awk 'BEGIN { for (i = 0; i < 200000; ++i) printf "["; for (i = 0; i < 200000; ++i) printf "]"; print "" }' \
   > "$D/l_deep.json"
-awk 'BEGIN { printf "{\"units\": \"ft\", \"name\": "; for (i = 0; i < 100000; ++i) printf "{\"a\": "; \
+awk 'BEGIN { printf "{\"units\": \"ft\", \"deep\": "; for (i = 0; i < 100000; ++i) printf "{\"a\": "; \
   printf "1"; for (i = 0; i < 100000; ++i) printf "}"; print "}" }' > "$D/l_deep_obj.json"
 # Degenerate geometry (valid JSON and ids): three cables on one anchor, and
 # three anchors on one line with one attachment.
