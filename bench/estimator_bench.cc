@@ -5,14 +5,14 @@
 //
 //   build/bin/estimator_bench --benchmark_repetitions=5 \
 //       --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <new>
 #include <random>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "estimator/cable_model.h"
 #include "estimator/closed_form.h"
@@ -127,9 +127,7 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped) {
 }
 
 void BM_UpdateNominal4(benchmark::State& state) { RunUpdate(state, NominalLayout(), -1); }
-void BM_UpdateNominal4OneDropped(benchmark::State& state) {
-  RunUpdate(state, NominalLayout(), 2);
-}
+void BM_UpdateNominal4OneDropped(benchmark::State& state) { RunUpdate(state, NominalLayout(), 2); }
 void BM_Update8(benchmark::State& state) { RunUpdate(state, EightCableLayout(), -1); }
 
 void BM_ClosedFormFourTransducer(benchmark::State& state) {

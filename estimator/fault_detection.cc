@@ -52,7 +52,10 @@ double ChiSquareUpperQuantile(double p, int dof) {
   while (ChiSquareSurvival(hi, dof) > p) hi *= 2.0;
   for (int it = 0; it < 200 && hi - lo > 1e-12 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
-    if (ChiSquareSurvival(mid, dof) > p) lo = mid; else hi = mid;
+    if (ChiSquareSurvival(mid, dof) > p)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -63,18 +66,26 @@ double NormalUpperQuantile(double p) {
   double lo = -40.0, hi = 40.0;
   for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
     const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p) lo = mid; else hi = mid;
+    if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
 
 const char* ReadingCheckReason(ReadingCheck check) {
   switch (check) {
-    case ReadingCheck::kPass: return "";
-    case ReadingCheck::kMissing: return "missing";
-    case ReadingCheck::kUnderRange: return "under_range";
-    case ReadingCheck::kOverRange: return "over_range";
-    case ReadingCheck::kRate: return "rate";
+    case ReadingCheck::kPass:
+      return "";
+    case ReadingCheck::kMissing:
+      return "missing";
+    case ReadingCheck::kUnderRange:
+      return "under_range";
+    case ReadingCheck::kOverRange:
+      return "over_range";
+    case ReadingCheck::kRate:
+      return "rate";
   }
   return "";
 }
@@ -91,8 +102,7 @@ ReadingChecker::ReadingChecker(const Layout& layout, const ReadingCheckLimits& l
   }
 }
 
-ReadingCheck ReadingChecker::Check(int i, double reading, double last_reading,
-                                   double dt) const {
+ReadingCheck ReadingChecker::Check(int i, double reading, double last_reading, double dt) const {
   if (!std::isfinite(reading)) return ReadingCheck::kMissing;
   const double tol = limits_.range_tolerance_sigmas * sigma_[i];
   if (reading < -tol) return ReadingCheck::kUnderRange;

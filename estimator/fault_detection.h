@@ -18,10 +18,9 @@
 #ifndef WIREPOSE_ESTIMATOR_FAULT_DETECTION_H_
 #define WIREPOSE_ESTIMATOR_FAULT_DETECTION_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 
@@ -45,9 +44,9 @@ const char* ReadingCheckReason(ReadingCheck check);
 
 struct ReadingCheckLimits {
   double range_tolerance_sigmas = 5.0;
-  double max_speed = 0.54;        // layout units / s
+  double max_speed = 0.54;  // layout units / s
   double max_yaw_rate_rad_per_s = 3.23 * 3.14159265358979323846 / 180.0;
-  double rate_margin = 1.2;       // multiplies the speed bound
+  double rate_margin = 1.2;  // multiplies the speed bound
   double rate_tolerance_sigmas = 5.0;
   bool check_rate = true;
 };

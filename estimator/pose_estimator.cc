@@ -1,5 +1,6 @@
 #include "estimator/pose_estimator.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -7,8 +8,6 @@
 #include <cstdio>
 #include <limits>
 #include <utility>
-
-#include <Eigen/Dense>
 
 #include "estimator/closed_form.h"
 #include "estimator/fault_detection.h"
@@ -20,19 +19,26 @@ namespace wirepose {
 
 const char* PoseStatusName(PoseStatus s) {
   switch (s) {
-    case PoseStatus::kOk: return "ok";
-    case PoseStatus::kExcluded: return "excluded";
-    case PoseStatus::kAlarm: return "alarm";
-    case PoseStatus::kInvalid: return "invalid";
+    case PoseStatus::kOk:
+      return "ok";
+    case PoseStatus::kExcluded:
+      return "excluded";
+    case PoseStatus::kAlarm:
+      return "alarm";
+    case PoseStatus::kInvalid:
+      return "invalid";
   }
   return "invalid";
 }
 
 const char* RobustLossName(RobustLoss loss) {
   switch (loss) {
-    case RobustLoss::kNone: return "none";
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kCauchy: return "cauchy";
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
   }
   return "none";
 }
@@ -97,7 +103,7 @@ class PoseEstimatorImpl {
  private:
   // The least-squares fit of the set `used`, its covariance and residuals.
   struct Fit {
-    bool ok = false;        // converged, finite, full rank
+    bool ok = false;  // converged, finite, full rank
     bool degenerate = false;
     Pose2 pose;
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
@@ -106,14 +112,13 @@ class PoseEstimatorImpl {
   };
   // LS refit of `used` from `start`; fills A_ (whitened Jacobian rows of every
   // finite reading), e_ (whitened residuals) at the solution.
-  Fit FitSet(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
-             const Pose2& start, const RobustFit::Prior* prior = nullptr);
+  Fit FitSet(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used, const Pose2& start,
+             const RobustFit::Prior* prior = nullptr);
   void Linearize(const Eigen::VectorXd& readings, const Pose2& pose);
-  bool Initial(const Eigen::VectorXd& readings, bool have_pred, const Pose2& pred,
-               Pose2* start, bool* global);
+  bool Initial(const Eigen::VectorXd& readings, bool have_pred, const Pose2& pred, Pose2* start,
+               bool* global);
   double Threshold(int dof) const {
-    return dof >= 1 && dof < static_cast<int>(chi2_threshold_.size()) ? chi2_threshold_[dof]
-                                                                       : kNaN;
+    return dof >= 1 && dof < static_cast<int>(chi2_threshold_.size()) ? chi2_threshold_[dof] : kNaN;
   }
   void Message(const char* fmt, ...) __attribute__((format(printf, 2, 3)));
   const PoseReport& Invalid(double t, const char* what);
@@ -296,8 +301,8 @@ PoseEstimatorImpl::Fit PoseEstimatorImpl::FitSet(const Eigen::VectorXd& readings
   return f;
 }
 
-bool PoseEstimatorImpl::Initial(const Eigen::VectorXd& readings, bool have_pred,
-                                const Pose2& pred, Pose2* start, bool* global) {
+bool PoseEstimatorImpl::Initial(const Eigen::VectorXd& readings, bool have_pred, const Pose2& pred,
+                                Pose2* start, bool* global) {
   *global = false;
   if (have_pred) {
     *start = pred;
@@ -357,8 +362,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   Pose2 pred;
   Eigen::Matrix3d P_pred;
   const bool have_pred = tracker_.Predict(t, &pred, &P_pred);
-  const bool have_prior =
-      have_pred && tracker_.num_updates() >= options_.tracker_warmup_samples;
+  const bool have_prior = have_pred && tracker_.num_updates() >= options_.tracker_warmup_samples;
   report_.restarted = !have_pred;
 
   // 2. Reading checks.
@@ -366,8 +370,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   for (int i = 0; i < n_; ++i) {
     const double dt = t - last_good_t_[i];
     const bool recent = std::isfinite(dt) && dt <= options_.max_gap_s && dt > 0;
-    check_[i] = checker_->Check(i, readings[i], recent ? last_good_reading_[i] : kNaN,
-                                recent ? dt : 0.0);
+    check_[i] =
+        checker_->Check(i, readings[i], recent ? last_good_reading_[i] : kNaN, recent ? dt : 0.0);
     usable_[i] = check_[i] == ReadingCheck::kPass;
     if (check_[i] == ReadingCheck::kUnderRange || check_[i] == ReadingCheck::kOverRange ||
         check_[i] == ReadingCheck::kRate) {
@@ -447,9 +451,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   }
   if (!all.ok) {
     Invalid(t, "");
-    Message(all.degenerate
-                ? "degenerate geometry: the %d usable cables do not determine the pose"
-                : "the fit of %d cables did not converge",
+    Message(all.degenerate ? "degenerate geometry: the %d usable cables do not determine the pose"
+                           : "the fit of %d cables did not converge",
             m);
     return report_;
   }
@@ -467,10 +470,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   }
 
   // 4. Consistency: chi-square on the weighted residuals and solution separation.
-  ProtectionLevelResult pl0 =
-      protection_->Compute(A_, set_, all.covariance, e_, false);
-  const bool snapshot_inconsistent =
-      inconsistent(all, dof) || (dof >= 1 && pl0.separation_alarm);
+  ProtectionLevelResult pl0 = protection_->Compute(A_, set_, all.covariance, e_, false);
+  const bool snapshot_inconsistent = inconsistent(all, dof) || (dof >= 1 && pl0.separation_alarm);
 
   Fit final_fit = all;
   std::copy(set_.begin(), set_.end(), final_.begin());
@@ -594,8 +595,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       status = PoseStatus::kAlarm;
       if (bias_suspect >= 0 && !snapshot_inconsistent && !prior_disagrees) {
         Message("persistent residual bias on %s (mean w %.3g, threshold %.3g)%s",
-                layout_.transducers[bias_suspect].id.c_str(), ewma_[bias_suspect],
-                ewma_threshold_, bias_ambiguous ? ": not isolable" : "");
+                layout_.transducers[bias_suspect].id.c_str(), ewma_[bias_suspect], ewma_threshold_,
+                bias_ambiguous ? ": not isolable" : "");
       } else if (snapshot_inconsistent) {
         Message("readings inconsistent (chi2 %.4g, threshold %.4g, %d dof)%s: fault not isolable",
                 all.chi2, Threshold(dof), dof,
@@ -708,8 +709,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   if (status == PoseStatus::kAlarm) {
     report_.hpl = kInf;
   } else {
-    const ProtectionLevelResult pl =
-        protection_->Compute(A_, final_, P, e_, any_left_out);
+    const ProtectionLevelResult pl = protection_->Compute(A_, final_, P, e_, any_left_out);
     report_.hpl = pl.hpl;
   }
 

@@ -26,12 +26,11 @@
 #ifndef WIREPOSE_ESTIMATOR_POSE_ESTIMATOR_H_
 #define WIREPOSE_ESTIMATOR_POSE_ESTIMATOR_H_
 
+#include <Eigen/Core>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -80,16 +79,16 @@ struct PoseReport {
   // could be detected), NaN when status == kInvalid.
   double hpl = std::numeric_limits<double>::quiet_NaN();
   std::vector<TransducerReport> transducers;  // one per layout transducer, layout order
-  std::string excluded_ids;  // ids left out (any reason), joined by ';'
-  std::string message;       // human-readable reason for alarm / invalid / excluded
+  std::string excluded_ids;                   // ids left out (any reason), joined by ';'
+  std::string message;  // human-readable reason for alarm / invalid / excluded
 
   // Diagnostics.
-  int num_used = 0;                 // transducers in the reported fit
-  double chi2 = std::numeric_limits<double>::quiet_NaN();   // weighted SSR of the fit
-  int dof = 0;                      // num_used - 3
+  int num_used = 0;                                        // transducers in the reported fit
+  double chi2 = std::numeric_limits<double>::quiet_NaN();  // weighted SSR of the fit
+  int dof = 0;                                             // num_used - 3
   double chi2_threshold = std::numeric_limits<double>::quiet_NaN();
-  bool prior_used = false;          // isolation needed the tracker's prediction
-  bool restarted = false;           // the tracker (re)started at this sample
+  bool prior_used = false;  // isolation needed the tracker's prediction
+  bool restarted = false;   // the tracker (re)started at this sample
 };
 
 struct PoseEstimatorOptions {
@@ -120,7 +119,7 @@ struct PoseEstimatorOptions {
   // plus rate_tolerance_sigmas * sqrt(2) * sigma / dt for the noise.
   double max_speed_m_per_s = 0.164592;
   double max_yaw_rate_deg_per_s = 3.23;
-  double rate_margin = 1.2;           // multiplies the speed bound (slack)
+  double rate_margin = 1.2;  // multiplies the speed bound (slack)
   double rate_tolerance_sigmas = 5.0;
   bool check_rate = true;
 

@@ -1,10 +1,9 @@
 #include "estimator/protection_level.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Dense>
 
 #include "estimator/fault_detection.h"
 
@@ -30,8 +29,7 @@ ProtectionLevel::ProtectionLevel(double false_alarm_probability, double integrit
 
 ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
                                                const std::vector<uint8_t>& used,
-                                               const Eigen::Matrix3d& P0,
-                                               const Eigen::VectorXd& e,
+                                               const Eigen::Matrix3d& P0, const Eigen::VectorXd& e,
                                                bool fault_already_excluded) const {
   ProtectionLevelResult r;
   int n = 0;

@@ -24,18 +24,17 @@
 #ifndef WIREPOSE_ESTIMATOR_PROTECTION_LEVEL_H_
 #define WIREPOSE_ESTIMATOR_PROTECTION_LEVEL_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace wirepose {
 
 struct ProtectionLevelResult {
-  double hpl = 0.0;            // layout units; +inf when no protection
+  double hpl = 0.0;               // layout units; +inf when no protection
   bool separation_alarm = false;  // some |Delta_i| exceeded its threshold T_i
-  int worst = -1;              // the transducer with the largest |Delta_i| / T_i
-  double worst_ratio = 0.0;    // that ratio
+  int worst = -1;                 // the transducer with the largest |Delta_i| / T_i
+  double worst_ratio = 0.0;       // that ratio
 };
 
 class ProtectionLevel {

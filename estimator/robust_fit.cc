@@ -1,13 +1,13 @@
 #include "estimator/robust_fit.h"
 
+#include <ceres/loss_function.h>
+#include <ceres/tiny_solver.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Dense>
-#include <ceres/loss_function.h>
-#include <ceres/tiny_solver.h>
 
 #include "estimator/cable_model.h"
 
@@ -274,8 +274,8 @@ RobustFit::Result RobustFit::Solve(const Eigen::VectorXd& readings,
   return result;
 }
 
-int RobustFit::SolveGlobalAll(const Eigen::VectorXd& readings,
-                              const std::vector<uint8_t>& used, const Options& options,
+int RobustFit::SolveGlobalAll(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                              const Options& options,
                               std::array<Result, kMaxSolutions>* solutions) {
   int count = 0;
   Scan(readings, used, options, Eigen::Vector2d::UnitX(), solutions, &count);
@@ -283,15 +283,13 @@ int RobustFit::SolveGlobalAll(const Eigen::VectorXd& readings,
 }
 
 RobustFit::Result RobustFit::SolveGlobal(const Eigen::VectorXd& readings,
-                                         const std::vector<uint8_t>& used,
-                                         const Options& options,
+                                         const std::vector<uint8_t>& used, const Options& options,
                                          const Eigen::Vector2d& machine_side_local) {
   return Scan(readings, used, options, machine_side_local, nullptr, nullptr);
 }
 
-RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings,
-                                  const std::vector<uint8_t>& used, const Options& options,
-                                  const Eigen::Vector2d& machine_side_local,
+RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                                  const Options& options, const Eigen::Vector2d& machine_side_local,
                                   std::array<Result, kMaxSolutions>* all_out, int* num_out) {
   // Heading scan. For a fixed heading h the attachment of cable i sits at
   // q + R(h) b_i, so |q - c_i|^2 = rho_i with c_i = a_i - R(h) b_i and rho_i
@@ -310,8 +308,7 @@ RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings,
       const double d = zero_length_[i] + scale_[i] * readings[i];
       const double dz = attachment_machine_[i][2] - anchor_local_[i][2];
       const double rho = std::max(0.0, d * d - dz * dz);
-      const Eigen::Vector2d c =
-          anchor_local_[i].head<2>() - R * attachment_machine_[i].head<2>();
+      const Eigen::Vector2d c = anchor_local_[i].head<2>() - R * attachment_machine_[i].head<2>();
       const Eigen::Vector3d row(-2.0 * c[0], -2.0 * c[1], 1.0);
       const double w = 1.0 / std::max(1e-12, d * d);  // equalise the squared equations
       AtA += w * row * row.transpose();
@@ -372,7 +369,8 @@ RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings,
       for (int q = 0; q < count; ++q) {
         const Result& o = (*all_out)[q];
         if (std::abs(o.pose.x - r.pose.x) + std::abs(o.pose.y - r.pose.y) +
-                std::abs(WrapAngle(o.pose.heading_rad - r.pose.heading_rad)) < 1e-6)
+                std::abs(WrapAngle(o.pose.heading_rad - r.pose.heading_rad)) <
+            1e-6)
           duplicate = true;
       }
       if (!duplicate && count < kMaxSolutions) (*all_out)[count++] = r;
@@ -384,9 +382,8 @@ RobustFit::Result RobustFit::Scan(const Eigen::VectorXd& readings,
     Result r = Solve(readings, used, grid_pose[minima[j]], options);
     if (!r.ok) continue;
     // Side of the machine relative to the anchors (mirror tie-break).
-    const double side =
-        (r.pose.TransformToLocal(attachment_centroid_machine) - anchor_centroid)
-            .dot(machine_side_local);
+    const double side = (r.pose.TransformToLocal(attachment_centroid_machine) - anchor_centroid)
+                            .dot(machine_side_local);
     const double tol = 1e-6 * (1.0 + std::min(r.cost, best.cost));
     if (!best.ok || r.cost < best.cost - tol ||
         (std::abs(r.cost - best.cost) <= tol && side > best_side)) {

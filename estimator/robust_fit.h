@@ -28,12 +28,11 @@
 #ifndef WIREPOSE_ESTIMATOR_ROBUST_FIT_H_
 #define WIREPOSE_ESTIMATOR_ROBUST_FIT_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
@@ -68,10 +67,10 @@ class RobustFit {
   };
 
   struct Result {
-    bool ok = false;       // converged to a finite pose
-    Pose2 pose;            // heading wrapped to [-pi, pi)
-    double chi2 = 0.0;     // sum of squared whitened residuals (no loss) + prior term
-    double cost = 0.0;     // 0.5 * sum rho(e_i^2) + prior term / 2 (the objective)
+    bool ok = false;    // converged to a finite pose
+    Pose2 pose;         // heading wrapped to [-pi, pi)
+    double chi2 = 0.0;  // sum of squared whitened residuals (no loss) + prior term
+    double cost = 0.0;  // 0.5 * sum rho(e_i^2) + prior term / 2 (the objective)
     int iterations = 0;
   };
 
@@ -87,8 +86,7 @@ class RobustFit {
   // selects transducer i (its reading must be finite). Local fit from
   // `initial`.
   Result Solve(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
-               const Pose2& initial, const Options& options,
-               const Prior* prior = nullptr);
+               const Pose2& initial, const Options& options, const Prior* prior = nullptr);
 
   // Global fit without an initial value. `machine_side_local` is the local
   // direction from the anchors into the machine's side (SCENARIO.md: +x): it

@@ -19,11 +19,11 @@
 namespace wirepose {
 
 struct TrackerOptions {
-  double accel_sigma = 0.164;           // linear acceleration 1-sigma (layout units / s^2)
+  double accel_sigma = 0.164;               // linear acceleration 1-sigma (layout units / s^2)
   double angular_accel_sigma_rad = 0.0175;  // angular acceleration 1-sigma (rad / s^2)
-  double max_speed = 0.54;              // initial velocity 1-sigma (layout units / s)
-  double max_yaw_rate_rad = 0.0564;     // initial yaw-rate 1-sigma (rad / s)
-  double max_gap_s = 1.0;               // a longer gap ends the track
+  double max_speed = 0.54;                  // initial velocity 1-sigma (layout units / s)
+  double max_yaw_rate_rad = 0.0564;         // initial yaw-rate 1-sigma (rad / s)
+  double max_gap_s = 1.0;                   // a longer gap ends the track
 };
 
 class ConstantVelocityTracker {

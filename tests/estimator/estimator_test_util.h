@@ -3,14 +3,13 @@
 #ifndef WIREPOSE_TESTS_ESTIMATOR_ESTIMATOR_TEST_UTIL_H_
 #define WIREPOSE_TESTS_ESTIMATOR_ESTIMATOR_TEST_UTIL_H_
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <set>
 #include <string>
 #include <utility>
-
-#include <Eigen/Core>
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
@@ -92,8 +91,7 @@ inline Eigen::VectorXd TrueReadings(const Layout& layout, const Pose2& pose) {
 }
 
 // Adds independent Gaussian noise of each transducer's sigma.
-inline Eigen::VectorXd NoisyReadings(const Layout& layout, const Pose2& pose,
-                                     std::mt19937* rng) {
+inline Eigen::VectorXd NoisyReadings(const Layout& layout, const Pose2& pose, std::mt19937* rng) {
   Eigen::VectorXd r = TrueReadings(layout, pose);
   std::normal_distribution<double> n(0.0, 1.0);
   for (int i = 0; i < layout.num_transducers(); ++i) r[i] += layout.transducers[i].sigma * n(*rng);

@@ -1,13 +1,13 @@
 #include "estimator/fault_detection.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
-
-#include <Eigen/Dense>
-#include <gtest/gtest.h>
 
 #include "estimator/covariance_model.h"
 #include "estimator/maneuver.h"
@@ -65,8 +65,7 @@ TEST(FaultDetection, ReadingChecks) {
 TEST(FaultDetection, SignatureAngles) {
   const Layout four = testing_util::NominalLayout();
   const Pose2 pose(25, 1, 0.3);
-  auto whitened = [](const Layout& layout, const Pose2& p, Eigen::MatrixXd* A,
-                     Eigen::Matrix3d* P) {
+  auto whitened = [](const Layout& layout, const Pose2& p, Eigen::MatrixXd* A, Eigen::Matrix3d* P) {
     Eigen::VectorXd r;
     PredictReadings(layout, p, &r, A);
     for (int i = 0; i < layout.num_transducers(); ++i) A->row(i) /= layout.transducers[i].sigma;
@@ -90,25 +89,31 @@ TEST(FaultDetection, SignatureAngles) {
 enum class Fault { kStuck, kJump, kDrift, kSnapped, kObstructed, kDropout };
 const char* FaultName(Fault f) {
   switch (f) {
-    case Fault::kStuck: return "stuck";
-    case Fault::kJump: return "jump";
-    case Fault::kDrift: return "drift";
-    case Fault::kSnapped: return "snapped";
-    case Fault::kObstructed: return "obstructed";
-    case Fault::kDropout: return "dropout";
+    case Fault::kStuck:
+      return "stuck";
+    case Fault::kJump:
+      return "jump";
+    case Fault::kDrift:
+      return "drift";
+    case Fault::kSnapped:
+      return "snapped";
+    case Fault::kObstructed:
+      return "obstructed";
+    case Fault::kDropout:
+      return "dropout";
   }
   return "";
 }
 
 struct FaultRun {
-  int samples_after = 0;      // samples once the fault is large (> 20 sigma)
-  int excluded_right = 0;     // ... with status excluded and the faulty cable out
-  int alarm = 0;              // ... with status alarm
-  int invalid = 0;            // ... with status invalid
+  int samples_after = 0;        // samples once the fault is large (> 20 sigma)
+  int excluded_right = 0;       // ... with status excluded and the faulty cable out
+  int alarm = 0;                // ... with status alarm
+  int invalid = 0;              // ... with status invalid
   int faulty_used_trusted = 0;  // ... ok/excluded with the faulty cable used (must be 0)
   int first_detect_delay = -1;  // samples from onset to the first non-ok status
-  int trusted = 0;            // samples reported ok / excluded
-  int over_5_sigma = 0;       // ... of which more than 5 sigma off
+  int trusted = 0;              // samples reported ok / excluded
+  int over_5_sigma = 0;         // ... of which more than 5 sigma off
 };
 
 // Runs the crosscut with a fault on transducer `k` from t = 20 s.
@@ -134,11 +139,21 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
           if (std::isnan(stuck_value)) stuck_value = r[k];
           r[k] = stuck_value;
           break;
-        case Fault::kJump: r[k] += 0.5; break;                    // 24 sigma
-        case Fault::kDrift: r[k] += 0.02 * (t - onset); break;    // 1 sigma / s
-        case Fault::kSnapped: r[k] = 0.05; break;                 // retracted to ~0
-        case Fault::kObstructed: r[k] += 3.0; break;              // wrapped round a prop
-        case Fault::kDropout: r[k] = std::nan(""); break;
+        case Fault::kJump:
+          r[k] += 0.5;
+          break;  // 24 sigma
+        case Fault::kDrift:
+          r[k] += 0.02 * (t - onset);
+          break;  // 1 sigma / s
+        case Fault::kSnapped:
+          r[k] = 0.05;
+          break;  // retracted to ~0
+        case Fault::kObstructed:
+          r[k] += 3.0;
+          break;  // wrapped round a prop
+        case Fault::kDropout:
+          r[k] = std::nan("");
+          break;
       }
       magnitude = fault == Fault::kDropout ? 1e9 : std::abs(r[k] - clean);
     }
@@ -150,10 +165,10 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
       ++run.trusted;
       if (z.maxCoeff() >= 5.0) ++run.over_5_sigma;
       if (!allow_slow_fault_misses || (fault != Fault::kStuck && fault != Fault::kDrift))
-        EXPECT_LT(z.maxCoeff(), 5.0) << FaultName(fault) << " on " << layout.transducers[k].id
-                                   << " t " << t << " z " << z.transpose() << " " << PoseStatusName(rep.status)
-                                   << " excluded '" << rep.excluded_ids << "' "
-                                   << rep.message;
+        EXPECT_LT(z.maxCoeff(), 5.0)
+            << FaultName(fault) << " on " << layout.transducers[k].id << " t " << t << " z "
+            << z.transpose() << " " << PoseStatusName(rep.status) << " excluded '"
+            << rep.excluded_ids << "' " << rep.message;
     }
     if (t >= onset && run.first_detect_delay < 0 && rep.status != PoseStatus::kOk)
       run.first_detect_delay = sample;
@@ -186,13 +201,16 @@ void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
       const FaultRun run = RunFault(layout, fault, k, 100 + 10 * k + static_cast<int>(fault),
                                     allow_slow_fault_misses);
       const bool slow = fault == Fault::kStuck || fault == Fault::kDrift;
-      EXPECT_LT(run.over_5_sigma, (allow_slow_fault_misses && slow ? 0.05 : 0.0) * run.trusted + 0.5) << FaultName(fault) << " on " << k;
-      std::printf("%d cables %-10s on %s: %3d samples > 20 sigma, %3d excluded, %3d alarm, "
-                  "%3d invalid, %3d trusted with it, first non-ok after %d samples, "
-                  "%d of %d trusted over 5 sigma\n",
-                  n, FaultName(fault), layout.transducers[k].id.c_str(), run.samples_after,
-                  run.excluded_right, run.alarm, run.invalid, run.faulty_used_trusted,
-                  run.first_detect_delay, run.over_5_sigma, run.trusted);
+      EXPECT_LT(run.over_5_sigma,
+                (allow_slow_fault_misses && slow ? 0.05 : 0.0) * run.trusted + 0.5)
+          << FaultName(fault) << " on " << k;
+      std::printf(
+          "%d cables %-10s on %s: %3d samples > 20 sigma, %3d excluded, %3d alarm, "
+          "%3d invalid, %3d trusted with it, first non-ok after %d samples, "
+          "%d of %d trusted over 5 sigma\n",
+          n, FaultName(fault), layout.transducers[k].id.c_str(), run.samples_after,
+          run.excluded_right, run.alarm, run.invalid, run.faulty_used_trusted,
+          run.first_detect_delay, run.over_5_sigma, run.trusted);
       ASSERT_GT(run.samples_after, 20) << FaultName(fault);
       // Detected: once large, the faulty cable never contributes to a pose
       // reported as trustworthy (but see allow_slow_fault_misses).

@@ -1,12 +1,12 @@
 #include "estimator/pose_estimator.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
-
-#include <Eigen/Dense>
-#include <gtest/gtest.h>
 
 #include "estimator/covariance_model.h"
 #include "estimator/maneuver.h"
@@ -29,9 +29,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 void ExpectTrustworthy(const PoseReport& r, const Pose2& truth, const char* where) {
   if (r.status != PoseStatus::kOk && r.status != PoseStatus::kExcluded) return;
   const Eigen::Vector3d z = SigmaErrors(r.pose, truth, r.covariance);
-  EXPECT_LT(z.maxCoeff(), 5.0) << where << " t " << r.t << " status "
-                               << PoseStatusName(r.status) << " excluded '" << r.excluded_ids
-                               << "' z " << z.transpose();
+  EXPECT_LT(z.maxCoeff(), 5.0) << where << " t " << r.t << " status " << PoseStatusName(r.status)
+                               << " excluded '" << r.excluded_ids << "' z " << z.transpose();
 }
 
 TEST(PoseEstimator, StatusNames) {
@@ -171,11 +170,12 @@ void ExpectHonest(const MonteCarloStats& s, const char* what) {
   // and branch alarms of the crosscut's near-singular poses are counted apart).
   EXPECT_LT(s.not_ok - s.geometry_alarms, 0.01 * s.n) << what;
   EXPECT_EQ(s.hpl_exceeded, 0) << what;
-  std::printf("%s: %d samples, NEES %.3f, RMS/predicted x %.3f y %.3f heading %.3f, "
-              "%d not ok (%d weak geometry)\n", what, s.n, nees,
-              std::sqrt(s.sq_error[0] / s.predicted_var[0]),
-              std::sqrt(s.sq_error[1] / s.predicted_var[1]),
-              std::sqrt(s.sq_error[2] / s.predicted_var[2]), s.not_ok, s.geometry_alarms);
+  std::printf(
+      "%s: %d samples, NEES %.3f, RMS/predicted x %.3f y %.3f heading %.3f, "
+      "%d not ok (%d weak geometry)\n",
+      what, s.n, nees, std::sqrt(s.sq_error[0] / s.predicted_var[0]),
+      std::sqrt(s.sq_error[1] / s.predicted_var[1]), std::sqrt(s.sq_error[2] / s.predicted_var[2]),
+      s.not_ok, s.geometry_alarms);
 }
 
 TEST(PoseEstimator, MonteCarloNeesAndEfficiencyNominalCrosscut) {

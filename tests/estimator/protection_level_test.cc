@@ -1,9 +1,9 @@
 #include "estimator/protection_level.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "estimator/pose_estimator.h"
 #include "tests/estimator/estimator_test_util.h"

@@ -1,10 +1,10 @@
 #include "estimator/robust_fit.h"
 
-#include <cmath>
-#include <random>
-
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
@@ -42,10 +42,9 @@ TEST(RobustFit, NoiseFreeLocalFitRecoversPose) {
         // out; three cables have several exact solutions), so the robust fits
         // start 0.1 ft / 1 deg off, as the estimator starts them from its
         // prediction; least squares from 2 ft / 15 deg.
-        const Pose2 start_m =
-            (loss != RobustLoss::kNone)
-                ? Pose2(truth.x + 0.1, truth.y - 0.1, truth.heading_rad + DegToRad(1))
-                : start;
+        const Pose2 start_m = (loss != RobustLoss::kNone) ? Pose2(truth.x + 0.1, truth.y - 0.1,
+                                                                  truth.heading_rad + DegToRad(1))
+                                                          : start;
         RobustFit::Options o;
         o.loss = loss;
         o.max_iterations = 50;
@@ -183,8 +182,8 @@ TEST(RobustFit, MatchesCeresProblemWithTheSameLoss) {
       // Same minimiser to a small fraction of the pose's sigma (the robust
       // valley is flat along the weak direction of a random geometry).
       const Eigen::Matrix3d P = PoseCovariance(layout, truth).covariance;
-      EXPECT_LT(testing_util::SigmaErrors(tiny.pose, Pose2(x[0], x[1], x[2]), P).maxCoeff(),
-                1e-3) << RobustLossName(loss) << " trial " << trial;
+      EXPECT_LT(testing_util::SigmaErrors(tiny.pose, Pose2(x[0], x[1], x[2]), P).maxCoeff(), 1e-3)
+          << RobustLossName(loss) << " trial " << trial;
       EXPECT_NEAR(tiny.cost, summary.final_cost, 1e-7 * (1 + summary.final_cost));
       ++compared;
     }
@@ -296,7 +295,8 @@ TEST(RobustFit, PredictReadingJacobianMatchesNumeric) {
         vp[k] += 1e-6;
         vm[k] -= 1e-6;
         const double num = (fit.PredictReading(i, Pose2::FromVector(vp)) -
-                            fit.PredictReading(i, Pose2::FromVector(vm))) / 2e-6;
+                            fit.PredictReading(i, Pose2::FromVector(vm))) /
+                           2e-6;
         EXPECT_NEAR(J[k], num, 1e-6);
       }
     }

@@ -1,10 +1,10 @@
 #include "estimator/tracker.h"
 
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 #include "estimator/maneuver.h"
 
@@ -20,7 +20,7 @@ TEST(Tracker, PredictionCovarianceIsConservative) {
   Maneuver crosscut;
   ASSERT_TRUE(Maneuver::Reference("crosscut", &crosscut));
   TrackerOptions o;
-  o.accel_sigma = 0.02 / 0.3048;        // the estimator's default, ft/s^2
+  o.accel_sigma = 0.02 / 0.3048;  // the estimator's default, ft/s^2
   o.angular_accel_sigma_rad = 0.3 * 3.14159265358979 / 180.0;
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0, 1);
