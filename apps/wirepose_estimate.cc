@@ -37,6 +37,15 @@ DEFINE_bool(check_rate, true,
 DEFINE_int32(recovery_samples, 10,
              "consistent samples before an excluded transducer is taken back");
 DEFINE_double(max_gap_s, 1.0, "a gap between samples longer than this restarts the tracker");
+// The machine's dynamics; defaults are the Joy 16CM's (SCENARIO.md). Another
+// vehicle (e.g. the UWB dataset's trolley, docs/REAL_DATA.md) sets its own.
+DEFINE_double(max_speed_m_per_s, 0.164592,
+              "machine speed limit for the rate check (m/s; 0.54 ft/s = 0.164592 m/s)");
+DEFINE_double(max_yaw_rate_deg_per_s, 3.23, "machine turn-rate limit for the rate check (deg/s)");
+DEFINE_double(accel_sigma_m_per_s2, 0.02,
+              "tracker process noise: 1-sigma linear acceleration (m/s^2)");
+DEFINE_double(angular_accel_sigma_deg_per_s2, 0.3,
+              "tracker process noise: 1-sigma angular acceleration (deg/s^2)");
 
 namespace {
 
@@ -82,6 +91,10 @@ int main(int argc, char** argv) {
   est.check_rate = FLAGS_check_rate;
   est.recovery_samples = FLAGS_recovery_samples;
   est.max_gap_s = FLAGS_max_gap_s;
+  est.max_speed_m_per_s = FLAGS_max_speed_m_per_s;
+  est.max_yaw_rate_deg_per_s = FLAGS_max_yaw_rate_deg_per_s;
+  est.accel_sigma_m_per_s2 = FLAGS_accel_sigma_m_per_s2;
+  est.angular_accel_sigma_deg_per_s2 = FLAGS_angular_accel_sigma_deg_per_s2;
 
   wirepose::Layout layout;
   wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);

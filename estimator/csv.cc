@@ -12,15 +12,6 @@
 namespace wirepose {
 namespace {
 
-std::string Trim(const std::string& s) {
-  size_t b = 0, e = s.size();
-  while (b < e && (s[b] == ' ' || s[b] == '\t' || s[b] == '\r' || s[b] == '\n')) ++b;
-  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t' || s[e - 1] == '\r' ||
-                   s[e - 1] == '\n'))
-    --e;
-  return s.substr(b, e - b);
-}
-
 std::string Where(const std::string& source, int line, const std::string& column) {
   std::string w = source + ":" + std::to_string(line);
   if (!column.empty()) w += ": column " + column;
@@ -30,20 +21,28 @@ std::string Where(const std::string& source, int line, const std::string& column
 }  // namespace
 
 void SplitCsvLine(const std::string& line, std::vector<std::string>* fields) {
-  fields->clear();
-  size_t start = 0;
+  // Reuses the strings already in *fields: no allocation per row once they
+  // have grown (the online app parses every sample).
+  auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  size_t n = 0, start = 0;
   while (true) {
-    size_t comma = line.find(',', start);
-    if (comma == std::string::npos) {
-      fields->push_back(Trim(line.substr(start)));
-      break;
-    }
-    fields->push_back(Trim(line.substr(start, comma - start)));
+    const size_t comma = line.find(',', start);
+    size_t b = start, e = comma == std::string::npos ? line.size() : comma;
+    while (b < e && blank(line[b])) ++b;
+    while (e > b && blank(line[e - 1])) --e;
+    if (n == fields->size()) fields->emplace_back();
+    (*fields)[n++].assign(line, b, e - b);
+    if (comma == std::string::npos) break;
     start = comma + 1;
   }
+  fields->resize(n);
 }
 
-bool IsBlankLine(const std::string& line) { return Trim(line).empty(); }
+bool IsBlankLine(const std::string& line) {
+  for (char c : line)
+    if (c != ' ' && c != '\t' && c != '\r' && c != '\n') return false;
+  return true;
+}
 
 bool ParseDouble(const std::string& field, double* value) {
   if (field.empty()) return false;

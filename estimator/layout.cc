@@ -235,7 +235,15 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
   for (const Anchor& a : layout.anchors) extent = std::max(extent, a.xyz_local.norm());
   for (const Attachment& a : layout.attachments)
     extent = std::max(extent, a.xyz_machine.norm());
+  if (!std::isfinite(extent)) return fail("xyz: coordinates too large");
   const double tol = std::max(1e-9, 1e-9 * extent);
+  // An id must be usable as a CSV column name and in the `excluded` list.
+  auto bad_id = [](const std::string& id) {
+    if (id.front() == ' ' || id.back() == ' ') return true;
+    for (char c : id)
+      if (c == ',' || c == ';' || c == '\n' || c == '\r' || c == '\t' || c == '"') return true;
+    return false;
+  };
 
   std::set<std::string> ids;
   for (size_t i = 0; i < layout.anchors.size(); ++i) {
@@ -270,6 +278,10 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     const Transducer& t = layout.transducers[i];
     const std::string where = "transducers[" + std::to_string(i) + "]";
     if (t.id.empty()) return fail(where + ".id: empty");
+    if (bad_id(t.id))
+      return fail(where + ".id: \"" + t.id +
+                  "\" cannot be a CSV column name (no commas, semicolons, quotes, tabs, line "
+                  "breaks or surrounding blanks)");
     if (t.id == "t") return fail(where + ".id: \"t\" is reserved for the time column");
     if (!ids.insert(t.id).second) return fail(where + ".id: duplicate id \"" + t.id + "\"");
     if (t.anchor < 0 || t.anchor >= static_cast<int>(layout.anchors.size()))

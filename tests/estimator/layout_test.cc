@@ -105,6 +105,17 @@ TEST(Layout, RejectsNonFiniteNumbers) {
   ExpectRejected(t, "anchors[0].xyz[1]: must be a number");
 }
 
+TEST(Layout, RejectsIdsThatCannotBeCsvColumns) {
+  std::string t = Base();
+  t.replace(t.find("\"id\": \"T2\""), 10, "\"id\": \"T,2\"");
+  ExpectRejected(t, "transducers[1].id: \"T,2\" cannot be a CSV column name");
+}
+
+TEST(Layout, RejectsCoordinatesTooLargeToCompare) {
+  // 1e308 is finite, but the layout's extent (a norm) overflows.
+  ExpectRejected(Base("ft", "", "[1e308, 1e308, 0]"), "coordinates too large");
+}
+
 TEST(Layout, RejectsFewerThanThreeTransducers) {
   std::string t = Base();
   const size_t cut = t.find(",\n    {\"id\": \"T3\"");
