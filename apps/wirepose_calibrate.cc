@@ -298,6 +298,13 @@ int main(int argc, char** argv) {
   const bool bench = !FLAGS_bench.empty();
   const bool geometric = !FLAGS_layout.empty();
   if (bench && geometric) return Fail("give either --bench or --layout, not both");
+  // Every output is checked before any is written (no half-done runs).
+  for (const std::string* out : {&FLAGS_out, &FLAGS_merged_out, &FLAGS_plan_out,
+                                 &FLAGS_report_json, &FLAGS_poses_out}) {
+    if (out->empty()) continue;
+    const wirepose::Status s = wirepose::CheckOutputPath(*out);
+    if (!s.ok()) return Fail(s.message());
+  }
   if (bench) return RunBench();
   if (geometric && !FLAGS_plan_out.empty()) {
     if (!FLAGS_readings.empty()) return Fail("--plan_out plans a survey: give no --readings");

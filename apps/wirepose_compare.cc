@@ -11,6 +11,7 @@
 #include <glog/logging.h>
 
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <string>
 
@@ -42,6 +43,13 @@ int main(int argc, char** argv) {
       "scores poses against truth\n"
       "  wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] "
       "[--stamps=S.csv --out_poses=OUT.csv] [--svg=F.svg]");
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
+        std::strcmp(argv[i], "-h") == 0) {
+      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_compare");
+      return 0;
+    }
+  }
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);

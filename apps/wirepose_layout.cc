@@ -68,6 +68,13 @@ int main(int argc, char** argv) {
   if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
   if (FLAGS_problem.empty()) return Fail("--problem is required (see --help)");
   if (FLAGS_out.empty()) return Fail("--out is required (see --help)");
+  // Both outputs are checked before the search, so a bad --report never leaves
+  // --out written alone.
+  for (const std::string* out : {&FLAGS_out, &FLAGS_report}) {
+    if (out->empty()) continue;
+    const wirepose::Status check = wirepose::CheckOutputPath(*out);
+    if (!check.ok()) return Fail(check.message());
+  }
   if (FLAGS_max_evals < 10) return Fail("--max_evals must be >= 10");
   if (FLAGS_search_poses < 2 || FLAGS_dense_poses < 2)
     return Fail("--search_poses and --dense_poses must be >= 2");

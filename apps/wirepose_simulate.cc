@@ -174,6 +174,13 @@ int main(int argc, char** argv) {
   }
 
   wirepose::SimulationResult run;
+  // A run of more than ten million samples is a mistake (a 1e12 s maneuver, a
+  // MHz rate), not a simulation: refuse it instead of filling memory for hours.
+  const double num_samples = (trajectory.end_time() - trajectory.start_time()) * FLAGS_rate_hz;
+  if (!(num_samples <= 1e7)) {
+    return Fail("the run would have " + std::to_string(num_samples) +
+                " samples (maneuver duration x --rate_hz); at most 1e7 are simulated");
+  }
   s = wirepose::Simulate(layout, trajectory, trajectory.SampleTimes(FLAGS_rate_hz), options, &run);
   if (!s.ok()) return Fail(s.message());
 

@@ -9,6 +9,7 @@
 #include <glog/logging.h>
 
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include "calibration/uwb_dataset.h"
@@ -41,6 +42,13 @@ int main(int argc, char** argv) {
       "converts the UWB planar dataset to readings and truth CSVs\n"
       "  wirepose_uwb_convert --uwb=uwb_RUN.csv --mocap=mocap_RUN.csv --layout=L.json "
       "--readings=R.csv --truth=T.csv [--stamps=S.csv]");
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
+        std::strcmp(argv[i], "-h") == 0) {
+      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_uwb_convert");
+      return 0;
+    }
+  }
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);

@@ -251,7 +251,8 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
     return InvalidArgument("max truth gap must be > 0");
   }
   const int64_t offset_ns = std::llround(options.time_offset_s * 1e9);
-  const int64_t max_gap_ns = std::llround(options.max_truth_gap_s * 1e9);
+  // Clamped to 1e9 s (31 years) so the nanosecond count cannot overflow.
+  const int64_t max_gap_ns = std::llround(std::min(options.max_truth_gap_s, 1e9) * 1e9);
   const int64_t epoch_ns = uwb.stamp_ns.front();
   run->epoch_stamp = uwb.stamps.front();
   run->num_uwb_rows = rows;

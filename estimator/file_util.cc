@@ -1,5 +1,6 @@
 #include "estimator/file_util.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -17,6 +18,24 @@ Status ReadFileToString(const std::string& path, std::string* contents) {
   ss << in.rdbuf();
   if (in.bad()) return IoError(path + ": read failed");
   *contents = ss.str();
+  return Status::Ok();
+}
+
+Status CheckOutputPath(const std::string& path) {
+  if (path == "-") return Status::Ok();
+  if (path.empty()) return InvalidArgument("output path is empty");
+  struct stat st;
+  if (stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+    return IoError(path + ": is a directory, not an output file");
+  }
+  const size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    return IoError(path + ": directory " + dir + " does not exist");
+  }
+  if (access(dir.c_str(), W_OK) != 0) {
+    return IoError(path + ": directory " + dir + " is not writable");
+  }
   return Status::Ok();
 }
 
@@ -40,6 +59,8 @@ Status AtomicOutputFile::Open(const std::string& path) {
     return Status::Ok();
   }
   is_stdout_ = false;
+  Status check = CheckOutputPath(path);
+  if (!check.ok()) return check;
   std::string tmpl = path + ".tmp.XXXXXX";
   int fd = mkstemp(tmpl.data());
   if (fd < 0) {
@@ -47,6 +68,9 @@ Status AtomicOutputFile::Open(const std::string& path) {
                    std::strerror(errno));
   }
   temp_path_ = tmpl;
+  const mode_t mask = umask(0);
+  umask(mask);
+  fchmod(fd, 0666 & ~mask);
   file_ = fdopen(fd, "w");
   if (file_ == nullptr) {
     close(fd);

@@ -17,6 +17,10 @@
 namespace wirepose {
 
 Status ReadFileToString(const std::string& path, std::string* contents);
+// Ok when `path` can become an output file: "-", or a path that is not a
+// directory and whose parent directory exists. Apps call it for every output
+// before writing any, so a bad second output never leaves the first written.
+Status CheckOutputPath(const std::string& path);
 Status WriteFileAtomically(const std::string& path, const std::string& contents);
 
 class AtomicOutputFile {
@@ -26,7 +30,9 @@ class AtomicOutputFile {
   AtomicOutputFile(const AtomicOutputFile&) = delete;
   AtomicOutputFile& operator=(const AtomicOutputFile&) = delete;
 
-  // Opens a temporary file beside `path` (or standard output for "-").
+  // Opens a temporary file beside `path` (or standard output for "-"); fails
+  // when CheckOutputPath does. The file gets the mode a plain create would
+  // (0666 less the umask), not mkstemp's 0600.
   Status Open(const std::string& path);
   Status Write(const std::string& text);
   Status Flush();

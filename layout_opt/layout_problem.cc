@@ -205,14 +205,21 @@ std::vector<double> ManeuverPath::EvenTimes(int count) const {
   return times;
 }
 
-Status ParseLayoutProblemJson(const std::string& json_text, const std::string& source,
-                              const std::string& base_dir, LayoutProblem* problem) {
+// The parser proper; ParseLayoutProblemJson below turns any nlohmann type
+// error it missed (a value of an unexpected type read with get<>() or
+// value()) into a status, so no input can throw across the library boundary.
+static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
+                                              const std::string& source,
+                                              const std::string& base_dir,
+                                              LayoutProblem* problem) {
   const Reader r(source);
   const Json root = Json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (root.is_discarded()) return InvalidArgument(source + ": not valid JSON");
   if (!root.is_object()) return InvalidArgument(source + ": expected a JSON object");
   LayoutProblem p;
   p.source = source;
+  if (root.contains("name") && !root["name"].is_string())
+    return r.Error("name", "expected a string");
   p.name = root.value("name", std::string("layout-problem"));
   if (root.contains("units")) {
     if (!root["units"].is_string() || !ParseLengthUnit(root["units"].get<std::string>(), &p.units))
@@ -269,6 +276,8 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
       s = r.Box(ko[i], key, &box);
       if (!s.ok()) return s;
       p.keep_out_machine.push_back(box);
+      if (ko[i].contains("name") && !ko[i]["name"].is_string())
+        return r.Error(key + ".name", "expected a string");
       p.keep_out_names.push_back(ko[i].value("name", "keep_out_" + std::to_string(i)));
     }
   }
@@ -389,6 +398,15 @@ Status ParseLayoutProblemJson(const std::string& json_text, const std::string& s
   }
   *problem = std::move(p);
   return Status::Ok();
+}
+
+Status ParseLayoutProblemJson(const std::string& json_text, const std::string& source,
+                              const std::string& base_dir, LayoutProblem* problem) {
+  try {
+    return ParseLayoutProblemJsonUnchecked(json_text, source, base_dir, problem);
+  } catch (const std::exception& e) {
+    return InvalidArgument(source + ": a value has the wrong type: " + e.what());
+  }
 }
 
 Status LoadLayoutProblem(const std::string& path, LayoutProblem* problem) {
