@@ -44,6 +44,9 @@ DEFINE_double(max_speed_m_per_s, 0.164592,
 DEFINE_double(max_yaw_rate_deg_per_s, 3.23, "machine turn-rate limit for the rate check (deg/s)");
 DEFINE_double(accel_sigma_m_per_s2, 0.02,
               "tracker process noise: 1-sigma linear acceleration (m/s^2)");
+DEFINE_double(bias_ewma_lambda, 0.1,
+              "persistent-bias test: EWMA weight per sample of each cable's standardised "
+              "residual (0 disables it; it assumes white reading errors)");
 DEFINE_double(angular_accel_sigma_deg_per_s2, 0.3,
               "tracker process noise: 1-sigma angular acceleration (deg/s^2)");
 
@@ -94,6 +97,7 @@ int main(int argc, char** argv) {
   est.max_speed_m_per_s = FLAGS_max_speed_m_per_s;
   est.max_yaw_rate_deg_per_s = FLAGS_max_yaw_rate_deg_per_s;
   est.accel_sigma_m_per_s2 = FLAGS_accel_sigma_m_per_s2;
+  est.bias_ewma_lambda = FLAGS_bias_ewma_lambda;
   est.angular_accel_sigma_deg_per_s2 = FLAGS_angular_accel_sigma_deg_per_s2;
 
   wirepose::Layout layout;
