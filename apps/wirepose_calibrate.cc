@@ -22,6 +22,7 @@
 #include <sstream>
 #include <string>
 
+#include "apps/internal/app_init.h"
 #include "calibration/bench_calibration.h"
 #include "calibration/calibration_planner.h"
 #include "calibration/geometric_calibration.h"
@@ -283,24 +284,15 @@ int RunGeometric() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(kUsage);
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
-        std::strcmp(argv[i], "-h") == 0) {
-      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_calibrate");
-      return 0;
-    }
-  }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
+  int exit_code = 0;
+  if (!wirepose::apps::InitApp("wirepose_calibrate", kUsage, &argc, &argv, &exit_code))
+    return exit_code;
   const bool bench = !FLAGS_bench.empty();
   const bool geometric = !FLAGS_layout.empty();
   if (bench && geometric) return Fail("give either --bench or --layout, not both");
   // Every output is checked before any is written (no half-done runs).
-  for (const std::string* out : {&FLAGS_out, &FLAGS_merged_out, &FLAGS_plan_out,
-                                 &FLAGS_report_json, &FLAGS_poses_out}) {
+  for (const std::string* out :
+       {&FLAGS_out, &FLAGS_merged_out, &FLAGS_plan_out, &FLAGS_report_json, &FLAGS_poses_out}) {
     if (out->empty()) continue;
     const wirepose::Status s = wirepose::CheckOutputPath(*out);
     if (!s.ok()) return Fail(s.message());

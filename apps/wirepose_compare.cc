@@ -15,6 +15,7 @@
 #include <iostream>
 #include <string>
 
+#include "apps/internal/app_init.h"
 #include "calibration/pose_comparison.h"
 #include "estimator/csv.h"
 #include "estimator/file_util.h"
@@ -39,21 +40,13 @@ int Fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(
-      "scores poses against truth\n"
-      "  wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] "
-      "[--stamps=S.csv --out_poses=OUT.csv] [--svg=F.svg]");
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
-        std::strcmp(argv[i], "-h") == 0) {
-      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_compare");
-      return 0;
-    }
-  }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'");
+  int exit_code = 0;
+  if (!wirepose::apps::InitApp("wirepose_compare",
+                               "scores poses against truth\n"
+                               "  wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] "
+                               "[--stamps=S.csv --out_poses=OUT.csv] [--svg=F.svg]",
+                               &argc, &argv, &exit_code))
+    return exit_code;
   if (FLAGS_poses.empty() || FLAGS_truth.empty()) {
     return Fail("--poses and --truth are required (see --help)");
   }

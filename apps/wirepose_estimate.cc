@@ -15,6 +15,7 @@
 #include <iostream>
 #include <string>
 
+#include "apps/internal/app_init.h"
 #include "estimator/estimate_app.h"
 #include "estimator/file_util.h"
 #include "estimator/layout.h"
@@ -65,18 +66,9 @@ int Fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(kUsage);
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
-        std::strcmp(argv[i], "-h") == 0) {
-      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_estimate");
-      return 0;
-    }
-  }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
+  int exit_code = 0;
+  if (!wirepose::apps::InitApp("wirepose_estimate", kUsage, &argc, &argv, &exit_code))
+    return exit_code;
   if (FLAGS_layout.empty()) return Fail("--layout is required (see --help)");
   if (FLAGS_readings.empty()) return Fail("--readings is empty (use - for standard input)");
   if (FLAGS_poses.empty()) return Fail("--poses is empty (use - for standard output)");

@@ -18,6 +18,7 @@
 #include <iostream>
 #include <string>
 
+#include "apps/internal/app_init.h"
 #include "estimator/file_util.h"
 #include "estimator/layout.h"
 #include "layout_opt/layout_problem.h"
@@ -54,18 +55,9 @@ int Fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(kUsage);
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
-        std::strcmp(argv[i], "-h") == 0) {
-      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_layout");
-      return 0;
-    }
-  }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-  if (argc > 1) return Fail(std::string("unexpected argument \"") + argv[1] + "\" (see --help)");
+  int exit_code = 0;
+  if (!wirepose::apps::InitApp("wirepose_layout", kUsage, &argc, &argv, &exit_code))
+    return exit_code;
   if (FLAGS_problem.empty()) return Fail("--problem is required (see --help)");
   if (FLAGS_out.empty()) return Fail("--out is required (see --help)");
   // Both outputs are checked before the search, so a bad --report never leaves

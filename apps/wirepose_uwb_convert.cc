@@ -12,6 +12,7 @@
 #include <cstring>
 #include <string>
 
+#include "apps/internal/app_init.h"
 #include "calibration/uwb_dataset.h"
 #include "estimator/file_util.h"
 #include "estimator/layout.h"
@@ -38,21 +39,14 @@ int Fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(
-      "converts the UWB planar dataset to readings and truth CSVs\n"
-      "  wirepose_uwb_convert --uwb=uwb_RUN.csv --mocap=mocap_RUN.csv --layout=L.json "
-      "--readings=R.csv --truth=T.csv [--stamps=S.csv]");
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-help") == 0 ||
-        std::strcmp(argv[i], "-h") == 0) {
-      gflags::ShowUsageWithFlagsRestrict(argv[0], "wirepose_uwb_convert");
-      return 0;
-    }
-  }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'");
+  int exit_code = 0;
+  if (!wirepose::apps::InitApp(
+          "wirepose_uwb_convert",
+          "converts the UWB planar dataset to readings and truth CSVs\n"
+          "  wirepose_uwb_convert --uwb=uwb_RUN.csv --mocap=mocap_RUN.csv --layout=L.json "
+          "--readings=R.csv --truth=T.csv [--stamps=S.csv]",
+          &argc, &argv, &exit_code))
+    return exit_code;
   if (FLAGS_uwb.empty() || FLAGS_mocap.empty() || FLAGS_layout.empty() || FLAGS_readings.empty() ||
       FLAGS_truth.empty()) {
     return Fail("--uwb, --mocap, --layout, --readings and --truth are required (see --help)");
