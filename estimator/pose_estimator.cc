@@ -143,6 +143,11 @@ class PoseEstimatorImpl {
   // Exponentially weighted mean of each used transducer's standardised
   // residual: a persistent bias too small for one snapshot (slow drift).
   std::vector<double> ewma_;
+  // The last pose that redundancy verified (>= 4 cables, every test passed):
+  // the reachability guard for poses without redundancy starts from it.
+  bool have_verified_ = false;
+  Pose2 verified_pose_;
+  double verified_t_ = 0.0;
   double ewma_threshold_ = 0.0;
 
   // Work buffers (sized once).
@@ -238,6 +243,7 @@ void PoseEstimatorImpl::Reset() {
   std::fill(consistent_count_.begin(), consistent_count_.end(), 0);
   std::fill(ewma_.begin(), ewma_.end(), 0.0);
   has_last_t_ = false;
+  have_verified_ = false;
 }
 
 void PoseEstimatorImpl::Message(const char* fmt, ...) {
@@ -697,6 +703,38 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       status = PoseStatus::kAlarm;
       Message("weak geometry: an undetected fault on %s could move the pose %.3g sigma",
               layout_.transducers[worst_i].id.c_str(), worst);
+    }
+  }
+  // Reachability guard. With three cables left nothing in the snapshot can
+  // check the pose, and the tracker follows a fit that follows a faulty cable
+  // (a stuck drum after a wrong exclusion walked 43 ft in 13 s in the error
+  // analysis). The machine cannot outrun its speed limits: a pose without
+  // redundancy must lie within max_speed * rate_margin * dt (plus 5 sigma)
+  // of the last pose redundancy verified, and its heading within
+  // max_yaw_rate * rate_margin * dt (plus 5 sigma); else it is not trusted.
+  if (status == PoseStatus::kOk || status == PoseStatus::kExcluded) {
+    if (used >= 4) {
+      have_verified_ = true;
+      verified_pose_ = final_fit.pose;
+      verified_t_ = t;
+    } else if (have_verified_) {
+      const double dt = std::max(0.0, t - verified_t_);
+      const double to_units = 1.0 / MetersPerUnit(layout_.units);
+      const double reach =
+          options_.max_speed_m_per_s * to_units * options_.rate_margin * dt +
+          5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
+      const double turn = DegToRad(options_.max_yaw_rate_deg_per_s) * options_.rate_margin * dt +
+                          5.0 * std::sqrt(std::max(0.0, P(2, 2)));
+      const double moved = std::hypot(final_fit.pose.x - verified_pose_.x,
+                                      final_fit.pose.y - verified_pose_.y);
+      const double turned =
+          std::abs(WrapAngle(final_fit.pose.heading_rad - verified_pose_.heading_rad));
+      if (moved > reach || turned > turn) {
+        status = PoseStatus::kAlarm;
+        Message("three-cable pose moved %.3g (heading %.3g deg) in %.3g s since the last verified "
+                "pose: more than the machine's speed limits allow",
+                moved, RadToDeg(turned), dt);
+      }
     }
   }
   report_.status = status;
