@@ -9,7 +9,9 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cmake --install "$build_dir" --prefix "$work/prefix" > "$work/install.log"
 test -f "$work/prefix/include/wirepose/estimator/layout.h"
-test -x "$work/prefix/bin/wirepose_estimate" || { echo "wirepose_estimate not installed"; ls "$work/prefix/bin" || true; }
+for app in wirepose_estimate wirepose_simulate wirepose_calibrate wirepose_layout; do
+  test -x "$work/prefix/bin/$app" || { echo "$app not installed"; exit 1; }
+done
 cmake -S "$src/tests/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$work/prefix" \
   -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
 cmake --build "$work/consumer" -j2 > "$work/build.log"
