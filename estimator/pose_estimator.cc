@@ -146,6 +146,9 @@ class PoseEstimatorImpl {
   // The last pose that redundancy verified (>= 4 cables, every test passed):
   // the reachability guard for poses without redundancy starts from it.
   bool have_verified_ = false;
+  // The machine's limits in layout units (built once, shared with the reading
+  // checker).
+  ReadingCheckLimits motion_limits_;
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
   double ewma_threshold_ = 0.0;
@@ -184,6 +187,7 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
   limits.rate_tolerance_sigmas = options_.rate_tolerance_sigmas;
   limits.check_rate = options_.check_rate;
   checker_.reset(new ReadingChecker(layout_, limits));
+  motion_limits_ = limits;
   protection_.reset(
       new ProtectionLevel(options_.false_alarm_probability, options_.integrity_risk, n_));
   TrackerOptions to;
@@ -719,11 +723,10 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       verified_t_ = t;
     } else if (have_verified_) {
       const double dt = std::max(0.0, t - verified_t_);
-      const double to_units = 1.0 / MetersPerUnit(layout_.units);
-      const double reach =
-          options_.max_speed_m_per_s * to_units * options_.rate_margin * dt +
-          5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
-      const double turn = DegToRad(options_.max_yaw_rate_deg_per_s) * options_.rate_margin * dt +
+      const ReadingCheckLimits& m = motion_limits_;
+      const double reach = m.max_speed * m.rate_margin * dt +
+                           5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
+      const double turn = m.max_yaw_rate_rad_per_s * m.rate_margin * dt +
                           5.0 * std::sqrt(std::max(0.0, P(2, 2)));
       const double moved = std::hypot(final_fit.pose.x - verified_pose_.x,
                                       final_fit.pose.y - verified_pose_.y);
