@@ -1,10 +1,11 @@
 // Time and heap allocations per sample of the stateful PoseEstimator::Update
-// (fit + covariance + checks + isolation + protection level) for 4 and 8
-// cables, beside the IC 9254 closed form alone. Allocations are counted by
-// replacing the global operator new in this binary.
+// (fit + covariance + checks + isolation + protection level) for 4, 8 and 24
+// cables (the 24 of the UWB dataset's layout, data/layouts/uwb_planar_rbl.json,
+// clean and with one 10-sigma outlier per sample), beside the IC 9254 closed
+// form alone. Allocations are counted by replacing the global operator new
+// in this binary.
 //
-//   build/bin/estimator_bench --benchmark_repetitions=5 \
-//       --benchmark_report_aggregates_only=true
+//   build/bin/estimator_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <atomic>
@@ -57,6 +58,13 @@ Pose2 TruePose(double t) {
                DegToRad(15.0) * std::sin(0.011 * t));
 }
 
+// The UWB layout's room is 7 m x 6 m: a slow motion around its centre (peak
+// 0.025 m/s, 0.17 deg/s: inside the estimator's default limits).
+Pose2 TruePoseUwb(double t) {
+  return Pose2(0.8 * std::sin(0.031 * t), 0.6 * std::sin(0.017 * t),
+               DegToRad(15.0) * std::sin(0.011 * t));
+}
+
 Layout NominalLayout() {
   Layout layout;
   LoadLayout(std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_nominal.json", &layout);
@@ -84,23 +92,43 @@ Layout EightCableLayout() {
   return layout;
 }
 
-std::vector<Eigen::VectorXd> MakeReadings(const Layout& layout, int samples) {
+Layout UwbLayout() {
+  Layout layout;
+  LoadLayout(std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/uwb_planar_rbl.json", &layout);
+  return layout;
+}
+
+std::vector<Eigen::VectorXd> MakeReadings(const Layout& layout, int samples,
+                                          Pose2 (*true_pose)(double) = TruePose) {
   std::mt19937 rng(1);
   std::normal_distribution<double> noise(0, 1);
   std::vector<Eigen::VectorXd> out(samples);
   for (int k = 0; k < samples; ++k) {
-    PredictReadings(layout, TruePose(0.2 * k), &out[k]);
+    PredictReadings(layout, true_pose(0.2 * k), &out[k]);
     for (int i = 0; i < layout.num_transducers(); ++i)
       out[k][i] += layout.transducers[i].sigma * noise(rng);
   }
   return out;
 }
 
-void RunUpdate(benchmark::State& state, const Layout& layout, int dropped) {
+// `dropped` >= 0: that cable's readings are missing. `outlier_sigmas` > 0:
+// at every sample one cable (cycling through them) reads that many sigmas
+// long, so every sample runs the leave-one-out identification.
+void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
+               Pose2 (*true_pose)(double) = TruePose, double outlier_sigmas = 0.0) {
   constexpr int kSamples = 20000;
-  std::vector<Eigen::VectorXd> readings = MakeReadings(layout, kSamples);
+  std::vector<Eigen::VectorXd> readings = MakeReadings(layout, kSamples, true_pose);
   if (dropped >= 0)
     for (auto& r : readings) r[dropped] = std::nan("");
+  const int n = layout.num_transducers();
+  if (outlier_sigmas > 0) {
+    for (int k = 0; k < kSamples; ++k) {
+      const int i = (7 * k) % n;
+      readings[k][i] += outlier_sigmas * layout.transducers[i].sigma;
+    }
+  }
+  const PoseStatus expected =
+      dropped >= 0 || outlier_sigmas > 0 ? PoseStatus::kExcluded : PoseStatus::kOk;
   PoseEstimator estimator(layout);
   int k = 0;
   // Warm up (the first samples size buffers and settle the track).
@@ -116,7 +144,7 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped) {
     }
     const PoseReport& r = estimator.Update(0.2 * k, readings[k]);
     benchmark::DoNotOptimize(r.pose.x);
-    not_ok += r.status != (dropped >= 0 ? PoseStatus::kExcluded : PoseStatus::kOk);
+    not_ok += r.status != expected;
     ++samples;
     ++k;
   }
@@ -129,6 +157,10 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped) {
 void BM_UpdateNominal4(benchmark::State& state) { RunUpdate(state, NominalLayout(), -1); }
 void BM_UpdateNominal4OneDropped(benchmark::State& state) { RunUpdate(state, NominalLayout(), 2); }
 void BM_Update8(benchmark::State& state) { RunUpdate(state, EightCableLayout(), -1); }
+void BM_Update24Uwb(benchmark::State& state) { RunUpdate(state, UwbLayout(), -1, TruePoseUwb); }
+void BM_Update24UwbOutlier(benchmark::State& state) {
+  RunUpdate(state, UwbLayout(), -1, TruePoseUwb, 10.0);
+}
 
 void BM_ClosedFormFourTransducer(benchmark::State& state) {
   const Layout layout = NominalLayout();
@@ -152,6 +184,8 @@ void BM_ClosedFormFourTransducer(benchmark::State& state) {
 BENCHMARK(BM_UpdateNominal4)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_UpdateNominal4OneDropped)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update24Uwb)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update24UwbOutlier)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ClosedFormFourTransducer)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "estimator/cable_model.h"
@@ -31,6 +32,97 @@ void EvaluateRobustLoss(RobustLoss loss, double scale, double s, double out[3]) 
 
 namespace internal {
 
+// The layout's geometry arranged for evaluation, and the evaluation cache: the
+// heading's cosine and sine and each attachment's local position (and its
+// derivative along the heading) computed once per pose, not once per cable
+// (the UWB layout has 24 cables on 3 attachments). Every expression keeps the
+// operand order of CableDistance (cable_model.cc), so the distances and
+// Jacobians are bit-identical to it.
+class PoseGeometry {
+ public:
+  void Init(const Layout& layout) {
+    n = layout.num_transducers();
+    const int num_attachments = static_cast<int>(layout.attachments.size());
+    slot_of.assign(n, 0);
+    ax.assign(n, 0.0);
+    ay.assign(n, 0.0);
+    dz2.assign(n, 0.0);
+    bx.assign(num_attachments, 0.0);
+    by.assign(num_attachments, 0.0);
+    for (int k = 0; k < num_attachments; ++k) {
+      bx[k] = layout.attachments[k].xyz_machine[0];
+      by[k] = layout.attachments[k].xyz_machine[1];
+    }
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d& a = layout.AnchorOf(i);
+      const Eigen::Vector3d& b = layout.AttachmentOf(i);
+      slot_of[i] = layout.transducers[i].attachment;
+      ax[i] = a[0];
+      ay[i] = a[1];
+      const double dz = b[2] - a[2];
+      dz2[i] = dz * dz;
+    }
+    px.assign(num_attachments, 0.0);
+    py.assign(num_attachments, 0.0);
+    dpx.assign(num_attachments, 0.0);
+    dpy.assign(num_attachments, 0.0);
+    valid = false;
+  }
+
+  // Makes (x, y, heading) the current pose (a no-op when it already is).
+  void SetPose(double x, double y, double heading) {
+    if (valid && Same(x, x_) && Same(y, y_) && Same(heading, h_)) return;
+    const double c = std::cos(heading), s = std::sin(heading);
+    for (size_t k = 0; k < bx.size(); ++k) {
+      px[k] = x + c * bx[k] - s * by[k];
+      py[k] = y + s * bx[k] + c * by[k];
+      // d(p)/d(heading) = R'(heading) * b.
+      dpx[k] = -s * bx[k] - c * by[k];
+      dpy[k] = c * bx[k] - s * by[k];
+    }
+    x_ = x;
+    y_ = y;
+    h_ = heading;
+    valid = true;
+  }
+
+  // Cable distance of transducer i at the current pose; J (3 values, may be
+  // null) its derivative along (x, y, heading), zero at d == 0.
+  double Distance(int i, double* J) const {
+    const int k = slot_of[i];
+    const double dx = px[k] - ax[i];
+    const double dy = py[k] - ay[i];
+    const double d = std::sqrt(dx * dx + dy * dy + dz2[i]);
+    if (J != nullptr) {
+      if (d > 0) {
+        J[0] = dx / d;
+        J[1] = dy / d;
+        J[2] = (dx * dpx[k] + dy * dpy[k]) / d;
+      } else {
+        J[0] = J[1] = J[2] = 0.0;
+      }
+    }
+    return d;
+  }
+
+  int n = 0;
+
+ private:
+  static bool Same(double a, double b) {
+    uint64_t ua, ub;
+    std::memcpy(&ua, &a, sizeof(ua));
+    std::memcpy(&ub, &b, sizeof(ub));
+    return ua == ub;
+  }
+
+  std::vector<int> slot_of;  // transducer -> attachment
+  std::vector<double> ax, ay, dz2;
+  std::vector<double> bx, by;
+  std::vector<double> px, py, dpx, dpy;  // by attachment, at the current pose
+  bool valid = false;
+  double x_ = 0.0, y_ = 0.0, h_ = 0.0;
+};
+
 // The cost functor TinySolver minimises: n whitened cable residuals (zero for
 // unused rows) and three prior rows, with the loss folded in.
 struct CableCostFunctor {
@@ -38,9 +130,8 @@ struct CableCostFunctor {
   enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 3 };
 
   int n = 0;
-  const std::vector<Eigen::Vector3d>* anchor_local = nullptr;
-  const std::vector<Eigen::Vector3d>* attachment_machine = nullptr;
-  const std::vector<double>* sigma = nullptr;
+  PoseGeometry* geometry = nullptr;
+  const std::vector<double>* inv_sigma_scale = nullptr;  // 1 / (sigma scale)
   const std::vector<double>* zero_length = nullptr;
   const std::vector<double>* scale = nullptr;
   const Eigen::VectorXd* readings = nullptr;
@@ -50,25 +141,23 @@ struct CableCostFunctor {
   int NumResiduals() const { return n + 3; }
 
   bool operator()(const double* x, double* residuals, double* jacobian) const {
-    const Pose2 pose(x[0], x[1], x[2]);
     const int rows = n + 3;
-    Eigen::RowVector3d J;
+    geometry->SetPose(x[0], x[1], x[2]);
+    double J[3];
     for (int i = 0; i < n; ++i) {
       if (!(*used)[i]) {
         residuals[i] = 0.0;
         if (jacobian) jacobian[i] = jacobian[rows + i] = jacobian[2 * rows + i] = 0.0;
         continue;
       }
-      const double d = CableDistance((*anchor_local)[i], (*attachment_machine)[i], pose,
-                                     jacobian ? &J : nullptr);
-      const double inv = 1.0 / ((*sigma)[i] * (*scale)[i]);
+      const double d = geometry->Distance(i, jacobian ? J : nullptr);
+      const double inv = (*inv_sigma_scale)[i];
       const double e = (d - (*zero_length)[i] - (*scale)[i] * (*readings)[i]) * inv;
-      const double j_scale = inv;
       residuals[i] = e;
       if (jacobian) {
-        jacobian[i] = J[0] * j_scale;
-        jacobian[rows + i] = J[1] * j_scale;
-        jacobian[2 * rows + i] = J[2] * j_scale;
+        jacobian[i] = J[0] * inv;
+        jacobian[rows + i] = J[1] * inv;
+        jacobian[2 * rows + i] = J[2] * inv;
       }
     }
     for (int k = 0; k < 3; ++k) {
@@ -93,6 +182,8 @@ struct CableCostFunctor {
 
 class RobustFitSolver {
  public:
+  PoseGeometry geometry;
+  std::vector<double> inv_sigma_scale;
   CableCostFunctor functor;
   ceres::TinySolver<CableCostFunctor> solver;
   // Cached loss object (rebuilt only when the loss or its scale changes).
@@ -126,11 +217,12 @@ RobustFit::RobustFit(const Layout& layout)
     zero_length_.push_back(layout.transducers[i].zero_length);
     scale_.push_back(layout.transducers[i].scale);
   }
+  solver_->geometry.Init(layout);
+  for (int i = 0; i < n_; ++i) solver_->inv_sigma_scale.push_back(1.0 / (sigma_[i] * scale_[i]));
   internal::CableCostFunctor& f = solver_->functor;
   f.n = n_;
-  f.anchor_local = &anchor_local_;
-  f.attachment_machine = &attachment_machine_;
-  f.sigma = &sigma_;
+  f.geometry = &solver_->geometry;
+  f.inv_sigma_scale = &solver_->inv_sigma_scale;
   f.zero_length = &zero_length_;
   f.scale = &scale_;
   auto& o = solver_->solver.options;
@@ -145,8 +237,14 @@ RobustFit::RobustFit(const Layout& layout)
 RobustFit::~RobustFit() = default;
 
 double RobustFit::PredictReading(int i, const Pose2& pose, Eigen::RowVector3d* J) const {
-  const double d = CableDistance(anchor_local_[i], attachment_machine_[i], pose, J);
-  if (J != nullptr) *J /= scale_[i];
+  internal::PoseGeometry& geometry = solver_->geometry;
+  geometry.SetPose(pose.x, pose.y, pose.heading_rad);
+  double j[3];
+  const double d = geometry.Distance(i, J != nullptr ? j : nullptr);
+  if (J != nullptr) {
+    *J << j[0], j[1], j[2];
+    *J /= scale_[i];
+  }
   return (d - zero_length_[i]) / scale_[i];
 }
 
@@ -174,40 +272,44 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
                                         const ceres::LossFunction* loss, const Prior* prior,
                                         const Options& options, Eigen::Vector3d* x_io) const {
   Eigen::Vector3d& x = *x_io;
+  internal::PoseGeometry& geometry = solver_->geometry;
+  const Eigen::Matrix3d L = prior != nullptr ? Eigen::Matrix3d(prior->sqrt_information.transpose() *
+                                                               prior->sqrt_information)
+                                             : Eigen::Matrix3d::Zero();
+  // F at v, with its gradient and Gauss-Newton Hessian.
   auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Vector3d* g, Eigen::Matrix3d* H) {
-    const Pose2 pose(v[0], v[1], v[2]);
+    geometry.SetPose(v[0], v[1], v[2]);
     double F = 0.0;
-    if (g) g->setZero();
-    if (H) H->setZero();
-    Eigen::RowVector3d J;
+    g->setZero();
+    H->setZero();
+    double j[3];
     for (int i = 0; i < n_; ++i) {
       if (!used[i]) continue;
-      const double pred = PredictReading(i, pose, g ? &J : nullptr);
+      const double d = geometry.Distance(i, j);
+      const double pred = (d - zero_length_[i]) / scale_[i];
       const double e = (pred - readings[i]) / sigma_[i];
       double rho[3];
       loss->Evaluate(e * e, rho);
       F += 0.5 * rho[0];
-      if (g) {
-        const Eigen::Vector3d a = J.transpose() / sigma_[i];
-        *g += rho[1] * e * a;
-        // Floor at a tenth of the reweighting curvature keeps H positive
-        // when every residual is in the loss's flat part.
-        const double curvature = std::max(0.1 * rho[1], rho[1] + 2.0 * e * e * rho[2]);
-        *H += curvature * a * a.transpose();
-      }
+      const Eigen::Vector3d a(j[0] / scale_[i] / sigma_[i], j[1] / scale_[i] / sigma_[i],
+                              j[2] / scale_[i] / sigma_[i]);
+      *g += rho[1] * e * a;
+      // Floor at a tenth of the reweighting curvature keeps H positive
+      // when every residual is in the loss's flat part.
+      const double curvature = std::max(0.1 * rho[1], rho[1] + 2.0 * e * e * rho[2]);
+      *H += curvature * a * a.transpose();
     }
     if (prior != nullptr) {
       const Eigen::Vector3d d(v[0] - prior->pose.x, v[1] - prior->pose.y,
                               WrapAngle(v[2] - prior->pose.heading_rad));
-      const Eigen::Matrix3d L = prior->sqrt_information.transpose() * prior->sqrt_information;
       F += 0.5 * d.dot(L * d);
-      if (g) *g += L * d;
-      if (H) *H += L;
+      *g += L * d;
+      *H += L;
     }
     return F;
   };
-  Eigen::Vector3d g;
-  Eigen::Matrix3d H;
+  Eigen::Vector3d g, g_new;
+  Eigen::Matrix3d H, H_new;
   double F = evaluate(x, &g, &H);
   double lambda = 1e-6;
   int iterations = 0;
@@ -220,11 +322,15 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
     const Eigen::Vector3d step = -A.ldlt().solve(g);
     if (!step.allFinite()) break;
     const Eigen::Vector3d x_new = x + step;
-    const double F_new = evaluate(x_new, nullptr, nullptr);
+    // Gradient and Hessian come with the cost: an accepted step (the usual
+    // case) needs them next.
+    const double F_new = evaluate(x_new, &g_new, &H_new);
     if (F_new <= F) {
       const bool tiny = step.norm() <= options.reweighting_tolerance * (1.0 + x.norm());
       x = x_new;
-      F = evaluate(x, &g, &H);
+      F = F_new;
+      g = g_new;
+      H = H_new;
       lambda = std::max(1e-12, lambda / 3.0);
       if (tiny) break;
     } else {
@@ -253,15 +359,21 @@ RobustFit::Result RobustFit::Solve(const Eigen::VectorXd& readings,
   }
   if (!x.allFinite()) return result;
   result.pose = Pose2(x[0], x[1], WrapAngle(x[2]));
-  result.chi2 = Chi2(readings, used, result.pose);
-  double cost = 0.0;
+  double chi2 = 0.0, cost = 0.0;
   for (int i = 0; i < n_; ++i) {
     if (!used[i]) continue;
     const double e = (readings[i] - PredictReading(i, result.pose)) / sigma_[i];
-    double rho[3];
-    EvaluateRobustLoss(options.loss, options.loss_scale_sigmas, e * e, rho);
-    cost += 0.5 * rho[0];
+    const double s = e * e;
+    chi2 += s;
+    if (loss == nullptr) {
+      cost += 0.5 * s;
+    } else {
+      double rho[3];
+      loss->Evaluate(s, rho);
+      cost += 0.5 * rho[0];
+    }
   }
+  result.chi2 = chi2;
   if (prior != nullptr) {
     const Eigen::Vector3d delta(result.pose.x - prior->pose.x, result.pose.y - prior->pose.y,
                                 WrapAngle(result.pose.heading_rad - prior->pose.heading_rad));
