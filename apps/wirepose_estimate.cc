@@ -50,6 +50,22 @@ DEFINE_double(bias_ewma_lambda, 0.1,
               "residual (0 disables it; it assumes white reading errors)");
 DEFINE_double(angular_accel_sigma_deg_per_s2, 0.3,
               "tracker process noise: 1-sigma angular acceleration (deg/s^2)");
+DEFINE_double(white_error_fraction, 0.0,
+              "fraction of each transducer's sigma^2 that is white noise (the rest static: "
+              "non-linearity, A/D offset and gain); scales the persistent-bias test's threshold "
+              "(0: IC 9254's static error budget; 1: white noise)");
+DEFINE_double(alarm_release_max_undetected_sigmas, 12.0,
+              "an unresolved alarm is held until recovery_samples consistent samples in a "
+              "geometry where an undetected single-cable fault moves the pose at most this many "
+              "sigmas (inf: release on consistency alone)");
+DEFINE_double(reading_delay_s, 0.0,
+              "the readings of a row stamped t were taken at t - reading_delay_s: the pose is "
+              "carried forward to t (a 5 Hz hold: 0.1)");
+DEFINE_double(reading_time_jitter_s, 0.0,
+              "1-sigma jitter of the readings' sampling time (a 5 Hz hold: 0.0577)");
+DEFINE_bool(report_fused, false,
+            "report the tracker's fused pose and covariance instead of the snapshot fit's "
+            "(honest for white reading errors only)");
 
 namespace {
 
@@ -91,6 +107,11 @@ int main(int argc, char** argv) {
   est.accel_sigma_m_per_s2 = FLAGS_accel_sigma_m_per_s2;
   est.bias_ewma_lambda = FLAGS_bias_ewma_lambda;
   est.angular_accel_sigma_deg_per_s2 = FLAGS_angular_accel_sigma_deg_per_s2;
+  est.white_error_fraction = FLAGS_white_error_fraction;
+  est.alarm_release_max_undetected_sigmas = FLAGS_alarm_release_max_undetected_sigmas;
+  est.reading_delay_s = FLAGS_reading_delay_s;
+  est.reading_time_jitter_s = FLAGS_reading_time_jitter_s;
+  est.report_fused = FLAGS_report_fused;
 
   wirepose::Layout layout;
   wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);

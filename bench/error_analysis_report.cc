@@ -50,6 +50,11 @@ DEFINE_string(estimator, "pose",
               "least-squares fit of the four cables (no fault detection)");
 DEFINE_string(revision, "",
               "source revision to name in the report (default: asked of git in the source tree)");
+DEFINE_bool(compensate_sampling, true,
+            "tell the estimator each case's sampling model (reading_delay_s, "
+            "reading_time_jitter_s: the sample-rate lag removed); false: the readings are "
+            "taken as of their row time");
+DEFINE_bool(report_fused, false, "the estimator reports its fused track (report_fused)");
 DEFINE_uint64(seed, 20260101, "base seed (run r of a case uses a seed derived from it)");
 
 namespace wp = wirepose;
@@ -102,10 +107,34 @@ class GaussNewtonFit {
   wp::Pose2 pose_;
 };
 
+// The estimator options that describe a simulated error model: the sampling
+// time of the readings (a hold of 1/rate: delay 1/(2 rate), jitter
+// 1/(rate sqrt 12); a latency of 1/rate: delay 1/rate) and, for white noise
+// only, white_error_fraction = 1. Without --compensate_sampling the
+// estimator's defaults (readings taken at their row time).
+wp::PoseEstimatorOptions OptionsFor(const wp::SensorErrorModel& model, double rate_hz,
+                                    bool compensate = true) {
+  wp::PoseEstimatorOptions o;
+  if (FLAGS_compensate_sampling && compensate) {
+    if (model.sampling == wp::SamplingError::kHold) {
+      o.reading_delay_s = 0.5 / rate_hz;
+      o.reading_time_jitter_s = 1.0 / (rate_hz * std::sqrt(12.0));
+    } else if (model.sampling == wp::SamplingError::kLatency) {
+      o.reading_delay_s = 1.0 / rate_hz;
+    }
+  }
+  const bool white_only = model.transducer.kind == wp::TransducerErrorKind::kNone &&
+                          !model.adc.enabled && model.transducer.noise_fraction_fs > 0;
+  if (white_only) o.white_error_fraction = 1.0;
+  o.report_fused = FLAGS_report_fused;
+  return o;
+}
+
 class AnyEstimator {
  public:
-  AnyEstimator(const wp::Layout& layout, bool gn) : gn_(gn), fit_(layout) {
-    if (!gn_) pose_ = std::make_unique<wp::PoseEstimator>(layout);
+  AnyEstimator(const wp::Layout& layout, bool gn, const wp::PoseEstimatorOptions& options = {})
+      : gn_(gn), fit_(layout) {
+    if (!gn_) pose_ = std::make_unique<wp::PoseEstimator>(layout, options);
   }
   void Start(const wp::Pose2& start) {
     if (gn_) fit_.Reset(start);
@@ -188,6 +217,8 @@ struct SourceCase {
   // and independent across transducers (not the deterministic appendix curves
   // or quantisation, not the sampling error, which moves all cables together).
   bool efficiency_defined = false;
+  // The estimator is told the sampling model (OptionsFor).
+  bool compensate = true;
 };
 
 std::vector<SourceCase> SourceCases(bool short_mode, double layout_sigma_fraction_fs) {
@@ -237,6 +268,10 @@ std::vector<SourceCase> SourceCases(bool short_mode, double layout_sigma_fractio
                      only([](SensorErrorModel* m) { m->sampling = SamplingError::kHold; })});
     cases.push_back({"sampling latency 5 Hz", "pose always 0.2 s old (worst case)",
                      only([](SensorErrorModel* m) { m->sampling = SamplingError::kLatency; })});
+    cases.push_back({"sampling hold 5 Hz, not compensated",
+                     "as above, the estimator told nothing of the sampling time",
+                     only([](SensorErrorModel* m) { m->sampling = SamplingError::kHold; })});
+    cases.back().compensate = false;
     cases.push_back({"white noise = layout sigma",
                      "Gaussian 0.0208 ft per sample (the estimator's own model)",
                      only([&](SensorErrorModel* m) {
@@ -245,6 +280,10 @@ std::vector<SourceCase> SourceCases(bool short_mode, double layout_sigma_fractio
   }
   cases.push_back(
       {"paper: all together", "typical transducer + A/D + 5 Hz hold", SensorErrorModel::Paper()});
+  cases.push_back({"paper, not compensated",
+                   "as above, the estimator told nothing of the sampling time",
+                   SensorErrorModel::Paper()});
+  cases.back().compensate = false;
   if (!short_mode) {
     SensorErrorModel worst = SensorErrorModel::Paper();
     worst.transducer.kind = TransducerErrorKind::kStated;
@@ -320,7 +359,7 @@ SourceResult RunSourceCase(const wp::Layout& layout, const wp::Maneuver& maneuve
     wp::SimulationResult sim;
     const wp::Status s = wp::Simulate(layout, trajectory, times, options, &sim);
     CHECK(s.ok()) << s.ToString();
-    AnyEstimator estimator(layout, gn);
+    AnyEstimator estimator(layout, gn, OptionsFor(c.model, options.rate_hz, c.compensate));
     estimator.Start(sim.samples.front().truth);
     for (int k = 0; k < n; ++k) {
       const wp::SimulatedSample& smp = sim.samples[k];
@@ -483,7 +522,7 @@ FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver,
     wp::SimulationResult sim;
     const wp::Status s = wp::Simulate(layout, trajectory, times, options, &sim);
     CHECK(s.ok()) << s.ToString();
-    AnyEstimator estimator(layout, gn);
+    AnyEstimator estimator(layout, gn, OptionsFor(options.errors, options.rate_hz));
     estimator.Start(sim.samples.front().truth);
     const std::string& id = layout.transducers[fault.transducer].id;
     bool run_flagged = false;

@@ -65,10 +65,21 @@ Status CheckOptions(const PoseEstimatorOptions& o) {
   if (!(o.integrity_risk > 0 && o.integrity_risk < 0.5))
     return bad("integrity_risk must be in (0, 0.5)");
   if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
+  if (o.consistency_window_samples < 1 || o.consistency_window_samples > 50)
+    return bad("consistency_window_samples must be in [1, 50]");
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
   if (!(o.accel_sigma_m_per_s2 > 0) || !(o.angular_accel_sigma_deg_per_s2 > 0))
     return bad("process noise sigmas must be > 0");
   if (!(o.max_dilution > 0)) return bad("max_dilution must be > 0");
+  if (!(o.white_error_fraction >= 0 && o.white_error_fraction <= 1))
+    return bad("white_error_fraction must be in [0, 1]");
+  if (!(o.bias_ewma_lambda >= 0 && o.bias_ewma_lambda < 1))
+    return bad("bias_ewma_lambda must be in [0, 1)");
+  if (!(o.alarm_release_max_undetected_sigmas > 0))
+    return bad("alarm_release_max_undetected_sigmas must be > 0");
+  if (!(o.reading_delay_s >= 0) || !std::isfinite(o.reading_delay_s) ||
+      !(o.reading_time_jitter_s >= 0) || !std::isfinite(o.reading_time_jitter_s))
+    return bad("reading_delay_s and reading_time_jitter_s must be finite and >= 0");
   if (!(o.min_signature_angle_deg >= 0 && o.min_signature_angle_deg < 90))
     return bad("min_signature_angle_deg must be in [0, 90)");
   if (!o.machine_side_local.allFinite() || o.machine_side_local.norm() == 0)
@@ -138,6 +149,7 @@ class PoseEstimatorImpl {
   // Per-transducer history.
   std::vector<double> last_good_reading_, last_good_t_;
   std::vector<uint8_t> quarantined_;
+  std::vector<uint8_t> newly_failed_;  // a reading check put it in quarantine now
   std::vector<int> consistent_count_;
   std::vector<ReadingCheck> check_;
   // Exponentially weighted mean of each used transducer's standardised
@@ -152,6 +164,43 @@ class PoseEstimatorImpl {
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
   double ewma_threshold_ = 0.0;
+  // An unresolved alarm being held (options.alarm_release_max_undetected_sigmas)
+  // and the consecutive samples that have passed every test since.
+  bool alarm_latched_ = false;
+  bool latch_branch_ = false;  // held only for a branch ambiguity
+  int latch_count_ = 0;
+  // The windowed consistency test: this sample's chi2 + NIS and dof, and the
+  // last (window - 1) consistent samples' in a ring.
+  double window_stat_ = kNaN;
+  int window_dof_ = 0;
+  std::vector<double> ring_stat_;
+  std::vector<int> ring_dof_;
+  int ring_next_ = 0, window_count_ = 0;
+  double window_sum_ = 0.0;
+  int window_sum_dof_ = 0;
+  std::vector<double> window_threshold_;  // by dof
+  void ClearWindow() {
+    window_count_ = 0;
+    window_sum_ = 0.0;
+    window_sum_dof_ = 0;
+    ring_next_ = 0;
+  }
+  void PushWindow() {
+    if (ring_stat_.empty() || !std::isfinite(window_stat_)) return;
+    if (window_count_ == static_cast<int>(ring_stat_.size())) {
+      window_sum_ -= ring_stat_[ring_next_];
+      window_sum_dof_ -= ring_dof_[ring_next_];
+    } else {
+      ++window_count_;
+    }
+    ring_stat_[ring_next_] = window_stat_;
+    ring_dof_[ring_next_] = window_dof_;
+    window_sum_ += window_stat_;
+    window_sum_dof_ += window_dof_;
+    ring_next_ = (ring_next_ + 1) % static_cast<int>(ring_stat_.size());
+  }
+  double integrity_quantile_ = 0.0;  // two-sided normal quantile at integrity_risk
+  double innovation_threshold_ = 0.0;  // per-cable innovation, Bonferroni over cables
 
   // Work buffers (sized once).
   std::vector<uint8_t> usable_, set_, sub_, final_;
@@ -213,6 +262,14 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
   for (int dof = 1; dof < n_ + 4; ++dof)
     chi2_threshold_[dof] = ChiSquareUpperQuantile(options_.false_alarm_probability, dof);
   w_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / 2.0);
+  integrity_quantile_ = NormalUpperQuantile(options_.integrity_risk / 2.0);
+  innovation_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / (2.0 * n_));
+  ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
+  ring_dof_.assign(options_.consistency_window_samples - 1, 0);
+  window_threshold_.assign(options_.consistency_window_samples * (n_ + 3) + 1, kNaN);
+  for (size_t dof = 1; dof < window_threshold_.size(); ++dof)
+    window_threshold_[dof] =
+        ChiSquareUpperQuantile(options_.false_alarm_probability, static_cast<int>(dof));
   cos_min_angle_ = std::cos(DegToRad(options_.min_signature_angle_deg));
   min_sigma_ = layout_.transducers[0].sigma;
   for (const Transducer& tr : layout_.transducers) min_sigma_ = std::min(min_sigma_, tr.sigma);
@@ -220,14 +277,17 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
   last_good_reading_.assign(n_, kNaN);
   last_good_t_.assign(n_, kNaN);
   quarantined_.assign(n_, 0);
+  newly_failed_.assign(n_, 0);
   consistent_count_.assign(n_, 0);
   check_.assign(n_, ReadingCheck::kPass);
   ewma_.assign(n_, 0.0);
   {
-    // Stationary sigma of an EWMA of unit white noise: sqrt(lambda / (2 - lambda)).
+    // Stationary sigma of an EWMA of a unit-variance error whose fraction f is
+    // white and the rest static: sqrt((1 - f) + f lambda / (2 - lambda)).
     const double l = options_.bias_ewma_lambda;
+    const double f = options_.white_error_fraction;
     ewma_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / (2.0 * n_)) *
-                      std::sqrt(l / (2.0 - l));
+                      std::sqrt((1.0 - f) + f * l / (2.0 - l));
   }
   usable_.assign(n_, 0);
   set_.assign(n_, 0);
@@ -248,6 +308,9 @@ void PoseEstimatorImpl::Reset() {
   std::fill(ewma_.begin(), ewma_.end(), 0.0);
   has_last_t_ = false;
   have_verified_ = false;
+  alarm_latched_ = false;
+  latch_count_ = 0;
+  ClearWindow();
 }
 
 void PoseEstimatorImpl::Message(const char* fmt, ...) {
@@ -268,6 +331,7 @@ const PoseReport& PoseEstimatorImpl::Invalid(double t, const char* what) {
   report_.chi2 = kNaN;
   report_.dof = 0;
   report_.chi2_threshold = kNaN;
+  report_.undetected_error_sigmas = kNaN;
   report_.message.assign(what);
   return report_;
 }
@@ -344,6 +408,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.excluded_ids.clear();
   report_.prior_used = false;
   report_.restarted = false;
+  report_.alarm_held = false;
   for (TransducerReport& tr : report_.transducers) {
     tr.used = false;
     tr.residual = kNaN;
@@ -368,11 +433,23 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   last_t_ = t;
   report_.t = t;
 
-  // 1. Prediction.
+  // 1. Prediction at the readings' sampling time t_m. The sampling-time
+  // jitter moves the snapshot along the track's velocity v: v v^T jitter^2,
+  // added to the prediction's covariance (it enters every test through the
+  // sum of the two).
+  const double t_m = t - options_.reading_delay_s;
   Pose2 pred;
   Eigen::Matrix3d P_pred;
-  const bool have_pred = tracker_.Predict(t, &pred, &P_pred);
+  const bool have_pred = tracker_.Predict(t_m, &pred, &P_pred);
+  Eigen::Matrix3d Q_jitter = Eigen::Matrix3d::Zero();
+  if (have_pred) {
+    const Eigen::Vector3d v = tracker_.state().tail<3>();
+    Q_jitter = v * v.transpose() *
+               (options_.reading_time_jitter_s * options_.reading_time_jitter_s);
+    P_pred += Q_jitter;
+  }
   const bool have_prior = have_pred && tracker_.num_updates() >= options_.tracker_warmup_samples;
+  window_stat_ = kNaN;
   report_.restarted = !have_pred;
 
   // 2. Reading checks.
@@ -383,8 +460,10 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     check_[i] =
         checker_->Check(i, readings[i], recent ? last_good_reading_[i] : kNaN, recent ? dt : 0.0);
     usable_[i] = check_[i] == ReadingCheck::kPass;
+    newly_failed_[i] = 0;
     if (check_[i] == ReadingCheck::kUnderRange || check_[i] == ReadingCheck::kOverRange ||
         check_[i] == ReadingCheck::kRate) {
+      newly_failed_[i] = !quarantined_[i];
       quarantined_[i] = 1;
       consistent_count_[i] = 0;
     }
@@ -493,7 +572,35 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     const Eigen::Vector3d nu(all.pose.x - pred.x, all.pose.y - pred.y,
                              WrapAngle(all.pose.heading_rad - pred.heading_rad));
     const Eigen::Matrix3d S = all.covariance + P_pred;
-    prior_disagrees = !(nu.dot(S.ldlt().solve(nu)) <= Threshold(3));
+    const double nis = nu.dot(S.ldlt().solve(nu));
+    // Alone (3 dof) and together with the snapshot's residuals (dof + 3): a
+    // fault that shows a little in both is seen by the sum.
+    prior_disagrees =
+        !(nis <= Threshold(3)) || (dof >= 1 && !(all.chi2 + nis <= Threshold(dof + 3)));
+    // Over a window of samples: under the model a Kalman filter's innovations
+    // are white and the snapshots' residuals independent, so the sum over the
+    // last W samples is chi-square with the summed dof. A fault that ramps up
+    // (a stuck drum on a moving machine) crosses it a sample or more before
+    // any single-sample test.
+    // Cable by cable: each reading against its prediction from the predicted
+    // pose, var = sigma^2 + J P_pred J^T. One cable's fault shows here at full
+    // size (1 dof) while the pose-level tests see only its projection: a
+    // stuck drum on the advancing machine is off by 5 sigma a sample.
+    for (int i = 0; i < n_; ++i) {
+      if (!set_[i]) continue;
+      Eigen::RowVector3d J;
+      const double predicted = fit_->PredictReading(i, pred, &J);
+      const double sigma = layout_.transducers[i].sigma;
+      const double var = sigma * sigma + J * P_pred * J.transpose();
+      if (!(std::abs(readings[i] - predicted) <= innovation_threshold_ * std::sqrt(var)))
+        prior_disagrees = true;
+    }
+    window_stat_ = all.chi2 + nis;
+    window_dof_ = dof + 3;
+    if (window_count_ > 0 && window_dof_ + window_sum_dof_ < static_cast<int>(window_threshold_.size())) {
+      const double sum = window_stat_ + window_sum_;
+      if (!(sum <= window_threshold_[window_dof_ + window_sum_dof_])) prior_disagrees = true;
+    }
   }
   // A consistent snapshot that jumps away from a settled prediction is a
   // fault the snapshot cannot see (a cable with a small redundancy number) or
@@ -622,6 +729,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // singular pose the track can slip onto the wrong one. Enumerate the exact
   // solutions; if another one is as consistent with the prediction (or there
   // is no prediction), the branch is ambiguous: alarm.
+  bool branch_ambiguous = false;
   if (status != PoseStatus::kAlarm && final_fit.ok && final_fit.m == 3 && n_ >= 4) {
     RobustFit::Options o;
     o.max_iterations = options_.max_iterations;
@@ -636,9 +744,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       if (!(g.chi2 <= Threshold(1))) continue;
       const Eigen::Vector3d d(g.pose.x - final_fit.pose.x, g.pose.y - final_fit.pose.y,
                               WrapAngle(g.pose.heading_rad - final_fit.pose.heading_rad));
-      if (!(d.dot(final_fit.covariance.ldlt().solve(d)) > 25.0)) continue;  // same root
+      // The same root, converged again (the LM stops well within 1e-3 sigma).
+      if (!(d.dot(final_fit.covariance.ldlt().solve(d)) > 1e-6)) continue;
       if (d.head<2>().norm() <= radius && std::abs(d[2]) <= radius_heading) {
         status = PoseStatus::kAlarm;
+        branch_ambiguous = true;
         Message("three cables left and another solution %.3g away fits: branch ambiguous",
                 d.head<2>().norm());
         break;
@@ -647,6 +757,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   }
 
   // 6. The reported fit.
+  const bool unresolved = detected && isolated < 0 && status == PoseStatus::kAlarm && m >= 4;
   if (status != PoseStatus::kAlarm && isolated >= 0) {
     quarantined_[isolated] = 1;
     consistent_count_[isolated] = 0;
@@ -669,7 +780,6 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       report_.excluded_ids.append(layout_.transducers[i].id);
     }
     if (!std::isfinite(readings[i])) continue;
-    const double sigma = layout_.transducers[i].sigma;
     tr.residual = readings[i] - pred_reading_[i];
     const Eigen::Vector3d a = A_.row(i).transpose();
     const double h = a.dot(P * a);  // var(predicted) / sigma^2
@@ -678,18 +788,17 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       tr.normalized_residual = redundancy > 1e-9 ? e_[i] / std::sqrt(redundancy) : kNaN;
     } else {
       tr.normalized_residual = e_[i] / std::sqrt(1.0 + h);
-      (void)sigma;
     }
   }
   if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
-  if ((status == PoseStatus::kOk || status == PoseStatus::kExcluded) && used >= 4) {
-    // Weak geometry: a bias on cable i just below the chi-square threshold
-    // moves pose component k by |(P a_i)_k| sqrt(thr / r_i) (r_i its
-    // redundancy number). When that exceeds max_undetected_error_sigmas
-    // component sigmas, a fault could hide: do not call the pose good.
+  // The geometry's integrity: a bias on cable i just below the chi-square
+  // threshold moves pose component k by |(P a_i)_k| sqrt(thr / r_i) (r_i its
+  // redundancy number); in component sigmas, the worst over i and k.
+  double undetected = kInf;
+  int undetected_i = -1;
+  if (used >= 4) {
     const double sqrt_thr = std::sqrt(Threshold(used - 3));
-    double worst = 0.0;
-    int worst_i = -1;
+    undetected = 0.0;
     for (int i = 0; i < n_; ++i) {
       if (!final_[i]) continue;
       const Eigen::Vector3d a = A_.row(i).transpose();
@@ -697,17 +806,20 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       const double r_i = 1.0 - a.dot(Pa);
       for (int k = 0; k < 3; ++k) {
         const double slope = r_i > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r_i) : kInf;
-        if (slope * sqrt_thr > worst) {
-          worst = slope * sqrt_thr;
-          worst_i = i;
+        if (!(slope * sqrt_thr <= undetected)) {
+          undetected = slope * sqrt_thr;
+          undetected_i = i;
         }
       }
     }
-    if (worst > options_.max_undetected_error_sigmas) {
-      status = PoseStatus::kAlarm;
-      Message("weak geometry: an undetected fault on %s could move the pose %.3g sigma",
-              layout_.transducers[worst_i].id.c_str(), worst);
-    }
+  }
+  report_.undetected_error_sigmas = undetected;
+  if ((status == PoseStatus::kOk || status == PoseStatus::kExcluded) && used >= 4 &&
+      undetected > options_.max_undetected_error_sigmas) {
+    // Weak geometry: a fault could hide; do not call the pose good.
+    status = PoseStatus::kAlarm;
+    Message("weak geometry: an undetected fault on %s could move the pose %.3g sigma",
+            layout_.transducers[std::max(0, undetected_i)].id.c_str(), undetected);
   }
   // Reachability guard. With three cables left nothing in the snapshot can
   // check the pose, and the tracker follows a fit that follows a faulty cable
@@ -723,10 +835,10 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       verified_t_ = t;
     } else if (have_verified_) {
       const double dt = std::max(0.0, t - verified_t_);
-      const ReadingCheckLimits& m = motion_limits_;
-      const double reach = m.max_speed * m.rate_margin * dt +
+      const ReadingCheckLimits& ml = motion_limits_;
+      const double reach = ml.max_speed * ml.rate_margin * dt +
                            5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
-      const double turn = m.max_yaw_rate_rad_per_s * m.rate_margin * dt +
+      const double turn = ml.max_yaw_rate_rad_per_s * ml.rate_margin * dt +
                           5.0 * std::sqrt(std::max(0.0, P(2, 2)));
       const double moved = std::hypot(final_fit.pose.x - verified_pose_.x,
                                       final_fit.pose.y - verified_pose_.y);
@@ -740,22 +852,60 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       }
     }
   }
+  // The alarm latch. An inconsistency no single cable explained is held
+  // until the estimator can vouch for the readings again; a reading check
+  // that now names a faulty cable, or an isolation, resolves it. A branch
+  // ambiguity is held likewise: the track may have slipped to the other
+  // branch, so a three-cable pose needs recovery_samples unambiguous samples.
+  bool held = false;
+  if (unresolved || branch_ambiguous) {
+    if (!alarm_latched_) latch_branch_ = branch_ambiguous;
+    latch_branch_ = latch_branch_ && branch_ambiguous;
+    alarm_latched_ = true;
+    latch_count_ = 0;
+  } else if (alarm_latched_) {
+    bool resolved = isolated >= 0 && status != PoseStatus::kAlarm;
+    for (int i = 0; i < n_; ++i) resolved = resolved || newly_failed_[i];
+    if (resolved) {
+      alarm_latched_ = false;
+    } else if (status == PoseStatus::kOk || status == PoseStatus::kExcluded) {
+      if ((used >= 4 && undetected <= options_.alarm_release_max_undetected_sigmas) ||
+          (used == 3 && latch_branch_)) {
+        ++latch_count_;
+      } else {
+        latch_count_ = 0;
+      }
+      if (latch_count_ >= options_.recovery_samples) {
+        alarm_latched_ = false;
+      } else {
+        held = true;
+        status = PoseStatus::kAlarm;
+        report_.alarm_held = true;
+        Message("holding an unresolved alarm: %d of %d consistent samples in a geometry that "
+                "bounds an undetected fault (now %.3g sigma, release at %.3g)",
+                latch_count_, options_.recovery_samples, undetected,
+                options_.alarm_release_max_undetected_sigmas);
+      }
+    } else {
+      latch_count_ = 0;
+    }
+  }
   report_.status = status;
-  report_.pose = final_fit.pose;
-  report_.covariance = P;
   report_.num_used = used;
   report_.chi2 = final_fit.chi2;
   report_.dof = used - 3;
   report_.chi2_threshold = Threshold(used - 3);
-  if (status == PoseStatus::kAlarm) {
-    report_.hpl = kInf;
-  } else {
+  double hpl = kInf;
+  if (status != PoseStatus::kAlarm) {
     const ProtectionLevelResult pl = protection_->Compute(A_, final_, P, e_, any_left_out);
-    report_.hpl = pl.hpl;
+    hpl = pl.hpl;
   }
 
-  // 7. Recovery of quarantined transducers, history and the track.
+  // 7. Recovery of quarantined transducers, history and the track. A held
+  // sample is not verified: it feeds neither (a track that followed it would
+  // follow the fault, and its prior then isolate a healthy cable).
   const bool good = status == PoseStatus::kOk || status == PoseStatus::kExcluded;
+  (void)held;
   for (int i = 0; i < n_; ++i) {
     if (final_[i] && good) {
       last_good_reading_[i] = readings[i];
@@ -778,12 +928,61 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       consistent_count_[i] = 0;
     }
   }
+  if (status == PoseStatus::kOk && isolated < 0) {
+    PushWindow();
+  } else {
+    ClearWindow();
+  }
   if (good) {
-    tracker_.Update(t, final_fit.pose, P);
+    tracker_.Update(t_m, final_fit.pose, P + Q_jitter);
   } else if (status == PoseStatus::kAlarm && dof == 0) {
     // No redundancy to judge: follow the cables so an alarm does not latch.
-    tracker_.Restart(t, all.pose, all.covariance);
+    tracker_.Restart(t_m, all.pose, all.covariance);
   }
+
+  // 8. The pose at the row time t. The snapshot is the pose at t_m: carried
+  // forward by the track's velocity over the delay, its covariance grows by
+  // the velocity's (delay^2 P_v) and the jitter's; the protection level by
+  // the same terms at the integrity quantile. Without a track the velocity is
+  // unknown within the machine's limits.
+  const double delay = options_.reading_delay_s;
+  const double jitter = options_.reading_time_jitter_s;
+  Pose2 out = final_fit.pose;
+  Eigen::Matrix3d out_cov = P;
+  if (delay > 0 || jitter > 0) {
+    const bool tracked = good && tracker_.Tracking(t_m);
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d Pv;
+    if (tracked) {
+      v = tracker_.state().tail<3>();
+      Pv = tracker_.covariance().bottomRightCorner<3, 3>();
+    } else {
+      const ReadingCheckLimits& ml = motion_limits_;
+      Pv = Eigen::Vector3d(ml.max_speed * ml.max_speed, ml.max_speed * ml.max_speed,
+                           ml.max_yaw_rate_rad_per_s * ml.max_yaw_rate_rad_per_s)
+               .asDiagonal();
+    }
+    out = Pose2(out.x + v[0] * delay, out.y + v[1] * delay,
+                WrapAngle(out.heading_rad + v[2] * delay));
+    out_cov += Pv * (delay * delay + jitter * jitter) + v * v.transpose() * (jitter * jitter);
+    hpl += integrity_quantile_ *
+           (std::sqrt(std::max(0.0, Pv(0, 0) + Pv(1, 1))) * (delay + jitter) +
+            v.head<2>().norm() * jitter);
+  }
+  if (options_.report_fused && good && tracker_.Tracking(t_m)) {
+    // The fused track at t. Its protection level: the snapshot's bound plus
+    // the (known) distance between the two (triangle inequality).
+    Pose2 fused;
+    Eigen::Matrix3d fused_cov;
+    if (tracker_.Predict(t, &fused, &fused_cov)) {
+      hpl += std::hypot(fused.x - out.x, fused.y - out.y);
+      out = fused;
+      out_cov = fused_cov;
+    }
+  }
+  report_.pose = out;
+  report_.covariance = 0.5 * (out_cov + out_cov.transpose());
+  report_.hpl = hpl;
   return report_;
 }
 

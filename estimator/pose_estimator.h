@@ -16,7 +16,8 @@
 //      otherwise (fault_detection.h); alarm when no single transducer explains
 //      the inconsistency;
 //   4. a constant-velocity Kalman tracker (tracker.h) for the prediction; the
-//      reported pose and covariance are the snapshot fit's (not fused);
+//      reported pose is the snapshot fit carried to the row time (the
+//      sampling delay), or the fused track (options.report_fused);
 //   5. solution-separation protection level (protection_level.h).
 // Update allocates nothing in steady state.
 //
@@ -70,8 +71,9 @@ struct PoseReport {
   double t = 0;
   PoseStatus status = PoseStatus::kInvalid;
   Pose2 pose;  // valid unless status == kInvalid (then the last known pose)
-  // Covariance of (x, y, heading_rad) from the transducers used (snapshot fit:
-  // not fused with the prediction). Zero when status == kInvalid.
+  // Covariance of (x, y, heading_rad) from the transducers used (the snapshot
+  // fit's, plus the sampling delay and jitter; the fused one with
+  // options.report_fused). Zero when status == kInvalid.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
   // Horizontal protection level (layout units): bounds the position error at
   // options.integrity_risk under the single-transducer-fault hypothesis; +inf
@@ -88,6 +90,10 @@ struct PoseReport {
   int dof = 0;                                             // num_used - 3
   double chi2_threshold = std::numeric_limits<double>::quiet_NaN();
   bool prior_used = false;  // isolation needed the tracker's prediction
+  // How far (in sigmas of x, y or heading) an undetectable single-cable bias
+  // could move the fit (Inf without redundancy): the geometry's integrity.
+  double undetected_error_sigmas = std::numeric_limits<double>::quiet_NaN();
+  bool alarm_held = false;  // kAlarm because an unresolved alarm is still held
   bool restarted = false;   // the tracker (re)started at this sample
 };
 
@@ -137,12 +143,27 @@ struct PoseEstimatorOptions {
   // cable's standardised residual, tested at false_alarm_probability; catches
   // slow drifts a single snapshot misses. 0 disables it.
   double bias_ewma_lambda = 0.1;
+  // Fraction of each transducer's variance sigma^2 that is white (independent
+  // from sample to sample). The EWMA of a static error does not average down:
+  // its stationary sigma is sqrt((1 - f) + f lambda / (2 - lambda)), and the
+  // test's threshold scales with it. IC 9254's error budget is static
+  // (transducer non-linearity, A/D offset and gain: SCENARIO.md), so 0 by
+  // default; 1 for white reading noise (a test's Gaussian noise).
+  double white_error_fraction = 0.0;
   // With redundancy, a pose is reported good only if no single-cable bias
   // small enough to pass the chi-square test could move it more than this
   // many sigmas in x, y or heading (else kAlarm, "weak geometry"). Off by
   // default: on the nominal 4-cable layout the bound is ~6-9 sigma even in
   // good geometry (docs/ESTIMATOR.md), so any useful setting alarms often.
   double max_undetected_error_sigmas = std::numeric_limits<double>::infinity();
+  // An alarm the estimator could not resolve (an inconsistency no single
+  // cable explains) is held: the status stays kAlarm until recovery_samples
+  // consecutive samples pass every test with at least four cables in a
+  // geometry where an undetected single-cable bias could move the pose at most
+  // this many sigmas (the bound above). A fault that hides in weak geometry
+  // (a cable whose redundancy number is near 0) therefore cannot turn an
+  // alarm back into ok. Infinity releases on consistency alone.
+  double alarm_release_max_undetected_sigmas = 12.0;
   // A transducer isolated (or out of range) is taken back after this many
   // consecutive samples consistent with the pose of the others.
   int recovery_samples = 10;
@@ -165,6 +186,28 @@ struct PoseEstimatorOptions {
   // Samples a restarted tracker needs before its prediction serves as a prior
   // for isolation (its velocity must have settled).
   int tracker_warmup_samples = 5;
+  // The prior test is also applied to the sum of (snapshot chi-square +
+  // innovation NIS) over the last this many consistent samples (chi-square
+  // with the summed dof under the model): a ramping fault is seen sooner.
+  // 1 tests each sample alone.
+  int consistency_window_samples = 2;
+  // Sampling time of the readings (IC 9254's sample-rate error): the readings
+  // of a row stamped t were taken at t - reading_delay_s (mean), give or take
+  // reading_time_jitter_s (1 sigma). The tracker fuses each snapshot at its
+  // sampling time, the jitter enters the snapshot's covariance through the
+  // track's velocity (v v^T jitter^2), and the reported pose is the pose at the
+  // row time t: the snapshot carried forward by the track's velocity (or the
+  // fused track, below). A hold of 1/rate (the pose used until the next
+  // sample) is delay 1 / (2 rate), jitter 1 / (rate sqrt(12)); 0 and 0 report
+  // the snapshot as it is.
+  double reading_delay_s = 0.0;
+  double reading_time_jitter_s = 0.0;
+  // Report the tracker's fused pose (the snapshot fused with the prediction)
+  // and its covariance instead of the snapshot fit's. The fused covariance is
+  // honest only when the reading errors are white (white_error_fraction = 1)
+  // and the process noise covers the machine's accelerations; static errors
+  // do not average down. Off by default.
+  bool report_fused = false;
 
   // --- Protection level (protection_level.h) ---
   // Integrity risk budget per sample (probability that the position error

@@ -117,12 +117,13 @@ struct FaultRun {
 };
 
 // Runs the crosscut with a fault on transducer `k` from t = 20 s.
-FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
-                  bool allow_slow_fault_misses) {
+FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed) {
   Maneuver crosscut;
   Maneuver::Reference("crosscut", &crosscut);
   std::mt19937 rng(seed);
-  PoseEstimator estimator(layout);
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;  // NoisyReadings: white Gaussian noise
+  PoseEstimator estimator(layout, options);
   const double onset = 20.0;
   const double sigma = layout.transducers[k].sigma;
   double stuck_value = std::nan("");
@@ -158,14 +159,12 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
       magnitude = fault == Fault::kDropout ? 1e9 : std::abs(r[k] - clean);
     }
     const PoseReport& rep = estimator.Update(t, r);
-    // The suite-wide rule, everywhere (see FaultCampaign for the one
-    // documented exception).
+    // The suite-wide rule, on every sample.
     if (rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded) {
       const Eigen::Vector3d z = SigmaErrors(rep.pose, truth, rep.covariance);
       ++run.trusted;
       if (z.maxCoeff() >= 5.0) ++run.over_5_sigma;
-      if (!allow_slow_fault_misses || (fault != Fault::kStuck && fault != Fault::kDrift))
-        EXPECT_LT(z.maxCoeff(), 5.0)
+      EXPECT_LT(z.maxCoeff(), 5.0)
             << FaultName(fault) << " on " << layout.transducers[k].id << " t " << t << " z "
             << z.transpose() << " " << PoseStatusName(rep.status) << " excluded '"
             << rep.excluded_ids << "' " << rep.message;
@@ -186,24 +185,21 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed,
   return run;
 }
 
-// `allow_slow_fault_misses`: with one redundant cable (4 cables), a slowly
-// growing bias (stuck, drift) passes the chi-square test until it moves the
-// pose by up to ~6 sigma (sqrt(threshold (1 - r_i) / r_i), r_i ~ 0.25; the
-// table in docs/ESTIMATOR.md) and, where a cable's redundancy number nears 0,
-// further. There the 5-sigma rule is asserted as a rate (< 5 pct of trusted
-// samples) instead of per sample: a documented limit of 4-cable layouts.
+// Every fault on every cable: the 5-sigma rule on every sample, the faulty
+// cable never in a trusted pose once large, and isolation where isolable.
+// With 4 cables a slowly growing bias (stuck, drift) passes the single-sample
+// chi-square test until it has moved the pose by up to ~6 sigma
+// (docs/ESTIMATOR.md); the windowed prior test and the alarm latch are what
+// keep those samples from being reported good.
 void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
-                   double min_isolated_fraction_slow, bool allow_slow_fault_misses) {
+                   double min_isolated_fraction_slow) {
   const int n = layout.num_transducers();
   for (Fault fault : {Fault::kStuck, Fault::kJump, Fault::kDrift, Fault::kSnapped,
                       Fault::kObstructed, Fault::kDropout}) {
     for (int k = 0; k < n; ++k) {
-      const FaultRun run = RunFault(layout, fault, k, 100 + 10 * k + static_cast<int>(fault),
-                                    allow_slow_fault_misses);
+      const FaultRun run = RunFault(layout, fault, k, 100 + 10 * k + static_cast<int>(fault));
       const bool slow = fault == Fault::kStuck || fault == Fault::kDrift;
-      EXPECT_LT(run.over_5_sigma,
-                (allow_slow_fault_misses && slow ? 0.05 : 0.0) * run.trusted + 0.5)
-          << FaultName(fault) << " on " << k;
+      EXPECT_EQ(run.over_5_sigma, 0) << FaultName(fault) << " on " << k;
       std::printf(
           "%d cables %-10s on %s: %3d samples > 20 sigma, %3d excluded, %3d alarm, "
           "%3d invalid, %3d trusted with it, first non-ok after %d samples, "
@@ -213,11 +209,8 @@ void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
           run.first_detect_delay, run.over_5_sigma, run.trusted);
       ASSERT_GT(run.samples_after, 20) << FaultName(fault);
       // Detected: once large, the faulty cable never contributes to a pose
-      // reported as trustworthy (but see allow_slow_fault_misses).
-      if (!(allow_slow_fault_misses && slow))
-        EXPECT_EQ(run.faulty_used_trusted, 0) << FaultName(fault) << " on " << k;
-      else
-        EXPECT_LT(run.faulty_used_trusted, 0.05 * run.samples_after) << FaultName(fault);
+      // reported as trustworthy.
+      EXPECT_EQ(run.faulty_used_trusted, 0) << FaultName(fault) << " on " << k;
       // Isolated: most of those samples are "excluded" with the right cable out.
       const double fraction = static_cast<double>(run.excluded_right) / run.samples_after;
       EXPECT_GE(fraction, slow ? min_isolated_fraction_slow : min_isolated_fraction_fast)
@@ -228,15 +221,17 @@ void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
 
 // Five cables: every single fault is isolable from the snapshot.
 TEST(FaultDetection, FiveCableFaultsAreIsolated) {
-  FaultCampaign(testing_util::FiveCableLayout(), 0.95, 0.95, false);
+  FaultCampaign(testing_util::FiveCableLayout(), 0.95, 0.95);
 }
 
 // Four cables: a snapshot detects only; the tracker's prediction isolates, or
 // the estimator raises an alarm. Never a trusted pose from the faulty cable.
 TEST(FaultDetection, FourCableFaultsAreIsolatedWithThePriorOrAlarmed) {
   // Late in the crosscut the nominal layout nears singular poses where three
-  // cables have two nearby solutions: alarms there, isolation before.
-  FaultCampaign(testing_util::NominalLayout(), 0.4, 0.0, true);
+  // cables have two nearby solutions: alarms there (each held for
+  // recovery_samples), isolation before. Measured: 38-60 pct of the samples
+  // after the fault are excluded with the right cable out.
+  FaultCampaign(testing_util::NominalLayout(), 0.35, 0.0);
 }
 
 // A cable that drops out and comes back is taken back after
