@@ -65,6 +65,7 @@ Status CheckOptions(const PoseEstimatorOptions& o) {
   if (!(o.integrity_risk > 0 && o.integrity_risk < 0.5))
     return bad("integrity_risk must be in (0, 0.5)");
   if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
+  if (o.max_exclusions_per_sample < 1) return bad("max_exclusions_per_sample must be >= 1");
   if (o.consistency_window_samples < 1 || o.consistency_window_samples > 50)
     return bad("consistency_window_samples must be in [1, 50]");
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
@@ -75,8 +76,8 @@ Status CheckOptions(const PoseEstimatorOptions& o) {
     return bad("white_error_fraction must be in [0, 1]");
   if (!(o.bias_ewma_lambda >= 0 && o.bias_ewma_lambda < 1))
     return bad("bias_ewma_lambda must be in [0, 1)");
-  if (!(o.alarm_release_max_undetected_sigmas > 0))
-    return bad("alarm_release_max_undetected_sigmas must be > 0");
+  if (!(o.alarm_release_max_undetected_sigmas > 0) || !(o.hold_free_undetected_sigmas >= 0))
+    return bad("alarm_release_max_undetected_sigmas must be > 0, hold_free_undetected_sigmas >= 0");
   if (!(o.reading_delay_s >= 0) || !std::isfinite(o.reading_delay_s) ||
       !(o.reading_time_jitter_s >= 0) || !std::isfinite(o.reading_time_jitter_s))
     return bad("reading_delay_s and reading_time_jitter_s must be finite and >= 0");
@@ -166,6 +167,7 @@ class PoseEstimatorImpl {
   double ewma_threshold_ = 0.0;
   // An unresolved alarm being held (options.alarm_release_max_undetected_sigmas)
   // and the consecutive samples that have passed every test since.
+  int multi_isolated_ = 0;  // cables left out together at this sample (0: one or none)
   bool alarm_latched_ = false;
   bool latch_branch_ = false;  // held only for a branch ambiguity
   int latch_count_ = 0;
@@ -566,6 +568,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   std::copy(set_.begin(), set_.end(), final_.begin());
   PoseStatus status = PoseStatus::kOk;
   int isolated = -1;
+  multi_isolated_ = 0;
   bool prior_disagrees = false;
   if (have_prior) {
     // Innovation test of the snapshot against the prediction (3 dof).
@@ -708,6 +711,63 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         std::copy(set_.begin(), set_.end(), final_.begin());
       }
     }
+    if (isolated < 0 && snapshot_inconsistent && options_.max_exclusions_per_sample >= 2 &&
+        m >= std::max(6, options_.min_transducers_for_snapshot_isolation + 1)) {
+      // Several faults at once (e.g. multipath on several ranges): no single
+      // cable explains the inconsistency. Leave out the largest standardised
+      // residual (Baarda's w) and refit, while more than half of the cables
+      // and at least min_transducers_for_snapshot_isolation remain, until the
+      // rest is consistent and every cable left out is inconsistent with it.
+      const int keep = std::max(options_.min_transducers_for_snapshot_isolation, m / 2 + 1);
+      std::copy(set_.begin(), set_.end(), sub_.begin());
+      Fit f = all;
+      Linearize(readings, all.pose);
+      int left = m, removed = 0;
+      bool consistent = false;
+      while (left > keep && removed < options_.max_exclusions_per_sample) {
+        int worst = -1;
+        double worst_w = 0.0;
+        for (int i = 0; i < n_; ++i) {
+          if (!sub_[i]) continue;
+          const Eigen::Vector3d a = A_.row(i).transpose();
+          const double r_i = 1.0 - a.dot(f.covariance * a);
+          const double w = r_i > 1e-9 ? std::abs(e_[i]) / std::sqrt(r_i) : 0.0;
+          if (w > worst_w) {
+            worst_w = w;
+            worst = i;
+          }
+        }
+        if (worst < 0) break;
+        sub_[worst] = 0;
+        --left;
+        ++removed;
+        f = FitSet(readings, sub_, f.pose);  // linearises A_, e_ at the new fit
+        if (!f.ok) break;
+        if (!inconsistent(f, left - 3)) {
+          consistent = true;
+          break;
+        }
+      }
+      if (consistent) {
+        // Each one left out must disagree with the others' pose on its own.
+        for (int i = 0; i < n_ && consistent; ++i) {
+          if (!set_[i] || sub_[i]) continue;
+          const Eigen::Vector3d a = A_.row(i).transpose();
+          const double z = e_[i] / std::sqrt(1.0 + a.dot(f.covariance * a));
+          consistent = !(std::abs(z) <= w_threshold_);
+        }
+      }
+      if (consistent) {
+        std::copy(sub_.begin(), sub_.end(), final_.begin());
+        final_fit = f;
+        for (int i = 0; i < n_; ++i) {
+          if (set_[i] && !final_[i] && isolated < 0) isolated = i;
+        }
+        multi_isolated_ = removed;
+        report_.prior_used = false;  // the snapshot decided
+        status = PoseStatus::kExcluded;
+      }
+    }
     if (isolated < 0) {
       status = PoseStatus::kAlarm;
       if (bias_suspect >= 0 && !snapshot_inconsistent && !prior_disagrees) {
@@ -759,12 +819,17 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // 6. The reported fit.
   const bool unresolved = detected && isolated < 0 && status == PoseStatus::kAlarm && m >= 4;
   if (status != PoseStatus::kAlarm && isolated >= 0) {
-    quarantined_[isolated] = 1;
-    consistent_count_[isolated] = 0;
     std::fill(ewma_.begin(), ewma_.end(), 0.0);
-    report_.transducers[isolated].reason.assign("isolated");
-    Message("isolated %s%s", layout_.transducers[isolated].id.c_str(),
-            report_.prior_used ? " (with the predicted pose)" : "");
+    report_.message.clear();
+    for (int i = 0; i < n_; ++i) {
+      if (!(i == isolated || (multi_isolated_ > 0 && set_[i] && !final_[i]))) continue;
+      quarantined_[i] = 1;
+      consistent_count_[i] = 0;
+      report_.transducers[i].reason.assign("isolated");
+      report_.message.append(report_.message.empty() ? "isolated " : ", ");
+      report_.message.append(layout_.transducers[i].id);
+    }
+    if (report_.prior_used) report_.message.append(" (with the predicted pose)");
   }
   Linearize(readings, final_fit.pose);
   const Eigen::Matrix3d& P = final_fit.covariance;
@@ -875,7 +940,10 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       } else {
         latch_count_ = 0;
       }
-      if (latch_count_ >= options_.recovery_samples) {
+      // Where no undetected fault could move the pose further than the
+      // integrity goal, the readings vouch for themselves: no wait.
+      const bool strong = used >= 4 && undetected <= options_.hold_free_undetected_sigmas;
+      if (latch_count_ >= options_.recovery_samples || strong) {
         alarm_latched_ = false;
       } else {
         held = true;
@@ -912,6 +980,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       last_good_t_[i] = t;
     }
     if (!quarantined_[i] || i == isolated || check_[i] != ReadingCheck::kPass) continue;
+    if (multi_isolated_ > 0 && set_[i] && !final_[i]) continue;  // isolated just now
     // Residual in the transducer's own sigma, not inflated by the others'
     // uncertainty about its prediction: where the others cannot predict it
     // well (weak geometry) a bias could hide in that uncertainty, so the
@@ -975,9 +1044,12 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     Pose2 fused;
     Eigen::Matrix3d fused_cov;
     if (tracker_.Predict(t, &fused, &fused_cov)) {
+      // Only the white part of the reading errors averages down in the
+      // filter; the static part passes through it as it is in the snapshot.
+      const double f = options_.white_error_fraction;
       hpl += std::hypot(fused.x - out.x, fused.y - out.y);
       out = fused;
-      out_cov = fused_cov;
+      out_cov = f * fused_cov + (1.0 - f) * out_cov;
     }
   }
   report_.pose = out;

@@ -139,6 +139,12 @@ struct PoseEstimatorOptions {
   // Two transducers whose fault signatures in parity space are closer than
   // this angle (degrees) cannot be told apart from the snapshot.
   double min_signature_angle_deg = 10.0;
+  // When no single cable explains a snapshot's inconsistency, up to this many
+  // may be left out together (largest standardised residual first, while more
+  // than half of the cables and min_transducers_for_snapshot_isolation
+  // remain), if the rest is then consistent and each one left out disagrees
+  // with it. 1: single faults only.
+  int max_exclusions_per_sample = 4;
   // Persistent-bias test: an EWMA (this weight per sample) of each used
   // cable's standardised residual, tested at false_alarm_probability; catches
   // slow drifts a single snapshot misses. 0 disables it.
@@ -164,6 +170,10 @@ struct PoseEstimatorOptions {
   // (a cable whose redundancy number is near 0) therefore cannot turn an
   // alarm back into ok. Infinity releases on consistency alone.
   double alarm_release_max_undetected_sigmas = 12.0;
+  // No hold where the geometry bounds an undetected fault's effect within
+  // this many sigmas (the 5-sigma integrity goal; e.g. 24 UWB ranges: ~2.7):
+  // the first consistent sample releases.
+  double hold_free_undetected_sigmas = 5.0;
   // A transducer isolated (or out of range) is taken back after this many
   // consecutive samples consistent with the pose of the others.
   int recovery_samples = 10;
@@ -203,10 +213,12 @@ struct PoseEstimatorOptions {
   double reading_delay_s = 0.0;
   double reading_time_jitter_s = 0.0;
   // Report the tracker's fused pose (the snapshot fused with the prediction)
-  // and its covariance instead of the snapshot fit's. The fused covariance is
-  // honest only when the reading errors are white (white_error_fraction = 1)
-  // and the process noise covers the machine's accelerations; static errors
-  // do not average down. Off by default.
+  // instead of the snapshot fit. Only white reading errors average down in
+  // the filter, static ones pass through it: the reported covariance is
+  //   f P_fused + (1 - f) P_snapshot,   f = white_error_fraction,
+  // the fused one for white errors (NEES 3 when the process noise describes
+  // the motion), the snapshot's for static ones. The protection level is the
+  // snapshot's plus the distance between the two poses. Off by default.
   bool report_fused = false;
 
   // --- Protection level (protection_level.h) ---

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -232,6 +233,83 @@ TEST(FaultDetection, FourCableFaultsAreIsolatedWithThePriorOrAlarmed) {
   // recovery_samples), isolation before. Measured: 38-60 pct of the samples
   // after the fault are excluded with the right cable out.
   FaultCampaign(testing_util::NominalLayout(), 0.35, 0.0);
+}
+
+// Several faults at once (UWB multipath hits several ranges): with 24 ranges
+// (data/layouts/uwb_planar_rbl.json: 8 anchors x 3 tags) two or three ranges
+// 15 sigma long in the same sample are all left out (largest standardised
+// residual first), the pose stays within 5 sigma; with five cables two faults
+// are never excluded (three would be left), only alarmed.
+TEST(FaultDetection, SimultaneousFaultsAreExcludedWithManyCables) {
+  Layout uwb;
+  ASSERT_TRUE(LoadLayout(testing_util::SourcePath("data/layouts/uwb_planar_rbl.json"), &uwb).ok());
+  const int n = uwb.num_transducers();
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;
+  options.check_rate = false;  // the 1.05 m jumps would also trip the rate check
+  options.accel_sigma_m_per_s2 = 1.0;
+  options.angular_accel_sigma_deg_per_s2 = 30.0;
+  for (int num_faults : {2, 3}) {
+    PoseEstimator estimator(uwb, options);
+    std::mt19937 rng(40 + num_faults);
+    std::uniform_int_distribution<int> pick(0, n - 1);
+    int faulty_samples = 0, excluded_right = 0;
+    for (int k = 0; k < 600; ++k) {
+      const double t = 0.1 * k;
+      // A 1 m circle at 0.3 m/s, turning with the motion.
+      const double a = 0.3 * t;
+      const Pose2 truth(std::cos(a), std::sin(a), WrapAngle(a + M_PI / 2));
+      Eigen::VectorXd r = NoisyReadings(uwb, truth, &rng);
+      std::vector<int> bad;
+      if (k % 10 == 5) {
+        while (static_cast<int>(bad.size()) < num_faults) {
+          const int i = pick(rng);
+          if (std::find(bad.begin(), bad.end(), i) == bad.end()) bad.push_back(i);
+        }
+        for (int i : bad) r[i] += 15 * uwb.transducers[i].sigma;
+        ++faulty_samples;
+      }
+      const PoseReport& rep = estimator.Update(t, r);
+      if (rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded) {
+        EXPECT_LT(SigmaErrors(rep.pose, truth, rep.covariance).maxCoeff(), 5.0) << k;
+        for (int i : bad) EXPECT_FALSE(rep.transducers[i].used) << k << " " << i;
+      }
+      if (!bad.empty() && rep.status == PoseStatus::kExcluded) {
+        bool all_out = true;
+        // Out, isolated now or (hit again) still recovering from last time.
+        for (int i : bad) all_out = all_out && !rep.transducers[i].used;
+        excluded_right += all_out;
+      }
+    }
+    std::printf("24 ranges, %d simultaneous faults: %d of %d samples excluded right\n",
+                num_faults, excluded_right, faulty_samples);
+    EXPECT_GE(excluded_right, 0.95 * faulty_samples) << num_faults;
+  }
+  // Five cables: two faults leave three, no redundancy to vouch for them.
+  const Layout five = testing_util::FiveCableLayout();
+  PoseEstimatorOptions five_options;
+  five_options.white_error_fraction = 1.0;
+  PoseEstimator estimator(five, five_options);
+  std::mt19937 rng(7);
+  Maneuver advance;
+  Maneuver::Reference("advance", &advance);
+  int k = 0, alarms = 0;
+  for (double t : advance.SampleTimes(5.0)) {
+    if (t > 40) break;
+    const Pose2 truth = advance.PoseAt(t);
+    Eigen::VectorXd r = NoisyReadings(five, truth, &rng);
+    const bool faulty = t >= 20 && k % 10 == 0;
+    if (faulty) {
+      r[0] += 0.3;  // 14 sigma, under the rate check's bound
+      r[3] -= 0.3;
+    }
+    const PoseReport& rep = estimator.Update(t, r);
+    if (rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded)
+      EXPECT_LT(SigmaErrors(rep.pose, truth, rep.covariance).maxCoeff(), 5.0) << t;
+    if (faulty) alarms += rep.status == PoseStatus::kAlarm;
+    ++k;
+  }
+  EXPECT_GT(alarms, 0);
 }
 
 // A cable that drops out and comes back is taken back after
