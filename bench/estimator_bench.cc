@@ -134,7 +134,9 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
   // Warm up (the first samples size buffers and settle the track).
   for (; k < 50; ++k) estimator.Update(0.2 * k, readings[k]);
   long long not_ok = 0, samples = 0;
-  const long long allocations_before = g_allocations.load();
+  // Allocations inside Update only (not the benchmark's own, e.g. while
+  // timing is paused for a reset).
+  long long allocations = 0;
   for (auto _ : state) {
     if (k == kSamples) {
       state.PauseTiming();
@@ -142,13 +144,14 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
       k = 0;
       state.ResumeTiming();
     }
+    const long long allocations_before = g_allocations.load(std::memory_order_relaxed);
     const PoseReport& r = estimator.Update(0.2 * k, readings[k]);
+    allocations += g_allocations.load(std::memory_order_relaxed) - allocations_before;
     benchmark::DoNotOptimize(r.pose.x);
     not_ok += r.status != expected;
     ++samples;
     ++k;
   }
-  const long long allocations = g_allocations.load() - allocations_before;
   state.counters["allocs_per_update"] =
       static_cast<double>(allocations) / std::max<long long>(1, samples);
   state.counters["unexpected_status_pct"] = 100.0 * not_ok / std::max<long long>(1, samples);

@@ -1,7 +1,6 @@
 #include "estimator/robust_fit.h"
 
 #include <ceres/loss_function.h>
-#include <ceres/tiny_solver.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -9,8 +8,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-
-#include "estimator/cable_model.h"
 
 namespace wirepose {
 
@@ -123,69 +120,10 @@ class PoseGeometry {
   double x_ = 0.0, y_ = 0.0, h_ = 0.0;
 };
 
-// The cost functor TinySolver minimises: n whitened cable residuals (zero for
-// unused rows) and three prior rows, with the loss folded in.
-struct CableCostFunctor {
-  using Scalar = double;
-  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 3 };
-
-  int n = 0;
-  PoseGeometry* geometry = nullptr;
-  const std::vector<double>* inv_sigma_scale = nullptr;  // 1 / (sigma scale)
-  const std::vector<double>* zero_length = nullptr;
-  const std::vector<double>* scale = nullptr;
-  const Eigen::VectorXd* readings = nullptr;
-  const std::vector<uint8_t>* used = nullptr;
-  const RobustFit::Prior* prior = nullptr;
-
-  int NumResiduals() const { return n + 3; }
-
-  bool operator()(const double* x, double* residuals, double* jacobian) const {
-    const int rows = n + 3;
-    geometry->SetPose(x[0], x[1], x[2]);
-    double J[3];
-    for (int i = 0; i < n; ++i) {
-      if (!(*used)[i]) {
-        residuals[i] = 0.0;
-        if (jacobian) jacobian[i] = jacobian[rows + i] = jacobian[2 * rows + i] = 0.0;
-        continue;
-      }
-      const double d = geometry->Distance(i, jacobian ? J : nullptr);
-      const double inv = (*inv_sigma_scale)[i];
-      const double e = (d - (*zero_length)[i] - (*scale)[i] * (*readings)[i]) * inv;
-      residuals[i] = e;
-      if (jacobian) {
-        jacobian[i] = J[0] * inv;
-        jacobian[rows + i] = J[1] * inv;
-        jacobian[2 * rows + i] = J[2] * inv;
-      }
-    }
-    for (int k = 0; k < 3; ++k) {
-      const int row = n + k;
-      if (prior == nullptr) {
-        residuals[row] = 0.0;
-        if (jacobian) jacobian[row] = jacobian[rows + row] = jacobian[2 * rows + row] = 0.0;
-        continue;
-      }
-      const Eigen::Vector3d delta(x[0] - prior->pose.x, x[1] - prior->pose.y,
-                                  WrapAngle(x[2] - prior->pose.heading_rad));
-      residuals[row] = prior->sqrt_information.row(k).dot(delta);
-      if (jacobian) {
-        jacobian[row] = prior->sqrt_information(k, 0);
-        jacobian[rows + row] = prior->sqrt_information(k, 1);
-        jacobian[2 * rows + row] = prior->sqrt_information(k, 2);
-      }
-    }
-    return std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
-  }
-};
-
 class RobustFitSolver {
  public:
   PoseGeometry geometry;
-  std::vector<double> inv_sigma_scale;
-  CableCostFunctor functor;
-  ceres::TinySolver<CableCostFunctor> solver;
+  std::vector<double> inv_sigma_scale;  // 1 / (sigma scale), by transducer
   // Cached loss object (rebuilt only when the loss or its scale changes).
   std::unique_ptr<ceres::LossFunction> loss;
   RobustLoss loss_kind = RobustLoss::kNone;
@@ -219,19 +157,6 @@ RobustFit::RobustFit(const Layout& layout)
   }
   solver_->geometry.Init(layout);
   for (int i = 0; i < n_; ++i) solver_->inv_sigma_scale.push_back(1.0 / (sigma_[i] * scale_[i]));
-  internal::CableCostFunctor& f = solver_->functor;
-  f.n = n_;
-  f.geometry = &solver_->geometry;
-  f.inv_sigma_scale = &solver_->inv_sigma_scale;
-  f.zero_length = &zero_length_;
-  f.scale = &scale_;
-  auto& o = solver_->solver.options;
-  // Residuals are in sigmas: stop on a tiny gradient or step, never on an
-  // absolute cost change that would leave noise-free fits short of 1e-9.
-  o.gradient_tolerance = 1e-11;
-  o.parameter_tolerance = 1e-13;
-  o.function_tolerance = 1e-16;
-  o.cost_threshold = 1e-26;
 }
 
 RobustFit::~RobustFit() = default;
@@ -259,6 +184,142 @@ double RobustFit::Chi2(const Eigen::VectorXd& readings, const std::vector<uint8_
   return chi2;
 }
 
+// Least squares: the Levenberg-Marquardt of ceres::TinySolver (ceres 2.1,
+// tiny_solver.h: Jacobi column scaling, the same damping, step acceptance and
+// stopping rules) on the whitened cable residuals and the prior rows, with the
+// 3 x 3 normal equations accumulated row by row (no n x 3 Jacobian, no dense
+// products) and one more stop: a rejected step whose predicted decrease is
+// below the round-off of the cost ends the fit (TinySolver keeps shrinking
+// it until the iteration limit).
+int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
+                                              const std::vector<uint8_t>& used, const Prior* prior,
+                                              const Options& options, Eigen::Vector3d* x_io) const {
+  // TinySolver's options as RobustFit sets them. Residuals are in sigmas:
+  // stop on a tiny gradient or step, never on an absolute cost change that
+  // would leave noise-free fits short of 1e-9.
+  constexpr double kGradientTolerance = 1e-11;
+  constexpr double kParameterTolerance = 1e-13;
+  constexpr double kFunctionTolerance = 1e-16;
+  constexpr double kCostThreshold = 1e-26;
+  constexpr double kInitialTrustRegionRadius = 1e4;
+  // The cost's round-off, relative: each residual d - zero_length - reading
+  // cancels a cable length of metres to centimetres (~100 ulps of the cost
+  // measured on the UWB data); 1e-12 leaves a margin.
+  constexpr double kRoundoff = 1e-12;
+  Eigen::Vector3d& x = *x_io;
+  if (!x.allFinite()) return 0;
+  internal::PoseGeometry& geometry = solver_->geometry;
+  const std::vector<double>& inv_sigma_scale = solver_->inv_sigma_scale;
+  const Eigen::Matrix3d L = prior != nullptr ? Eigen::Matrix3d(prior->sqrt_information.transpose() *
+                                                               prior->sqrt_information)
+                                             : Eigen::Matrix3d::Zero();
+  // Unscaled normal equations at v: JtJ, Jt r with r = -e (TinySolver's sign)
+  // and the cost |e|^2 / 2.
+  auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr) {
+    geometry.SetPose(v[0], v[1], v[2]);
+    double sum_e2 = 0.0;
+    double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0;
+    double j[3];
+    for (int i = 0; i < n_; ++i) {
+      if (!used[i]) continue;
+      const double d = geometry.Distance(i, j);
+      const double inv = inv_sigma_scale[i];
+      const double e = (d - zero_length_[i] - scale_[i] * readings[i]) * inv;
+      const double j0 = j[0] * inv, j1 = j[1] * inv, j2 = j[2] * inv;
+      sum_e2 += e * e;
+      a00 += j0 * j0;
+      a01 += j0 * j1;
+      a02 += j0 * j2;
+      a11 += j1 * j1;
+      a12 += j1 * j2;
+      a22 += j2 * j2;
+      b0 -= j0 * e;
+      b1 -= j1 * e;
+      b2 -= j2 * e;
+    }
+    *JtJ << a00, a01, a02, a01, a11, a12, a02, a12, a22;
+    *Jtr << b0, b1, b2;
+    if (prior != nullptr) {
+      const Eigen::Vector3d delta(v[0] - prior->pose.x, v[1] - prior->pose.y,
+                                  WrapAngle(v[2] - prior->pose.heading_rad));
+      const Eigen::Vector3d r = prior->sqrt_information * delta;
+      sum_e2 += r.squaredNorm();
+      *JtJ += L;
+      *Jtr -= prior->sqrt_information.transpose() * r;
+    }
+    return 0.5 * sum_e2;
+  };
+  Eigen::Matrix3d A, A_new;
+  Eigen::Vector3d b, b_new;
+  double cost = evaluate(x, &A, &b);
+  // Jacobi scaling from the first Jacobian's column norms.
+  const Eigen::Vector3d scaling = (1.0 + A.diagonal().array().sqrt()).inverse().matrix();
+  const auto D = scaling.asDiagonal();
+  Eigen::Matrix3d jtj = D * A * D;
+  Eigen::Vector3d g = D * b;
+  if (!(g.lpNorm<Eigen::Infinity>() >= kGradientTolerance) || cost < kCostThreshold) return 0;
+  double u = 1.0 / kInitialTrustRegionRadius;
+  double v = 2.0;
+  const int max_iterations = std::max(1, options.max_iterations);
+  int iterations = 1;
+  for (; iterations < max_iterations; ++iterations) {
+    Eigen::Matrix3d jtj_regularized = jtj;
+    for (int k = 0; k < 3; ++k)
+      jtj_regularized(k, k) += u * std::min(std::max(jtj(k, k), 1e-6), 1e32);
+    const Eigen::Vector3d lm_step = jtj_regularized.ldlt().solve(g);
+    const Eigen::Vector3d dx = D * lm_step;
+    if (dx.norm() < kParameterTolerance * (x.norm() + kParameterTolerance)) break;
+    const Eigen::Vector3d x_new = x + dx;
+    // Normal equations come with the cost: an accepted step (the usual case)
+    // needs them next.
+    const double cost_new = evaluate(x_new, &A_new, &b_new);
+    const double cost_change = 2.0 * cost - 2.0 * cost_new;
+    const double model_cost_change = lm_step.dot(2.0 * g - jtj * lm_step);
+    const double rho = cost_change / model_cost_change;
+    if (rho > 0) {
+      x = x_new;
+      cost = cost_new;
+      A = A_new;
+      b = b_new;
+      if (std::abs(cost_change) < kFunctionTolerance) break;
+      jtj = D * A * D;
+      g = D * b;
+      if (!(g.lpNorm<Eigen::Infinity>() >= kGradientTolerance) || cost < kCostThreshold) break;
+      const double tmp = 2.0 * rho - 1.0;
+      u *= std::max(1.0 / 3.0, 1.0 - tmp * tmp * tmp);
+      v = 2.0;
+    } else {
+      if (std::abs(cost_change) < kFunctionTolerance) break;
+      // The model's decrease is below what the cost can resolve: x is as good
+      // as double precision can judge (a more damped step predicts less).
+      if (!(model_cost_change > kRoundoff * 2.0 * cost)) break;
+      u *= v;
+      v *= 2.0;
+    }
+  }
+  // Polish. Where the cost stops resolving progress (its round-off, ~1e-15
+  // relative, is a step of ~1e-8 along a weak direction such as the heading
+  // of close attachments), Gauss-Newton steps judged by the gradient still
+  // converge (linearly where the residuals are large): up to six, each kept
+  // only if the cost stays within round-off and the gradient shrinks. The
+  // result then no longer depends on the start beyond round-off.
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::Vector3d dx = A.ldlt().solve(b);
+    if (!dx.allFinite() || !(dx.norm() > kParameterTolerance * (x.norm() + kParameterTolerance)))
+      break;
+    const Eigen::Vector3d x_new = x + dx;
+    const double cost_new = evaluate(x_new, &A_new, &b_new);
+    if (!(cost_new <= cost + kRoundoff * cost) ||
+        !((D * b_new).lpNorm<Eigen::Infinity>() < (D * b).lpNorm<Eigen::Infinity>()))
+      break;
+    x = x_new;
+    cost = cost_new;
+    A = A_new;
+    b = b_new;
+  }
+  return iterations;
+}
+
 // Levenberg-Marquardt on the robust objective F(x) = 0.5 sum rho(e_i^2)
 // (+ prior), judged by F itself. Gradient sum rho' e_i a_i (a_i = de_i/dx);
 // Gauss-Newton Hessian sum max(rho'/10, rho' + 2 s rho'') a_i a_i^T: the
@@ -273,6 +334,7 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
                                         const Options& options, Eigen::Vector3d* x_io) const {
   Eigen::Vector3d& x = *x_io;
   internal::PoseGeometry& geometry = solver_->geometry;
+  const std::vector<double>& inv_sigma_scale = solver_->inv_sigma_scale;
   const Eigen::Matrix3d L = prior != nullptr ? Eigen::Matrix3d(prior->sqrt_information.transpose() *
                                                                prior->sqrt_information)
                                              : Eigen::Matrix3d::Zero();
@@ -286,13 +348,13 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
     for (int i = 0; i < n_; ++i) {
       if (!used[i]) continue;
       const double d = geometry.Distance(i, j);
-      const double pred = (d - zero_length_[i]) / scale_[i];
-      const double e = (pred - readings[i]) / sigma_[i];
+      // e = ((d - zero_length) / scale - reading) / sigma, a = de/dx.
+      const double inv = inv_sigma_scale[i];
+      const double e = (d - zero_length_[i] - scale_[i] * readings[i]) * inv;
       double rho[3];
       loss->Evaluate(e * e, rho);
       F += 0.5 * rho[0];
-      const Eigen::Vector3d a(j[0] / scale_[i] / sigma_[i], j[1] / scale_[i] / sigma_[i],
-                              j[2] / scale_[i] / sigma_[i]);
+      const Eigen::Vector3d a(j[0] * inv, j[1] * inv, j[2] * inv);
       *g += rho[1] * e * a;
       // Floor at a tenth of the reweighting curvature keeps H positive
       // when every residual is in the loss's flat part.
@@ -308,6 +370,9 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
     }
     return F;
   };
+  // A cost change below this fraction of F is round-off (see the least
+  // squares' kRoundoff).
+  constexpr double kRoundoff = 1e-12;
   Eigen::Vector3d g, g_new;
   Eigen::Matrix3d H, H_new;
   double F = evaluate(x, &g, &H);
@@ -334,6 +399,12 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
       lambda = std::max(1e-12, lambda / 3.0);
       if (tiny) break;
     } else {
+      // Rejected. When even the undamped model predicts a decrease the cost
+      // cannot resolve (round-off of F), x is as good as double precision
+      // can judge: stop instead of shrinking the step to the tolerance (some
+      // 20 more rejected steps).
+      const double predicted = -(g.dot(step) + 0.5 * step.dot(H * step));
+      if (!(predicted > kRoundoff * std::abs(F))) break;
       lambda *= 4.0;
       if (lambda > 1e16) break;
     }
@@ -345,15 +416,10 @@ RobustFit::Result RobustFit::Solve(const Eigen::VectorXd& readings,
                                    const std::vector<uint8_t>& used, const Pose2& initial,
                                    const Options& options, const Prior* prior) {
   Result result;
-  internal::CableCostFunctor& f = solver_->functor;
-  f.readings = &readings;
-  f.used = &used;
-  f.prior = prior;
-  solver_->solver.options.max_num_iterations = std::max(1, options.max_iterations);
   Eigen::Vector3d x = initial.ToVector();
   const ceres::LossFunction* loss = solver_->LossFor(options);
   if (loss == nullptr) {
-    result.iterations = solver_->solver.Solve(f, &x).iterations;
+    result.iterations = LeastSquaresLevenbergMarquardt(readings, used, prior, options, &x);
   } else {
     result.iterations = RobustLevenbergMarquardt(readings, used, loss, prior, options, &x);
   }

@@ -6,17 +6,26 @@
 // scale_i (cable_model.h, FORMATS.md), and the fit minimises
 //   sum_i rho(e_i^2) [+ |L^T (pose - prior)|^2 for an optional Gaussian prior],
 // with rho the identity (least squares), a Huber or a Cauchy loss whose scale
-// is in sigmas. The solver is ceres::TinySolver (Levenberg-Marquardt, no heap
-// allocation once sized) for least squares. A robust loss is minimised by a
+// is in sigmas. Least squares is ceres::TinySolver's Levenberg-Marquardt
+// (same scaling, damping and stopping rules) with the 3 x 3 normal equations
+// accumulated row by row, no heap allocation. A robust loss is minimised by a
 // small Levenberg-Marquardt of our own on the robust cost itself, with the
 // Gauss-Newton curvature of ceres' (Triggs) loss correction clamped at zero:
 // TinySolver judges steps by the squared norm of its residuals, which with a
 // loss folded into the residuals is not the robust cost (it stalled), and
 // iteratively reweighted least squares converges only linearly in weak
 // geometry. A test checks the minimiser and cost against a ceres::Problem with
-// the same loss. The analytic Jacobian is that of cable_model.h. The residual vector always has
-// one row per layout transducer plus three prior rows (unused rows are zero),
-// so a solver sized once serves every subset: leave-one-out fits reuse it.
+// the same loss. The analytic Jacobian is that of cable_model.h, evaluated
+// with the heading's sine and cosine and each attachment's local position
+// computed once per pose (not once per cable: 24 cables share 3 attachments on
+// the UWB layout), in CableDistance's operand order, so the values are
+// bit-identical to it. Both solvers stop when a rejected step's predicted
+// decrease is below the round-off of the cost (further, ever smaller steps
+// cannot be judged). Nothing is allocated per solve: leave-one-out fits reuse
+// the buffers sized once.
+//
+// Not thread-safe, not even the const methods (PredictReading, Chi2): they
+// share the per-pose cache. Use one RobustFit per thread.
 //
 // SolveGlobal needs no initial value: it scans the heading, solves the
 // position for each heading by linear trilateration, refines the local minima
@@ -114,6 +123,9 @@ class RobustFit {
   Result Scan(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
               const Options& options, const Eigen::Vector2d& machine_side_local,
               std::array<Result, kMaxSolutions>* all_out, int* num_out);
+  int LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
+                                     const std::vector<uint8_t>& used, const Prior* prior,
+                                     const Options& options, Eigen::Vector3d* x) const;
   int RobustLevenbergMarquardt(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
                                const ceres::LossFunction* loss, const Prior* prior,
                                const Options& options, Eigen::Vector3d* x) const;
