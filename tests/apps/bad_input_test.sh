@@ -271,6 +271,11 @@ bad "estimate: --recovery_samples=abc" "recovery_samples" "$EST" --layout="$NOMI
 E "--false_alarm_probability=2" "false_alarm" --layout="$NOMINAL" $R $P --false_alarm_probability=2
 E "--loss_scale=-1" "loss_scale" --layout="$NOMINAL" $R $P --loss_scale=-1
 E "--max_gap_s=nan" "max_gap" --layout="$NOMINAL" $R $P --max_gap_s=nan
+E "--reading_delay_s=-1" "reading_delay_s" --layout="$NOMINAL" $R $P --reading_delay_s=-1
+E "--reading_time_jitter_s=inf" "reading_time_jitter_s" --layout="$NOMINAL" $R $P \
+  --reading_time_jitter_s=inf
+E "--white_error_fraction=nan" "white_error_fraction" --layout="$NOMINAL" $R $P \
+  --white_error_fraction=nan
 # The layout file.
 E "layout missing" "nonexistent.json" --layout="$D/nonexistent.json" $R $P
 E "layout is a directory" "adir" --layout="$D/adir" $R $P
