@@ -1,11 +1,14 @@
 #include "estimator/csv.h"
 
+#include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <sstream>
+#include <system_error>
 
 #include "estimator/file_util.h"
 
@@ -46,6 +49,22 @@ bool IsBlankLine(const std::string& line) {
 
 bool ParseDouble(const std::string& field, double* value) {
   if (field.empty()) return false;
+  // Fast path for plain decimals (digits, '-', '.', an exponent): std::from_chars
+  // rounds correctly, as strtod does in the "C" locale, at a third of its
+  // cost (the online app parses some 25 numbers per sample). Anything it does
+  // not consume whole (hex floats, a leading '+' or blank, "inf", "nan",
+  // out-of-range values) goes through strtod as before.
+  const char first = field.front(), last = field.back();
+  if ((std::isdigit(static_cast<unsigned char>(first)) || first == '-' || first == '.') &&
+      (std::isdigit(static_cast<unsigned char>(last)) || last == '.')) {
+    double v;
+    const char* end = field.data() + field.size();
+    const std::from_chars_result r = std::from_chars(field.data(), end, v);
+    if (r.ec == std::errc() && r.ptr == end) {
+      *value = v;
+      return true;
+    }
+  }
   const char* begin = field.c_str();
   char* end = nullptr;
   errno = 0;
