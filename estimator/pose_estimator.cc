@@ -66,6 +66,8 @@ Status CheckOptions(const PoseEstimatorOptions& o) {
     return bad("integrity_risk must be in (0, 0.5)");
   if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
   if (o.max_exclusions_per_sample < 1) return bad("max_exclusions_per_sample must be >= 1");
+  if (!(o.horizontal_alert_limit_m > 0) || !(o.heading_alert_limit_deg > 0))
+    return bad("alert limits must be > 0 (infinity: none)");
   if (o.consistency_window_samples < 1 || o.consistency_window_samples > 50)
     return bad("consistency_window_samples must be in [1, 50]");
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
@@ -202,6 +204,8 @@ class PoseEstimatorImpl {
     ring_next_ = (ring_next_ + 1) % static_cast<int>(ring_stat_.size());
   }
   double integrity_quantile_ = 0.0;  // two-sided normal quantile at integrity_risk
+  double alert_limit_ = 0.0;              // layout units
+  double heading_alert_limit_rad_ = 0.0;
   double innovation_threshold_ = 0.0;  // per-cable innovation, Bonferroni over cables
 
   // Work buffers (sized once).
@@ -265,6 +269,8 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
     chi2_threshold_[dof] = ChiSquareUpperQuantile(options_.false_alarm_probability, dof);
   w_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / 2.0);
   integrity_quantile_ = NormalUpperQuantile(options_.integrity_risk / 2.0);
+  alert_limit_ = options_.horizontal_alert_limit_m / MetersPerUnit(layout_.units);
+  heading_alert_limit_rad_ = DegToRad(options_.heading_alert_limit_deg);
   innovation_threshold_ = NormalUpperQuantile(options_.false_alarm_probability / (2.0 * n_));
   ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
   ring_dof_.assign(options_.consistency_window_samples - 1, 0);
@@ -329,6 +335,7 @@ const PoseReport& PoseEstimatorImpl::Invalid(double t, const char* what) {
   report_.status = PoseStatus::kInvalid;
   report_.covariance.setZero();
   report_.hpl = kNaN;
+  report_.heading_pl_rad = kNaN;
   report_.num_used = 0;
   report_.chi2 = kNaN;
   report_.dof = 0;
@@ -963,10 +970,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.chi2 = final_fit.chi2;
   report_.dof = used - 3;
   report_.chi2_threshold = Threshold(used - 3);
-  double hpl = kInf;
+  double hpl = kInf, heading_pl = kInf;
   if (status != PoseStatus::kAlarm) {
     const ProtectionLevelResult pl = protection_->Compute(A_, final_, P, e_, any_left_out);
     hpl = pl.hpl;
+    heading_pl = pl.heading_pl_rad;
   }
 
   // 7. Recovery of quarantined transducers, history and the track. A held
@@ -1037,6 +1045,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     hpl += integrity_quantile_ *
            (std::sqrt(std::max(0.0, Pv(0, 0) + Pv(1, 1))) * (delay + jitter) +
             v.head<2>().norm() * jitter);
+    heading_pl += integrity_quantile_ *
+                  (std::sqrt(std::max(0.0, Pv(2, 2))) * (delay + jitter) + std::abs(v[2]) * jitter);
   }
   if (options_.report_fused && good && tracker_.Tracking(t_m)) {
     // The fused track at t. Its protection level: the snapshot's bound plus
@@ -1048,6 +1058,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       // filter; the static part passes through it as it is in the snapshot.
       const double f = options_.white_error_fraction;
       hpl += std::hypot(fused.x - out.x, fused.y - out.y);
+      heading_pl += std::abs(WrapAngle(fused.heading_rad - out.heading_rad));
       out = fused;
       out_cov = f * fused_cov + (1.0 - f) * out_cov;
     }
@@ -1055,6 +1066,16 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.pose = out;
   report_.covariance = 0.5 * (out_cov + out_cov.transpose());
   report_.hpl = hpl;
+  report_.heading_pl_rad = heading_pl;
+  // Alert limits: a pose whose protection level exceeds what the user can
+  // accept is not available for guidance (the aviation rule PL > AL).
+  if (report_.status == PoseStatus::kOk || report_.status == PoseStatus::kExcluded) {
+    if (hpl > alert_limit_ || heading_pl > heading_alert_limit_rad_) {
+      report_.status = PoseStatus::kAlarm;
+      Message("protection level %.4g (heading %.4g deg) above the alert limit %.4g (%.4g deg)",
+              hpl, RadToDeg(heading_pl), alert_limit_, RadToDeg(heading_alert_limit_rad_));
+    }
+  }
   return report_;
 }
 

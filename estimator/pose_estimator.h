@@ -80,6 +80,9 @@ struct PoseReport {
   // when the used set has no redundancy and nothing was isolated (no fault
   // could be detected), NaN when status == kInvalid.
   double hpl = std::numeric_limits<double>::quiet_NaN();
+  // The same bound on the heading error (radians; solution separation on the
+  // heading, protection_level.h). Inf / NaN as hpl.
+  double heading_pl_rad = std::numeric_limits<double>::quiet_NaN();
   std::vector<TransducerReport> transducers;  // one per layout transducer, layout order
   std::string excluded_ids;                   // ids left out (any reason), joined by ';'
   std::string message;  // human-readable reason for alarm / invalid / excluded
@@ -226,6 +229,11 @@ struct PoseEstimatorOptions {
   // exceeds hpl without an alarm), split over the fault-free and the
   // single-fault hypotheses.
   double integrity_risk = 1e-7;
+  // Alert limits: a pose whose protection level exceeds one is reported
+  // kAlarm ("protection level above the alert limit"), with its protection
+  // levels kept in the report. Infinity (the default): none.
+  double horizontal_alert_limit_m = std::numeric_limits<double>::infinity();
+  double heading_alert_limit_deg = std::numeric_limits<double>::infinity();
 };
 
 namespace internal {

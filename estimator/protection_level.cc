@@ -21,9 +21,11 @@ ProtectionLevel::ProtectionLevel(double false_alarm_probability, double integrit
   const int n_max = std::max(3, max_transducers);
   k_fa_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
   k_md_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
+  k_md1_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
   for (int n = 1; n <= n_max; ++n) {
     k_fa_[n] = NormalUpperQuantile(false_alarm_probability / (2.0 * n));
     k_md_[n] = std::sqrt(-2.0 * std::log(integrity_risk / (n + 1.0)));
+    k_md1_[n] = NormalUpperQuantile(integrity_risk / (2.0 * (n + 1.0)));
   }
 }
 
@@ -34,24 +36,30 @@ ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
   ProtectionLevelResult r;
   int n = 0;
   for (size_t i = 0; i < used.size(); ++i) n += used[i] ? 1 : 0;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   if (n < 3 || n >= static_cast<int>(k_md_.size())) {
-    r.hpl = std::numeric_limits<double>::infinity();
+    r.hpl = kInf;
+    r.heading_pl_rad = kInf;
     return r;
   }
-  const double k_md = k_md_[n], k_fa = k_fa_[n];
+  const double k_md = k_md_[n], k_fa = k_fa_[n], k_md1 = k_md1_[n];
   const double sigma0 = MaxPositionSigma(P0);
+  const double sigma0_h = std::sqrt(std::max(0.0, P0(2, 2)));
   if (n == 3) {
-    r.hpl = fault_already_excluded ? k_md * sigma0 : std::numeric_limits<double>::infinity();
+    r.hpl = fault_already_excluded ? k_md * sigma0 : kInf;
+    r.heading_pl_rad = fault_already_excluded ? k_md1 * sigma0_h : kInf;
     return r;
   }
   double hpl = k_md * sigma0;
+  double heading_pl = k_md1 * sigma0_h;
   for (int i = 0; i < static_cast<int>(used.size()); ++i) {
     if (!used[i]) continue;
     const Eigen::Vector3d a = A_rows.row(i).transpose();
     const Eigen::Vector3d Pa = P0 * a;
     const double redundancy = 1.0 - a.dot(Pa);
     if (!(redundancy > 1e-9)) {
-      r.hpl = std::numeric_limits<double>::infinity();
+      r.hpl = kInf;
+      r.heading_pl_rad = kInf;
       return r;
     }
     // Sherman-Morrison: P_i = (I0 - a a^T)^-1 = P0 + P0 a a^T P0 / (1 - a^T P0 a).
@@ -67,9 +75,14 @@ ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
       r.worst = i;
     }
     if (sep > T) r.separation_alarm = true;
+    // Heading: the bound below holds only if this test passes too.
+    const double T_h = k_fa * std::sqrt(std::max(0.0, dP(2, 2)));
+    if (std::abs(delta[2]) > T_h) r.separation_alarm = true;
     hpl = std::max(hpl, T + k_md * MaxPositionSigma(Pi));
+    heading_pl = std::max(heading_pl, T_h + k_md1 * std::sqrt(std::max(0.0, Pi(2, 2))));
   }
   r.hpl = hpl;
+  r.heading_pl_rad = heading_pl;
   return r;
 }
 

@@ -12,7 +12,8 @@
 //   K_fa = Q^-1(p_fa / (2 N))              (two-sided, rank-one separation),
 //   sigma_i = sqrt(lambda_max((P_i)_xy)),     K_md = sqrt(-2 ln(p_ir / (N + 1))),
 // since |e_xy|^2 <= lambda_max * e_xy^T P_xy^-1 e_xy ~ chi2_2 whose tail is
-// exp(-k^2 / 2). The separation test flags hypothesis i when |Delta_i,xy| > T_i;
+// exp(-k^2 / 2). The separation test flags hypothesis i when |Delta_i,xy| > T_i
+// or its heading part exceeds K_fa sigma_ss,i,h (the heading bound needs it);
 // when no test flags,
 //   HPL = max(K_md sigma_0, max_i (T_i + K_md sigma_i)).
 // The integrity risk is split evenly over the N + 1 hypotheses with the prior
@@ -32,6 +33,10 @@ namespace wirepose {
 
 struct ProtectionLevelResult {
   double hpl = 0.0;               // layout units; +inf when no protection
+  // The same bound on the heading error (radians), one-dimensional:
+  //   HDG_PL = max(K1 sigma_0,h, max_i (K_fa sigma_ss,i,h + K1 sigma_i,h)),
+  // sigma_ss,i,h^2 = (P_i - P0)_hh, sigma_i,h^2 = (P_i)_hh, K1 = Q^-1(p_ir / (2 (N + 1))).
+  double heading_pl_rad = 0.0;
   bool separation_alarm = false;  // some |Delta_i| exceeded its threshold T_i
   int worst = -1;                 // the transducer with the largest |Delta_i| / T_i
   double worst_ratio = 0.0;       // that ratio
@@ -53,7 +58,7 @@ class ProtectionLevel {
   double k_md(int n) const { return k_md_[n]; }
 
  private:
-  std::vector<double> k_fa_, k_md_;  // indexed by N = |U|
+  std::vector<double> k_fa_, k_md_, k_md1_;  // indexed by N = |U|
 };
 
 // sqrt of the largest eigenvalue of the xy block of a 3x3 covariance.
