@@ -13,6 +13,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <string>
 
 #include "apps/internal/app_init.h"
@@ -63,6 +64,11 @@ DEFINE_double(reading_delay_s, 0.0,
               "carried forward to t (a 5 Hz hold: 0.1)");
 DEFINE_double(reading_time_jitter_s, 0.0,
               "1-sigma jitter of the readings' sampling time (a 5 Hz hold: 0.0577)");
+DEFINE_double(horizontal_alert_limit_m, std::numeric_limits<double>::infinity(),
+              "a pose whose horizontal protection level hpl exceeds this (m) is an alarm "
+              "(default: no limit)");
+DEFINE_double(heading_alert_limit_deg, std::numeric_limits<double>::infinity(),
+              "a pose whose heading protection level exceeds this (deg) is an alarm");
 DEFINE_bool(report_fused, false,
             "report the tracker's fused pose and covariance instead of the snapshot fit's "
             "(honest for white reading errors only)");
@@ -112,6 +118,8 @@ int main(int argc, char** argv) {
   est.reading_delay_s = FLAGS_reading_delay_s;
   est.reading_time_jitter_s = FLAGS_reading_time_jitter_s;
   est.report_fused = FLAGS_report_fused;
+  est.horizontal_alert_limit_m = FLAGS_horizontal_alert_limit_m;
+  est.heading_alert_limit_deg = FLAGS_heading_alert_limit_deg;
 
   wirepose::Layout layout;
   wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);

@@ -276,6 +276,8 @@ E "--reading_time_jitter_s=inf" "reading_time_jitter_s" --layout="$NOMINAL" $R $
   --reading_time_jitter_s=inf
 E "--white_error_fraction=nan" "white_error_fraction" --layout="$NOMINAL" $R $P \
   --white_error_fraction=nan
+E "--heading_alert_limit_deg=-1" "alert limits" --layout="$NOMINAL" $R $P \
+  --heading_alert_limit_deg=-1
 # The layout file.
 E "layout missing" "nonexistent.json" --layout="$D/nonexistent.json" $R $P
 E "layout is a directory" "adir" --layout="$D/adir" $R $P
