@@ -78,7 +78,7 @@ PosesCsvWriter::PosesCsvWriter(const Layout& layout) {
     if (!header_.empty()) header_ += ',';
     header_ += c;
   }
-  header_ += ",hpl";
+  header_ += ",hpl,heading_pl_deg";
   for (const Transducer& t : layout.transducers) {
     transducer_ids_.push_back(t.id);
     std::string id;
@@ -111,6 +111,8 @@ void PosesCsvWriter::AppendRow(const PoseReport& report, std::string* out) const
   AppendText(report.excluded_ids, out);
   out->push_back(',');
   AppendNumber(report.hpl, kDigits, out);
+  out->push_back(',');
+  AppendNumber(RadToDeg(report.heading_pl_rad), kDigits, out);
   for (size_t i = 0; i < transducer_ids_.size(); ++i) {
     if (i < report.transducers.size()) {
       const TransducerReport& tr = report.transducers[i];
@@ -145,6 +147,7 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
   s = table.RequireColumns(RequiredPosesColumns(), &required);
   if (!s.ok()) return s;
   const int hpl_column = table.Column("hpl");
+  const int heading_pl_column = table.Column("heading_pl_deg");
   const int message_column = table.Column("message");
   std::vector<int> res_column, nres_column, why_column;
   for (size_t c = 0; c < table.columns.size(); ++c) {
@@ -195,6 +198,7 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
       start = semi + 1;
     }
     if (!(s = number(row, hpl_column, true, &out.hpl)).ok()) return s;
+    if (!(s = number(row, heading_pl_column, true, &out.heading_pl_deg)).ok()) return s;
     out.residual.resize(n);
     out.normalized_residual.resize(n);
     out.reason.resize(n);

@@ -3,8 +3,9 @@
 // One row per input row, in input order. The required columns come first,
 //   t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded
 // then the extension columns
-//   hpl, and per transducer res_<id>, nres_<id>, why_<id>, and message
-// (hpl: horizontal protection level; res: residual in layout units; nres:
+//   hpl, heading_pl_deg, and per transducer res_<id>, nres_<id>, why_<id>,
+// and message (hpl: horizontal protection level, heading_pl_deg: the heading
+// one in degrees; res: residual in layout units; nres:
 // residual divided by its standard deviation; why: the reason the transducer
 // was not used, empty when used; message: the estimator's note for the row).
 // A row with status `invalid` has no pose: x, y, heading and sigmas are nan.
@@ -70,6 +71,7 @@ struct PosesCsvRow {
   PoseStatus status = PoseStatus::kInvalid;
   std::vector<std::string> excluded;  // ids, split on ';'
   double hpl = 0.0;                   // NaN when the column is absent
+  double heading_pl_deg = 0.0;        // heading protection level; NaN when absent
   // Per entry of PosesCsv::transducer_ids; NaN / empty when absent.
   std::vector<double> residual;
   std::vector<double> normalized_residual;

@@ -30,6 +30,7 @@ PoseReport SampleReport() {
   r.covariance(2, 2) = DegToRad(0.5) * DegToRad(0.5);
   r.covariance(0, 1) = r.covariance(1, 0) = 1e-5;
   r.hpl = 0.125;
+  r.heading_pl_rad = DegToRad(2.5);
   r.transducers.resize(4);
   for (int i = 0; i < 4; ++i) {
     r.transducers[i].used = i != 1;
@@ -53,9 +54,11 @@ std::string WriteOne(const Layout& layout, const PoseReport& report) {
 TEST(PosesCsv, HeaderHasRequiredColumnsFirstThenExtensions) {
   const Layout layout = testing_util::NominalLayout();
   PosesCsvWriter writer(layout);
-  // FORMATS.md required columns, then hpl, res/nres/why per transducer, message.
+  // FORMATS.md required columns, then hpl, heading_pl_deg, res/nres/why per
+  // transducer, message.
   EXPECT_EQ(writer.Header(),
             "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,hpl,"
+            "heading_pl_deg,"
             "res_T1,nres_T1,why_T1,res_T2,nres_T2,why_T2,res_T3,nres_T3,why_T3,"
             "res_T4,nres_T4,why_T4,message\n");
 }
@@ -80,6 +83,7 @@ TEST(PosesCsv, RowRoundTripsEveryField) {
   EXPECT_EQ(row.status, PoseStatus::kExcluded);
   EXPECT_EQ(row.excluded, (std::vector<std::string>{"T2"}));
   EXPECT_DOUBLE_EQ(row.hpl, 0.125);
+  EXPECT_NEAR(row.heading_pl_deg, 2.5, 1e-9);
   for (int i = 0; i < 4; ++i) {
     EXPECT_DOUBLE_EQ(row.normalized_residual[i], -0.5 * (i + 1)) << i;
   }
@@ -109,14 +113,14 @@ TEST(PosesCsv, NonFiniteValuesAreWrittenAsNan) {
   r.transducers[2].normalized_residual = kNan;
   r.transducers[3].normalized_residual = std::numeric_limits<double>::infinity();
   const std::string text = WriteOne(layout, r);
-  // Row fields: 9 required, hpl is the 10th.
+  // Row fields: 9 required, hpl is the 10th, heading_pl_deg the 11th.
   std::vector<std::string> fields;
   SplitCsvLine(text.substr(text.find('\n') + 1), &fields);
-  ASSERT_EQ(fields.size(), 23u);
+  ASSERT_EQ(fields.size(), 24u);
   EXPECT_EQ(fields[9], "nan");
-  EXPECT_EQ(fields[16], "nan");  // res_T3
-  EXPECT_EQ(fields[17], "nan");  // nres_T3
-  EXPECT_EQ(fields[20], "inf");  // nres_T4
+  EXPECT_EQ(fields[17], "nan");  // res_T3
+  EXPECT_EQ(fields[18], "nan");  // nres_T3
+  EXPECT_EQ(fields[21], "inf");  // nres_T4
   PosesCsv poses;
   ASSERT_TRUE(ParsePosesCsv(text, "p", &poses).ok());
   EXPECT_TRUE(std::isnan(poses.rows[0].hpl));
