@@ -84,8 +84,9 @@ class PoseGeometry {
   }
 
   // Cable distance of transducer i at the current pose; J (3 values, may be
-  // null) its derivative along (x, y, heading), zero at d == 0.
-  double Distance(int i, double* J) const {
+  // null) its derivative along (x, y, heading), zero at d == 0; h (6 values,
+  // may be null; needs J) its second derivatives xx, xy, xh, yy, yh, hh.
+  double Distance(int i, double* J, double* h = nullptr) const {
     const int k = slot_of[i];
     const double dx = px[k] - ax[i];
     const double dy = py[k] - ay[i];
@@ -97,6 +98,23 @@ class PoseGeometry {
         J[2] = (dx * dpx[k] + dy * dpy[k]) / d;
       } else {
         J[0] = J[1] = J[2] = 0.0;
+      }
+    }
+    if (h != nullptr) {
+      if (d > 0) {
+        // (M^T M - J J^T + (u . d2u/dheading2) e_h e_h^T) / d with u the
+        // horizontal cable vector, M = du/d(x, y, heading) = [I | R' b] and
+        // d2u/dheading2 = -R b = (-dpy, dpx).
+        const double inv_d = 1.0 / d;
+        h[0] = (1.0 - J[0] * J[0]) * inv_d;
+        h[1] = -J[0] * J[1] * inv_d;
+        h[2] = (dpx[k] - J[0] * J[2]) * inv_d;
+        h[3] = (1.0 - J[1] * J[1]) * inv_d;
+        h[4] = (dpy[k] - J[1] * J[2]) * inv_d;
+        h[5] = (dpx[k] * dpx[k] + dpy[k] * dpy[k] - J[2] * J[2] - dx * dpy[k] + dy * dpx[k]) *
+               inv_d;
+      } else {
+        for (int q = 0; q < 6; ++q) h[q] = 0.0;
       }
     }
     return d;
@@ -188,9 +206,11 @@ double RobustFit::Chi2(const Eigen::VectorXd& readings, const std::vector<uint8_
 // tiny_solver.h: Jacobi column scaling, the same damping, step acceptance and
 // stopping rules) on the whitened cable residuals and the prior rows, with the
 // 3 x 3 normal equations accumulated row by row (no n x 3 Jacobian, no dense
-// products) and one more stop: a rejected step whose predicted decrease is
-// below the round-off of the cost ends the fit (TinySolver keeps shrinking
-// it until the iteration limit).
+// products) and two more stops: a rejected step whose predicted decrease is
+// below the round-off of the cost (TinySolver keeps shrinking it until the
+// iteration limit), and an accepted one whose predicted decrease is below
+// 1e-8 of the cost (close enough for Newton). Newton steps then finish the fit
+// (the polish below).
 int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
                                               const std::vector<uint8_t>& used, const Prior* prior,
                                               const Options& options, Eigen::Vector3d* x_io) const {
@@ -206,6 +226,7 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
   // cancels a cable length of metres to centimetres (~100 ulps of the cost
   // measured on the UWB data); 1e-12 leaves a margin.
   constexpr double kRoundoff = 1e-12;
+  constexpr double kHandover = 1e-8;
   Eigen::Vector3d& x = *x_io;
   if (!x.allFinite()) return 0;
   internal::PoseGeometry& geometry = solver_->geometry;
@@ -215,17 +236,30 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
                                              : Eigen::Matrix3d::Zero();
   // Unscaled normal equations at v: JtJ, Jt r with r = -e (TinySolver's sign)
   // and the cost |e|^2 / 2.
-  auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr) {
+  // With S (may be null): the second-order part of the Hessian,
+  // sum e_i d2e_i/dx2 (the full Hessian of the cost is JtJ + S).
+  auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr,
+                      Eigen::Matrix3d* S = nullptr) {
     geometry.SetPose(v[0], v[1], v[2]);
     double sum_e2 = 0.0;
     double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0;
-    double j[3];
+    double s00 = 0, s01 = 0, s02 = 0, s11 = 0, s12 = 0, s22 = 0;
+    double j[3], h[6];
     for (int i = 0; i < n_; ++i) {
       if (!used[i]) continue;
-      const double d = geometry.Distance(i, j);
+      const double d = geometry.Distance(i, j, S != nullptr ? h : nullptr);
       const double inv = inv_sigma_scale[i];
       const double e = (d - zero_length_[i] - scale_[i] * readings[i]) * inv;
       const double j0 = j[0] * inv, j1 = j[1] * inv, j2 = j[2] * inv;
+      if (S != nullptr) {
+        const double w = e * inv;
+        s00 += w * h[0];
+        s01 += w * h[1];
+        s02 += w * h[2];
+        s11 += w * h[3];
+        s12 += w * h[4];
+        s22 += w * h[5];
+      }
       sum_e2 += e * e;
       a00 += j0 * j0;
       a01 += j0 * j1;
@@ -239,6 +273,7 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
     }
     *JtJ << a00, a01, a02, a01, a11, a12, a02, a12, a22;
     *Jtr << b0, b1, b2;
+    if (S != nullptr) *S << s00, s01, s02, s01, s11, s12, s02, s12, s22;
     if (prior != nullptr) {
       const Eigen::Vector3d delta(v[0] - prior->pose.x, v[1] - prior->pose.y,
                                   WrapAngle(v[2] - prior->pose.heading_rad));
@@ -285,6 +320,9 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
       jtj = D * A * D;
       g = D * b;
       if (!(g.lpNorm<Eigen::Infinity>() >= kGradientTolerance) || cost < kCostThreshold) break;
+      // Close: Newton's steps below finish quadratically where Gauss-Newton
+      // would crawl along the weak direction.
+      if (model_cost_change < kHandover * 2.0 * cost) break;
       const double tmp = 2.0 * rho - 1.0;
       u *= std::max(1.0 / 3.0, 1.0 - tmp * tmp * tmp);
       v = 2.0;
@@ -299,16 +337,23 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
   }
   // Polish. Where the cost stops resolving progress (its round-off, ~1e-15
   // relative, is a step of ~1e-8 along a weak direction such as the heading
-  // of close attachments), Gauss-Newton steps judged by the gradient still
-  // converge (linearly where the residuals are large): up to six, each kept
-  // only if the cost stays within round-off and the gradient shrinks. The
-  // result then no longer depends on the start beyond round-off.
+  // of close attachments), Newton steps judged by the gradient still
+  // converge: up to six, with the full Hessian JtJ + S (Gauss-Newton's JtJ
+  // where that is not positive definite), each kept only if the cost stays
+  // within round-off and the gradient shrinks. The result then no longer
+  // depends on the start beyond round-off.
+  Eigen::Matrix3d S, S_new;
+  evaluate(x, &A, &b, &S);
   for (int k = 0; k < 6; ++k) {
-    const Eigen::Vector3d dx = A.ldlt().solve(b);
+    Eigen::LDLT<Eigen::Matrix3d> newton(A + S);
+    const Eigen::Vector3d dx = newton.info() == Eigen::Success && newton.isPositive() &&
+                                       newton.vectorD().minCoeff() > 0
+                                   ? Eigen::Vector3d(newton.solve(b))
+                                   : Eigen::Vector3d(A.ldlt().solve(b));
     if (!dx.allFinite() || !(dx.norm() > kParameterTolerance * (x.norm() + kParameterTolerance)))
       break;
     const Eigen::Vector3d x_new = x + dx;
-    const double cost_new = evaluate(x_new, &A_new, &b_new);
+    const double cost_new = evaluate(x_new, &A_new, &b_new, &S_new);
     if (!(cost_new <= cost + kRoundoff * cost) ||
         !((D * b_new).lpNorm<Eigen::Infinity>() < (D * b).lpNorm<Eigen::Infinity>()))
       break;
@@ -316,6 +361,7 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
     cost = cost_new;
     A = A_new;
     b = b_new;
+    S = S_new;
   }
   return iterations;
 }

@@ -21,8 +21,11 @@
 // the UWB layout), in CableDistance's operand order, so the values are
 // bit-identical to it. Both solvers stop when a rejected step's predicted
 // decrease is below the round-off of the cost (further, ever smaller steps
-// cannot be judged). Nothing is allocated per solve: leave-one-out fits reuse
-// the buffers sized once.
+// cannot be judged). Least squares hands over to Newton steps with the full
+// Hessian (the residuals' curvature included) once close, judged by the
+// gradient: its minimum is found to round-off, whatever the start (a 1-ulp
+// change of the start moves the UWB run's poses by ~1e-13 m). Nothing is
+// allocated per solve: leave-one-out fits reuse the buffers sized once.
 //
 // Not thread-safe, not even the const methods (PredictReading, Chi2): they
 // share the per-pose cache. Use one RobustFit per thread.
