@@ -1,6 +1,7 @@
 #include "estimator/robust_fit.h"
 
 #include <ceres/loss_function.h>
+#include <ceres/tiny_solver.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -138,10 +139,69 @@ class PoseGeometry {
   double x_ = 0.0, y_ = 0.0, h_ = 0.0;
 };
 
+// The cost functor ceres::TinySolver minimises: n whitened cable residuals
+// (zero for unused rows) and three prior rows (zero without a prior), so one
+// solver sized once serves every subset.
+struct CableCostFunctor {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 3 };
+
+  int n = 0;
+  PoseGeometry* geometry = nullptr;
+  const std::vector<double>* inv_sigma_scale = nullptr;  // 1 / (sigma scale)
+  const std::vector<double>* zero_length = nullptr;
+  const std::vector<double>* scale = nullptr;
+  const Eigen::VectorXd* readings = nullptr;
+  const std::vector<uint8_t>* used = nullptr;
+  const RobustFit::Prior* prior = nullptr;
+
+  int NumResiduals() const { return n + 3; }
+
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    const int rows = n + 3;
+    geometry->SetPose(x[0], x[1], x[2]);
+    double J[3];
+    for (int i = 0; i < n; ++i) {
+      if (!(*used)[i]) {
+        residuals[i] = 0.0;
+        if (jacobian) jacobian[i] = jacobian[rows + i] = jacobian[2 * rows + i] = 0.0;
+        continue;
+      }
+      const double d = geometry->Distance(i, jacobian ? J : nullptr);
+      const double inv = (*inv_sigma_scale)[i];
+      residuals[i] = (d - (*zero_length)[i] - (*scale)[i] * (*readings)[i]) * inv;
+      if (jacobian) {
+        jacobian[i] = J[0] * inv;
+        jacobian[rows + i] = J[1] * inv;
+        jacobian[2 * rows + i] = J[2] * inv;
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int row = n + k;
+      if (prior == nullptr) {
+        residuals[row] = 0.0;
+        if (jacobian) jacobian[row] = jacobian[rows + row] = jacobian[2 * rows + row] = 0.0;
+        continue;
+      }
+      const Eigen::Vector3d delta(x[0] - prior->pose.x, x[1] - prior->pose.y,
+                                  WrapAngle(x[2] - prior->pose.heading_rad));
+      residuals[row] = prior->sqrt_information.row(k).dot(delta);
+      if (jacobian) {
+        jacobian[row] = prior->sqrt_information(k, 0);
+        jacobian[rows + row] = prior->sqrt_information(k, 1);
+        jacobian[2 * rows + row] = prior->sqrt_information(k, 2);
+      }
+    }
+    return std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
+  }
+};
+
 class RobustFitSolver {
  public:
   PoseGeometry geometry;
   std::vector<double> inv_sigma_scale;  // 1 / (sigma scale), by transducer
+  CableCostFunctor functor;
+  ceres::TinySolver<CableCostFunctor> solver;
   // Cached loss object (rebuilt only when the loss or its scale changes).
   std::unique_ptr<ceres::LossFunction> loss;
   RobustLoss loss_kind = RobustLoss::kNone;
@@ -175,6 +235,21 @@ RobustFit::RobustFit(const Layout& layout)
   }
   solver_->geometry.Init(layout);
   for (int i = 0; i < n_; ++i) solver_->inv_sigma_scale.push_back(1.0 / (sigma_[i] * scale_[i]));
+  internal::CableCostFunctor& f = solver_->functor;
+  f.n = n_;
+  f.geometry = &solver_->geometry;
+  f.inv_sigma_scale = &solver_->inv_sigma_scale;
+  f.zero_length = &zero_length_;
+  f.scale = &scale_;
+  auto& o = solver_->solver.options;
+  // Residuals are in sigmas: stop on a tiny gradient or step; the cost-change
+  // stop (absolute, on 2 x cost) hands over to the Newton polish below once
+  // the chi-square changes by less than 1e-9.
+  o.gradient_tolerance = 1e-11;
+  o.parameter_tolerance = 1e-13;
+  o.function_tolerance = 1e-9;
+  o.cost_threshold = 1e-26;
+  o.initial_trust_region_radius = 1e4;
 }
 
 RobustFit::~RobustFit() = default;
@@ -202,31 +277,20 @@ double RobustFit::Chi2(const Eigen::VectorXd& readings, const std::vector<uint8_
   return chi2;
 }
 
-// Least squares: the Levenberg-Marquardt of ceres::TinySolver (ceres 2.1,
-// tiny_solver.h: Jacobi column scaling, the same damping, step acceptance and
-// stopping rules) on the whitened cable residuals and the prior rows, with the
-// 3 x 3 normal equations accumulated row by row (no n x 3 Jacobian, no dense
-// products) and two more stops: a rejected step whose predicted decrease is
-// below the round-off of the cost (TinySolver keeps shrinking it until the
-// iteration limit), and an accepted one whose predicted decrease is below
-// 1e-8 of the cost (close enough for Newton). Newton steps then finish the fit
-// (the polish below).
+// Least squares: ceres::TinySolver's Levenberg-Marquardt on the whitened
+// cable residuals and the prior rows (CableCostFunctor, analytic Jacobian),
+// stopped once the chi-square changes by less than 1e-9; Newton steps then
+// finish the fit (the polish below), with the 3 x 3 normal equations and the
+// residuals' curvature accumulated row by row.
 int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
                                               const std::vector<uint8_t>& used, const Prior* prior,
                                               const Options& options, Eigen::Vector3d* x_io) const {
-  // TinySolver's options as RobustFit sets them. Residuals are in sigmas:
-  // stop on a tiny gradient or step, never on an absolute cost change that
-  // would leave noise-free fits short of 1e-9.
-  constexpr double kGradientTolerance = 1e-11;
-  constexpr double kParameterTolerance = 1e-13;
-  constexpr double kFunctionTolerance = 1e-16;
-  constexpr double kCostThreshold = 1e-26;
-  constexpr double kInitialTrustRegionRadius = 1e4;
-  // The cost's round-off, relative: each residual d - zero_length - reading
+  // The polish's step tolerance (TinySolver's parameter_tolerance) and the
+  // cost's round-off, relative: each residual d - zero_length - reading
   // cancels a cable length of metres to centimetres (~100 ulps of the cost
   // measured on the UWB data); 1e-12 leaves a margin.
+  constexpr double kParameterTolerance = 1e-13;
   constexpr double kRoundoff = 1e-12;
-  constexpr double kHandover = 1e-8;
   Eigen::Vector3d& x = *x_io;
   if (!x.allFinite()) return 0;
   internal::PoseGeometry& geometry = solver_->geometry;
@@ -284,57 +348,21 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
     }
     return 0.5 * sum_e2;
   };
+  // Levenberg-Marquardt: ceres::TinySolver on the n + 3 residual rows.
+  internal::CableCostFunctor& f = solver_->functor;
+  f.readings = &readings;
+  f.used = &used;
+  f.prior = prior;
+  const Eigen::Vector3d start = x;
+  solver_->solver.options.max_num_iterations = std::max(1, options.max_iterations);
+  const int iterations = solver_->solver.Solve(f, &x).iterations;
+  if (!x.allFinite()) x = start;
   Eigen::Matrix3d A, A_new;
   Eigen::Vector3d b, b_new;
   double cost = evaluate(x, &A, &b);
-  // Jacobi scaling from the first Jacobian's column norms.
+  // Jacobi scaling (as TinySolver's) for the gradient test of the polish.
   const Eigen::Vector3d scaling = (1.0 + A.diagonal().array().sqrt()).inverse().matrix();
   const auto D = scaling.asDiagonal();
-  Eigen::Matrix3d jtj = D * A * D;
-  Eigen::Vector3d g = D * b;
-  if (!(g.lpNorm<Eigen::Infinity>() >= kGradientTolerance) || cost < kCostThreshold) return 0;
-  double u = 1.0 / kInitialTrustRegionRadius;
-  double v = 2.0;
-  const int max_iterations = std::max(1, options.max_iterations);
-  int iterations = 1;
-  for (; iterations < max_iterations; ++iterations) {
-    Eigen::Matrix3d jtj_regularized = jtj;
-    for (int k = 0; k < 3; ++k)
-      jtj_regularized(k, k) += u * std::min(std::max(jtj(k, k), 1e-6), 1e32);
-    const Eigen::Vector3d lm_step = jtj_regularized.ldlt().solve(g);
-    const Eigen::Vector3d dx = D * lm_step;
-    if (dx.norm() < kParameterTolerance * (x.norm() + kParameterTolerance)) break;
-    const Eigen::Vector3d x_new = x + dx;
-    // Normal equations come with the cost: an accepted step (the usual case)
-    // needs them next.
-    const double cost_new = evaluate(x_new, &A_new, &b_new);
-    const double cost_change = 2.0 * cost - 2.0 * cost_new;
-    const double model_cost_change = lm_step.dot(2.0 * g - jtj * lm_step);
-    const double rho = cost_change / model_cost_change;
-    if (rho > 0) {
-      x = x_new;
-      cost = cost_new;
-      A = A_new;
-      b = b_new;
-      if (std::abs(cost_change) < kFunctionTolerance) break;
-      jtj = D * A * D;
-      g = D * b;
-      if (!(g.lpNorm<Eigen::Infinity>() >= kGradientTolerance) || cost < kCostThreshold) break;
-      // Close: Newton's steps below finish quadratically where Gauss-Newton
-      // would crawl along the weak direction.
-      if (model_cost_change < kHandover * 2.0 * cost) break;
-      const double tmp = 2.0 * rho - 1.0;
-      u *= std::max(1.0 / 3.0, 1.0 - tmp * tmp * tmp);
-      v = 2.0;
-    } else {
-      if (std::abs(cost_change) < kFunctionTolerance) break;
-      // The model's decrease is below what the cost can resolve: x is as good
-      // as double precision can judge (a more damped step predicts less).
-      if (!(model_cost_change > kRoundoff * 2.0 * cost)) break;
-      u *= v;
-      v *= 2.0;
-    }
-  }
   // Polish. Where the cost stops resolving progress (its round-off, ~1e-15
   // relative, is a step of ~1e-8 along a weak direction such as the heading
   // of close attachments), Newton steps judged by the gradient still

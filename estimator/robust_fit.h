@@ -6,9 +6,9 @@
 // scale_i (cable_model.h, FORMATS.md), and the fit minimises
 //   sum_i rho(e_i^2) [+ |L^T (pose - prior)|^2 for an optional Gaussian prior],
 // with rho the identity (least squares), a Huber or a Cauchy loss whose scale
-// is in sigmas. Least squares is ceres::TinySolver's Levenberg-Marquardt
-// (same scaling, damping and stopping rules) with the 3 x 3 normal equations
-// accumulated row by row, no heap allocation. A robust loss is minimised by a
+// is in sigmas. Least squares is ceres::TinySolver (Levenberg-Marquardt, its
+// residual vector sized once: one row per layout cable plus three prior rows,
+// unused rows zero), no heap allocation. A robust loss is minimised by a
 // small Levenberg-Marquardt of our own on the robust cost itself, with the
 // Gauss-Newton curvature of ceres' (Triggs) loss correction clamped at zero:
 // TinySolver judges steps by the squared norm of its residuals, which with a
@@ -19,7 +19,7 @@
 // with the heading's sine and cosine and each attachment's local position
 // computed once per pose (not once per cable: 24 cables share 3 attachments on
 // the UWB layout), in CableDistance's operand order, so the values are
-// bit-identical to it. Both solvers stop when a rejected step's predicted
+// bit-identical to it. The robust solver stops when a rejected step's predicted
 // decrease is below the round-off of the cost (further, ever smaller steps
 // cannot be judged). Least squares hands over to Newton steps with the full
 // Hessian (the residuals' curvature included) once close, judged by the
