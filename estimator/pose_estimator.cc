@@ -929,7 +929,6 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // that now names a faulty cable, or an isolation, resolves it. A branch
   // ambiguity is held likewise: the track may have slipped to the other
   // branch, so a three-cable pose needs recovery_samples unambiguous samples.
-  bool held = false;
   if (unresolved || branch_ambiguous) {
     if (!alarm_latched_) latch_branch_ = branch_ambiguous;
     latch_branch_ = latch_branch_ && branch_ambiguous;
@@ -953,7 +952,6 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       if (latch_count_ >= options_.recovery_samples || strong) {
         alarm_latched_ = false;
       } else {
-        held = true;
         status = PoseStatus::kAlarm;
         report_.alarm_held = true;
         Message("holding an unresolved alarm: %d of %d consistent samples in a geometry that "
@@ -981,7 +979,6 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // sample is not verified: it feeds neither (a track that followed it would
   // follow the fault, and its prior then isolate a healthy cable).
   const bool good = status == PoseStatus::kOk || status == PoseStatus::kExcluded;
-  (void)held;
   for (int i = 0; i < n_; ++i) {
     if (final_[i] && good) {
       last_good_reading_[i] = readings[i];
