@@ -69,6 +69,8 @@ struct Estimate {
   wp::Pose2 pose;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
   std::string excluded;
+  double hpl = std::numeric_limits<double>::quiet_NaN();  // NaN for the plain fit
+  double heading_pl_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Plain Gauss-Newton on the readings (layout sigma weights), started from the
@@ -147,6 +149,8 @@ class AnyEstimator {
     e.pose = r.pose;
     e.covariance = r.covariance;
     e.excluded = r.excluded_ids;
+    e.hpl = r.hpl;
+    e.heading_pl_rad = r.heading_pl_rad;
     return e;
   }
 
@@ -486,6 +490,11 @@ struct FaultResult {
   double max_pos_trusted = 0;  // largest position error of an ok / excluded pose
   double max_head_trusted_deg = 0;
   double max_pos_ok = 0;  // the same, ok poses only (missed detections)
+  // Over the same poses: the largest error / protection level (position and
+  // heading; integrity holds below 1) and how many were over 5 sigma.
+  double max_pos_over_hpl = 0;
+  double max_head_over_pl = 0;
+  long trusted = 0, over_5_sigma = 0;
 };
 
 FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver, int maneuver_index,
@@ -546,6 +555,19 @@ FaultResult RunFaultCell(const wp::Layout& layout, const wp::Maneuver& maneuver,
         out.max_pos_trusted = std::max(out.max_pos_trusted, dp);
         out.max_head_trusted_deg = std::max(out.max_head_trusted_deg, dh);
         if (e.status == wp::PoseStatus::kOk) out.max_pos_ok = std::max(out.max_pos_ok, dp);
+        if (e.hpl > 0) out.max_pos_over_hpl = std::max(out.max_pos_over_hpl, dp / e.hpl);
+        if (e.heading_pl_rad > 0)
+          out.max_head_over_pl =
+              std::max(out.max_head_over_pl, wp::DegToRad(dh) / e.heading_pl_rad);
+        ++out.trusted;
+        const Eigen::Vector3d d(e.pose.x - smp.truth.x, e.pose.y - smp.truth.y,
+                                wp::WrapAngle(e.pose.heading_rad - smp.truth.heading_rad));
+        for (int k = 0; k < 3; ++k) {
+          if (std::abs(d[k]) > 5.0 * std::sqrt(e.covariance(k, k))) {
+            ++out.over_5_sigma;
+            break;
+          }
+        }
       }
     }
     if (run_flagged) ++runs_detected;
@@ -788,14 +810,17 @@ std::string FaultTable(const std::vector<FaultResult>& results, const std::strin
   std::ostringstream md;
   md << "| fault | size | maneuver | runs | runs detected | faulty samples flagged | "
         "correctly isolated | healthy excluded | median delay (s) | max pos err ok/excluded (ft) "
-        "| max head err ok/excluded (deg) | max pos err ok (ft) |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+        "| max head err ok/excluded (deg) | max pos err ok (ft) | max err / hpl | "
+        "max head err / heading PL | trusted over 5 sigma |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const FaultResult& r : results) {
     md << "| " << wp::FaultKindName(r.cell.kind) << " | " << FaultSizeText(r.cell, units) << " | "
        << r.maneuver << " | " << r.runs << " | " << Pct(r.run_detect) << " | "
        << Pct(r.sample_detect) << " | " << Pct(r.sample_isolate) << " | " << Pct(r.wrong_isolation)
        << " | " << Fmt(r.median_delay_s, 1) << " | " << Fmt(r.max_pos_trusted, 3) << " | "
-       << Fmt(r.max_head_trusted_deg, 2) << " | " << Fmt(r.max_pos_ok, 3) << " |\n";
+       << Fmt(r.max_head_trusted_deg, 2) << " | " << Fmt(r.max_pos_ok, 3) << " | "
+       << Fmt(r.max_pos_over_hpl, 3) << " | " << Fmt(r.max_head_over_pl, 3) << " | "
+       << r.over_5_sigma << " of " << r.trusted << " |\n";
   }
   return md.str();
 }
@@ -998,8 +1023,11 @@ int main(int argc, char** argv) {
         "turn; *flagged*: the pose is not `ok`, or the faulty transducer is among the excluded; "
         "*correctly isolated*: status `excluded` with exactly the faulty id; *healthy "
         "excluded*: a healthy transducer was left out; *max pos err ok/excluded*: the largest "
-        "error of any pose reported `ok` or `excluded` while the fault was present; the "
-        "false-alarm rate on fault-free runs is the *not ok* column above.\n\n"
+        "error of any pose reported `ok` or `excluded` while the fault was present; *max err / "
+        "hpl*, *max head err / heading PL*: over the same poses, the largest error over the "
+        "protection level the estimator reported with it (the integrity promise holds below 1); "
+        "*trusted over 5 sigma*: those poses more than 5 of their own sigmas off in x, y or "
+        "heading; the false-alarm rate on fault-free runs is the *not ok* column above.\n\n"
      << "## Figures\n\n"
      << "![advance plan](figures/error_plan_advance.svg)\n\n"
      << "![crosscut plan](figures/error_plan_crosscut.svg)\n\n"
