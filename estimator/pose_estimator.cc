@@ -172,6 +172,7 @@ class PoseEstimatorImpl {
   int multi_isolated_ = 0;  // cables left out together at this sample (0: one or none)
   bool alarm_latched_ = false;
   bool latch_branch_ = false;  // held only for a branch ambiguity
+  ConstantVelocityTracker latch_track_;  // the track when the hold began
   int latch_count_ = 0;
   // The windowed consistency test: this sample's chi2 + NIS and dof, and the
   // last (window - 1) consistent samples' in a ring.
@@ -318,6 +319,7 @@ void PoseEstimatorImpl::Reset() {
   have_verified_ = false;
   alarm_latched_ = false;
   latch_count_ = 0;
+  latch_track_.Reset();
   ClearWindow();
 }
 
@@ -930,7 +932,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // ambiguity is held likewise: the track may have slipped to the other
   // branch, so a three-cable pose needs recovery_samples unambiguous samples.
   if (unresolved || branch_ambiguous) {
-    if (!alarm_latched_) latch_branch_ = branch_ambiguous;
+    if (!alarm_latched_) {
+      latch_branch_ = branch_ambiguous;
+      // The track as it was before the alarm: held poses must agree with it.
+      latch_track_ = tracker_;
+    }
     latch_branch_ = latch_branch_ && branch_ambiguous;
     alarm_latched_ = true;
     latch_count_ = 0;
@@ -940,15 +946,31 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     if (resolved) {
       alarm_latched_ = false;
     } else if (status == PoseStatus::kOk || status == PoseStatus::kExcluded) {
-      if ((used >= 4 && undetected <= options_.alarm_release_max_undetected_sigmas) ||
-          (used == 3 && latch_branch_)) {
+      // And a pose the machine could have reached: against the pre-alarm
+      // track coasted to now (its covariance grown by the process noise). A
+      // large fault can bring four readings back to consistency at a wrong
+      // pose (a drift at the crosscut's weak end: 18 deg off), which only
+      // the machine's dynamics can tell.
+      bool track_agrees = true;
+      Pose2 coasted;
+      Eigen::Matrix3d coasted_cov;
+      if (latch_track_.Extrapolate(t_m, &coasted, &coasted_cov)) {
+        const Eigen::Vector3d nu(final_fit.pose.x - coasted.x, final_fit.pose.y - coasted.y,
+                                 WrapAngle(final_fit.pose.heading_rad - coasted.heading_rad));
+        const Eigen::Matrix3d S = coasted_cov + P + Q_jitter;
+        track_agrees = nu.dot(S.ldlt().solve(nu)) <= Threshold(3);
+      }
+      if (track_agrees &&
+          ((used >= 4 && undetected <= options_.alarm_release_max_undetected_sigmas) ||
+           (used == 3 && latch_branch_))) {
         ++latch_count_;
       } else {
         latch_count_ = 0;
       }
       // Where no undetected fault could move the pose further than the
       // integrity goal, the readings vouch for themselves: no wait.
-      const bool strong = used >= 4 && undetected <= options_.hold_free_undetected_sigmas;
+      const bool strong =
+          track_agrees && used >= 4 && undetected <= options_.hold_free_undetected_sigmas;
       if (latch_count_ >= options_.recovery_samples || strong) {
         alarm_latched_ = false;
       } else {

@@ -34,6 +34,12 @@ void ConstantVelocityTracker::PredictState(double dt, Vector6d* x, Matrix6d* P) 
 
 bool ConstantVelocityTracker::Predict(double t, Pose2* pose, Eigen::Matrix3d* covariance) const {
   if (!Tracking(t)) return false;
+  return Extrapolate(t, pose, covariance);
+}
+
+bool ConstantVelocityTracker::Extrapolate(double t, Pose2* pose,
+                                          Eigen::Matrix3d* covariance) const {
+  if (!initialized_ || !(t >= last_t_)) return false;
   Vector6d x;
   Matrix6d P;
   PredictState(t - last_t_, &x, &P);

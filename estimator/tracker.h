@@ -42,6 +42,10 @@ class ConstantVelocityTracker {
 
   // The pose and its covariance predicted at t (false when not Tracking(t)).
   bool Predict(double t, Pose2* pose, Eigen::Matrix3d* covariance) const;
+  // The same beyond max_gap_s (the track coasted on its model, its covariance
+  // growing with the process noise): false only without a track or for t
+  // before its last update.
+  bool Extrapolate(double t, Pose2* pose, Eigen::Matrix3d* covariance) const;
   // Fuses a measured pose with covariance R at t; starts a new track when not
   // Tracking(t). Returns true when it (re)started.
   bool Update(double t, const Pose2& pose, const Eigen::Matrix3d& R);

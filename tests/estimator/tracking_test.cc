@@ -232,6 +232,55 @@ TEST(Tracking, UnresolvedAlarmIsHeld) {
   EXPECT_EQ(alarms, 29);  // samples 2..30
 }
 
+// After an unresolved alarm, four readings consistent again are not enough:
+// they must also describe a pose the machine could have reached, against the
+// track as it was before the alarm (a large fault can land the readings back
+// on the consistent set at a wrong pose: docs/ERROR_ANALYSIS.md). Here two
+// cables go wrong together (not isolable), then all four read a pose turning
+// away from the truth (15 deg in 4 s, back in 1 s), exactly consistent:
+// without the track check the hold would release after 10 samples and report
+// those poses ok.
+TEST(Tracking, HeldAlarmIsNotReleasedOnAnUnreachablePose) {
+  const Layout layout = testing_util::NominalLayout();
+  Maneuver advance;
+  Maneuver::Reference("advance", &advance);
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;
+  options.check_rate = false;  // the test is of the hold, not of the reading checks
+  PoseEstimator estimator(layout, options);
+  std::mt19937 rng(12);
+  int trusted_wrong = 0, released_after = -1, k = 0;
+  for (double t : advance.SampleTimes(5.0)) {
+    if (t > 60) break;
+    const Pose2 truth = advance.PoseAt(t);
+    Eigen::VectorXd r = NoisyReadings(layout, truth, &rng);
+    if (t >= 30 && t < 30.5) {
+      r[0] += 0.3;  // two cables at once: no single one explains it
+      r[3] += 0.3;
+    } else if (t >= 30.5 && t < 34.5) {
+      // Exactly consistent readings of a pose turning away from the truth,
+      // 15 deg in 4 s.
+      const double turn = DegToRad(15.0) * (t - 30.5) / 4.0;
+      r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
+    } else if (t >= 34.5 && t < 35.5) {
+      const double turn = DegToRad(15.0) * (35.5 - t);  // and back
+      r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
+    }
+    const PoseReport& rep = estimator.Update(t, r);
+    const bool trusted = rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded;
+    if (trusted && std::abs(WrapAngle(rep.pose.heading_rad - truth.heading_rad)) > DegToRad(5.0))
+      ++trusted_wrong;
+    if (t >= 30 && t < 35.5) EXPECT_EQ(rep.status, PoseStatus::kAlarm) << t;
+    if (t >= 35.5 && trusted && released_after < 0) released_after = k;
+    if (t >= 35.5) ++k;
+  }
+  EXPECT_EQ(trusted_wrong, 0);
+  // Back on the truth the coasted track agrees again (its covariance has
+  // grown over the 5 s): released within the recovery samples, not stuck.
+  EXPECT_GE(released_after, 0);
+  EXPECT_LE(released_after, 12);
+}
+
 TEST(Tracking, BadTimingOptionsAreRefused) {
   const Layout layout = testing_util::NominalLayout();
   for (int c = 0; c < 5; ++c) {
