@@ -60,8 +60,21 @@ TEST(Tracker, GapEndsTheTrack) {
   Eigen::Matrix3d P;
   EXPECT_TRUE(tracker.Predict(0.4, &p, &P));
   EXPECT_FALSE(tracker.Predict(5.0, &p, &P));
+  // Extrapolate coasts past the gap: the constant-velocity pose, its
+  // position variance grown by at least the white acceleration's
+  // sigma_a^2 dt^4 / 4 (Bar-Shalom et al. sec. 6.3.2) over the 4.8 s.
+  Pose2 coasted;
+  Eigen::Matrix3d C;
+  ASSERT_TRUE(tracker.Extrapolate(5.0, &coasted, &C));
+  const Eigen::Vector3d v = tracker.state().tail<3>();
+  EXPECT_NEAR(coasted.x, tracker.state()[0] + v[0] * 4.8, 1e-12);
+  const TrackerOptions defaults;
+  EXPECT_GT(C(0, 0), defaults.accel_sigma * defaults.accel_sigma * std::pow(4.8, 4) / 4.0);
+  EXPECT_FALSE(tracker.Extrapolate(0.1, &coasted, &C));  // before the last update
   EXPECT_TRUE(tracker.Update(5.0, Pose2(20, 0, 0), R));
   EXPECT_EQ(tracker.num_updates(), 1);
+  ConstantVelocityTracker empty;
+  EXPECT_FALSE(empty.Extrapolate(1.0, &coasted, &C));
 }
 
 // Constant velocity is predicted exactly once the velocity has settled.
