@@ -812,7 +812,8 @@ std::string FaultTable(const std::vector<FaultResult>& results, const std::strin
         "correctly isolated | healthy excluded | median delay (s) | max pos err ok/excluded (ft) "
         "| max head err ok/excluded (deg) | max pos err ok (ft) | max err / hpl | "
         "max head err / heading PL | trusted over 5 sigma |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "|\n";
   for (const FaultResult& r : results) {
     md << "| " << wp::FaultKindName(r.cell.kind) << " | " << FaultSizeText(r.cell, units) << " | "
        << r.maneuver << " | " << r.runs << " | " << Pct(r.run_detect) << " | "

@@ -167,11 +167,11 @@ class PoseEstimatorImpl {
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
   double ewma_threshold_ = 0.0;
+  int multi_isolated_ = 0;  // cables left out together at this sample (0: one or none)
   // An unresolved alarm being held (options.alarm_release_max_undetected_sigmas)
   // and the consecutive samples that have passed every test since.
-  int multi_isolated_ = 0;  // cables left out together at this sample (0: one or none)
   bool alarm_latched_ = false;
-  bool latch_branch_ = false;  // held only for a branch ambiguity
+  bool latch_branch_ = false;            // held only for a branch ambiguity
   ConstantVelocityTracker latch_track_;  // the track when the hold began
   int latch_count_ = 0;
   // The windowed consistency test: this sample's chi2 + NIS and dof, and the
@@ -205,7 +205,7 @@ class PoseEstimatorImpl {
     ring_next_ = (ring_next_ + 1) % static_cast<int>(ring_stat_.size());
   }
   double integrity_quantile_ = 0.0;  // two-sided normal quantile at integrity_risk
-  double alert_limit_ = 0.0;              // layout units
+  double alert_limit_ = 0.0;         // layout units
   double heading_alert_limit_rad_ = 0.0;
   double innovation_threshold_ = 0.0;  // per-cable innovation, Bonferroni over cables
 
@@ -455,8 +455,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   Eigen::Matrix3d Q_jitter = Eigen::Matrix3d::Zero();
   if (have_pred) {
     const Eigen::Vector3d v = tracker_.state().tail<3>();
-    Q_jitter = v * v.transpose() *
-               (options_.reading_time_jitter_s * options_.reading_time_jitter_s);
+    Q_jitter =
+        v * v.transpose() * (options_.reading_time_jitter_s * options_.reading_time_jitter_s);
     P_pred += Q_jitter;
   }
   const bool have_prior = have_pred && tracker_.num_updates() >= options_.tracker_warmup_samples;
@@ -609,7 +609,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     }
     window_stat_ = all.chi2 + nis;
     window_dof_ = dof + 3;
-    if (window_count_ > 0 && window_dof_ + window_sum_dof_ < static_cast<int>(window_threshold_.size())) {
+    if (window_count_ > 0 &&
+        window_dof_ + window_sum_dof_ < static_cast<int>(window_threshold_.size())) {
       const double sum = window_stat_ + window_sum_;
       if (!(sum <= window_threshold_[window_dof_ + window_sum_dof_])) prior_disagrees = true;
     }
@@ -910,19 +911,20 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     } else if (have_verified_) {
       const double dt = std::max(0.0, t - verified_t_);
       const ReadingCheckLimits& ml = motion_limits_;
-      const double reach = ml.max_speed * ml.rate_margin * dt +
-                           5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
-      const double turn = ml.max_yaw_rate_rad_per_s * ml.rate_margin * dt +
-                          5.0 * std::sqrt(std::max(0.0, P(2, 2)));
-      const double moved = std::hypot(final_fit.pose.x - verified_pose_.x,
-                                      final_fit.pose.y - verified_pose_.y);
+      const double reach =
+          ml.max_speed * ml.rate_margin * dt + 5.0 * std::sqrt(std::max(0.0, P(0, 0) + P(1, 1)));
+      const double turn =
+          ml.max_yaw_rate_rad_per_s * ml.rate_margin * dt + 5.0 * std::sqrt(std::max(0.0, P(2, 2)));
+      const double moved =
+          std::hypot(final_fit.pose.x - verified_pose_.x, final_fit.pose.y - verified_pose_.y);
       const double turned =
           std::abs(WrapAngle(final_fit.pose.heading_rad - verified_pose_.heading_rad));
       if (moved > reach || turned > turn) {
         status = PoseStatus::kAlarm;
-        Message("three-cable pose moved %.3g (heading %.3g deg) in %.3g s since the last verified "
-                "pose: more than the machine's speed limits allow",
-                moved, RadToDeg(turned), dt);
+        Message(
+            "three-cable pose moved %.3g (heading %.3g deg) in %.3g s since the last verified "
+            "pose: more than the machine's speed limits allow",
+            moved, RadToDeg(turned), dt);
       }
     }
   }
@@ -976,10 +978,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
       } else {
         status = PoseStatus::kAlarm;
         report_.alarm_held = true;
-        Message("holding an unresolved alarm: %d of %d consistent samples in a geometry that "
-                "bounds an undetected fault (now %.3g sigma, release at %.3g)",
-                latch_count_, options_.recovery_samples, undetected,
-                options_.alarm_release_max_undetected_sigmas);
+        Message(
+            "holding an unresolved alarm: %d of %d consistent samples in a geometry that "
+            "bounds an undetected fault (now %.3g sigma, release at %.3g)",
+            latch_count_, options_.recovery_samples, undetected,
+            options_.alarm_release_max_undetected_sigmas);
       }
     } else {
       latch_count_ = 0;
@@ -1061,9 +1064,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     out = Pose2(out.x + v[0] * delay, out.y + v[1] * delay,
                 WrapAngle(out.heading_rad + v[2] * delay));
     out_cov += Pv * (delay * delay + jitter * jitter) + v * v.transpose() * (jitter * jitter);
-    hpl += integrity_quantile_ *
-           (std::sqrt(std::max(0.0, Pv(0, 0) + Pv(1, 1))) * (delay + jitter) +
-            v.head<2>().norm() * jitter);
+    hpl += integrity_quantile_ * (std::sqrt(std::max(0.0, Pv(0, 0) + Pv(1, 1))) * (delay + jitter) +
+                                  v.head<2>().norm() * jitter);
     heading_pl += integrity_quantile_ *
                   (std::sqrt(std::max(0.0, Pv(2, 2))) * (delay + jitter) + std::abs(v[2]) * jitter);
   }
@@ -1091,8 +1093,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   if (report_.status == PoseStatus::kOk || report_.status == PoseStatus::kExcluded) {
     if (hpl > alert_limit_ || heading_pl > heading_alert_limit_rad_) {
       report_.status = PoseStatus::kAlarm;
-      Message("protection level %.4g (heading %.4g deg) above the alert limit %.4g (%.4g deg)",
-              hpl, RadToDeg(heading_pl), alert_limit_, RadToDeg(heading_alert_limit_rad_));
+      Message("protection level %.4g (heading %.4g deg) above the alert limit %.4g (%.4g deg)", hpl,
+              RadToDeg(heading_pl), alert_limit_, RadToDeg(heading_alert_limit_rad_));
     }
   }
   return report_;

@@ -32,7 +32,7 @@
 namespace wirepose {
 
 struct ProtectionLevelResult {
-  double hpl = 0.0;               // layout units; +inf when no protection
+  double hpl = 0.0;  // layout units; +inf when no protection
   // The same bound on the heading error (radians), one-dimensional:
   //   HDG_PL = max(K1 sigma_0,h, max_i (K_fa sigma_ss,i,h + K1 sigma_i,h)),
   // sigma_ss,i,h^2 = (P_i - P0)_hh, sigma_i,h^2 = (P_i)_hh, K1 = Q^-1(p_ir / (2 (N + 1))).

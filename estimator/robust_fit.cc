@@ -112,8 +112,8 @@ class PoseGeometry {
         h[2] = (dpx[k] - J[0] * J[2]) * inv_d;
         h[3] = (1.0 - J[1] * J[1]) * inv_d;
         h[4] = (dpy[k] - J[1] * J[2]) * inv_d;
-        h[5] = (dpx[k] * dpx[k] + dpy[k] * dpy[k] - J[2] * J[2] - dx * dpy[k] + dy * dpx[k]) *
-               inv_d;
+        h[5] =
+            (dpx[k] * dpx[k] + dpy[k] * dpy[k] - J[2] * J[2] - dx * dpy[k] + dy * dpx[k]) * inv_d;
       } else {
         for (int q = 0; q < 6; ++q) h[q] = 0.0;
       }
@@ -295,9 +295,10 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
   if (!x.allFinite()) return 0;
   internal::PoseGeometry& geometry = solver_->geometry;
   const std::vector<double>& inv_sigma_scale = solver_->inv_sigma_scale;
-  const Eigen::Matrix3d L = prior != nullptr ? Eigen::Matrix3d(prior->sqrt_information.transpose() *
-                                                               prior->sqrt_information)
-                                             : Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d L =
+      prior != nullptr
+          ? Eigen::Matrix3d(prior->sqrt_information.transpose() * prior->sqrt_information)
+          : Eigen::Matrix3d::Zero();
   // Unscaled normal equations at v: JtJ, Jt r with r = -e (TinySolver's sign)
   // and the cost |e|^2 / 2.
   // With S (may be null): the second-order part of the Hessian,
@@ -374,10 +375,10 @@ int RobustFit::LeastSquaresLevenbergMarquardt(const Eigen::VectorXd& readings,
   evaluate(x, &A, &b, &S);
   for (int k = 0; k < 6; ++k) {
     Eigen::LDLT<Eigen::Matrix3d> newton(A + S);
-    const Eigen::Vector3d dx = newton.info() == Eigen::Success && newton.isPositive() &&
-                                       newton.vectorD().minCoeff() > 0
-                                   ? Eigen::Vector3d(newton.solve(b))
-                                   : Eigen::Vector3d(A.ldlt().solve(b));
+    const Eigen::Vector3d dx =
+        newton.info() == Eigen::Success && newton.isPositive() && newton.vectorD().minCoeff() > 0
+            ? Eigen::Vector3d(newton.solve(b))
+            : Eigen::Vector3d(A.ldlt().solve(b));
     if (!dx.allFinite() || !(dx.norm() > kParameterTolerance * (x.norm() + kParameterTolerance)))
       break;
     const Eigen::Vector3d x_new = x + dx;
@@ -409,9 +410,10 @@ int RobustFit::RobustLevenbergMarquardt(const Eigen::VectorXd& readings,
   Eigen::Vector3d& x = *x_io;
   internal::PoseGeometry& geometry = solver_->geometry;
   const std::vector<double>& inv_sigma_scale = solver_->inv_sigma_scale;
-  const Eigen::Matrix3d L = prior != nullptr ? Eigen::Matrix3d(prior->sqrt_information.transpose() *
-                                                               prior->sqrt_information)
-                                             : Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d L =
+      prior != nullptr
+          ? Eigen::Matrix3d(prior->sqrt_information.transpose() * prior->sqrt_information)
+          : Eigen::Matrix3d::Zero();
   // F at v, with its gradient and Gauss-Newton Hessian.
   auto evaluate = [&](const Eigen::Vector3d& v, Eigen::Vector3d* g, Eigen::Matrix3d* H) {
     geometry.SetPose(v[0], v[1], v[2]);

@@ -166,9 +166,9 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed) {
       ++run.trusted;
       if (z.maxCoeff() >= 5.0) ++run.over_5_sigma;
       EXPECT_LT(z.maxCoeff(), 5.0)
-            << FaultName(fault) << " on " << layout.transducers[k].id << " t " << t << " z "
-            << z.transpose() << " " << PoseStatusName(rep.status) << " excluded '"
-            << rep.excluded_ids << "' " << rep.message;
+          << FaultName(fault) << " on " << layout.transducers[k].id << " t " << t << " z "
+          << z.transpose() << " " << PoseStatusName(rep.status) << " excluded '" << rep.excluded_ids
+          << "' " << rep.message;
     }
     if (t >= onset && run.first_detect_delay < 0 && rep.status != PoseStatus::kOk)
       run.first_detect_delay = sample;
@@ -281,8 +281,8 @@ TEST(FaultDetection, SimultaneousFaultsAreExcludedWithManyCables) {
         excluded_right += all_out;
       }
     }
-    std::printf("24 ranges, %d simultaneous faults: %d of %d samples excluded right\n",
-                num_faults, excluded_right, faulty_samples);
+    std::printf("24 ranges, %d simultaneous faults: %d of %d samples excluded right\n", num_faults,
+                excluded_right, faulty_samples);
     EXPECT_GE(excluded_right, 0.95 * faulty_samples) << num_faults;
   }
   // Five cables: two faults leave three, no redundancy to vouch for them.

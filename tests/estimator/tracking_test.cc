@@ -76,11 +76,11 @@ TEST(Tracking, SamplingDelayIsRemoved) {
   for (uint64_t seed : {1, 2, 3}) {
     const RunStats a = RunHold(told, seed);
     const RunStats b = RunHold(not_told, seed);
-    std::printf("seed %d: told max %.4f rms %.4f ft (%d/%d trusted); not told max %.4f rms %.4f "
-                "(%d/%d)\n",
-                static_cast<int>(seed), a.max_pos_err, std::sqrt(a.sum_pos_err2 / a.trusted),
-                a.trusted, a.samples, b.max_pos_err, std::sqrt(b.sum_pos_err2 / b.trusted),
-                b.trusted, b.samples);
+    std::printf(
+        "seed %d: told max %.4f rms %.4f ft (%d/%d trusted); not told max %.4f rms %.4f "
+        "(%d/%d)\n",
+        static_cast<int>(seed), a.max_pos_err, std::sqrt(a.sum_pos_err2 / a.trusted), a.trusted,
+        a.samples, b.max_pos_err, std::sqrt(b.sum_pos_err2 / b.trusted), b.trusted, b.samples);
     EXPECT_EQ(a.trusted, a.samples) << seed;  // every pose trusted
     EXPECT_LT(a.max_pos_err, 0.054 + 0.006) << seed;
     EXPECT_GT(b.max_pos_err, 0.09) << seed;  // most of the 0.108 ft
