@@ -78,11 +78,20 @@ struct Geometry {
   int machine_side = 1;
   std::array<std::string, 4> ids;  // transducer ids of T1..T4, for messages
   std::string id_a1, id_a2, id_m9, id_m10;  // point ids, for messages
-  // "A1-A2-M9 (T1, T3)": a triangle of the solution, for messages.
-  std::string Triangle(const std::string& p, const std::string& q,
-                       const std::string& x, int cable1, int cable2) const {
-    return p + "-" + q + "-" + x + " (" + ids[cable1] + ", " + ids[cable2] +
-           ")";
+  // "A1-A2-M9 (T1, T3)": a triangle of the solution, named for messages only
+  // when one is written (a solve that succeeds allocates nothing).
+  struct TriangleName {
+    const Geometry* g;
+    const std::string *p, *q, *x;
+    int cable1, cable2;
+    std::string str() const {
+      return *p + "-" + *q + "-" + *x + " (" + g->ids[cable1] + ", " +
+             g->ids[cable2] + ")";
+    }
+  };
+  TriangleName Triangle(const std::string& p, const std::string& q,
+                        const std::string& x, int cable1, int cable2) const {
+    return {this, &p, &q, &x, cable1, cable2};
   }
 };
 
@@ -206,13 +215,14 @@ ClosedFormSolution HorizontalOfRole(const Layout& layout,
 ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p,
                                const Eigen::Vector2d& q, double r_p, double r_q,
                                int side, double tolerance,
-                               const std::string& what, Eigen::Vector2d* x) {
+                               const Geometry::TriangleName& what,
+                               Eigen::Vector2d* x) {
   const Eigen::Vector2d pq = q - p;
   const double c = pq.norm();
   if (!(c > 0) || !std::isfinite(c)) {
     return Fail(
         ClosedFormStatus::kDegenerate,
-        "closed form: triangle " + what + " has two vertices at one point");
+        "closed form: triangle " + what.str() + " has two vertices at one point");
   }
   // Triangle inequality: each side at most the sum of the other two.
   std::array<double, 3> s = {r_p, r_q, c};
@@ -221,7 +231,7 @@ ClosedFormSolution ThirdVertex(const Eigen::Vector2d& p,
   const double miss = s[0] - (s[1] + s[2]);
   if (miss > tolerance) {
     return Fail(ClosedFormStatus::kNoTriangle,
-                "closed form: the lengths of triangle " + what +
+                "closed form: the lengths of triangle " + what.str() +
                     " violate the triangle inequality by " + Num(miss));
   }
   double along = ((r_p - r_q) * (r_p + r_q) + c * c) / (2.0 * c);
@@ -413,8 +423,9 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout,
                                        const ClosedFormOptions& options) {
   Geometry g;
   std::array<double, 4> h{};
+  static const std::vector<int> kAllRoles = {0, 1, 2, 3};
   ClosedFormSolution s =
-      Prepare(layout, topology, readings, {0, 1, 2, 3}, options, &g, &h);
+      Prepare(layout, topology, readings, kAllRoles, options, &g, &h);
   if (!s.ok()) return s;
   const double tol = options.triangle_tolerance;
   // Eqs. 20-21: M9 = A1 + R4 with theta_4 = theta_3 + alpha, alpha the angle at
