@@ -46,7 +46,8 @@ DEFINE_string(layout, "", "layout JSON (default: data/layouts/ic9254_nominal.jso
 DEFINE_string(out, "", "markdown report (default: docs/ERROR_ANALYSIS.md in the source tree)");
 DEFINE_string(figures, "", "SVG directory (default: docs/figures in the source tree)");
 DEFINE_string(estimator, "pose",
-              "pose: wirepose::PoseEstimator (default options); gn: a plain Gauss-Newton "
+              "pose: wirepose::PoseEstimator (default options plus each case's sampling model and "
+              "error whiteness, OptionsFor); gn: a plain Gauss-Newton "
               "least-squares fit of the four cables (no fault detection)");
 DEFINE_string(revision, "",
               "source revision to name in the report (default: asked of git in the source tree)");
@@ -899,7 +900,9 @@ int main(int argc, char** argv) {
   const std::string estimator_name =
       gn ? "a plain Gauss-Newton least-squares fit of all readings (--estimator=gn; no fault "
            "detection)"
-         : "wirepose::PoseEstimator with default options (estimator/pose_estimator.h)";
+         : "wirepose::PoseEstimator with default options (estimator/pose_estimator.h), told "
+           "each case's sampling model (unless the case says not compensated) and, for white "
+           "noise, white_error_fraction 1";
 
   std::ostringstream tables;
   tables << "### Error by source (" << FLAGS_runs << " runs per row, 5 Hz, every sample)\n\n"

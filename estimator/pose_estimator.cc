@@ -129,6 +129,19 @@ class PoseEstimatorImpl {
   Fit FitSet(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used, const Pose2& start,
              const RobustFit::Prior* prior = nullptr);
   void Linearize(const Eigen::VectorXd& readings, const Pose2& pose);
+  // From the rows A_, e_ of the last Linearize, for a fit of covariance P:
+  // cable i's standardised residual (Baarda's w, e_i / sqrt(1 - a_i^T P a_i);
+  // NaN where its redundancy number is ~0) if it was in the fit, and its
+  // predictive residual e_i / sqrt(1 + a_i^T P a_i) if it was left out.
+  double StandardisedResidual(int i, const Eigen::Matrix3d& P) const {
+    const Eigen::Vector3d a = A_.row(i).transpose();
+    const double redundancy = 1.0 - a.dot(P * a);
+    return redundancy > 1e-9 ? e_[i] / std::sqrt(redundancy) : kNaN;
+  }
+  double PredictiveResidual(int i, const Eigen::Matrix3d& P) const {
+    const Eigen::Vector3d a = A_.row(i).transpose();
+    return e_[i] / std::sqrt(1.0 + a.dot(P * a));
+  }
   bool Initial(const Eigen::VectorXd& readings, bool have_pred, const Pose2& pred, Pose2* start,
                bool* global);
   double Threshold(int dof) const {
@@ -630,9 +643,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         ewma_[i] = 0.0;
         continue;
       }
-      const Eigen::Vector3d a = A_.row(i).transpose();
-      const double r_i = 1.0 - a.dot(all.covariance * a);
-      const double w = r_i > 1e-9 ? e_[i] / std::sqrt(r_i) : 0.0;
+      const double w_i = StandardisedResidual(i, all.covariance);
+      const double w = std::isfinite(w_i) ? w_i : 0.0;
       ewma_[i] = (1.0 - options_.bias_ewma_lambda) * ewma_[i] + options_.bias_ewma_lambda * w;
       const double mag = std::abs(ewma_[i]);
       if (mag > best) {
@@ -739,9 +751,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         double worst_w = 0.0;
         for (int i = 0; i < n_; ++i) {
           if (!sub_[i]) continue;
-          const Eigen::Vector3d a = A_.row(i).transpose();
-          const double r_i = 1.0 - a.dot(f.covariance * a);
-          const double w = r_i > 1e-9 ? std::abs(e_[i]) / std::sqrt(r_i) : 0.0;
+          const double w = std::abs(StandardisedResidual(i, f.covariance));
           if (w > worst_w) {
             worst_w = w;
             worst = i;
@@ -762,9 +772,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         // Each one left out must disagree with the others' pose on its own.
         for (int i = 0; i < n_ && consistent; ++i) {
           if (!set_[i] || sub_[i]) continue;
-          const Eigen::Vector3d a = A_.row(i).transpose();
-          const double z = e_[i] / std::sqrt(1.0 + a.dot(f.covariance * a));
-          consistent = !(std::abs(z) <= w_threshold_);
+          consistent = !(std::abs(PredictiveResidual(i, f.covariance)) <= w_threshold_);
         }
       }
       if (consistent) {
@@ -856,14 +864,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     }
     if (!std::isfinite(readings[i])) continue;
     tr.residual = readings[i] - pred_reading_[i];
-    const Eigen::Vector3d a = A_.row(i).transpose();
-    const double h = a.dot(P * a);  // var(predicted) / sigma^2
-    if (tr.used) {
-      const double redundancy = 1.0 - h;
-      tr.normalized_residual = redundancy > 1e-9 ? e_[i] / std::sqrt(redundancy) : kNaN;
-    } else {
-      tr.normalized_residual = e_[i] / std::sqrt(1.0 + h);
-    }
+    tr.normalized_residual = tr.used ? StandardisedResidual(i, P) : PredictiveResidual(i, P);
   }
   if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
   // The geometry's integrity: a bias on cable i just below the chi-square
