@@ -27,9 +27,9 @@
 #include "calibration/calibration_planner.h"
 #include "calibration/geometric_calibration.h"
 #include "calibration/survey_log.h"
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
+#include "io/readings_csv.h"
 
 DEFINE_string(bench, "",
               "bench mode: CSV of "

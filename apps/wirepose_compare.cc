@@ -1,5 +1,5 @@
 // wirepose_compare: scores an estimator's poses against truth, row by row
-// (calibration/pose_comparison.h). Prints a short report on stderr and, as the
+// (realdata/pose_comparison.h). Prints a short report on stderr and, as the
 // last line on stdout:
 //   translation_rmse_cm=X heading_rmse_deg=Y epochs=N flagged_pct=Z
 // Optionally writes the poses with the dataset's stamp column (--stamps,
@@ -16,10 +16,10 @@
 #include <string>
 
 #include "apps/internal/app_init.h"
-#include "calibration/pose_comparison.h"
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
+#include "io/readings_csv.h"
+#include "realdata/pose_comparison.h"
 
 DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
 DEFINE_string(truth, "", "truth CSV (t,x,y,heading_deg), one row per pose row");

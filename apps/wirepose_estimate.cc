@@ -17,9 +17,9 @@
 #include <string>
 
 #include "apps/internal/app_init.h"
-#include "estimator/estimate_app.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
+#include "io/estimate_run.h"
 
 DEFINE_string(layout, "", "layout JSON file (FORMATS.md)");
 DEFINE_string(readings, "-", "readings CSV file, or - for standard input");

@@ -19,7 +19,7 @@
 #include <string>
 
 #include "apps/internal/app_init.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
 #include "layout_opt/layout_problem.h"
 #include "layout_opt/layout_report.h"

@@ -7,7 +7,7 @@
 //
 // Writes the readings CSV (layout units, or A/D volts with --volts) and the
 // truth CSV `t,x,y,heading_deg,fault` of FORMATS.md, each atomically. With no
-// error flags the IC 9254 error model is used (estimator/sensor_model.h;
+// error flags the IC 9254 error model is used (simulator/sensor_model.h;
 // docs/ERROR_ANALYSIS.md). A poses CSV (t, x, y, heading_deg) as the maneuver
 // is interpolated linearly and resampled at --rate_hz from its first time.
 #include <gflags/gflags.h>
@@ -18,12 +18,12 @@
 #include <string>
 
 #include "apps/internal/app_init.h"
-#include "estimator/fault_model.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
-#include "estimator/maneuver.h"
-#include "estimator/sensor_model.h"
-#include "estimator/simulator.h"
+#include "simulator/fault_model.h"
+#include "simulator/maneuver.h"
+#include "simulator/sensor_model.h"
+#include "simulator/simulator.h"
 
 DEFINE_string(layout, "", "layout JSON file (FORMATS.md)");
 DEFINE_string(maneuver, "advance",

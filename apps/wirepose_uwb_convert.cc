@@ -13,9 +13,9 @@
 #include <string>
 
 #include "apps/internal/app_init.h"
-#include "calibration/uwb_dataset.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
+#include "realdata/uwb_dataset.h"
 
 DEFINE_string(uwb, "", "the dataset's uwb_RUN.csv (stamp + one range per anchor-tag pair)");
 DEFINE_string(mocap, "", "the dataset's mocap_RUN.csv (motion-capture truth)");

@@ -4,7 +4,7 @@
 //   build/bin/error_analysis_report --runs=50 --short    # prints the tables (scripts/demo)
 //
 // For the nominal layout over both reference maneuvers (SCENARIO.md) it
-// simulates (estimator/simulator.h) every error source alone and all together,
+// simulates (simulator/simulator.h) every error source alone and all together,
 // runs the estimator (estimator/pose_estimator.h, or --estimator=gn for a plain
 // Gauss-Newton least-squares fit) on every sample, and reports position and
 // heading error (RMS, 95th percentile, worst point), the covariance's
@@ -27,15 +27,15 @@
 #include <string>
 #include <vector>
 
+#include "common/file_util.h"
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
-#include "estimator/fault_model.h"
-#include "estimator/file_util.h"
 #include "estimator/layout.h"
-#include "estimator/maneuver.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/sensor_model.h"
-#include "estimator/simulator.h"
+#include "simulator/fault_model.h"
+#include "simulator/maneuver.h"
+#include "simulator/sensor_model.h"
+#include "simulator/simulator.h"
 
 DEFINE_int32(runs, 1000, "Monte Carlo runs per error source and maneuver");
 DEFINE_int32(fault_runs, 0, "runs per fault type and size (0: runs / 10, at least 20)");
@@ -964,7 +964,7 @@ int main(int argc, char** argv) {
      << ". Errors are of every pose the estimator reports `ok` or "
      << "`excluded` against the truth at the row time; heading in degrees. Source tree: "
      << (FLAGS_revision.empty() ? SourceRevision(source_dir) : FLAGS_revision) << ".\n\n"
-     << "## The error model and its sources (estimator/sensor_model.h)\n\n"
+     << "## The error model and its sources (simulator/sensor_model.h)\n\n"
      << "| source | model | parameter | size in length (" << units << ") | IC 9254 source |\n"
      << "| --- | --- | --- | --- | --- |\n"
      << "| transducer, typical | static non-linearity per transducer and run, zero at both "

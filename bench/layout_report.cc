@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "layout_opt/layout_objective.h"
 #include "layout_opt/layout_problem.h"
 #include "layout_opt/layout_search.h"

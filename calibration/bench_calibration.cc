@@ -7,8 +7,8 @@
 #include <limits>
 #include <sstream>
 
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/csv_table.h"
+#include "common/file_util.h"
 
 namespace wirepose {
 namespace {

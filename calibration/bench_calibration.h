@@ -33,8 +33,8 @@
 #include <utility>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 

@@ -21,9 +21,9 @@
 #include <vector>
 
 #include "calibration/geometric_calibration.h"
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 

@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "calibration/calibration_planner.h"
+#include "common/csv_table.h"
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
 
 namespace wirepose {
 namespace {

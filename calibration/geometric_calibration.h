@@ -38,9 +38,9 @@
 #include <vector>
 
 #include "calibration/survey_log.h"
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 

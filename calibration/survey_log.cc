@@ -4,8 +4,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 

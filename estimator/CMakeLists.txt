@@ -1,3 +1,3 @@
 wirepose_add_library(estimator
-  DEPS Eigen3::Eigen Ceres::ceres
+  DEPS wirepose::common Eigen3::Eigen Ceres::ceres
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

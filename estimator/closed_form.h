@@ -54,9 +54,9 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -79,15 +79,14 @@ struct ClosedFormTopology {
 // has one only with coincident points. machine_side_normal: the unit normal of
 // the anchor line with positive local x (positive local y when the anchor line
 // runs along x).
-Status FindClosedFormTopology(const Layout& layout,
-                              ClosedFormTopology* topology);
+Status FindClosedFormTopology(const Layout& layout, ClosedFormTopology* topology);
 
 enum class ClosedFormStatus {
   kOk = 0,
-  kInvalidReading,  // a needed reading is missing, NaN or shorter than its
-                    // height drop
-  kNoTriangle,      // the lengths violate a triangle inequality (inconsistent
-                    // readings)
+  kInvalidReading,         // a needed reading is missing, NaN or shorter than its
+                           // height drop
+  kNoTriangle,             // the lengths violate a triangle inequality (inconsistent
+                           // readings)
   kSideConditionViolated,  // an attachment is on or across the anchor line
   kDegenerate,             // collinear points (e.g. r3 or r8 zero)
 };
@@ -123,8 +122,7 @@ struct ClosedFormOptions {
 
 // `readings` holds one reading per layout transducer (layout units); only the
 // four of the topology are used. Eqs. 20-21, 46-47, 54-56.
-ClosedFormSolution SolveFourTransducer(const Layout& layout,
-                                       const ClosedFormTopology& topology,
+ClosedFormSolution SolveFourTransducer(const Layout& layout, const ClosedFormTopology& topology,
                                        const Eigen::VectorXd& readings,
                                        const ClosedFormOptions& options = {});
 
@@ -134,17 +132,16 @@ ClosedFormSolution SolveFourTransducer(const Layout& layout,
 struct ThreeTransducerSolution {
   std::array<ClosedFormSolution, 2> branch;
 };
-ThreeTransducerSolution SolveThreeTransducer(
-    const Layout& layout, const ClosedFormTopology& topology,
-    const Eigen::VectorXd& readings, int excluded,
-    const ClosedFormOptions& options = {});
+ThreeTransducerSolution SolveThreeTransducer(const Layout& layout,
+                                             const ClosedFormTopology& topology,
+                                             const Eigen::VectorXd& readings, int excluded,
+                                             const ClosedFormOptions& options = {});
 
 // The branch sign (+1 / -1) that three-transducer solution `excluded` must use
 // to reproduce `pose`: a (excluded 2, 3) or b (excluded 0, 1) above, computed
 // from the pose's attachment positions; 0 when the anchor is on the line
 // through the attachments (both branches coincide there).
-int ThreeTransducerBranchSign(const Layout& layout,
-                              const ClosedFormTopology& topology,
+int ThreeTransducerBranchSign(const Layout& layout, const ClosedFormTopology& topology,
                               const Pose2& pose, int excluded);
 
 struct ThreeTransducerTrackerOptions {
@@ -175,8 +172,7 @@ struct ThreeTransducerTrackerOptions {
 // near 0 or pi, needs an external rate and is not implemented.
 class ThreeTransducerTracker {
  public:
-  ThreeTransducerTracker(const Layout& layout,
-                         const ClosedFormTopology& topology,
+  ThreeTransducerTracker(const Layout& layout, const ClosedFormTopology& topology,
                          const ThreeTransducerTrackerOptions& options = {});
   // Chooses the signs so that every solution matches `pose` at time t, and
   // restarts every track there.
@@ -194,9 +190,8 @@ class ThreeTransducerTracker {
   // noise of each other for many samples around a sign change (the second
   // triangle is nearly flat there), so self-tracking alone can settle on the
   // mirror branch; corroborating whenever possible avoids that.
-  ClosedFormSolution Update(
-      double t, const Eigen::VectorXd& readings, int excluded,
-      const std::optional<Pose2>& corroboration = std::nullopt);
+  ClosedFormSolution Update(double t, const Eigen::VectorXd& readings, int excluded,
+                            const std::optional<Pose2>& corroboration = std::nullopt);
   // The current sign (+1 / -1) of solution `excluded`.
   int sign(int excluded) const { return sign_[excluded]; }
 
@@ -218,8 +213,7 @@ class ThreeTransducerTracker {
 
 // True when both attachments of the topology are on the machine side of the
 // anchor line at `pose`, by more than `margin`.
-bool SideConditionHolds(const Layout& layout,
-                        const ClosedFormTopology& topology, const Pose2& pose,
+bool SideConditionHolds(const Layout& layout, const ClosedFormTopology& topology, const Pose2& pose,
                         double margin = 0.0);
 
 }  // namespace wirepose

@@ -2,12 +2,11 @@
 
 #include <cmath>
 #include <iomanip>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 
 namespace wirepose {
 namespace {
@@ -15,8 +14,8 @@ namespace {
 using json = nlohmann::json;
 
 // Reads a finite number at obj[key]; `where` names the key for messages.
-Status GetNumber(const json& obj, const char* key, const std::string& where,
-                 bool required, double default_value, double* out) {
+Status GetNumber(const json& obj, const char* key, const std::string& where, bool required,
+                 double default_value, double* out) {
   auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) {
     if (required) return InvalidArgument(where + "." + key + ": missing");
@@ -24,8 +23,7 @@ Status GetNumber(const json& obj, const char* key, const std::string& where,
     return Status::Ok();
   }
   if (!it->is_number()) {
-    return InvalidArgument(where + "." + key + ": must be a number, got " +
-                           it->dump());
+    return InvalidArgument(where + "." + key + ": must be a number, got " + it->dump());
   }
   *out = it->get<double>();
   if (!std::isfinite(*out)) {
@@ -34,8 +32,7 @@ Status GetNumber(const json& obj, const char* key, const std::string& where,
   return Status::Ok();
 }
 
-Status GetString(const json& obj, const char* key, const std::string& where,
-                 std::string* out) {
+Status GetString(const json& obj, const char* key, const std::string& where, std::string* out) {
   auto it = obj.find(key);
   if (it == obj.end()) return InvalidArgument(where + "." + key + ": missing");
   if (!it->is_string()) {
@@ -56,13 +53,12 @@ Status GetXyz(const json& obj, const std::string& where, Eigen::Vector3d* out) {
   for (size_t k = 0; k < it->size(); ++k) {
     const json& v = (*it)[k];
     if (!v.is_number()) {
-      return InvalidArgument(where + ".xyz[" + std::to_string(k) +
-                             "]: must be a number, got " + v.dump());
+      return InvalidArgument(where + ".xyz[" + std::to_string(k) + "]: must be a number, got " +
+                             v.dump());
     }
     (*out)[k] = v.get<double>();
     if (!std::isfinite((*out)[k])) {
-      return InvalidArgument(where + ".xyz[" + std::to_string(k) +
-                             "]: must be finite");
+      return InvalidArgument(where + ".xyz[" + std::to_string(k) + "]: must be finite");
     }
   }
   return Status::Ok();
@@ -94,11 +90,9 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
   Status s = GetString(root, "units", "layout", &units);
   if (!s.ok()) return InvalidArgument("units: missing (ft, in or m)");
   if (!ParseLengthUnit(units, &layout->units)) {
-    return InvalidArgument("units: unknown unit \"" + units +
-                           "\" (expected ft, in or m)");
+    return InvalidArgument("units: unknown unit \"" + units + "\" (expected ft, in or m)");
   }
-  s = GetNumber(root, "time_offset_s", "layout", false, 0.0,
-                &layout->time_offset_s);
+  s = GetNumber(root, "time_offset_s", "layout", false, 0.0, &layout->time_offset_s);
   if (!s.ok()) return s;
 
   const json* anchors = nullptr;
@@ -148,8 +142,7 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
     if (!(s = GetString(t, "attachment", where, &attachment_id)).ok()) return s;
     tr.anchor = layout->AnchorIndex(anchor_id);
     if (tr.anchor < 0) {
-      return InvalidArgument(where + ".anchor: \"" + anchor_id +
-                             "\" is not the id of any anchor");
+      return InvalidArgument(where + ".anchor: \"" + anchor_id + "\" is not the id of any anchor");
     }
     tr.attachment = layout->AttachmentIndex(attachment_id);
     if (tr.attachment < 0) {
@@ -158,16 +151,14 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
     }
     if (!(s = GetNumber(t, "range", where, true, 0, &tr.range)).ok()) return s;
     if (!(s = GetNumber(t, "sigma", where, true, 0, &tr.sigma)).ok()) return s;
-    if (!(s = GetNumber(t, "zero_length", where, false, 0, &tr.zero_length)).ok())
-      return s;
+    if (!(s = GetNumber(t, "zero_length", where, false, 0, &tr.zero_length)).ok()) return s;
     if (!(s = GetNumber(t, "scale", where, false, 1.0, &tr.scale)).ok()) return s;
     if (auto c = t.find("calibration"); c != t.end() && !c->is_null()) {
       const std::string cw = where + ".calibration";
       if (!c->is_object()) return InvalidArgument(cw + ": must be an object");
       VoltageCalibration cal;
       if (!(s = GetNumber(*c, "offset_v", cw, true, 0, &cal.offset_v)).ok()) return s;
-      if (!(s = GetNumber(*c, "slope_v_per_unit", cw, true, 0,
-                          &cal.slope_v_per_unit)).ok())
+      if (!(s = GetNumber(*c, "slope_v_per_unit", cw, true, 0, &cal.slope_v_per_unit)).ok())
         return s;
       tr.calibration = cal;
     }
@@ -186,26 +177,36 @@ std::string Num(double v) {
 
 const char* LengthUnitName(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kFeet: return "ft";
-    case LengthUnit::kInches: return "in";
-    case LengthUnit::kMeters: return "m";
+    case LengthUnit::kFeet:
+      return "ft";
+    case LengthUnit::kInches:
+      return "in";
+    case LengthUnit::kMeters:
+      return "m";
   }
   return "?";
 }
 
 bool ParseLengthUnit(const std::string& name, LengthUnit* unit) {
-  if (name == "ft") *unit = LengthUnit::kFeet;
-  else if (name == "in") *unit = LengthUnit::kInches;
-  else if (name == "m") *unit = LengthUnit::kMeters;
-  else return false;
+  if (name == "ft")
+    *unit = LengthUnit::kFeet;
+  else if (name == "in")
+    *unit = LengthUnit::kInches;
+  else if (name == "m")
+    *unit = LengthUnit::kMeters;
+  else
+    return false;
   return true;
 }
 
 double MetersPerUnit(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kFeet: return 0.3048;
-    case LengthUnit::kInches: return 0.0254;
-    case LengthUnit::kMeters: return 1.0;
+    case LengthUnit::kFeet:
+      return 0.3048;
+    case LengthUnit::kInches:
+      return 0.0254;
+    case LengthUnit::kMeters:
+      return 1.0;
   }
   return 1.0;
 }
@@ -233,8 +234,7 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
   // Scale for "coincident": a millionth of the layout's extent, at least 1e-9.
   double extent = 0.0;
   for (const Anchor& a : layout.anchors) extent = std::max(extent, a.xyz_local.norm());
-  for (const Attachment& a : layout.attachments)
-    extent = std::max(extent, a.xyz_machine.norm());
+  for (const Attachment& a : layout.attachments) extent = std::max(extent, a.xyz_machine.norm());
   if (!std::isfinite(extent)) return fail("xyz: coordinates too large");
   const double tol = std::max(1e-9, 1e-9 * extent);
   // An id must be usable as a CSV column name and in the `excluded` list.
@@ -268,8 +268,8 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     if (!a.xyz_machine.allFinite()) return fail(where + ".xyz: must be finite");
     for (size_t j = 0; j < i; ++j) {
       if ((layout.attachments[j].xyz_machine - a.xyz_machine).norm() <= tol) {
-        return fail(where + ".xyz: attachment \"" + a.id +
-                    "\" coincides with attachment \"" + layout.attachments[j].id + "\"");
+        return fail(where + ".xyz: attachment \"" + a.id + "\" coincides with attachment \"" +
+                    layout.attachments[j].id + "\"");
       }
     }
   }
@@ -295,8 +295,7 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     if (t.calibration) {
       if (!std::isfinite(t.calibration->offset_v))
         return fail(where + ".calibration.offset_v: must be finite");
-      if (!std::isfinite(t.calibration->slope_v_per_unit) ||
-          t.calibration->slope_v_per_unit == 0)
+      if (!std::isfinite(t.calibration->slope_v_per_unit) || t.calibration->slope_v_per_unit == 0)
         return fail(where + ".calibration.slope_v_per_unit: must be finite and non-zero");
     }
   }
@@ -308,8 +307,7 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
   return Status::Ok();
 }
 
-Status ParseLayoutJson(const std::string& json_text, const std::string& source,
-                       Layout* layout) {
+Status ParseLayoutJson(const std::string& json_text, const std::string& source, Layout* layout) {
   json root;
   try {
     root = json::parse(json_text);
@@ -350,8 +348,8 @@ std::string LayoutToJson(const Layout& layout) {
   o << "  ],\n  \"attachments\": [\n";
   for (size_t i = 0; i < layout.attachments.size(); ++i) {
     const Attachment& a = layout.attachments[i];
-    o << "    {\"id\": " << json(a.id).dump() << ", \"xyz\": " << xyz(a.xyz_machine)
-      << "}" << (i + 1 < layout.attachments.size() ? ",\n" : "\n");
+    o << "    {\"id\": " << json(a.id).dump() << ", \"xyz\": " << xyz(a.xyz_machine) << "}"
+      << (i + 1 < layout.attachments.size() ? ",\n" : "\n");
   }
   o << "  ],\n  \"transducers\": [\n";
   for (size_t i = 0; i < layout.transducers.size(); ++i) {

@@ -13,13 +13,12 @@
 #ifndef WIREPOSE_ESTIMATOR_LAYOUT_H_
 #define WIREPOSE_ESTIMATOR_LAYOUT_H_
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
-#include "estimator/status.h"
+#include "common/status.h"
 
 namespace wirepose {
 
@@ -87,8 +86,7 @@ struct Layout {
 
 // Parses and validates `json_text`; `source` (usually the file name) prefixes
 // every message. On failure *layout is left unspecified.
-Status ParseLayoutJson(const std::string& json_text, const std::string& source,
-                       Layout* layout);
+Status ParseLayoutJson(const std::string& json_text, const std::string& source, Layout* layout);
 Status LoadLayout(const std::string& path, Layout* layout);
 
 // Checks the rules ParseLayoutJson enforces on a layout built in code: ids

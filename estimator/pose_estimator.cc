@@ -31,18 +31,6 @@ const char* PoseStatusName(PoseStatus s) {
   return "invalid";
 }
 
-const char* RobustLossName(RobustLoss loss) {
-  switch (loss) {
-    case RobustLoss::kNone:
-      return "none";
-    case RobustLoss::kHuber:
-      return "huber";
-    case RobustLoss::kCauchy:
-      return "cauchy";
-  }
-  return "none";
-}
-
 namespace internal {
 namespace {
 

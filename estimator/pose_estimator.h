@@ -33,9 +33,10 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
+#include "estimator/robust_fit.h"
 
 namespace wirepose {
 
@@ -47,11 +48,6 @@ enum class PoseStatus {
 };
 // "ok", "excluded", "alarm", "invalid" (FORMATS.md).
 const char* PoseStatusName(PoseStatus s);
-
-// Robust loss of the cable fit; its scale is in sigmas.
-enum class RobustLoss { kNone, kHuber, kCauchy };
-// "none", "huber", "cauchy".
-const char* RobustLossName(RobustLoss loss);
 
 struct TransducerReport {
   bool used = false;

@@ -12,6 +12,28 @@
 
 namespace wirepose {
 
+const char* RobustLossName(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
+  }
+  return "none";
+}
+
+bool ParseRobustLoss(const std::string& name, RobustLoss* loss) {
+  for (RobustLoss l : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
+    if (name == RobustLossName(l)) {
+      *loss = l;
+      return true;
+    }
+  }
+  return false;
+}
+
 void EvaluateRobustLoss(RobustLoss loss, double scale, double s, double out[3]) {
   switch (loss) {
     case RobustLoss::kHuber:

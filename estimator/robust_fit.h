@@ -44,13 +44,20 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/pose_estimator.h"
 
 namespace wirepose {
+
+// Robust loss of the cable fit; its scale is in sigmas.
+enum class RobustLoss { kNone, kHuber, kCauchy };
+// "none", "huber", "cauchy".
+const char* RobustLossName(RobustLoss loss);
+// Inverse of RobustLossName; false for any other name.
+bool ParseRobustLoss(const std::string& name, RobustLoss* loss);
 
 namespace internal {
 class RobustFitSolver;

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/csv_table.h"
+#include "common/file_util.h"
 
 namespace wirepose {
 namespace {
@@ -210,8 +210,7 @@ std::vector<double> ManeuverPath::EvenTimes(int count) const {
 // value()) into a status, so no input can throw across the library boundary.
 static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
                                               const std::string& source,
-                                              const std::string& base_dir,
-                                              LayoutProblem* problem) {
+                                              const std::string& base_dir, LayoutProblem* problem) {
   const Reader r(source);
   const Json root = Json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (root.is_discarded()) return InvalidArgument(source + ": not valid JSON");

@@ -22,11 +22,11 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/maneuver.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 #include "layout_opt/geometry.h"
+#include "simulator/maneuver.h"
 
 namespace wirepose {
 

@@ -29,8 +29,8 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/status.h"
 #include "layout_opt/layout_objective.h"
 #include "layout_opt/layout_problem.h"
 

@@ -7,8 +7,8 @@
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/sensor_model.h"
 #include "layout_opt/layout_objective.h"
+#include "simulator/sensor_model.h"
 
 namespace wirepose {
 namespace {

@@ -20,8 +20,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/status.h"
 #include "layout_opt/layout_problem.h"
 
 namespace wirepose {

@@ -9,8 +9,8 @@ function(wirepose_add_test src)
   get_filename_component(module ${dir} NAME)
   set(target ${module}_${name})
   add_executable(${target} ${src})
-  target_link_libraries(${target} PRIVATE wirepose::estimator wirepose::calibration
-                        wirepose::layout_opt GTest::gtest GTest::gtest_main
+  target_link_libraries(${target} PRIVATE wirepose::estimator wirepose::io wirepose::simulator
+                        wirepose::realdata wirepose::calibration wirepose::layout_opt GTest::gtest GTest::gtest_main
                         nlohmann_json::nlohmann_json)
   target_compile_definitions(${target} PRIVATE
     WIREPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

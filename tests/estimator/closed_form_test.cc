@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "estimator/cable_model.h"
-#include "estimator/maneuver.h"
+#include "simulator/maneuver.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -35,8 +35,7 @@ double PoseError(const Pose2& a, const Pose2& b) {
 }
 
 bool Finite(const Pose2& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) &&
-         std::isfinite(p.heading_rad);
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.heading_rad);
 }
 
 Eigen::VectorXd Readings(const Layout& layout, const Pose2& pose) {
@@ -57,17 +56,15 @@ double DistanceFromLine(const Eigen::Vector2d& p, const Eigen::Vector2d& q1,
 // smallest of the attachments' distances from the anchor line and the anchors'
 // distances from the line through the attachments (layout units). The
 // solutions lose digits as 1 / this (the conditioning of a flat triangle).
-double Flatness(const Layout& layout, const ClosedFormTopology& topo,
-                const Pose2& pose) {
+double Flatness(const Layout& layout, const ClosedFormTopology& topo, const Pose2& pose) {
   const Eigen::Vector2d a1 = layout.anchors[topo.anchor1].xyz_local.head<2>();
   const Eigen::Vector2d a2 = layout.anchors[topo.anchor2].xyz_local.head<2>();
-  const Eigen::Vector2d m9 = pose.TransformToLocal(
-      layout.attachments[topo.attachment9].xyz_machine.head<2>());
-  const Eigen::Vector2d m10 = pose.TransformToLocal(
-      layout.attachments[topo.attachment10].xyz_machine.head<2>());
+  const Eigen::Vector2d m9 =
+      pose.TransformToLocal(layout.attachments[topo.attachment9].xyz_machine.head<2>());
+  const Eigen::Vector2d m10 =
+      pose.TransformToLocal(layout.attachments[topo.attachment10].xyz_machine.head<2>());
   return std::min({DistanceFromLine(m9, a1, a2), DistanceFromLine(m10, a1, a2),
-                   DistanceFromLine(a1, m9, m10),
-                   DistanceFromLine(a2, m9, m10)});
+                   DistanceFromLine(a1, m9, m10), DistanceFromLine(a2, m9, m10)});
 }
 
 // A pose in SCENARIO.md's reference workspace: machine in the entry or the
@@ -83,8 +80,7 @@ TEST(ClosedForm, StatusNames) {
   EXPECT_STREQ(ClosedFormStatusName(ClosedFormStatus::kOk), "ok");
   EXPECT_STREQ(ClosedFormStatusName(ClosedFormStatus::kSideConditionViolated),
                "side_condition_violated");
-  EXPECT_STREQ(ClosedFormStatusName(ClosedFormStatus::kNoTriangle),
-               "no_triangle");
+  EXPECT_STREQ(ClosedFormStatusName(ClosedFormStatus::kNoTriangle), "no_triangle");
 }
 
 TEST(ClosedForm, FindsNominalTopology) {
@@ -112,8 +108,7 @@ TEST(ClosedForm, NominalStartPoseByHand) {
   ClosedFormTopology topo;
   ASSERT_TRUE(FindClosedFormTopology(layout, &topo).ok());
   Eigen::VectorXd r(4);
-  r << std::sqrt(164.25), std::sqrt(100.25), std::sqrt(100.25),
-      std::sqrt(164.25);
+  r << std::sqrt(164.25), std::sqrt(100.25), std::sqrt(100.25), std::sqrt(164.25);
   const ClosedFormSolution s = SolveFourTransducer(layout, topo, r);
   ASSERT_TRUE(s.ok()) << s.message;
   EXPECT_NEAR(s.pose.x, 10.0, 1e-12);
@@ -123,8 +118,7 @@ TEST(ClosedForm, NominalStartPoseByHand) {
   // sign(cross((10,0), (10,8))) = +1; b = sign(cross((10,-8), (10,0))) = +1:
   // both positive in the initial position, as eqs. 57-60 require.
   for (int e = 0; e < 4; ++e) {
-    EXPECT_EQ(ThreeTransducerBranchSign(layout, topo, Pose2(10, 0, 0), e), 1)
-        << e;
+    EXPECT_EQ(ThreeTransducerBranchSign(layout, topo, Pose2(10, 0, 0), e), 1) << e;
     const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, r, e);
     ASSERT_TRUE(t.branch[0].ok()) << e << " " << t.branch[0].message;
     EXPECT_LT(PoseError(t.branch[0].pose, Pose2(10, 0, 0)), 1e-12) << e;
@@ -145,14 +139,9 @@ TEST(ClosedForm, NominalLayoutUsesMachineSideNotPaperUpperSign) {
   const Eigen::Vector2d m10 = truth.TransformToLocal(Eigen::Vector2d(0, -4));
   const Eigen::Vector2d m9m(-m9.x(), m9.y()), m10m(-m10.x(), m10.y());
   const double hm = std::atan2((m9m - m10m).y(), (m9m - m10m).x()) - kPi / 2;
-  const Pose2 mirror(m9m.x() + 4 * std::sin(hm), m9m.y() - 4 * std::cos(hm),
-                     hm);
-  EXPECT_LT((Readings(layout, mirror) - Readings(layout, truth))
-                .cwiseAbs()
-                .maxCoeff(),
-            1e-12);
-  const ClosedFormSolution s =
-      SolveFourTransducer(layout, topo, Readings(layout, truth));
+  const Pose2 mirror(m9m.x() + 4 * std::sin(hm), m9m.y() - 4 * std::cos(hm), hm);
+  EXPECT_LT((Readings(layout, mirror) - Readings(layout, truth)).cwiseAbs().maxCoeff(), 1e-12);
+  const ClosedFormSolution s = SolveFourTransducer(layout, topo, Readings(layout, truth));
   ASSERT_TRUE(s.ok()) << s.message;
   EXPECT_LT(PoseError(s.pose, truth), kTol);
   EXPECT_GT(PoseError(s.pose, mirror), 1.0);
@@ -208,10 +197,8 @@ TEST(ClosedForm, ThreeTransducerRoundTripReferenceWorkspace) {
       ASSERT_NE(sign, 0);
       const int k = sign > 0 ? 0 : 1;
       ++branch_seen[k];
-      const ThreeTransducerSolution t =
-          SolveThreeTransducer(layout, topo, r, e);
-      ASSERT_TRUE(t.branch[k].ok())
-          << trial << " excl " << e << ": " << t.branch[k].message;
+      const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, r, e);
+      ASSERT_TRUE(t.branch[k].ok()) << trial << " excl " << e << ": " << t.branch[k].message;
       ASSERT_LT(PoseError(t.branch[k].pose, truth), kTol)
           << trial << " excl " << e << " x=" << truth.x << " y=" << truth.y
           << " h=" << RadToDeg(truth.heading_rad);
@@ -224,8 +211,7 @@ TEST(ClosedForm, ThreeTransducerRoundTripReferenceWorkspace) {
         for (int role = 0; role < 4; ++role) {
           if (role == e) continue;
           const int ti = topo.transducer[role];
-          ASSERT_NEAR(ro[ti], r[ti], 1e-9)
-              << trial << " excl " << e << " role " << role;
+          ASSERT_NEAR(ro[ti], r[ti], 1e-9) << trial << " excl " << e << " role " << role;
         }
         EXPECT_GT(PoseError(other.pose, truth), 1e-6);
       }
@@ -256,21 +242,17 @@ TEST(ClosedForm, RoundTripWithZeroLengthAndScale) {
     ASSERT_TRUE(s.ok()) << s.message;
     ASSERT_LT(PoseError(s.pose, truth), kTol) << trial;
     for (int e = 0; e < 4; ++e) {
-      const int k =
-          ThreeTransducerBranchSign(layout, topo, truth, e) > 0 ? 0 : 1;
-      const ThreeTransducerSolution t =
-          SolveThreeTransducer(layout, topo, r, e);
+      const int k = ThreeTransducerBranchSign(layout, topo, truth, e) > 0 ? 0 : 1;
+      const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, r, e);
       ASSERT_TRUE(t.branch[k].ok()) << t.branch[k].message;
-      ASSERT_LT(PoseError(t.branch[k].pose, truth), kTol)
-          << trial << " excl " << e;
+      ASSERT_LT(PoseError(t.branch[k].pose, truth), kTol) << trial << " excl " << e;
     }
   }
   // Ignoring zero_length and scale would be wrong: the same readings in the
   // unmodified layout give another pose.
   const Layout plain = testing_util::NominalLayout();
   const Pose2 truth(30, 2, 0.3);
-  const ClosedFormSolution s =
-      SolveFourTransducer(plain, topo, Readings(layout, truth));
+  const ClosedFormSolution s = SolveFourTransducer(plain, topo, Readings(layout, truth));
   EXPECT_GT(PoseError(s.pose, truth), 0.1);
 }
 
@@ -284,10 +266,8 @@ struct RandomLayout {
 };
 
 RandomLayout MakeRandomLayout(std::mt19937* rng) {
-  std::uniform_real_distribution<double> ax(-6.0, 6.0), ay(-9.0, 9.0),
-      az(0.0, 6.0);
-  std::uniform_real_distribution<double> bx(0.0, 34.0), by(-5.5, 5.5),
-      bz(0.0, 3.5);
+  std::uniform_real_distribution<double> ax(-6.0, 6.0), ay(-9.0, 9.0), az(0.0, 6.0);
+  std::uniform_real_distribution<double> bx(0.0, 34.0), by(-5.5, 5.5), bz(0.0, 3.5);
   std::uniform_real_distribution<double> zl(0.0, 3.0), sc(0.98, 1.02);
   Eigen::Vector3d anchors[3], atts[3];
   do {
@@ -317,11 +297,8 @@ RandomLayout MakeRandomLayout(std::mt19937* rng) {
   out.m10 = pm[1];
   // Four topology cables plus one from the third anchor to the third
   // attachment.
-  std::vector<std::pair<int, int>> cables = {{pa[0], pm[0]},
-                                             {pa[0], pm[1]},
-                                             {pa[1], pm[0]},
-                                             {pa[1], pm[1]},
-                                             {pa[2], pm[2]}};
+  std::vector<std::pair<int, int>> cables = {
+      {pa[0], pm[0]}, {pa[0], pm[1]}, {pa[1], pm[0]}, {pa[1], pm[1]}, {pa[2], pm[2]}};
   std::shuffle(cables.begin(), cables.end(), *rng);
   const char* tids[5] = {"w4", "Z", "cable-1", "T9", "q"};
   for (int i = 0; i < 5; ++i) {
@@ -352,19 +329,15 @@ TEST(ClosedForm, RoundTripRandomLayoutsWithHeightsAndShuffledIds) {
     // M9/M10, which the layout order decides).
     EXPECT_EQ(std::min(topo.anchor1, topo.anchor2), std::min(rl.a1, rl.a2));
     EXPECT_EQ(std::max(topo.anchor1, topo.anchor2), std::max(rl.a1, rl.a2));
-    EXPECT_EQ(std::min(topo.attachment9, topo.attachment10),
-              std::min(rl.m9, rl.m10));
-    EXPECT_EQ(std::max(topo.attachment9, topo.attachment10),
-              std::max(rl.m9, rl.m10));
+    EXPECT_EQ(std::min(topo.attachment9, topo.attachment10), std::min(rl.m9, rl.m10));
+    EXPECT_EQ(std::max(topo.attachment9, topo.attachment10), std::max(rl.m9, rl.m10));
     for (int role = 0; role < 4; ++role) {
       const Transducer& t = layout.transducers[topo.transducer[role]];
       EXPECT_EQ(t.anchor, role < 2 ? topo.anchor1 : topo.anchor2);
-      EXPECT_EQ(t.attachment,
-                role % 2 == 0 ? topo.attachment9 : topo.attachment10);
+      EXPECT_EQ(t.attachment, role % 2 == 0 ? topo.attachment9 : topo.attachment10);
     }
     ++layouts;
-    std::uniform_real_distribution<double> ux(10.0, 50.0), uy(-6.0, 6.0),
-        uh(-kPi, kPi);
+    std::uniform_real_distribution<double> ux(10.0, 50.0), uy(-6.0, 6.0), uh(-kPi, kPi);
     for (int trial = 0; trial < 100; ++trial) {
       const Pose2 truth(ux(rng), uy(rng), uh(rng));
       // Only poses the closed form can answer: side condition with margin and
@@ -375,13 +348,10 @@ TEST(ClosedForm, RoundTripRandomLayoutsWithHeightsAndShuffledIds) {
       const Eigen::VectorXd r = Readings(layout, truth);
       const ClosedFormSolution s = SolveFourTransducer(layout, topo, r);
       ASSERT_TRUE(s.ok()) << s.message;
-      ASSERT_LT(PoseError(s.pose, truth), kTol)
-          << "layout " << l << " trial " << trial;
+      ASSERT_LT(PoseError(s.pose, truth), kTol) << "layout " << l << " trial " << trial;
       for (int e = 0; e < 4; ++e) {
-        const int k =
-            ThreeTransducerBranchSign(layout, topo, truth, e) > 0 ? 0 : 1;
-        const ThreeTransducerSolution t =
-            SolveThreeTransducer(layout, topo, r, e);
+        const int k = ThreeTransducerBranchSign(layout, topo, truth, e) > 0 ? 0 : 1;
+        const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, r, e);
         ASSERT_TRUE(t.branch[k].ok()) << t.branch[k].message;
         ASSERT_LT(PoseError(t.branch[k].pose, truth), kTol)
             << "layout " << l << " trial " << trial << " excl " << e;
@@ -407,8 +377,7 @@ TEST(ClosedForm, TrackerFollowsCrosscutThroughSignChanges) {
 
   ThreeTransducerTracker tracker(layout, topo);
   tracker.Initialize(times[0], crosscut.PoseAt(times[0]));
-  std::array<int, 4> tracked_changes = {0, 0, 0, 0},
-                     truth_changes = {0, 0, 0, 0};
+  std::array<int, 4> tracked_changes = {0, 0, 0, 0}, truth_changes = {0, 0, 0, 0};
   std::array<int, 4> last_tracked = {1, 1, 1, 1}, last_truth = {1, 1, 1, 1};
   // What a fixed sign (no tracking) would give after the change.
   std::array<double, 4> untracked_worst = {0, 0, 0, 0};
@@ -427,16 +396,13 @@ TEST(ClosedForm, TrackerFollowsCrosscutThroughSignChanges) {
       // there the bound is scaled by 1e-3 / gap. That is still 1e3 times
       // smaller than the distance to the other branch (asserted below).
       const Eigen::Vector2d anchor =
-          layout.anchors[e >= 2 ? topo.anchor1 : topo.anchor2]
-              .xyz_local.head<2>();
+          layout.anchors[e >= 2 ? topo.anchor1 : topo.anchor2].xyz_local.head<2>();
       const double gap =
-          DistanceFromLine(anchor, truth.TransformToLocal({0, 4}),
-                           truth.TransformToLocal({0, -4}));
+          DistanceFromLine(anchor, truth.TransformToLocal({0, 4}), truth.TransformToLocal({0, -4}));
       const double tol = kTol * std::max(1.0, 1e-3 / gap);
       if (tol > kTol) ++loose_samples;
       ASSERT_LT(PoseError(s.pose, truth), tol) << "t=" << t << " excl " << e;
-      const ThreeTransducerSolution both =
-          SolveThreeTransducer(layout, topo, r, e);
+      const ThreeTransducerSolution both = SolveThreeTransducer(layout, topo, r, e);
       const int other = tracker.sign(e) > 0 ? 1 : 0;
       if (gap > 1e-6) {
         EXPECT_GT(PoseError(both.branch[other].pose, truth), 1e3 * tol)
@@ -452,8 +418,7 @@ TEST(ClosedForm, TrackerFollowsCrosscutThroughSignChanges) {
         if (truth_sign != last_truth[e]) ++truth_changes[e];
         last_truth[e] = truth_sign;
       }
-      untracked_worst[e] =
-          std::max(untracked_worst[e], PoseError(both.branch[0].pose, truth));
+      untracked_worst[e] = std::max(untracked_worst[e], PoseError(both.branch[0].pose, truth));
     }
   }
   // Only the last sample (t = 73.0 s, 0.07 s before the end) for psi_3, psi_4.
@@ -466,11 +431,9 @@ TEST(ClosedForm, TrackerFollowsCrosscutThroughSignChanges) {
   EXPECT_EQ(truth_changes[1], 1);
   EXPECT_EQ(truth_changes[2], 0);
   EXPECT_EQ(truth_changes[3], 0);
-  const int total =
-      std::accumulate(truth_changes.begin(), truth_changes.end(), 0);
+  const int total = std::accumulate(truth_changes.begin(), truth_changes.end(), 0);
   ASSERT_GE(total, 1);
-  for (int e = 0; e < 4; ++e)
-    EXPECT_EQ(tracked_changes[e], truth_changes[e]) << e;
+  for (int e = 0; e < 4; ++e) EXPECT_EQ(tracked_changes[e], truth_changes[e]) << e;
   // Without tracking, the +1 branch of psi_1 and psi_2 is far off after the
   // change.
   EXPECT_GT(untracked_worst[0], 1.0);
@@ -542,18 +505,14 @@ TEST(ClosedForm, CorroboratedTrackerKeepsTheBranchUnderReadingNoise) {
       ASSERT_TRUE(four.ok()) << four.message;
       for (int e = 0; e < 4; ++e) {
         const ClosedFormSolution s = tracker.Update(t, r, e, four.pose);
-        ASSERT_TRUE(s.ok()) << "seed " << seed << " t=" << t << " excl " << e
-                            << ": " << s.message;
+        ASSERT_TRUE(s.ok()) << "seed " << seed << " t=" << t << " excl " << e << ": " << s.message;
         const Eigen::Vector2d anchor =
-            layout.anchors[e >= 2 ? topo.anchor1 : topo.anchor2]
-                .xyz_local.head<2>();
-        const double gap =
-            DistanceFromLine(anchor, truth.TransformToLocal({0, 4}),
-                             truth.TransformToLocal({0, -4}));
+            layout.anchors[e >= 2 ? topo.anchor1 : topo.anchor2].xyz_local.head<2>();
+        const double gap = DistanceFromLine(anchor, truth.TransformToLocal({0, 4}),
+                                            truth.TransformToLocal({0, -4}));
         if (gap > 2.0) {
           ++checked;
-          EXPECT_EQ(tracker.sign(e),
-                    ThreeTransducerBranchSign(layout, topo, truth, e))
+          EXPECT_EQ(tracker.sign(e), ThreeTransducerBranchSign(layout, topo, truth, e))
               << "seed " << seed << " t=" << t << " excl " << e;
         }
       }
@@ -602,26 +561,20 @@ TEST(ClosedForm, SideConditionViolationReported) {
   EXPECT_TRUE(SideConditionHolds(layout, topo, s.pose));
   EXPECT_LT(PoseError(s.pose, Pose2(20, 1, -0.2)), kTol);
   for (int e = 0; e < 4; ++e) {
-    const ThreeTransducerSolution t =
-        SolveThreeTransducer(layout, topo, r, e, options);
-    EXPECT_EQ(t.branch[0].status, ClosedFormStatus::kSideConditionViolated)
-        << e;
-    EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated)
-        << e;
+    const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, r, e, options);
+    EXPECT_EQ(t.branch[0].status, ClosedFormStatus::kSideConditionViolated) << e;
+    EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated) << e;
   }
   // A three-transducer branch whose answer itself crosses the line. At
   // (3, 0, 0), psi_4's other branch (a = -1) reflects M10 = (3,-4) in the line
   // A1 -> M9 = (0,-4) -> (3,4): by hand M10' = (-2.26, -2.03), behind x = 0.
   {
     const Eigen::VectorXd near = Readings(layout, Pose2(3, 0, 0));
-    const ThreeTransducerSolution t =
-        SolveThreeTransducer(layout, topo, near, 3);
+    const ThreeTransducerSolution t = SolveThreeTransducer(layout, topo, near, 3);
     ASSERT_TRUE(t.branch[0].ok()) << t.branch[0].message;
     EXPECT_LT(PoseError(t.branch[0].pose, Pose2(3, 0, 0)), kTol);
-    EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated)
-        << t.branch[1].message;
-    const Eigen::Vector2d m10 =
-        t.branch[1].pose.TransformToLocal(Eigen::Vector2d(0, -4));
+    EXPECT_EQ(t.branch[1].status, ClosedFormStatus::kSideConditionViolated) << t.branch[1].message;
+    const Eigen::Vector2d m10 = t.branch[1].pose.TransformToLocal(Eigen::Vector2d(0, -4));
     EXPECT_NEAR(m10.x(), 3.0 * 9.0 / 73.0 - 3.0 * 64.0 / 73.0, 1e-9);
     EXPECT_NEAR(m10.y(), -4.0 + 2.0 * 3.0 * 24.0 / 73.0, 1e-9);
   }
@@ -631,10 +584,8 @@ TEST(ClosedForm, SideConditionViolationReported) {
   const Pose2 straddling(1, 0, DegToRad(80));
   EXPECT_FALSE(SideConditionHolds(layout, topo, straddling));
   options.reference = straddling;
-  EXPECT_EQ(
-      SolveFourTransducer(layout, topo, Readings(layout, straddling), options)
-          .status,
-      ClosedFormStatus::kSideConditionViolated);
+  EXPECT_EQ(SolveFourTransducer(layout, topo, Readings(layout, straddling), options).status,
+            ClosedFormStatus::kSideConditionViolated);
 }
 
 // Both attachments on the anchor line x = 0 (pose (0, 10, 0): M9 = (0,14),
@@ -661,12 +612,9 @@ TEST(ClosedForm, AttachmentOnAnchorLineReported) {
 TEST(ClosedForm, FindsTopologyInLargerLayout) {
   Layout layout;
   layout.name = "big";
-  layout.anchors = {{"Q", {5, 8, 1}},
-                    {"left", {0, 4, 4}},
-                    {"P", {-3, -7, 2}},
-                    {"right", {0, -4, 4}}};
-  layout.attachments = {
-      {"nose", {30, 0, 3}}, {"r", {0, -4, 3.5}}, {"l", {0, 4, 3.5}}};
+  layout.anchors = {
+      {"Q", {5, 8, 1}}, {"left", {0, 4, 4}}, {"P", {-3, -7, 2}}, {"right", {0, -4, 4}}};
+  layout.attachments = {{"nose", {30, 0, 3}}, {"r", {0, -4, 3.5}}, {"l", {0, 4, 3.5}}};
   auto add = [&layout](const std::string& id, int a, int m) {
     Transducer t;
     t.id = id;
@@ -684,8 +632,7 @@ TEST(ClosedForm, FindsTopologyInLargerLayout) {
   add("T1", 0, 2);
   add("m", 3, 1);
   add("x9", 1, 2);
-  ASSERT_TRUE(ValidateLayout(layout, "big").ok())
-      << ValidateLayout(layout, "big").message();
+  ASSERT_TRUE(ValidateLayout(layout, "big").ok()) << ValidateLayout(layout, "big").message();
   ClosedFormTopology topo;
   const Status st = FindClosedFormTopology(layout, &topo);
   ASSERT_TRUE(st.ok()) << st.message();
@@ -746,24 +693,19 @@ TEST(ClosedForm, DegenerateGeometryGetsStatus) {
   s = SolveFourTransducer(l3, topo, r);
   EXPECT_EQ(s.status, ClosedFormStatus::kDegenerate);
   EXPECT_NE(s.message.find("r3"), std::string::npos) << s.message;
-  EXPECT_EQ(SolveThreeTransducer(l3, topo, r, 0).branch[1].status,
-            ClosedFormStatus::kDegenerate);
+  EXPECT_EQ(SolveThreeTransducer(l3, topo, r, 0).branch[1].status, ClosedFormStatus::kDegenerate);
   // A topology that does not match the layout.
   ClosedFormTopology wrong = topo;
   std::swap(wrong.transducer[0], wrong.transducer[1]);
-  EXPECT_EQ(SolveFourTransducer(nominal, wrong, r).status,
-            ClosedFormStatus::kDegenerate);
+  EXPECT_EQ(SolveFourTransducer(nominal, wrong, r).status, ClosedFormStatus::kDegenerate);
   // A topology indexing points the layout lacks.
   ClosedFormTopology out_of_range = topo;
   out_of_range.attachment10 = 9;
   EXPECT_FALSE(SideConditionHolds(nominal, out_of_range, Pose2(20, 0, 0)));
-  EXPECT_EQ(
-      ThreeTransducerBranchSign(nominal, out_of_range, Pose2(20, 0, 0), 0), 0);
-  EXPECT_EQ(SolveFourTransducer(nominal, out_of_range, r).status,
-            ClosedFormStatus::kDegenerate);
+  EXPECT_EQ(ThreeTransducerBranchSign(nominal, out_of_range, Pose2(20, 0, 0), 0), 0);
+  EXPECT_EQ(SolveFourTransducer(nominal, out_of_range, r).status, ClosedFormStatus::kDegenerate);
   // Out-of-range excluded role.
-  EXPECT_NE(SolveThreeTransducer(nominal, topo, r, 4).branch[0].status,
-            ClosedFormStatus::kOk);
+  EXPECT_NE(SolveThreeTransducer(nominal, topo, r, 4).branch[0].status, ClosedFormStatus::kOk);
 }
 
 TEST(ClosedForm, BadReadingsGetTheirStatus) {
@@ -787,8 +729,7 @@ TEST(ClosedForm, BadReadingsGetTheirStatus) {
   }
   r = good;
   r[2] = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(SolveFourTransducer(layout, topo, r).status,
-            ClosedFormStatus::kInvalidReading);
+  EXPECT_EQ(SolveFourTransducer(layout, topo, r).status, ClosedFormStatus::kInvalidReading);
 
   // Absurdly long readings (their squares overflow).
   r = good;
@@ -809,8 +750,7 @@ TEST(ClosedForm, BadReadingsGetTheirStatus) {
   // A negative cable length.
   r = good;
   r[3] = -2.0;
-  EXPECT_EQ(SolveFourTransducer(layout, topo, r).status,
-            ClosedFormStatus::kInvalidReading);
+  EXPECT_EQ(SolveFourTransducer(layout, topo, r).status, ClosedFormStatus::kInvalidReading);
 
   // Triangle inequality: T1 = T3 = 2 ft cannot reach from anchors r3 = 8 ft
   // apart to one point M9 (2 + 2 < 8).
@@ -819,8 +759,7 @@ TEST(ClosedForm, BadReadingsGetTheirStatus) {
   r[2] = 2.0;
   s = SolveFourTransducer(layout, topo, r);
   EXPECT_EQ(s.status, ClosedFormStatus::kNoTriangle);
-  EXPECT_NE(s.message.find("A1-A2-M9 (T1, T3)"), std::string::npos)
-      << s.message;
+  EXPECT_NE(s.message.find("A1-A2-M9 (T1, T3)"), std::string::npos) << s.message;
   EXPECT_TRUE(Finite(s.pose));
   // Second triangle of psi_4: A1-M9-M10 with T2 far longer than T1 + r8.
   r = good;

@@ -11,8 +11,8 @@
 #include <string>
 
 #include "estimator/covariance_model.h"
-#include "estimator/maneuver.h"
 #include "estimator/pose_estimator.h"
+#include "simulator/maneuver.h"
 #include "tests/estimator/estimator_test_util.h"
 #include "tests/estimator/test_util.h"
 

@@ -1,10 +1,10 @@
 #include "estimator/layout.h"
 
-#include <cstdio>
-
 #include <gtest/gtest.h>
 
-#include "estimator/file_util.h"
+#include <cstdio>
+
+#include "common/file_util.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -14,7 +14,8 @@ namespace {
 std::string Base(const std::string& units = "ft", const std::string& t1_extra = "",
                  const std::string& a2 = "[0, 4, 0]") {
   return R"({"name": "x", "units": ")" + units + R"(",
-  "anchors": [{"id": "A1", "xyz": [0, -4, 0]}, {"id": "A2", "xyz": )" + a2 + R"(}],
+  "anchors": [{"id": "A1", "xyz": [0, -4, 0]}, {"id": "A2", "xyz": )" +
+         a2 + R"(}],
   "attachments": [{"id": "M9", "xyz": [0, 4, 0]}, {"id": "M10", "xyz": [0, -4, 0]}],
   "transducers": [
     {"id": "T1", "anchor": "A1", "attachment": "M9", "range": 62.5, "sigma": 0.02)" +
@@ -89,8 +90,7 @@ TEST(Layout, RejectsDuplicateAndDanglingIds) {
   dangling.replace(dangling.find("\"anchor\": \"A2\""), 14, "\"anchor\": \"A9\"");
   ExpectRejected(dangling, "transducers[2].anchor: \"A9\" is not the id of any anchor");
   std::string dangling_att = t;
-  dangling_att.replace(dangling_att.find("\"attachment\": \"M10\""), 19,
-                       "\"attachment\": \"MX\"");
+  dangling_att.replace(dangling_att.find("\"attachment\": \"M10\""), 19, "\"attachment\": \"MX\"");
   ExpectRejected(dangling_att, "transducers[1].attachment: \"MX\"");
   std::string dup_anchor = t;
   dup_anchor.replace(dup_anchor.find("\"id\": \"A2\""), 10, "\"id\": \"A1\"");

@@ -9,7 +9,7 @@
 #include <random>
 
 #include "estimator/covariance_model.h"
-#include "estimator/maneuver.h"
+#include "simulator/maneuver.h"
 #include "tests/estimator/estimator_test_util.h"
 #include "tests/estimator/test_util.h"
 

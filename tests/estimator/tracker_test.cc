@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "estimator/maneuver.h"
+#include "simulator/maneuver.h"
 
 namespace wirepose {
 namespace {

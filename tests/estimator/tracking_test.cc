@@ -9,9 +9,9 @@
 #include <random>
 #include <vector>
 
-#include "estimator/maneuver.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/simulator.h"
+#include "simulator/maneuver.h"
+#include "simulator/simulator.h"
 #include "tests/estimator/estimator_test_util.h"
 #include "tests/estimator/test_util.h"
 

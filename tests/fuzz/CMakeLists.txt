@@ -25,7 +25,7 @@ foreach(src ${fuzz_sources})
   add_executable(${name} ${src})
   target_compile_options(${name} PRIVATE ${WIREPOSE_SANITIZE_FLAGS} -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(${name} PRIVATE wirepose::estimator)
+  target_link_libraries(${name} PRIVATE wirepose::estimator wirepose::io)
   target_compile_definitions(${name} PRIVATE
     WIREPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

@@ -30,11 +30,11 @@
 #include <string>
 
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
-#include "estimator/estimate_app.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/poses_csv.h"
+#include "io/estimate_run.h"
+#include "io/poses_csv.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace fuzz {

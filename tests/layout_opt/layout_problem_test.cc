@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {

@@ -1,11 +1,11 @@
-#include "calibration/pose_comparison.h"
+#include "realdata/pose_comparison.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <string>
 
-#include "estimator/csv.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {

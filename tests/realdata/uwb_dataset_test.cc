@@ -1,4 +1,4 @@
-#include "calibration/uwb_dataset.h"
+#include "realdata/uwb_dataset.h"
 
 #include <gtest/gtest.h>
 
@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "common/file_util.h"
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
 #include "estimator/layout.h"
+#include "io/readings_csv.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {

@@ -1,4 +1,4 @@
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -29,7 +29,8 @@ Status CheckOutputPath(const std::string& path) {
     return IoError(path + ": is a directory, not an output file");
   }
   const size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string dir =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
   if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
     return IoError(path + ": directory " + dir + " does not exist");
   }
@@ -64,8 +65,7 @@ Status AtomicOutputFile::Open(const std::string& path) {
   std::string tmpl = path + ".tmp.XXXXXX";
   int fd = mkstemp(tmpl.data());
   if (fd < 0) {
-    return IoError(path + ": cannot create a temporary file beside it: " +
-                   std::strerror(errno));
+    return IoError(path + ": cannot create a temporary file beside it: " + std::strerror(errno));
   }
   temp_path_ = tmpl;
   const mode_t mask = umask(0);

@@ -1,4 +1,4 @@
-#include "calibration/pose_comparison.h"
+#include "realdata/pose_comparison.h"
 
 #include <algorithm>
 #include <cmath>

@@ -6,13 +6,13 @@
 // only on Commit(); if it is destroyed uncommitted, the temporary is removed and
 // the target is untouched. The path "-" means standard output (written
 // directly, flushed per Flush()).
-#ifndef WIREPOSE_ESTIMATOR_FILE_UTIL_H_
-#define WIREPOSE_ESTIMATOR_FILE_UTIL_H_
+#ifndef WIREPOSE_COMMON_FILE_UTIL_H_
+#define WIREPOSE_COMMON_FILE_UTIL_H_
 
 #include <cstdio>
 #include <string>
 
-#include "estimator/status.h"
+#include "common/status.h"
 
 namespace wirepose {
 
@@ -50,4 +50,4 @@ class AtomicOutputFile {
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_FILE_UTIL_H_
+#endif  // WIREPOSE_COMMON_FILE_UTIL_H_

@@ -1,27 +1,22 @@
-#include "estimator/csv.h"
+#include "common/csv_table.h"
 
 #include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
-#include <map>
 #include <sstream>
 #include <system_error>
 
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 
 namespace wirepose {
-namespace {
 
-std::string Where(const std::string& source, int line, const std::string& column) {
+std::string CsvWhere(const std::string& source, int line, const std::string& column) {
   std::string w = source + ":" + std::to_string(line);
   if (!column.empty()) w += ": column " + column;
   return w;
 }
-
-}  // namespace
 
 void SplitCsvLine(const std::string& line, std::vector<std::string>* fields) {
   // Reuses the strings already in *fields: no allocation per row once they
@@ -75,96 +70,6 @@ bool ParseDouble(const std::string& field, double* value) {
   return true;
 }
 
-Status ReadingsParser::Init(const std::string& header_line, const Layout& layout,
-                            const std::string& source) {
-  source_ = source;
-  SplitCsvLine(header_line, &header_);
-  num_columns_ = static_cast<int>(header_.size());
-  have_previous_t_ = false;
-  std::map<std::string, int> col;
-  for (int i = 0; i < num_columns_; ++i) {
-    if (header_[i].empty()) {
-      return InvalidArgument(Where(source, 1, std::to_string(i + 1)) +
-                             ": empty column name in the header (is this a readings CSV?)");
-    }
-    if (!col.emplace(header_[i], i).second) {
-      return InvalidArgument(Where(source, 1, header_[i]) + ": duplicate column");
-    }
-  }
-  auto it = col.find("t");
-  if (it == col.end()) {
-    return InvalidArgument(Where(source, 1, "") +
-                           ": header has no column \"t\" (expected t,<transducer ids>)");
-  }
-  t_column_ = it->second;
-  column_of_.assign(layout.num_transducers(), -1);
-  for (int i = 0; i < layout.num_transducers(); ++i) {
-    auto c = col.find(layout.transducers[i].id);
-    if (c == col.end()) {
-      return InvalidArgument(Where(source, 1, "") + ": no column for transducer \"" +
-                             layout.transducers[i].id + "\"");
-    }
-    column_of_[i] = c->second;
-  }
-  return Status::Ok();
-}
-
-Status ReadingsParser::Parse(const std::string& line, int line_number, double* t,
-                             Eigen::VectorXd* readings) {
-  SplitCsvLine(line, &fields_);
-  if (static_cast<int>(fields_.size()) != num_columns_) {
-    return InvalidArgument(Where(source_, line_number, "") + ": " +
-                           std::to_string(fields_.size()) + " fields, header has " +
-                           std::to_string(num_columns_));
-  }
-  double time = 0;
-  if (!ParseDouble(fields_[t_column_], &time) || !std::isfinite(time)) {
-    return InvalidArgument(Where(source_, line_number, "t") + ": time \"" +
-                           fields_[t_column_] + "\" is not a finite number");
-  }
-  if (have_previous_t_ && time < previous_t_) {
-    return InvalidArgument(Where(source_, line_number, "t") + ": time goes backwards (" +
-                           fields_[t_column_] + " after " + std::to_string(previous_t_) +
-                           ")");
-  }
-  readings->resize(static_cast<int>(column_of_.size()));
-  for (size_t i = 0; i < column_of_.size(); ++i) {
-    const std::string& f = fields_[column_of_[i]];
-    double v;
-    if (f.empty()) {
-      v = std::nan("");
-    } else if (!ParseDouble(f, &v)) {
-      return InvalidArgument(Where(source_, line_number, header_[column_of_[i]]) +
-                             ": reading \"" + f + "\" is not a number");
-    }
-    (*readings)[i] = v;
-  }
-  have_previous_t_ = true;
-  previous_t_ = time;
-  *t = time;
-  return Status::Ok();
-}
-
-std::string ReadingsHeader(const Layout& layout) {
-  std::string h = "t";
-  for (const Transducer& t : layout.transducers) h += "," + t.id;
-  return h + "\n";
-}
-
-std::string ReadingsRow(double t, const Eigen::VectorXd& readings, int precision) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6f", t);
-  std::string row = buf;
-  for (int i = 0; i < readings.size(); ++i) {
-    row += ',';
-    if (std::isfinite(readings[i])) {
-      std::snprintf(buf, sizeof(buf), "%.*g", precision, readings[i]);
-      row += buf;
-    }
-  }
-  return row + "\n";
-}
-
 int CsvTable::Column(const std::string& name) const {
   for (size_t i = 0; i < columns.size(); ++i)
     if (columns[i] == name) return static_cast<int>(i);
@@ -174,7 +79,7 @@ int CsvTable::Column(const std::string& name) const {
 Status CsvTable::GetDouble(int row, int column, double* value) const {
   const std::string& f = rows[row][column];
   if (!ParseDouble(f, value)) {
-    return InvalidArgument(Where(source, line_numbers[row], columns[column]) + ": \"" + f +
+    return InvalidArgument(CsvWhere(source, line_numbers[row], columns[column]) + ": \"" + f +
                            "\" is not a number");
   }
   return Status::Ok();
@@ -209,7 +114,7 @@ Status ParseCsvTable(const std::string& text, const std::string& source, CsvTabl
       continue;
     }
     if (fields.size() != table->columns.size()) {
-      return InvalidArgument(Where(source, line_number, "") + ": " +
+      return InvalidArgument(CsvWhere(source, line_number, "") + ": " +
                              std::to_string(fields.size()) + " fields, header has " +
                              std::to_string(table->columns.size()));
     }

@@ -1,13 +1,13 @@
-#include "estimator/poses_csv.h"
+#include "io/poses_csv.h"
 
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <system_error>
 
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/pose2.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {

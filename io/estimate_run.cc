@@ -1,11 +1,11 @@
-#include "estimator/estimate_app.h"
+#include "io/estimate_run.h"
 
 #include <cmath>
 #include <cstdio>
 #include <vector>
 
-#include "estimator/csv.h"
-#include "estimator/poses_csv.h"
+#include "io/poses_csv.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {
@@ -42,16 +42,6 @@ std::string EstimateRunSummary::ToString() const {
   return std::to_string(rows) + " rows: " + std::to_string(ok) + " ok, " +
          std::to_string(excluded) + " excluded, " + std::to_string(alarm) + " alarm, " +
          std::to_string(invalid) + " invalid";
-}
-
-bool ParseRobustLoss(const std::string& name, RobustLoss* loss) {
-  for (RobustLoss l : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
-    if (name == RobustLossName(l)) {
-      *loss = l;
-      return true;
-    }
-  }
-  return false;
 }
 
 Status VoltsToReadings(const Layout& layout, Eigen::VectorXd* values) {

@@ -1,4 +1,4 @@
-#include "estimator/simulator.h"
+#include "simulator/simulator.h"
 
 #include <gtest/gtest.h>
 
@@ -7,9 +7,9 @@
 #include <sstream>
 
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
-#include "estimator/fault_model.h"
-#include "estimator/sensor_model.h"
+#include "io/readings_csv.h"
+#include "simulator/fault_model.h"
+#include "simulator/sensor_model.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {

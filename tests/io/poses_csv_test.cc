@@ -1,4 +1,4 @@
-#include "estimator/poses_csv.h"
+#include "io/poses_csv.h"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "estimator/csv.h"
 #include "estimator/pose2.h"
+#include "io/readings_csv.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {

@@ -21,14 +21,14 @@
 //   model.adc.enabled = false;           // switch one source off
 //   SensorChannel channel(layout.transducers[i], model, &rng);  // per run
 //   SensorOutput out = channel.Measure(true_travel, &rng);
-#ifndef WIREPOSE_ESTIMATOR_SENSOR_MODEL_H_
-#define WIREPOSE_ESTIMATOR_SENSOR_MODEL_H_
+#ifndef WIREPOSE_SIMULATOR_SENSOR_MODEL_H_
+#define WIREPOSE_SIMULATOR_SENSOR_MODEL_H_
 
 #include <cstdint>
 #include <string>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -174,4 +174,4 @@ class SensorChannel {
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_SENSOR_MODEL_H_
+#endif  // WIREPOSE_SIMULATOR_SENSOR_MODEL_H_

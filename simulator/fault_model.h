@@ -19,15 +19,15 @@
 //
 // Text form (app flags): "type:transducer:start_s:size[:end_s]", e.g.
 // "stuck:T2:10:0" or "jump:T1:30:0.5:60"; several joined by ','.
-#ifndef WIREPOSE_ESTIMATOR_FAULT_MODEL_H_
-#define WIREPOSE_ESTIMATOR_FAULT_MODEL_H_
+#ifndef WIREPOSE_SIMULATOR_FAULT_MODEL_H_
+#define WIREPOSE_SIMULATOR_FAULT_MODEL_H_
 
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -65,4 +65,4 @@ double ApplyFault(const Fault& fault, double t, double true_travel, double stuck
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_FAULT_MODEL_H_
+#endif  // WIREPOSE_SIMULATOR_FAULT_MODEL_H_

@@ -6,22 +6,21 @@
 //   duration = 1.5 * max(distance / v_max, |heading change| / omega_max).
 // Maneuver also gives the pose's time derivative (for the sample-rate error and
 // for tests of motion models).
-#ifndef WIREPOSE_ESTIMATOR_MANEUVER_H_
-#define WIREPOSE_ESTIMATOR_MANEUVER_H_
+#ifndef WIREPOSE_SIMULATOR_MANEUVER_H_
+#define WIREPOSE_SIMULATOR_MANEUVER_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "common/status.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
 struct MachineLimits {
-  double max_speed = 0.54;           // ft/s, Joy 16CM (SCENARIO.md)
-  double max_turn_rate_deg_s = 3.23; // deg/s
+  double max_speed = 0.54;            // ft/s, Joy 16CM (SCENARIO.md)
+  double max_turn_rate_deg_s = 3.23;  // deg/s
 };
 
 class Maneuver {
@@ -52,4 +51,4 @@ class Maneuver {
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_MANEUVER_H_
+#endif  // WIREPOSE_SIMULATOR_MANEUVER_H_

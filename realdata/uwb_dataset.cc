@@ -1,4 +1,4 @@
-#include "calibration/uwb_dataset.h"
+#include "realdata/uwb_dataset.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <limits>
 #include <sstream>
 
-#include "estimator/csv.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {

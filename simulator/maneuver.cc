@@ -1,25 +1,23 @@
-#include "estimator/maneuver.h"
+#include "simulator/maneuver.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace wirepose {
 
-Maneuver Maneuver::Smoothstep(const std::string& name, const Pose2& start,
-                              const Pose2& end, const MachineLimits& limits) {
+Maneuver Maneuver::Smoothstep(const std::string& name, const Pose2& start, const Pose2& end,
+                              const MachineLimits& limits) {
   Maneuver m;
   m.name_ = name;
   m.start_ = start;
   m.end_ = end;
   const double distance = std::hypot(end.x - start.x, end.y - start.y);
   const double turn_deg = std::abs(RadToDeg(end.heading_rad - start.heading_rad));
-  m.duration_ = 1.5 * std::max(distance / limits.max_speed,
-                               turn_deg / limits.max_turn_rate_deg_s);
+  m.duration_ = 1.5 * std::max(distance / limits.max_speed, turn_deg / limits.max_turn_rate_deg_s);
   return m;
 }
 
-bool Maneuver::Reference(const std::string& name, Maneuver* maneuver,
-                         const MachineLimits& limits) {
+bool Maneuver::Reference(const std::string& name, Maneuver* maneuver, const MachineLimits& limits) {
   if (name == "advance") {
     *maneuver = Smoothstep(name, Pose2(10, 0, 0), Pose2(50, 0, 0), limits);
     return true;

@@ -23,15 +23,15 @@
 //
 // ParsePosesCsv / ReadPosesCsv read a poses file back by column name (any
 // column order, unknown columns ignored) for tools and tests.
-#ifndef WIREPOSE_ESTIMATOR_POSES_CSV_H_
-#define WIREPOSE_ESTIMATOR_POSES_CSV_H_
+#ifndef WIREPOSE_IO_POSES_CSV_H_
+#define WIREPOSE_IO_POSES_CSV_H_
 
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -96,4 +96,4 @@ Status ReadPosesCsv(const std::string& path, PosesCsv* poses);
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_POSES_CSV_H_
+#endif  // WIREPOSE_IO_POSES_CSV_H_

@@ -1,7 +1,7 @@
 // RunEstimation (the wirepose_estimate pipeline) on readings made from known
 // poses with the cable model (pose -> lengths -> pose), and the allocation
 // budget of its per-row work.
-#include "estimator/estimate_app.h"
+#include "io/estimate_run.h"
 
 #include <gtest/gtest.h>
 
@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
-#include "estimator/poses_csv.h"
+#include "io/poses_csv.h"
+#include "io/readings_csv.h"
 #include "tests/estimator/test_util.h"
 #include "tests/fuzz/fuzz_bodies.h"
 

@@ -21,20 +21,20 @@
 // sample stamped t are those of the machine at t - age (age in [0, 1/rate_hz));
 // the truth is the machine at t. See sensor_model.h for the derivation of the
 // paper's 0.1 ft / 0.6 deg.
-#ifndef WIREPOSE_ESTIMATOR_SIMULATOR_H_
-#define WIREPOSE_ESTIMATOR_SIMULATOR_H_
+#ifndef WIREPOSE_SIMULATOR_SIMULATOR_H_
+#define WIREPOSE_SIMULATOR_SIMULATOR_H_
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "estimator/fault_model.h"
+#include "common/status.h"
 #include "estimator/layout.h"
-#include "estimator/maneuver.h"
 #include "estimator/pose2.h"
-#include "estimator/sensor_model.h"
-#include "estimator/status.h"
+#include "simulator/fault_model.h"
+#include "simulator/maneuver.h"
+#include "simulator/sensor_model.h"
 
 namespace wirepose {
 
@@ -99,4 +99,4 @@ std::string SimulatedTruthCsv(const SimulationResult& result);
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_SIMULATOR_H_
+#endif  // WIREPOSE_SIMULATOR_SIMULATOR_H_

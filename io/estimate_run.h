@@ -15,16 +15,16 @@
 // to do with them (the app abandons its temporary output file).
 //
 // Nothing is allocated per row once the first rows have sized the buffers.
-#ifndef WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
-#define WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
+#ifndef WIREPOSE_IO_ESTIMATE_RUN_H_
+#define WIREPOSE_IO_ESTIMATE_RUN_H_
 
 #include <istream>
 #include <string>
 
-#include "estimator/file_util.h"
+#include "common/file_util.h"
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -83,9 +83,6 @@ struct EstimateRunSummary {
   std::string ToString() const;
 };
 
-// Inverse of RobustLossName: "none", "huber", "cauchy".
-bool ParseRobustLoss(const std::string& name, RobustLoss* loss);
-
 // Converts volts to readings in place with each transducer's calibration;
 // NaN stays NaN. Fails if a transducer has no calibration.
 Status VoltsToReadings(const Layout& layout, Eigen::VectorXd* values);
@@ -99,4 +96,4 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_ESTIMATOR_ESTIMATE_APP_H_
+#endif  // WIREPOSE_IO_ESTIMATE_RUN_H_

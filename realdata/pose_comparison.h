@@ -14,15 +14,15 @@
 //   Status s = ComparePoses(poses, truth, {}, &c);
 //   std::cout << ComparisonSummaryLine(c) << "\n";
 //   WriteFileAtomically("run.svg", ComparisonSvg(c, "fast run"));
-#ifndef WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
-#define WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
+#ifndef WIREPOSE_REALDATA_POSE_COMPARISON_H_
+#define WIREPOSE_REALDATA_POSE_COMPARISON_H_
 
 #include <map>
 #include <string>
 #include <vector>
 
-#include "estimator/csv.h"
-#include "estimator/status.h"
+#include "common/csv_table.h"
+#include "common/status.h"
 
 namespace wirepose {
 
@@ -86,4 +86,4 @@ std::string ComparisonSvg(const PoseComparison& comparison, const std::string& t
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_CALIBRATION_POSE_COMPARISON_H_
+#endif  // WIREPOSE_REALDATA_POSE_COMPARISON_H_

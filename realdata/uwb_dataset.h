@@ -23,17 +23,17 @@
 //   wirepose::UwbConversion run;
 //   s = ConvertUwbRun(uwb, mocap, layout, {}, &run);
 //   WriteFileAtomically("readings.csv", UwbReadingsCsv(layout, run));
-#ifndef WIREPOSE_CALIBRATION_UWB_DATASET_H_
-#define WIREPOSE_CALIBRATION_UWB_DATASET_H_
+#ifndef WIREPOSE_REALDATA_UWB_DATASET_H_
+#define WIREPOSE_REALDATA_UWB_DATASET_H_
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
-#include "estimator/status.h"
 
 namespace wirepose {
 
@@ -117,4 +117,4 @@ std::string UwbStampsCsv(const UwbConversion& run);
 
 }  // namespace wirepose
 
-#endif  // WIREPOSE_CALIBRATION_UWB_DATASET_H_
+#endif  // WIREPOSE_REALDATA_UWB_DATASET_H_

@@ -1,9 +1,9 @@
-#include "estimator/fault_model.h"
+#include "simulator/fault_model.h"
 
 #include <cmath>
 #include <sstream>
 
-#include "estimator/csv.h"
+#include "common/csv_table.h"
 
 namespace wirepose {
 namespace {

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "estimator/estimate_app.h"
-#include "estimator/file_util.h"
+#include "common/file_util.h"
 #include "estimator/layout.h"
+#include "io/estimate_run.h"
 #include "tests/estimator/test_util.h"
 #include "tests/fuzz/fuzz_bodies.h"
 

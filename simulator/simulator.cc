@@ -1,4 +1,4 @@
-#include "estimator/simulator.h"
+#include "simulator/simulator.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "estimator/cable_model.h"
-#include "estimator/csv.h"
+#include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {
