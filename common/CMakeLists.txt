@@ -1,2 +1,2 @@
-# Status, file and CSV-table helpers every other module builds on.
-wirepose_add_library(common)
+# Status, file, CSV-table and strict-JSON helpers every other module builds on.
+wirepose_add_library(common DEPS nlohmann_json::nlohmann_json)
