@@ -48,6 +48,8 @@ enum class PoseStatus {
 };
 // "ok", "excluded", "alarm", "invalid" (FORMATS.md).
 const char* PoseStatusName(PoseStatus s);
+// Inverse of PoseStatusName; false for any other name.
+bool ParsePoseStatus(const std::string& name, PoseStatus* status);
 
 struct TransducerReport {
   bool used = false;
@@ -231,6 +233,11 @@ struct PoseEstimatorOptions {
   double horizontal_alert_limit_m = std::numeric_limits<double>::infinity();
   double heading_alert_limit_deg = std::numeric_limits<double>::infinity();
 };
+
+// Ok, or InvalidArgument naming the first option out of its range
+// ("estimator options: loss_scale_sigmas must be > 0"). PoseEstimator refuses
+// options that fail it (every Update then returns kInvalid with the message).
+Status ValidateOptions(const PoseEstimatorOptions& options);
 
 namespace internal {
 class PoseEstimatorImpl;

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "estimator/fault_detection.h"
+#include "estimator/statistics.h"
 
 namespace wirepose {
 

@@ -62,17 +62,6 @@ const std::vector<std::string>& RequiredPosesColumns() {
   return *columns;
 }
 
-bool ParsePoseStatusName(const std::string& name, PoseStatus* status) {
-  for (PoseStatus s :
-       {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm, PoseStatus::kInvalid}) {
-    if (name == PoseStatusName(s)) {
-      *status = s;
-      return true;
-    }
-  }
-  return false;
-}
-
 PosesCsvWriter::PosesCsvWriter(const Layout& layout) {
   for (const std::string& c : RequiredPosesColumns()) {
     if (!header_.empty()) header_ += ',';
@@ -184,7 +173,7 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
     for (int k = 0; k < 7; ++k) {
       if (!(s = number(row, required[k], false, required_numbers[k])).ok()) return s;
     }
-    if (!ParsePoseStatusName(f[required[7]], &out.status)) {
+    if (!ParsePoseStatus(f[required[7]], &out.status)) {
       return InvalidArgument(source + ":" + std::to_string(out.line_number) +
                              ": column status: \"" + f[required[7]] +
                              "\" is not one of ok, excluded, alarm, invalid");

@@ -38,9 +38,6 @@ namespace wirepose {
 // The required poses columns of FORMATS.md, in the order they are written.
 const std::vector<std::string>& RequiredPosesColumns();
 
-// Inverse of PoseStatusName: "ok", "excluded", "alarm", "invalid".
-bool ParsePoseStatusName(const std::string& name, PoseStatus* status);
-
 class PosesCsvWriter {
  public:
   explicit PosesCsvWriter(const Layout& layout);

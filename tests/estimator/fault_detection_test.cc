@@ -1,5 +1,3 @@
-#include "estimator/fault_detection.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -11,7 +9,10 @@
 #include <string>
 
 #include "estimator/covariance_model.h"
+#include "estimator/internal/exclusion.h"
 #include "estimator/pose_estimator.h"
+#include "estimator/reading_checks.h"
+#include "estimator/statistics.h"
 #include "simulator/maneuver.h"
 #include "tests/estimator/estimator_test_util.h"
 #include "tests/estimator/test_util.h"
@@ -77,13 +78,13 @@ TEST(FaultDetection, SignatureAngles) {
   whitened(four, pose, &A, &P);
   std::vector<uint8_t> used(4, 1);
   for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) EXPECT_NEAR(SignatureCosine(A, used, P, i, j), 1.0, 1e-9);
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR(internal::SignatureCosine(A, P, i, j), 1.0, 1e-9);
   const Layout five = testing_util::FiveCableLayout();
   whitened(five, pose, &A, &P);
   used.assign(5, 1);
   for (int i = 0; i < 5; ++i) {
-    EXPECT_NEAR(SignatureCosine(A, used, P, i, i), 1.0, 1e-12);
-    for (int j = i + 1; j < 5; ++j) EXPECT_LT(SignatureCosine(A, used, P, i, j), 0.99);
+    EXPECT_NEAR(internal::SignatureCosine(A, P, i, i), 1.0, 1e-12);
+    for (int j = i + 1; j < 5; ++j) EXPECT_LT(internal::SignatureCosine(A, P, i, j), 0.99);
   }
 }
 

@@ -262,12 +262,12 @@ TEST(PosesCsv, StatusNamesRoundTrip) {
   for (PoseStatus s :
        {PoseStatus::kOk, PoseStatus::kExcluded, PoseStatus::kAlarm, PoseStatus::kInvalid}) {
     PoseStatus back = PoseStatus::kOk;
-    ASSERT_TRUE(ParsePoseStatusName(PoseStatusName(s), &back));
+    ASSERT_TRUE(ParsePoseStatus(PoseStatusName(s), &back));
     EXPECT_EQ(back, s);
   }
   PoseStatus unused;
-  EXPECT_FALSE(ParsePoseStatusName("OK", &unused));
-  EXPECT_FALSE(ParsePoseStatusName("", &unused));
+  EXPECT_FALSE(ParsePoseStatus("OK", &unused));
+  EXPECT_FALSE(ParsePoseStatus("", &unused));
 }
 
 }  // namespace

@@ -1,0 +1,66 @@
+// Alarm hold stage: an alarm nobody resolved stays an alarm until the
+// readings can vouch for themselves again.
+//
+// Held: an inconsistency no cable explains (>= 4 cables), or a branch
+// ambiguity. A new reading-check failure or an isolation resolves the hold.
+// Otherwise it is released after recovery_samples consecutive trusted
+// samples with >= 4 cables in a geometry whose undetected-error bound is at
+// most alarm_release_max_undetected_sigmas (for a branch ambiguity: three
+// cables and no other root near), each agreeing (NIS, 3 dof) with the track
+// as it was when the hold began, coasted on its model to now: a large fault
+// can bring four readings back to consistency at a wrong pose, which only the
+// machine's dynamics can tell. Where the bound is below
+// hold_free_undetected_sigmas one such sample releases at once. State kept:
+// whether a hold is on, its kind, the pre-alarm track and the count.
+#ifndef WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_
+#define WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_
+
+#include <Eigen/Core>
+#include <string>
+
+#include "estimator/internal/thresholds.h"
+#include "estimator/pose_estimator.h"
+#include "estimator/tracker.h"
+
+namespace wirepose {
+namespace internal {
+
+struct HoldInput {
+  bool unresolved = false;              // an alarm no cable explains, >= 4 cables
+  bool branch_ambiguous = false;        // a three-cable branch ambiguity
+  bool resolved = false;                // an isolation or a new reading-check failure now
+  PoseStatus status = PoseStatus::kOk;  // the status so far
+  double t_m = 0.0;                     // sampling time
+  Pose2 pose;                           // the fit's pose at t_m
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // its covariance
+  Eigen::Matrix3d jitter = Eigen::Matrix3d::Zero();      // the sampling jitter's term
+  int num_used = 0;
+  double undetected_error_sigmas = 0.0;
+};
+
+class AlarmHold {
+ public:
+  AlarmHold(const PoseEstimatorOptions& options, const Thresholds& thresholds);
+
+  // Applies the hold to this sample: returns the status to report (kAlarm
+  // while held, with *message and *held set). `tracker` is the track before
+  // this sample's update (copied when a hold begins).
+  PoseStatus Apply(const HoldInput& in, const ConstantVelocityTracker& tracker,
+                   std::string* message, bool* held);
+
+  bool holding() const { return holding_; }
+  void Reset();
+
+ private:
+  const PoseEstimatorOptions& options_;
+  const Thresholds& thresholds_;
+  bool holding_ = false;
+  bool branch_only_ = false;       // held only for branch ambiguities
+  ConstantVelocityTracker track_;  // the track when the hold began
+  int count_ = 0;                  // consecutive samples that passed
+};
+
+}  // namespace internal
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_

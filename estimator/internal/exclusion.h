@@ -1,0 +1,92 @@
+// Exclusion stage: which cable (or cables) to leave out when the consistency
+// tests detect a fault, and the fit without them.
+//
+// Tried in order (docs/ESTIMATOR.md, step 5):
+// 1. from the snapshot, with >= min_transducers_for_snapshot_isolation
+//    candidates: leave-one-out least-squares fits; a cable is isolated when
+//    it is the only one whose removal passes the chi-square and its parity-
+//    space signature (SignatureCosine) is more than min_signature_angle_deg
+//    from every other cable's;
+// 2. the persistent-bias suspect, when only the EWMA test fired and it is
+//    isolable (>= 5 cables, a clear margin);
+// 3. with the prediction as three pseudo-measurements (its covariance), the
+//    same leave-one-out rule (4 cables: one parity direction, every signature
+//    parallel);
+// 4. several cables at once (>= 6 candidates, max_exclusions_per_sample): the
+//    largest w first, refit, while more than half of the cables and at least
+//    min_transducers_for_snapshot_isolation remain, accepted when the rest is
+//    consistent and every cable left out disagrees with it on its own.
+// The fit without the isolated cables must pass its own chi-square test.
+// Nothing identified: kAlarm with the reason. Stateless between samples.
+#ifndef WIREPOSE_ESTIMATOR_INTERNAL_EXCLUSION_H_
+#define WIREPOSE_ESTIMATOR_INTERNAL_EXCLUSION_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "estimator/internal/cable_fit.h"
+#include "estimator/internal/consistency_tests.h"
+#include "estimator/internal/thresholds.h"
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+
+namespace wirepose {
+namespace internal {
+
+// |cos| of the angle between the parity-space signatures of cables i and j:
+// with whitened Jacobian rows a (lin.A) and P = (A^T A)^-1 of the fit, a bias
+// on reading i moves the residual vector along M e_i, M = I - A P A^T, so
+// |cos| = |M_ij| / sqrt(M_ii M_jj). 1 when either signature vanishes (not
+// detectable). With 4 cables and 3 unknowns every signature is the same
+// single parity direction.
+double SignatureCosine(const Eigen::MatrixXd& A, const Eigen::Matrix3d& P, int i, int j);
+
+struct ExclusionResult {
+  PoseStatus status = PoseStatus::kOk;  // kOk (nothing to do), kExcluded or kAlarm
+  int isolated = -1;                    // the (first) cable isolated now, or -1
+  int num_isolated_together = 0;        // > 0: several left out together (step 4)
+  bool prior_used = false;              // step 3 was tried
+};
+
+class Exclusion {
+ public:
+  Exclusion(const Layout& layout, const PoseEstimatorOptions& options, const Thresholds& thresholds,
+            CableFitter* fitter);
+
+  // `snapshot`: the least-squares fit of the m `candidates`, from
+  // `robust_pose`. On kExcluded, fit() / used() are the fit without the
+  // isolated cables; otherwise used() is `candidates` and fit() the snapshot.
+  // On kAlarm, *message says why.
+  ExclusionResult Run(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
+                      int m, const CableFit& snapshot, const Pose2& robust_pose,
+                      const ConsistencyResult& tests, const Prediction& prediction,
+                      std::string* message);
+
+  const CableFit& fit() const { return *fit_; }
+  const std::vector<uint8_t>& used() const { return used_; }
+
+ private:
+  // Leave-one-out fits of the candidates (with `prior` when given): the cable
+  // whose removal alone passes, in *candidate; returns how many pass.
+  int LeaveOneOut(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
+                  int dof_without, const Pose2& start, const RobustFit::Prior* prior,
+                  int* candidate);
+  bool SeveralAtOnce(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates, int m,
+                     const CableFit& snapshot, int* removed);
+
+  const Layout& layout_;
+  const PoseEstimatorOptions& options_;
+  const Thresholds& thresholds_;
+  CableFitter* fitter_;
+  int n_ = 0;
+  std::vector<uint8_t> used_, sub_;
+  CableFit scratch_, final_;
+  const CableFit* fit_ = nullptr;
+};
+
+}  // namespace internal
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_INTERNAL_EXCLUSION_H_
