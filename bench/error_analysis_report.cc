@@ -6,7 +6,7 @@
 // For the nominal layout over both reference maneuvers (SCENARIO.md) it
 // simulates (simulator/simulator.h) every error source alone and all together,
 // runs the estimator (estimator/pose_estimator.h, or --estimator=gn for a plain
-// Gauss-Newton least-squares fit) on every sample, and reports position and
+// least-squares fit with the library solver, no fault detection) on every sample, and reports position and
 // heading error (RMS, 95th percentile, worst point), the covariance's
 // prediction beside the Monte Carlo, a fault campaign, and SVG plots.
 // Progress goes to stderr. Seeds are fixed: the same command gives the same
@@ -32,6 +32,7 @@
 #include "estimator/covariance_model.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
+#include "estimator/robust_fit.h"
 #include "simulator/fault_model.h"
 #include "simulator/maneuver.h"
 #include "simulator/sensor_model.h"
@@ -47,7 +48,7 @@ DEFINE_string(out, "", "markdown report (default: docs/ERROR_ANALYSIS.md in the 
 DEFINE_string(figures, "", "SVG directory (default: docs/figures in the source tree)");
 DEFINE_string(estimator, "pose",
               "pose: wirepose::PoseEstimator (default options plus each case's sampling model and "
-              "error whiteness, OptionsFor); gn: a plain Gauss-Newton "
+              "error whiteness, OptionsFor); gn: a plain "
               "least-squares fit of the four cables (no fault detection)");
 DEFINE_string(revision, "",
               "source revision to name in the report (default: asked of git in the source tree)");
@@ -74,31 +75,22 @@ struct Estimate {
   double heading_pl_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
-// Plain Gauss-Newton on the readings (layout sigma weights), started from the
-// previous estimate; the fallback named in the report when asked for.
-class GaussNewtonFit {
+// Plain least squares on the readings (layout sigma weights) with the
+// library's pose solver, started from the previous estimate; the fallback
+// named in the report when asked for.
+class LeastSquaresFit {
  public:
-  explicit GaussNewtonFit(const wp::Layout& layout) : layout_(layout) {}
+  explicit LeastSquaresFit(const wp::Layout& layout)
+      : layout_(layout), solver_(layout), used_(layout.num_transducers(), 0) {}
   void Reset(const wp::Pose2& start) { pose_ = start; }
   Estimate Update(const Eigen::VectorXd& readings) {
     Estimate e;
-    Eigen::VectorXd predicted;
-    Eigen::MatrixXd J;
-    for (int iteration = 0; iteration < 20; ++iteration) {
-      wp::PredictReadings(layout_, pose_, &predicted, &J);
-      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d g = Eigen::Vector3d::Zero();
-      for (int i = 0; i < readings.size(); ++i) {
-        if (!std::isfinite(readings[i])) continue;
-        const double w = 1.0 / (layout_.transducers[i].sigma * layout_.transducers[i].sigma);
-        H += w * J.row(i).transpose() * J.row(i);
-        g += w * J.row(i).transpose() * (readings[i] - predicted[i]);
-      }
-      const Eigen::Vector3d step = H.ldlt().solve(g);
-      if (!step.allFinite()) return e;
-      pose_ = wp::Pose2::FromVector(pose_.ToVector() + step);
-      if (step.norm() < 1e-12) break;
-    }
+    for (int i = 0; i < readings.size(); ++i) used_[i] = std::isfinite(readings[i]) ? 1 : 0;
+    wp::RobustFit::Options o;
+    o.max_iterations = 20;
+    const wp::RobustFit::Result r = solver_.Solve(readings, used_, pose_, o);
+    if (!r.ok) return e;
+    pose_ = r.pose;
     e.status = wp::PoseStatus::kOk;
     e.pose = pose_;
     e.covariance = wp::PoseCovariance(layout_, pose_).covariance;
@@ -107,6 +99,8 @@ class GaussNewtonFit {
 
  private:
   const wp::Layout& layout_;
+  wp::RobustFit solver_;
+  std::vector<uint8_t> used_;
   wp::Pose2 pose_;
 };
 
@@ -157,7 +151,7 @@ class AnyEstimator {
 
  private:
   bool gn_;
-  GaussNewtonFit fit_;
+  LeastSquaresFit fit_;
   std::unique_ptr<wp::PoseEstimator> pose_;
 };
 
@@ -898,7 +892,7 @@ int main(int argc, char** argv) {
     if (cases[c].name == "paper: all together") paper = c;
   }
   const std::string estimator_name =
-      gn ? "a plain Gauss-Newton least-squares fit of all readings (--estimator=gn; no fault "
+      gn ? "a plain least-squares fit of all readings (RobustFit, no loss) (--estimator=gn; no fault "
            "detection)"
          : "wirepose::PoseEstimator with default options (estimator/pose_estimator.h), told "
            "each case's sampling model (unless the case says not compensated) and, for white "

@@ -7,29 +7,21 @@
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
 #include "estimator/pose_estimator.h"
+#include "estimator/robust_fit.h"
 #include "layout_opt/layout_objective.h"
 #include "simulator/sensor_model.h"
 
 namespace wirepose {
 namespace {
 
-// Weighted Gauss-Newton least squares on the cable model, from `start`.
-Pose2 GaussNewtonFit(const Layout& layout, const Eigen::VectorXd& readings,
-                     const Eigen::VectorXd& weight, const Pose2& start) {
-  Eigen::Vector3d p = start.ToVector();
-  Eigen::VectorXd predicted;
-  Eigen::MatrixXd J;
-  for (int it = 0; it < 20; ++it) {
-    PredictReadings(layout, Pose2::FromVector(p), &predicted, &J);
-    const Eigen::VectorXd residual = readings - predicted;
-    const Eigen::Matrix3d A = J.transpose() * weight.asDiagonal() * J;
-    const Eigen::Vector3d b = J.transpose() * (weight.cwiseProduct(residual));
-    const Eigen::Vector3d dp = A.ldlt().solve(b);
-    if (!dp.allFinite()) break;
-    p += dp;
-    if (dp.norm() < 1e-13) break;
-  }
-  return Pose2::FromVector(p);
+// The library's least-squares pose fit of every cable, from `start` (the
+// true pose: verification measures the error about it, not the search).
+Pose2 LeastSquaresPose(RobustFit* solver, const std::vector<uint8_t>& all,
+                       const Eigen::VectorXd& readings, const Pose2& start) {
+  RobustFit::Options o;
+  o.max_iterations = 20;
+  const RobustFit::Result r = solver->Solve(readings, all, start, o);
+  return r.ok ? r.pose : Pose2(NAN, NAN, NAN);
 }
 
 Eigen::Vector3d PoseError(const Pose2& estimate, const Pose2& truth) {
@@ -131,11 +123,10 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
         std::max(r.predicted_guaranteed_heading_rad, g.guaranteed_heading_rad);
     PredictReadings(layout, poses[k].pose, &truth_readings[k]);
   }
-  Eigen::VectorXd sigma(m), weight(m);
-  for (int i = 0; i < m; ++i) {
-    sigma[i] = layout.transducers[i].sigma;
-    weight[i] = 1.0 / (sigma[i] * sigma[i]);
-  }
+  Eigen::VectorXd sigma(m);
+  for (int i = 0; i < m; ++i) sigma[i] = layout.transducers[i].sigma;
+  RobustFit solver(layout);
+  const std::vector<uint8_t> all(m, 1);
   const double eps = problem.transducer.accuracy;
   const long num_vertices = 1L << m;
   auto vertex_error = [&](long v) {
@@ -144,7 +135,7 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
     return e;
   };
 
-  // Gauss-Newton: Monte Carlo and vertices.
+  // The least-squares fit alone: Monte Carlo and vertices.
   {
     SimRandom rng(options.seed);
     Moments moments(poses.size());
@@ -154,14 +145,14 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
       for (int d = 0; d < options.draws; ++d) {
         for (int i = 0; i < m; ++i) readings[i] = truth_readings[k][i] + sigma[i] * rng.Gaussian();
         const Eigen::Vector3d e =
-            PoseError(GaussNewtonFit(layout, readings, weight, poses[k].pose), poses[k].pose);
+            PoseError(LeastSquaresPose(&solver, all, readings, poses[k].pose), poses[k].pose);
         moments.Add(k, e);
         TrackMax(e, &f.mc_max_position_error, &f.mc_max_heading_error_rad);
         ++f.samples;
       }
       for (long v = 0; v < num_vertices; ++v) {
         const Eigen::Vector3d e = PoseError(
-            GaussNewtonFit(layout, truth_readings[k] + vertex_error(v), weight, poses[k].pose),
+            LeastSquaresPose(&solver, all, truth_readings[k] + vertex_error(v), poses[k].pose),
             poses[k].pose);
         TrackMax(e, &f.vertex_position, &f.vertex_heading_rad);
         ++f.samples;
