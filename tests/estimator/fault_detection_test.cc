@@ -193,9 +193,38 @@ FaultRun RunFault(const Layout& layout, Fault fault, int k, uint32_t seed) {
 // chi-square test until it has moved the pose by up to ~6 sigma
 // (docs/ESTIMATOR.md); the windowed prior test and the alarm latch are what
 // keep those samples from being reported good.
+// Samples from onset until a bias growing at `rate` (layout units / s) on
+// cable k is detected by the snapshot chi-square test with probability 0.999
+// at the onset pose: it must reach (sqrt(chi2_dof(p_fa)) + Q^-1(1e-3)) sigma /
+// sqrt(r_k), r_k the cable's redundancy number (the minimal detectable bias).
+int SlowFaultDetectionBound(const Layout& layout, int k, const Pose2& onset_pose, double rate) {
+  const int n = layout.num_transducers();
+  Eigen::VectorXd readings;
+  Eigen::MatrixXd J;
+  PredictReadings(layout, onset_pose, &readings, &J);
+  for (int i = 0; i < n; ++i) J.row(i) /= layout.transducers[i].sigma;
+  const Eigen::Matrix3d P = (J.transpose() * J).inverse();
+  const double r_k = 1.0 - J.row(k).dot(P * J.row(k).transpose());
+  const double p_fa = PoseEstimatorOptions().false_alarm_probability;
+  const double mdb = (std::sqrt(ChiSquareUpperQuantile(p_fa, n - 3)) + NormalUpperQuantile(1e-3)) *
+                     layout.transducers[k].sigma / std::sqrt(r_k);
+  return static_cast<int>(std::ceil(5.0 * mdb / rate)) + 1;
+}
+
+// The rate at which a cable stuck at the onset drifts from the truth: the
+// true reading's rate of change there.
+double StuckRate(const Layout& layout, int k, const Maneuver& m, double onset) {
+  return std::abs(TrueReadings(layout, m.PoseAt(onset + 0.2))[k] -
+                  TrueReadings(layout, m.PoseAt(onset))[k]) /
+         0.2;
+}
+
 void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
                    double min_isolated_fraction_slow) {
   const int n = layout.num_transducers();
+  Maneuver crosscut;
+  Maneuver::Reference("crosscut", &crosscut);
+  const double onset = 20.0;  // RunFault's
   for (Fault fault : {Fault::kStuck, Fault::kJump, Fault::kDrift, Fault::kSnapped,
                       Fault::kObstructed, Fault::kDropout}) {
     for (int k = 0; k < n; ++k) {
@@ -210,13 +239,25 @@ void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
           run.excluded_right, run.alarm, run.invalid, run.faulty_used_trusted,
           run.first_detect_delay, run.over_5_sigma, run.trusted);
       ASSERT_GT(run.samples_after, 20) << FaultName(fault);
+      // Detected: a slow fault no later than the snapshot test alone would see it.
+      if (slow) {
+        const double rate = fault == Fault::kDrift ? 0.02 : StuckRate(layout, k, crosscut, onset);
+        const int bound = SlowFaultDetectionBound(layout, k, crosscut.PoseAt(onset), rate);
+        EXPECT_GE(run.first_detect_delay, 0) << FaultName(fault) << " on " << k;
+        EXPECT_LE(run.first_detect_delay, bound) << FaultName(fault) << " on " << k;
+        std::printf("    detected after %d samples, bound %d\n", run.first_detect_delay, bound);
+      }
       // Detected: once large, the faulty cable never contributes to a pose
       // reported as trustworthy.
       EXPECT_EQ(run.faulty_used_trusted, 0) << FaultName(fault) << " on " << k;
       // Isolated: most of those samples are "excluded" with the right cable out.
+      // (Four cables cannot isolate a slow fault: a drift has pulled the track
+      // before any test fires, so its prediction cannot tell which cable it
+      // was; those are alarms, min_isolated_fraction_slow 0: nothing to assert.)
       const double fraction = static_cast<double>(run.excluded_right) / run.samples_after;
-      EXPECT_GE(fraction, slow ? min_isolated_fraction_slow : min_isolated_fraction_fast)
-          << FaultName(fault) << " on " << layout.transducers[k].id;
+      const double min_fraction = slow ? min_isolated_fraction_slow : min_isolated_fraction_fast;
+      if (min_fraction > 0)
+        EXPECT_GE(fraction, min_fraction) << FaultName(fault) << " on " << layout.transducers[k].id;
     }
   }
 }

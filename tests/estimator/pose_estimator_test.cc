@@ -88,18 +88,20 @@ TEST(PoseEstimator, NoiseFreeReadingsGiveTheTruePose) {
 // be detected).
 TEST(PoseEstimator, ThreeCablesFollowTheTrack) {
   std::mt19937 rng(22);
-  int runs = 0;
-  for (int trial = 0; trial < 40 && runs < 15; ++trial) {
+  int cold_starts = 0, tracked = 0;
+  for (int trial = 0; trial < 80 && tracked < 15; ++trial) {
     const Layout layout = RandomLayout(3, &rng);
     const Pose2 truth = RandomPose(&rng);
     if (!testing_util::WellConditioned(layout, truth)) continue;
-    ++runs;
+    ++cold_starts;
     PoseEstimator estimator(layout);
     const PoseReport& first = estimator.Update(0, TrueReadings(layout, truth));
     ASSERT_NE(first.status, PoseStatus::kInvalid) << first.message;
     // Whatever exact solution the cold start found fits the readings.
     EXPECT_LT(first.chi2, 1e-12);
-    if (std::abs(first.pose.x - truth.x) > 1e-6) continue;  // another exact root
+    // Another exact root is a valid cold start, but not the track under test.
+    if (std::abs(first.pose.x - truth.x) > 1e-6) continue;
+    ++tracked;
     for (int k = 1; k < 20; ++k) {
       const Pose2 p(truth.x + 0.08 * k, truth.y - 0.02 * k, truth.heading_rad + 0.004 * k);
       const PoseReport& r = estimator.Update(0.2 * k, TrueReadings(layout, p));
@@ -110,7 +112,10 @@ TEST(PoseEstimator, ThreeCablesFollowTheTrack) {
       EXPECT_TRUE(std::isinf(r.hpl));
     }
   }
-  EXPECT_GE(runs, 10);
+  // The tracking itself ran on at least ten layouts (counted after the
+  // cold start found the true root).
+  std::printf("three cables: %d cold starts, %d tracked\n", cold_starts, tracked);
+  EXPECT_GE(tracked, 10);
 }
 
 struct MonteCarloStats {
