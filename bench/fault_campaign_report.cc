@@ -61,6 +61,11 @@ DEFINE_string(replay, "",
               "replay one case and print its rows: \"LAYOUT MANEUVER KIND CABLE ONSET SIZE "
               "[KIND CABLE ONSET SIZE] seed N [paper]\" (sizes in ft or ft/s)");
 DEFINE_int32(worst, 12, "worst cases listed");
+DEFINE_double(false_alarm_probability, -1, "estimator option (negative: its default)");
+DEFINE_bool(tell_whiteness, true,
+            "tell the estimator how white the errors are (white_error_fraction 1 for the white "
+            "noise rows, 0 for the paper model's static errors), as a user who knows the "
+            "sensors would; false: the estimator's default (0) everywhere");
 
 namespace wp = wirepose;
 
@@ -138,7 +143,8 @@ struct Tally {
   long cases = 0, rows = 0, rows_after = 0, trusted = 0, trusted_after = 0;
   long beyond_hpl = 0, beyond_heading_pl = 0, beyond_5_sigma = 0, wrong_exclusion = 0;
   long cases_beyond_pl = 0, cases_beyond_5_sigma = 0;
-  long non_ok = 0;  // fault-free: rows not ok
+  long non_ok = 0;          // rows not ok
+  long alarm_events = 0;    // rows not ok after an ok row (the decisions that raised them)
   std::vector<int> delays;  // samples from onset to the first non-ok row (detected cases)
   long undetected_cases = 0;
   double worst_ratio = 0.0;  // max over trusted rows of max(e/hpl, e_h/hdg_pl)
@@ -156,6 +162,7 @@ struct Tally {
     cases_beyond_pl += o.cases_beyond_pl;
     cases_beyond_5_sigma += o.cases_beyond_5_sigma;
     non_ok += o.non_ok;
+    alarm_events += o.alarm_events;
     delays.insert(delays.end(), o.delays.begin(), o.delays.end());
     undetected_cases += o.undetected_cases;
     worst_ratio = std::max(worst_ratio, o.worst_ratio);
@@ -188,13 +195,17 @@ CaseResult RunCase(const Setup& setup, const CaseSpec& spec, bool print) {
   wp::Maneuver::Reference(spec.maneuver, &maneuver);
   const std::vector<double> times = maneuver.SampleTimes(5.0);
   wp::PoseEstimatorOptions options;
+  if (FLAGS_false_alarm_probability > 0)
+    options.false_alarm_probability = FLAGS_false_alarm_probability;
+  if (FLAGS_tell_whiteness) options.white_error_fraction = spec.paper ? 0.0 : 1.0;
   std::vector<Eigen::VectorXd> readings(times.size());
   std::vector<wp::Pose2> truths(times.size());
   if (spec.paper) {
     // The simulator's paper model (static transducer and A/D errors, the 5 Hz
     // hold), its trajectory in layout units; faults added below as for white.
     std::vector<wp::Pose2> poses(times.size());
-    for (size_t k = 0; k < times.size(); ++k) poses[k] = ToUnits(maneuver.PoseAt(times[k]), setup.ft);
+    for (size_t k = 0; k < times.size(); ++k)
+      poses[k] = ToUnits(maneuver.PoseAt(times[k]), setup.ft);
     wp::Trajectory trajectory;
     wp::Status s = wp::Trajectory::FromSamples(times, poses, &trajectory);
     CHECK(s.ok()) << s.message();
@@ -245,8 +256,8 @@ CaseResult RunCase(const Setup& setup, const CaseSpec& spec, bool print) {
           break;
       }
       faulty[k][f.cable] = 1;
-      fault_size[k] = std::max(fault_size[k], std::abs(r - clean[f.cable]) /
-                                                  layout.transducers[f.cable].sigma);
+      fault_size[k] =
+          std::max(fault_size[k], std::abs(r - clean[f.cable]) / layout.transducers[f.cable].sigma);
     }
   }
   double first_onset = 1e300;
@@ -258,13 +269,18 @@ CaseResult RunCase(const Setup& setup, const CaseSpec& spec, bool print) {
   Tally& t = result.tally;
   t.cases = 1;
   int delay = -1, sample_after = 0;
+  bool previous_ok = true;
   bool beyond_pl = false, beyond_5 = false;
   for (size_t k = 0; k < times.size(); ++k) {
     const wp::PoseReport& r = estimator.Update(times[k], readings[k]);
     const bool after = !spec.faults.empty() && times[k] >= first_onset;
     ++t.rows;
     if (after) ++t.rows_after;
-    if (r.status != wp::PoseStatus::kOk) ++t.non_ok;
+    if (r.status != wp::PoseStatus::kOk) {
+      ++t.non_ok;
+      if (previous_ok) ++t.alarm_events;
+    }
+    previous_ok = r.status == wp::PoseStatus::kOk;
     if (after && delay < 0 && r.status != wp::PoseStatus::kOk) delay = sample_after;
     if (after) ++sample_after;
     const bool trusted = r.status == wp::PoseStatus::kOk || r.status == wp::PoseStatus::kExcluded;
@@ -307,10 +323,11 @@ CaseResult RunCase(const Setup& setup, const CaseSpec& spec, bool print) {
       }
     }
     if (print) {
-      std::printf("%7.1f %-8s e %8.4f hpl %8.4g eh %7.3f hpl_h %8.4g z %6.2f f %7.1f [%s] %s\n",
-                  times[k], wp::PoseStatusName(r.status), e, r.hpl, wp::RadToDeg(eh),
-                  wp::RadToDeg(r.heading_pl_rad), z, fault_size[k], r.excluded_ids.c_str(),
-                  r.message.c_str());
+      std::printf(
+          "%7.1f %-8s e %8.4f hpl %8.4g eh %7.3f hpl_h %8.4g z %6.2f f %7.1f U %6.1f [%s] %s\n",
+          times[k], wp::PoseStatusName(r.status), e, r.hpl, wp::RadToDeg(eh),
+          wp::RadToDeg(r.heading_pl_rad), z, fault_size[k], r.undetected_error_sigmas,
+          r.excluded_ids.c_str(), r.message.c_str());
     }
   }
   if (!spec.faults.empty()) {
@@ -365,14 +382,18 @@ std::string Pct(long a, long b) { return b > 0 ? wp::Fmt("%.3f", 100.0 * a / b) 
 std::string DelayText(std::vector<int> d) {
   if (d.empty()) return "n/a";
   std::sort(d.begin(), d.end());
-  auto q = [&](double p) { return d[std::min(d.size() - 1, static_cast<size_t>(p * (d.size() - 1) + 0.5))]; };
-  return std::to_string(q(0.5)) + " / " + std::to_string(q(0.95)) + " / " + std::to_string(d.back());
+  auto q = [&](double p) {
+    return d[std::min(d.size() - 1, static_cast<size_t>(p * (d.size() - 1) + 0.5))];
+  };
+  return std::to_string(q(0.5)) + " / " + std::to_string(q(0.95)) + " / " +
+         std::to_string(d.back());
 }
 
 void TableHeader(std::ostream& o) {
   o << "| group | cases | rows | trusted rows beyond HPL | beyond heading PL | beyond 5 sigma | "
        "cases beyond a PL | cases beyond 5 sigma | wrong exclusions (trusted) | available after "
-       "onset | detection delay, samples (median / 95% / max) | undetected cases | worst error / PL "
+       "onset | detection delay, samples (median / 95% / max) | undetected cases | worst error / "
+       "PL "
        "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 }
 
@@ -381,15 +402,16 @@ void TableRow(std::ostream& o, const std::string& title, const Tally& t) {
     << t.beyond_heading_pl << " | " << t.beyond_5_sigma << " (" << Pct(t.beyond_5_sigma, t.trusted)
     << " pct) | " << t.cases_beyond_pl << " | " << t.cases_beyond_5_sigma << " | "
     << t.wrong_exclusion << " | "
-    << (t.rows_after > 0 ? Pct(t.trusted_after, t.rows_after) : Pct(t.rows - t.non_ok, t.rows) + " ok")
-    << " pct | "
-    << DelayText(t.delays) << " | " << t.undetected_cases << " | " << wp::Fmt("%.2f", t.worst_ratio)
-    << " |\n";
+    << (t.rows_after > 0 ? Pct(t.trusted_after, t.rows_after)
+                         : Pct(t.rows - t.non_ok, t.rows) + " ok")
+    << " pct | " << DelayText(t.delays) << " | " << t.undetected_cases << " | "
+    << wp::Fmt("%.2f", t.worst_ratio) << " |\n";
 }
 
 bool LoadSetup(const std::string& name, Setup* s) {
   s->name = name;
-  const std::string path = std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_" + name + ".json";
+  const std::string path =
+      std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_" + name + ".json";
   const wp::Status st = wp::LoadLayout(path, &s->layout);
   if (!st.ok()) {
     std::cerr << "fault_campaign_report: " << st.message() << "\n";
@@ -546,8 +568,15 @@ int main(int argc, char** argv) {
     o << "; --cases=" << FLAGS_cases << " --double_cases=" << FLAGS_double_cases
       << " --paper_cases=" << FLAGS_paper_cases << " --fault_free_runs=" << FLAGS_fault_free_runs;
   o << "; seed " << FLAGS_seed << "): " << total_rows << " rows in " << wp::Fmt("%.0f", seconds)
-    << " s. The estimator: wirepose::PoseEstimator, default options (the paper-model rows told "
-       "the 5 Hz hold). Row by row: trusted = ok or excluded; beyond HPL: the position error "
+    << " s. The estimator: wirepose::PoseEstimator, default options"
+    << (FLAGS_false_alarm_probability > 0
+            ? " but false_alarm_probability " + wp::ShortestRoundTrip(FLAGS_false_alarm_probability)
+            : std::string())
+    << (FLAGS_tell_whiteness ? ", told how white the errors are (white_error_fraction 1 for "
+                               "white noise, 0 for the paper model)"
+                             : "")
+    << " (the paper-model rows told the 5 Hz hold). Row by row: trusted = ok or excluded; beyond "
+       "HPL: the position error "
        "exceeds the row's HPL; beyond heading PL likewise; beyond 5 sigma: |error| / sigma >= 5 "
        "in x, y or heading; a wrong exclusion: a trusted row that uses a faulty cable (more than "
        "20 sigma off) while a healthy one is left out; available: trusted rows among those after "
@@ -556,9 +585,13 @@ int main(int argc, char** argv) {
   TableHeader(o);
   TableRow(o, "single faults, all layouts", all_faults);
   TableRow(o, "two faults (5 and 6 cables)", all_double);
-  TableRow(o, "fault-free (rows not ok: " + std::to_string(all_free.non_ok) + " of " +
-                  std::to_string(all_free.rows) + ", " + Pct(all_free.non_ok, all_free.rows) +
-                  " pct)",
+  TableRow(o,
+           "fault-free (rows not ok: " + std::to_string(all_free.non_ok) + " of " +
+               std::to_string(all_free.rows) + ", " + Pct(all_free.non_ok, all_free.rows) +
+               " pct, from " + std::to_string(all_free.alarm_events) + " false alarms: " +
+               wp::Fmt("%.2g", static_cast<double>(all_free.alarm_events) /
+                                   std::max<long>(1, all_free.rows)) +
+               " per sample)",
            all_free);
   o << "\n## By layout, fault kind and size\n\n";
   TableHeader(o);
@@ -587,10 +620,12 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "rows=%ld single_beyond_hpl=%ld single_beyond_heading_pl=%ld single_beyond_5sigma_pct=%s "
-      "double_beyond_pl=%ld fault_free_not_ok_pct=%s seconds=%.0f\n",
+      "double_beyond_pl=%ld fault_free_not_ok_pct=%s fault_free_alarms_per_sample=%.2g "
+      "seconds=%.0f\n",
       total_rows, all_faults.beyond_hpl, all_faults.beyond_heading_pl,
       Pct(all_faults.beyond_5_sigma, all_faults.trusted).c_str(),
       all_double.beyond_hpl + all_double.beyond_heading_pl,
-      Pct(all_free.non_ok, all_free.rows).c_str(), seconds);
+      Pct(all_free.non_ok, all_free.rows).c_str(),
+      static_cast<double>(all_free.alarm_events) / std::max<long>(1, all_free.rows), seconds);
   return 0;
 }

@@ -10,6 +10,7 @@
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/consistency_tests.h"
 #include "estimator/internal/exclusion.h"
+#include "estimator/internal/exclusion_monitor.h"
 #include "estimator/internal/integrity_guard.h"
 #include "estimator/internal/message.h"
 #include "estimator/internal/row_time_report.h"
@@ -61,6 +62,10 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad("false_alarm_probability must be in (0, 0.5)");
   if (!(o.integrity_risk > 0 && o.integrity_risk < 0.5))
     return bad("integrity_risk must be in (0, 0.5)");
+  if (!(o.false_exclusion_probability > 0 && o.false_exclusion_probability < 0.5))
+    return bad("false_exclusion_probability must be in (0, 0.5)");
+  if (o.dual_fault_max_cables < 0 || o.dual_fault_max_cables > 12)
+    return bad("dual_fault_max_cables must be in [0, 12] (0: single faults only)");
   if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
   if (o.max_exclusions_per_sample < 1) return bad("max_exclusions_per_sample must be >= 1");
   if (!(o.horizontal_alert_limit_m > 0) || !(o.heading_alert_limit_deg > 0))
@@ -68,6 +73,7 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
   if (o.consistency_window_samples < 1 || o.consistency_window_samples > 50)
     return bad("consistency_window_samples must be in [1, 50]");
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
+  if (!(o.hold_continuity_max_s >= 0)) return bad("hold_continuity_max_s must be >= 0");
   if (!(o.accel_sigma_m_per_s2 > 0) || !(o.angular_accel_sigma_deg_per_s2 > 0))
     return bad("process noise sigmas must be > 0");
   if (!(o.max_dilution > 0)) return bad("max_dilution must be > 0");
@@ -133,6 +139,7 @@ struct Stages {
         tests(layout, options, thresholds, protection),
         exclusion(layout, options, thresholds, &fitter),
         guard(layout, options, thresholds, motion),
+        monitor(layout),
         hold(options, thresholds),
         tracker(TrackerOptionsFor(layout, options, motion)) {
     snapshot.Resize(n);
@@ -152,6 +159,7 @@ struct Stages {
   ConsistencyTests tests;
   Exclusion exclusion;
   IntegrityGuard guard;
+  ExclusionMonitor monitor;
   AlarmHold hold;
   ConstantVelocityTracker tracker;
   CableFit snapshot;  // the least-squares fit of this sample's candidates
@@ -211,6 +219,7 @@ void PoseEstimatorImpl::Reset() {
   s_->health.Reset();
   s_->tests.Reset();
   s_->guard.Reset();
+  s_->monitor.Clear();
   s_->hold.Reset();
   has_last_t_ = false;
 }
@@ -236,6 +245,7 @@ void PoseEstimatorImpl::BeginReport() {
   report_.prior_used = false;
   report_.restarted = false;
   report_.alarm_held = false;
+  report_.unbounded_fault_pairs = 0;
   for (TransducerReport& tr : report_.transducers) {
     tr.used = false;
     tr.residual = kNaN;
@@ -402,6 +412,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // 1. The track's prediction at the readings' sampling time.
   const double t_m = t - options_.reading_delay_s;
   const Prediction prediction = Predict(t_m);
+  s.guard.NoteTrack(prediction.have);
   // 2. Transducer health: reading checks and exclusions select the candidates.
   const int m = s.health.Check(t, readings, &report_.transducers);
   if (m < 3) return TooFewReadings(t, m);
@@ -443,9 +454,35 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   }
   if (Trusted(report_.status) && !s.guard.Reachable(t, fit, num_used, &report_.message))
     report_.status = PoseStatus::kAlarm;
+  // Through weak geometry the pose must follow the track from before it.
+  IntegrityGuard::PassageResult passage;
+  if (Trusted(report_.status)) {
+    passage = s.guard.Passage(t_m, fit, prediction.jitter, num_used, undetected, s.tracker,
+                              &report_.message);
+    if (!passage.ok) report_.status = PoseStatus::kAlarm;
+  }
+  const bool passage_broken = !passage.ok;
+  // Keep watching what was isolated with no redundancy left.
+  if (Trusted(report_.status) && num_used == 3) {
+    if (!s.monitor.Explained(t, readings, fit, used, s.thresholds.w, &report_.message))
+      report_.status = PoseStatus::kAlarm;
+    if (exclusion.isolated >= 0 && Trusted(report_.status))
+      s.monitor.Start(t, readings, fit, s.just_isolated);
+  } else if (Trusted(report_.status) && num_used >= 4) {
+    s.monitor.Clear();
+  }
   // 7. Alarm hold.
   HoldInput hold;
-  hold.unresolved = exclusion.status == PoseStatus::kAlarm && m >= 4;
+  hold.unresolved = (exclusion.status == PoseStatus::kAlarm && m >= 4) || passage_broken;
+  // An alarm in weak geometry is held against the track from before it (the
+  // current one may already follow another exact solution); one raised
+  // because the pose left that track ends only where the readings vouch for
+  // themselves.
+  if (passage_broken || (hold.unresolved && s.guard.in_passage())) {
+    hold.track_before = &s.guard.passage_track();
+    hold.track_before_t_m = s.guard.passage_start_t_m();
+    hold.vouch_only = passage_broken;
+  }
   hold.branch_ambiguous = branch_ambiguous;
   hold.resolved = (exclusion.isolated >= 0 && report_.status != PoseStatus::kAlarm) ||
                   s.health.any_newly_failed();
@@ -464,20 +501,52 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.chi2_threshold = s.thresholds.Chi2(num_used - 3);
   double hpl = std::numeric_limits<double>::infinity(), heading_pl = hpl;
   if (report_.status != PoseStatus::kAlarm) {
+    // Pairs of faults too, where there are enough candidates to bound them.
+    const std::vector<uint8_t>& monitored = s.health.passing();
+    const int c = static_cast<int>(std::count(monitored.begin(), monitored.end(), 1));
+    const bool dual = c >= 5 && c <= options_.dual_fault_max_cables;
+    const int hypotheses = dual ? num_used + 1 + c * (c - 1) / 2 : 0;
     const ProtectionLevelResult pl =
-        s.protection.Compute(fit.lin.A, used, fit.covariance, fit.lin.e, any_left_out);
+        s.protection.Compute(fit.lin.A, used, fit.covariance, fit.lin.e, any_left_out, hypotheses);
     hpl = pl.hpl;
     heading_pl = pl.heading_pl_rad;
+    if (dual) {
+      ProtectionLevel::PredictionCheck check;
+      if (prediction.prior) {
+        check.offset =
+            Eigen::Vector3d(prediction.pose.x - fit.pose.x, prediction.pose.y - fit.pose.y,
+                            WrapAngle(prediction.pose.heading_rad - fit.pose.heading_rad));
+        check.covariance = prediction.covariance;
+        check.detection =
+            std::sqrt(s.thresholds.Chi2(std::max(1, num_used - 3))) + s.thresholds.integrity;
+        check.threshold = s.thresholds.sound_exclusion;
+      }
+      const ProtectionLevel::DualFaultBound d =
+          s.protection.ComputeDualFault(fit.lin.A, fit.lin.e, monitored, used, fit.covariance,
+                                        hypotheses, prediction.prior ? &check : nullptr);
+      hpl = std::max(hpl, d.hpl);
+      heading_pl = std::max(heading_pl, d.heading_pl_rad);
+      report_.unbounded_fault_pairs = d.unbounded_pairs;
+    }
+    if (passage.in_passage) {
+      hpl = std::max(hpl, passage.hpl_floor);
+      heading_pl = std::max(heading_pl, passage.heading_pl_floor);
+    } else if (Trusted(report_.status)) {
+      s.guard.NoteProtectionLevels(hpl, heading_pl);
+    }
   }
   // 9. What this sample leaves for the next: readmissions, the test window,
   // the track. A held sample is not trusted: it feeds neither (a track that
   // followed it would follow the fault, and its prior then isolate a healthy
   // cable).
   const bool trusted = Trusted(report_.status);
+  if (trusted) s.guard.NoteTrusted(t, fit, num_used);
   s.health.Finish(t, readings, trusted, used, s.just_isolated, report_.transducers, s.thresholds.w);
   s.tests.Finish(report_.status == PoseStatus::kOk && exclusion.isolated < 0);
   if (trusted) {
-    s.tracker.Update(t_m, fit.pose, fit.covariance + prediction.jitter);
+    s.tracker.Update(t_m, fit.pose,
+                     fit.covariance + prediction.jitter +
+                         s.guard.UndetectedShiftCovariance(fit, used, num_used));
   } else if (report_.status == PoseStatus::kAlarm && m == 3) {
     // No redundancy to judge: follow the cables so an alarm does not hold.
     s.tracker.Restart(t_m, s.snapshot.pose, s.snapshot.covariance);

@@ -95,7 +95,10 @@ struct PoseReport {
   // could move the fit (Inf without redundancy): the geometry's integrity.
   double undetected_error_sigmas = std::numeric_limits<double>::quiet_NaN();
   bool alarm_held = false;  // kAlarm because an unresolved alarm is still held
-  bool restarted = false;   // the tracker (re)started at this sample
+  // Pairs of cables whose joint fault the protection levels cannot bound
+  // (the other cables do not fix the pose; options.dual_fault_max_cables).
+  int unbounded_fault_pairs = 0;
+  bool restarted = false;  // the tracker (re)started at this sample
 };
 
 struct PoseEstimatorOptions {
@@ -142,10 +145,27 @@ struct PoseEstimatorOptions {
   double min_signature_angle_deg = 10.0;
   // When no single cable explains a snapshot's inconsistency, up to this many
   // may be left out together (largest standardised residual first, while more
-  // than half of the cables and min_transducers_for_snapshot_isolation
-  // remain), if the rest is then consistent and each one left out disagrees
-  // with it. 1: single faults only.
+  // than half of the cables and at least four remain: the rest must still
+  // verify itself), if the rest is then consistent and each one left out
+  // disagrees with it. 1: single faults only.
   int max_exclusions_per_sample = 4;
+  // Isolation with the tracker's prediction (when the snapshot cannot
+  // isolate, e.g. four cables) is accepted only when the probability that it
+  // leaves out a healthy cable is below this: every other cable's hypothesis
+  // must disagree with the prediction beyond what the noise and a fault the
+  // track may already have absorbed (as large as the tests could have missed,
+  // along that cable's own pose signature) could explain
+  // (docs/ESTIMATOR.md, "Sound exclusion"). This probability is counted in
+  // the integrity risk of the protection levels that follow. Else kAlarm.
+  double false_exclusion_probability = 5e-8;
+  // Two faults at once (IC 9254's "roof fall or mechanical obstruction of
+  // multiple cables"): with between 5 and this many candidate cables the
+  // protection levels also bound the error under every pair of faulty cables
+  // (protection_level.h, ComputeDualFault; the integrity risk is split over
+  // the single and the pair hypotheses). Beyond it the pairs are too many to
+  // check each sample (24 ranges: 276) and the levels assume one fault.
+  // Below 5 no pair leaves a set that fixes the pose.
+  int dual_fault_max_cables = 8;
   // Persistent-bias test: an EWMA (this weight per sample) of each used
   // cable's standardised residual, tested at false_alarm_probability; catches
   // slow drifts a single snapshot misses. 0 disables it.
@@ -175,6 +195,13 @@ struct PoseEstimatorOptions {
   // this many sigmas (the 5-sigma integrity goal; e.g. 24 UWB ranges: ~2.7):
   // the first consistent sample releases.
   double hold_free_undetected_sigmas = 5.0;
+  // A hold older than this (s) can no longer be released by agreement with
+  // the pre-alarm track coasted to now: the coasted track no longer tells the
+  // true pose from a wrong one a large fault makes consistent (a drifting
+  // cable passes through readings that fit a pose 180 deg off). Such a hold
+  // ends only where the readings vouch for themselves
+  // (hold_free_undetected_sigmas), by an isolation, or by Reset.
+  double hold_continuity_max_s = 10.0;
   // A transducer isolated (or out of range) is taken back after this many
   // consecutive samples consistent with the pose of the others.
   int recovery_samples = 10;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "estimator/pose2.h"
 #include "estimator/statistics.h"
 
 namespace wirepose {
@@ -27,12 +28,145 @@ ProtectionLevel::ProtectionLevel(double false_alarm_probability, double integrit
     k_md_[n] = std::sqrt(-2.0 * std::log(integrity_risk / (n + 1.0)));
     k_md1_[n] = NormalUpperQuantile(integrity_risk / (2.0 * (n + 1.0)));
   }
+  chi2_.assign(n_max + 1, std::numeric_limits<double>::quiet_NaN());
+  for (int dof = 1; dof <= n_max; ++dof)
+    chi2_[dof] = ChiSquareUpperQuantile(false_alarm_probability, dof);
+  // With dual-fault pairs: up to N + 1 + N (N - 1) / 2 hypotheses.
+  const int h_max = n_max + 1 + n_max * (n_max - 1) / 2;
+  k_md_h_.assign(h_max + 1, std::numeric_limits<double>::quiet_NaN());
+  k_md1_h_.assign(h_max + 1, std::numeric_limits<double>::quiet_NaN());
+  for (int h = 1; h <= h_max; ++h) {
+    k_md_h_[h] = std::sqrt(-2.0 * std::log(integrity_risk / h));
+    k_md1_h_[h] = NormalUpperQuantile(integrity_risk / (2.0 * h));
+  }
+}
+
+double ProtectionLevel::KMd(int n, int hypotheses) const {
+  return hypotheses > 0 && hypotheses < static_cast<int>(k_md_h_.size()) ? k_md_h_[hypotheses]
+                                                                         : k_md_[n];
+}
+
+double ProtectionLevel::KMd1(int n, int hypotheses) const {
+  return hypotheses > 0 && hypotheses < static_cast<int>(k_md1_h_.size()) ? k_md1_h_[hypotheses]
+                                                                          : k_md1_[n];
+}
+
+namespace {
+
+// min over the box |beta_c| <= bound_c of |d - U beta|^2 in the metric W
+// (U: 3 x 2), a convex quadratic: the unconstrained minimum if inside, else
+// the best of the four edges (each a clamped one-dimensional minimum).
+double BoxMinimum(const Eigen::Vector3d& d, const Eigen::Matrix<double, 3, 2>& U,
+                  const Eigen::Vector2d& bound, const Eigen::Matrix3d& W) {
+  const Eigen::Matrix2d H = U.transpose() * W * U;
+  const Eigen::Vector2d g = U.transpose() * W * d;
+  auto value = [&](const Eigen::Vector2d& b) {
+    const Eigen::Vector3d r = d - U * b;
+    return r.dot(W * r);
+  };
+  if (H.determinant() > 1e-12 * std::max(1.0, H.trace() * H.trace())) {
+    const Eigen::Vector2d b = H.ldlt().solve(g);
+    if (std::abs(b[0]) <= bound[0] && std::abs(b[1]) <= bound[1]) return value(b);
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < 2; ++c) {
+    const int o = 1 - c;
+    for (double side : {-1.0, 1.0}) {
+      Eigen::Vector2d b;
+      b[c] = side * bound[c];
+      b[o] = H(o, o) > 0 ? (g[o] - H(o, c) * b[c]) / H(o, o) : 0.0;
+      b[o] = std::max(-bound[o], std::min(bound[o], b[o]));
+      best = std::min(best, value(b));
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+ProtectionLevel::DualFaultBound ProtectionLevel::ComputeDualFault(
+    const Eigen::MatrixXd& A_rows, const Eigen::VectorXd& e, const std::vector<uint8_t>& candidates,
+    const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0, int hypotheses,
+    const PredictionCheck* prediction) const {
+  DualFaultBound b;
+  const int n_all = static_cast<int>(candidates.size());
+  int n = 0;
+  Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  double ee = 0.0;
+  for (int i = 0; i < n_all; ++i) {
+    if (!candidates[i]) continue;
+    ++n;
+    const Eigen::Vector3d a = A_rows.row(i).transpose();
+    I += a * a.transpose();
+    g += a * e[i];
+    ee += e[i] * e[i];
+  }
+  if (n < 5) return b;
+  const double k_md = KMd(n, hypotheses), k_md1 = KMd1(n, hypotheses);
+  for (int j = 0; j < n_all; ++j) {
+    if (!candidates[j]) continue;
+    const Eigen::Vector3d aj = A_rows.row(j).transpose();
+    for (int k = j + 1; k < n_all; ++k) {
+      if (!candidates[k]) continue;
+      ++b.pairs;
+      const Eigen::Vector3d ak = A_rows.row(k).transpose();
+      const Eigen::Matrix3d I_F = I - aj * aj.transpose() - ak * ak.transpose();
+      const Eigen::Vector3d g_F = g - aj * e[j] - ak * e[k];
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I_F);
+      const Eigen::Vector3d ev = es.eigenvalues();
+      if (!(ev.minCoeff() > 1e-12 * std::max(1.0, ev.maxCoeff()))) {
+        ++b.unbounded_pairs;  // the rest does not fix the pose: the layout cannot bound it
+        continue;
+      }
+      const Eigen::Matrix3d P_F =
+          es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+      const Eigen::Vector3d delta = P_F * g_F;
+      // The rest's own chi-square (linearised): sum e^2 - g^T I^-1 g.
+      const int dof = n - 2 - 3;
+      if (dof >= 1 && dof < static_cast<int>(chi2_.size())) {
+        const double chi2 = ee - e[j] * e[j] - e[k] * e[k] - g_F.dot(delta);
+        if (chi2 > chi2_[dof]) {  // rejected: the rest is not fault-free
+          ++b.ruled_out;
+          continue;
+        }
+      }
+      if (prediction != nullptr) {
+        // What a fault on j and k could have fed into the track: along u_f,
+        // as large as the tests miss (for a cable left out of x0, as if it
+        // were in: Sherman-Morrison).
+        Eigen::Matrix<double, 3, 2> U;
+        Eigen::Vector2d bound;
+        int col = 0;
+        for (int f : {j, k}) {
+          const Eigen::Vector3d a = A_rows.row(f).transpose();
+          const Eigen::Vector3d Pa = P0 * a;
+          const double aPa = a.dot(Pa);
+          const double r = used[f] ? 1.0 - aPa : 1.0 / (1.0 + aPa);
+          U.col(col) = used[f] ? Pa : Pa / (1.0 + aPa);
+          bound[col] = prediction->detection / std::sqrt(std::max(r, 1e-12));
+          ++col;
+        }
+        Eigen::Vector3d d = delta - prediction->offset;
+        d[2] = WrapAngle(d[2]);
+        const Eigen::Matrix3d W = (P_F + prediction->covariance).inverse();
+        if (BoxMinimum(d, U, bound, W) > prediction->threshold) {
+          ++b.ruled_out;
+          continue;  // the truth cannot be where this pair's rest puts it
+        }
+      }
+      b.hpl = std::max(b.hpl, delta.head<2>().norm() + k_md * MaxPositionSigma(P_F));
+      b.heading_pl_rad = std::max(b.heading_pl_rad,
+                                  std::abs(delta[2]) + k_md1 * std::sqrt(std::max(0.0, P_F(2, 2))));
+    }
+  }
+  return b;
 }
 
 ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
                                                const std::vector<uint8_t>& used,
                                                const Eigen::Matrix3d& P0, const Eigen::VectorXd& e,
-                                               bool fault_already_excluded) const {
+                                               bool fault_already_excluded, int hypotheses) const {
   ProtectionLevelResult r;
   int n = 0;
   for (size_t i = 0; i < used.size(); ++i) n += used[i] ? 1 : 0;
@@ -42,7 +176,7 @@ ProtectionLevelResult ProtectionLevel::Compute(const Eigen::MatrixXd& A_rows,
     r.heading_pl_rad = kInf;
     return r;
   }
-  const double k_md = k_md_[n], k_fa = k_fa_[n], k_md1 = k_md1_[n];
+  const double k_md = KMd(n, hypotheses), k_fa = k_fa_[n], k_md1 = KMd1(n, hypotheses);
   const double sigma0 = MaxPositionSigma(P0);
   const double sigma0_h = std::sqrt(std::max(0.0, P0(2, 2)));
   if (n == 3) {

@@ -50,15 +50,63 @@ class ProtectionLevel {
   // A_rows: whitened Jacobian rows (J_i / sigma_i, n x 3); used: the set U;
   // P0 = (sum_U a_i a_i^T)^-1; e: whitened residuals (reading - predicted) /
   // sigma at x0. `fault_already_excluded` as explained above.
+  // `hypotheses` > 0: the integrity risk is split over that many hypotheses
+  // (e.g. N + 1 + the dual-fault pairs) instead of N + 1.
   ProtectionLevelResult Compute(const Eigen::MatrixXd& A_rows, const std::vector<uint8_t>& used,
                                 const Eigen::Matrix3d& P0, const Eigen::VectorXd& e,
-                                bool fault_already_excluded) const;
+                                bool fault_already_excluded, int hypotheses = 0) const;
+
+  // Two faults at once (a roof fall on two cables). For every pair F of the
+  // monitored cables C (every cable with a reading that passed its checks,
+  // the excluded ones included: ARAIM keeps monitoring subsets after an
+  // exclusion), the fit without F linearised about x0 (the reported fit),
+  //   x_F - x0 = I_F^-1 sum_{k in C \ F} a_k e_k,  I_F = sum_{k in C \ F} a_k a_k^T,
+  // is unbiased under "F is faulty", and so is the bound
+  //   HPL_F = |(x_F - x0)_xy| + K_md sigma_F,  HDG_F = |(x_F - x0)_h| + K1 sigma_F,h
+  // on the reported pose's error (no detection test needed). A pair whose
+  // rest has redundancy and fails its own chi-square test at the false-alarm
+  // probability is rejected (under "F is faulty" the rest is fault-free).
+  // Needs |C| >= 5 (the rest must fix the pose). `hypotheses` as above.
+  // Returns the largest HPL_F and HDG_F over the pairs whose rest fixes the
+  // pose; the others (the layout cannot bound them) are counted.
+  struct DualFaultBound {
+    double hpl = 0.0;
+    double heading_pl_rad = 0.0;
+    int pairs = 0;
+    int unbounded_pairs = 0;  // pairs whose rest leaves the pose undetermined
+    int ruled_out = 0;        // pairs the rest's chi-square or the prediction rules out
+  };
+  // The tracker's prediction, for ruling out the pair hypotheses it
+  // contradicts: under "F is faulty" the rest's pose x_F is the truth, which
+  // the prediction x_p bounds up to its covariance and up to what a fault on
+  // F the tests missed could have fed into the track: a shift
+  // beta_f u_f along each f's pose signature (u_f = P a_f per unit whitened
+  // bias, |beta_f| <= (detection + k) / sqrt(r_f), as the sound exclusion of
+  // pose_estimator.h). A pair with
+  //   min over beta of |x_F - x_p - sum beta_f u_f|^2 in (P_F + P_p)^-1 > threshold
+  // is ruled out.
+  struct PredictionCheck {
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // x_p - x0 (heading wrapped)
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    double detection = 0.0;  // sqrt(chi-square threshold of the used set) + k
+    double threshold = 0.0;  // chi-square (3 dof) at the wrong-rejection probability
+  };
+  // `used`: the cables of x0 (P0 their covariance); `prediction` may be null.
+  DualFaultBound ComputeDualFault(const Eigen::MatrixXd& A_rows, const Eigen::VectorXd& e,
+                                  const std::vector<uint8_t>& candidates,
+                                  const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0,
+                                  int hypotheses, const PredictionCheck* prediction) const;
 
   double k_fa(int n) const { return k_fa_[n]; }
   double k_md(int n) const { return k_md_[n]; }
 
  private:
+  double KMd(int n, int hypotheses) const;
+  double KMd1(int n, int hypotheses) const;
+
   std::vector<double> k_fa_, k_md_, k_md1_;  // indexed by N = |U|
+  std::vector<double> k_md_h_, k_md1_h_;     // indexed by the number of hypotheses
+  std::vector<double> chi2_;                 // chi-square quantile at p_fa by dof
 };
 
 // sqrt of the largest eigenvalue of the xy block of a 3x3 covariance.

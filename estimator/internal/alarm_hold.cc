@@ -23,8 +23,12 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
   if (in.unresolved || in.branch_ambiguous) {
     if (!holding_) {
       branch_only_ = in.branch_ambiguous;
-      track_ = tracker;  // the track as it was before the alarm
+      // The track as it was before the alarm.
+      track_ = in.track_before != nullptr ? *in.track_before : tracker;
+      start_t_m_ = in.track_before != nullptr ? in.track_before_t_m : in.t_m;
+      vouch_only_ = false;
     }
+    vouch_only_ = vouch_only_ || in.vouch_only;
     branch_only_ = branch_only_ && in.branch_ambiguous;
     holding_ = true;
     count_ = 0;
@@ -39,10 +43,12 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     count_ = 0;
     return status;
   }
-  bool track_agrees = true;
+  // Agreement with the pre-alarm track coasted to now, while it can vouch.
+  const bool within_horizon = !vouch_only_ && in.t_m - start_t_m_ <= options_.hold_continuity_max_s;
+  bool track_agrees = within_horizon;
   Pose2 coasted;
   Eigen::Matrix3d coasted_cov;
-  if (track_.Extrapolate(in.t_m, &coasted, &coasted_cov)) {
+  if (within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov)) {
     const Eigen::Vector3d nu(in.pose.x - coasted.x, in.pose.y - coasted.y,
                              WrapAngle(in.pose.heading_rad - coasted.heading_rad));
     const Eigen::Matrix3d S = coasted_cov + in.covariance + in.jitter;
@@ -56,14 +62,32 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     count_ = 0;
   }
   // Where no undetected fault could move the pose further than the integrity
-  // goal, the readings vouch for themselves: no wait.
-  const bool strong = track_agrees && in.num_used >= 4 &&
+  // goal, the readings vouch for themselves: no wait (and, past the horizon,
+  // no track needed).
+  const bool strong = (track_agrees || !within_horizon) && in.num_used >= 4 &&
                       in.undetected_error_sigmas <= options_.hold_free_undetected_sigmas;
   if (count_ >= options_.recovery_samples || strong) {
     holding_ = false;
     return status;
   }
   *held = true;
+  if (vouch_only_) {
+    FormatMessage(message,
+                  "holding the alarm raised when the pose left its track in weak geometry: "
+                  "released where the geometry bounds an undetected fault within %.3g sigma "
+                  "(now %.3g) or by an isolation",
+                  options_.hold_free_undetected_sigmas, in.undetected_error_sigmas);
+    return PoseStatus::kAlarm;
+  }
+  if (!within_horizon) {
+    FormatMessage(message,
+                  "holding an unresolved alarm for %.1f s: longer than the pre-alarm track can "
+                  "vouch for a pose (%.3g s); released where the geometry bounds an undetected "
+                  "fault within %.3g sigma (now %.3g) or by an isolation",
+                  in.t_m - start_t_m_, options_.hold_continuity_max_s,
+                  options_.hold_free_undetected_sigmas, in.undetected_error_sigmas);
+    return PoseStatus::kAlarm;
+  }
   FormatMessage(message,
                 "holding an unresolved alarm: %d of %d consistent samples in a geometry that "
                 "bounds an undetected fault (now %.3g sigma, release at %.3g)",

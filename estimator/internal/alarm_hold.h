@@ -9,7 +9,8 @@
 // cables and no other root near), each agreeing (NIS, 3 dof) with the track
 // as it was when the hold began, coasted on its model to now: a large fault
 // can bring four readings back to consistency at a wrong pose, which only the
-// machine's dynamics can tell. Where the bound is below
+// machine's dynamics can tell; for at most hold_continuity_max_s (later the
+// coasted track vouches for nothing). Where the bound is below
 // hold_free_undetected_sigmas one such sample releases at once. State kept:
 // whether a hold is on, its kind, the pre-alarm track and the count.
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_
@@ -36,6 +37,14 @@ struct HoldInput {
   Eigen::Matrix3d jitter = Eigen::Matrix3d::Zero();      // the sampling jitter's term
   int num_used = 0;
   double undetected_error_sigmas = 0.0;
+  // When set, the hold starts from this track (and its time) instead of the
+  // current one: the track before a weak-geometry passage.
+  const ConstantVelocityTracker* track_before = nullptr;
+  double track_before_t_m = 0.0;
+  // The alarm is evidence that the pose left the track in weak geometry: no
+  // release by continuity at all (only where the readings vouch for
+  // themselves, hold_free_undetected_sigmas, or by an isolation).
+  bool vouch_only = false;
 };
 
 class AlarmHold {
@@ -56,7 +65,9 @@ class AlarmHold {
   const Thresholds& thresholds_;
   bool holding_ = false;
   bool branch_only_ = false;       // held only for branch ambiguities
+  bool vouch_only_ = false;        // released only where the readings vouch
   ConstantVelocityTracker track_;  // the track when the hold began
+  double start_t_m_ = 0.0;         // sampling time at which it began
   int count_ = 0;                  // consecutive samples that passed
 };
 

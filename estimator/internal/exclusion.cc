@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 
 #include "estimator/internal/message.h"
 
@@ -52,14 +54,53 @@ int Exclusion::LeaveOneOut(const Eigen::VectorXd& readings, const std::vector<ui
   return passing;
 }
 
+int Exclusion::PlausibleWithPrediction(const Eigen::VectorXd& readings,
+                                       const std::vector<uint8_t>& candidates, int m,
+                                       const CableFit& snapshot, const Pose2& robust_pose,
+                                       const Prediction& prediction, int* candidate) {
+  *candidate = -1;
+  if (m < 4) return 0;  // three cables: the others cannot fix a pose
+  const double sqrt_threshold = std::sqrt(thresholds_.Chi2(m - 3));
+  int plausible = 0;
+  for (int j = 0; j < n_; ++j) {
+    if (!candidates[j]) continue;
+    std::copy(candidates.begin(), candidates.end(), sub_.begin());
+    sub_[j] = 0;
+    fitter_->FitSet(readings, sub_, robust_pose, nullptr, &scratch_);
+    if (!scratch_.ok || thresholds_.Inconsistent(scratch_.chi2, m - 4)) continue;
+    // The largest fault on j the snapshot test could have missed, as a pose
+    // shift along j's signature: what the track may have absorbed.
+    const Eigen::Vector3d a = snapshot.lin.A.row(j).transpose();
+    const Eigen::Vector3d u = snapshot.covariance * a;
+    const double r_j = 1.0 - a.dot(u);
+    const double bound = r_j > 1e-9 ? (sqrt_threshold + thresholds_.integrity) / std::sqrt(r_j)
+                                    : std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d d(scratch_.pose.x - prediction.pose.x,
+                            scratch_.pose.y - prediction.pose.y,
+                            WrapAngle(scratch_.pose.heading_rad - prediction.pose.heading_rad));
+    const Eigen::LDLT<Eigen::Matrix3d> S(scratch_.covariance + prediction.covariance);
+    const Eigen::Vector3d Wu = S.solve(u);
+    const double uWu = u.dot(Wu);
+    double beta = uWu > 0 ? Wu.dot(d) / uWu : 0.0;
+    beta = std::max(-bound, std::min(bound, beta));
+    const Eigen::Vector3d rest = d - beta * u;
+    const double q = rest.dot(S.solve(rest));
+    if (q <= thresholds_.sound_exclusion) {
+      ++plausible;
+      *candidate = j;
+    }
+  }
+  return plausible;
+}
+
 bool Exclusion::SeveralAtOnce(const Eigen::VectorXd& readings,
                               const std::vector<uint8_t>& candidates, int m,
                               const CableFit& snapshot, int* removed) {
   // No single cable explains the inconsistency (e.g. multipath on several
   // ranges): leave out the largest standardised residual and refit, while
-  // more than half of the cables and min_transducers_for_snapshot_isolation
-  // remain, until the rest is consistent.
-  const int keep = std::max(options_.min_transducers_for_snapshot_isolation, m / 2 + 1);
+  // more than half of the cables and at least four remain (the rest can
+  // still verify itself), until the rest is consistent.
+  const int keep = std::max(4, m / 2 + 1);
   std::copy(candidates.begin(), candidates.end(), sub_.begin());
   CableFit& f = final_;
   f = snapshot;
@@ -130,15 +171,11 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
     passing = 1;
     candidate = tests.bias_suspect;
   }
-  // 3. With the prediction as three pseudo-measurements.
+  // 3. With the prediction: a sound exclusion only.
   if (passing != 1 && prediction.prior && (tests.snapshot_inconsistent || tests.prior_disagrees)) {
-    RobustFit::Prior prior;
-    prior.pose = prediction.pose;
-    Eigen::Matrix3d info = prediction.covariance.inverse();
-    info = 0.5 * (info + info.transpose());
-    Eigen::LLT<Eigen::Matrix3d> llt(info);
-    prior.sqrt_information = llt.matrixU();
-    passing = LeaveOneOut(readings, candidates, m - 1, robust_pose, &prior, &candidate);
+    result.plausible = PlausibleWithPrediction(readings, candidates, m, snapshot, robust_pose,
+                                               prediction, &candidate);
+    passing = result.plausible;
     result.prior_used = true;
   }
   if (passing == 1) {
@@ -154,8 +191,7 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
   }
   // 4. Several at once.
   if (result.isolated < 0 && tests.snapshot_inconsistent &&
-      options_.max_exclusions_per_sample >= 2 &&
-      m >= std::max(6, options_.min_transducers_for_snapshot_isolation + 1)) {
+      options_.max_exclusions_per_sample >= 2 && m >= 6) {
     int removed = 0;
     if (SeveralAtOnce(readings, candidates, m, snapshot, &removed)) {
       std::copy(sub_.begin(), sub_.end(), used_.begin());
@@ -183,6 +219,14 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
     } else {
       FormatMessage(message,
                     "the pose disagrees with the prediction and no single cable explains it");
+    }
+    if (result.prior_used && result.plausible > 1) {
+      char more[160];
+      std::snprintf(more, sizeof(more),
+                    "; the prediction cannot tell which of %d cables (it may have followed a "
+                    "slow fault)",
+                    result.plausible);
+      message->append(more);
     }
   }
   return result;

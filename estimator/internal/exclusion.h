@@ -9,12 +9,24 @@
 //    from every other cable's;
 // 2. the persistent-bias suspect, when only the EWMA test fired and it is
 //    isolable (>= 5 cables, a clear margin);
-// 3. with the prediction as three pseudo-measurements (its covariance), the
-//    same leave-one-out rule (4 cables: one parity direction, every signature
-//    parallel);
+// 3. with the tracker's prediction (4 cables: one parity direction, every
+//    signature parallel), a sound exclusion only: for each cable j, the pose
+//    x_j of the others (consistent on its own when it has redundancy) is
+//    compared with the prediction x_p allowing for a fault on j that the
+//    track may already have absorbed, a shift beta u_j along j's pose
+//    signature u_j = P a_j with |beta| <= (sqrt(chi2 threshold) + k) /
+//    sqrt(r_j) (the largest whitened bias the snapshot test misses, r_j the
+//    redundancy number, k the integrity quantile):
+//      q_j = min over |beta| <= B_j of |x_j - x_p - beta u_j|^2 in the metric
+//            (P_j + P_p)^-1.
+//    Under "j is faulty" q_j is chi-square with 3 dof, so j is plausible
+//    while q_j <= chi2_3(false_exclusion_probability). Exactly one plausible
+//    cable is isolated; none or several: kAlarm (a slow fault that pulled
+//    the track leaves several plausible). The probability of leaving out a
+//    healthy cable is then below false_exclusion_probability;
 // 4. several cables at once (>= 6 candidates, max_exclusions_per_sample): the
 //    largest w first, refit, while more than half of the cables and at least
-//    min_transducers_for_snapshot_isolation remain, accepted when the rest is
+//    four remain (the rest verifies itself), accepted when the rest is
 //    consistent and every cable left out disagrees with it on its own.
 // The fit without the isolated cables must pass its own chi-square test.
 // Nothing identified: kAlarm with the reason. Stateless between samples.
@@ -48,6 +60,7 @@ struct ExclusionResult {
   int isolated = -1;                    // the (first) cable isolated now, or -1
   int num_isolated_together = 0;        // > 0: several left out together (step 4)
   bool prior_used = false;              // step 3 was tried
+  int plausible = 0;                    // step 3: cables whose hypothesis fits
 };
 
 class Exclusion {
@@ -73,6 +86,12 @@ class Exclusion {
   int LeaveOneOut(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
                   int dof_without, const Pose2& start, const RobustFit::Prior* prior,
                   int* candidate);
+  // Step 3: the cables whose hypothesis the prediction cannot rule out (the
+  // last one in *candidate); returns how many.
+  int PlausibleWithPrediction(const Eigen::VectorXd& readings,
+                              const std::vector<uint8_t>& candidates, int m,
+                              const CableFit& snapshot, const Pose2& robust_pose,
+                              const Prediction& prediction, int* candidate);
   bool SeveralAtOnce(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates, int m,
                      const CableFit& snapshot, int* removed);
 

@@ -13,8 +13,9 @@
 //   Above max_undetected_error_sigmas: kAlarm ("weak geometry").
 // - Reachability (no redundancy): a three-cable pose must lie within the
 //   machine's speed limits (times rate_margin, plus 5 sigma) of the last pose
-//   redundancy verified (>= 4 cables, trusted); else kAlarm. State kept: that
-//   verified pose.
+//   redundancy verified (>= 4 cables, trusted), on a track that has not
+//   restarted since (a cold start on three cables may land on another of
+//   their exact solutions); else kAlarm. State kept: that verified pose.
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_INTEGRITY_GUARD_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_INTEGRITY_GUARD_H_
 
@@ -30,6 +31,7 @@
 #include "estimator/pose_estimator.h"
 #include "estimator/reading_checks.h"
 #include "estimator/robust_fit.h"
+#include "estimator/tracker.h"
 
 namespace wirepose {
 namespace internal {
@@ -49,12 +51,67 @@ class IntegrityGuard {
   double UndetectedErrorSigmas(const CableFit& fit, const std::vector<uint8_t>& used, int num_used,
                                int* worst) const;
 
-  // The reachability guard for a trusted pose at t: with >= 4 cables it
-  // becomes the verified pose; with 3 it must be reachable from it. Returns
-  // false (and writes *message) when it is not.
-  bool Reachable(double t, const CableFit& fit, int num_used, std::string* message);
+  // The covariance of the shifts undetected faults could cause: the sum over
+  // the used cables whose own bound exceeds alarm_release_max_undetected_sigmas
+  // of B_i^2 u_i u_i^T, u_i = P a_i, B_i = (sqrt(chi2 threshold) + k) /
+  // sqrt(r_i). Added to what the tracker is told about such a snapshot, so
+  // that the track keeps the weak direction from its dynamics rather than
+  // from a fit a fault could steer (zero outside weak geometry).
+  Eigen::Matrix3d UndetectedShiftCovariance(const CableFit& fit, const std::vector<uint8_t>& used,
+                                            int num_used) const;
 
-  void Reset() { have_verified_ = false; }
+  // The reachability guard for a pose at t: with 3 cables it must be
+  // reachable from the last verified pose (NoteTrusted). Returns false (and
+  // writes *message) when it is not.
+  bool Reachable(double t, const CableFit& fit, int num_used, std::string* message);
+  // End of a sample whose pose is trusted (after the hold): with >= 4 cables
+  // it becomes the verified pose the reachability guard measures from.
+  void NoteTrusted(double t, const CableFit& fit, int num_used);
+  // Every sample: whether the track continued (a prediction existed). A
+  // track that restarted since the last verified pose leaves a three-cable
+  // pose's branch unknown: Reachable then refuses it.
+  void NoteTrack(bool continued) {
+    if (!continued) track_continuous_ = false;
+  }
+
+  // Weak-geometry passage (>= 4 cables): while the undetected-error bound
+  // exceeds alarm_release_max_undetected_sigmas, a fault on the weak cable
+  // could move the pose beyond what the linearised protection level covers
+  // (onto another exact solution of the other cables: the paper's branches
+  // meet there). Entering one keeps the track as it was (`tracker`, before
+  // this sample's update) and the protection levels of the last sample
+  // before it. Through the passage and on leaving it, the pose must agree
+  // with that track coasted to now (NIS, 3 dof, at the false-alarm
+  // probability), and the protection levels are at least the coasted track's
+  // bound plus the distance to it plus the levels at entry (what an
+  // undetected fault could already have moved the track). Returns false
+  // (and writes *message) when the pose leaves the coasted track.
+  struct PassageResult {
+    bool ok = true;
+    bool in_passage = false;
+    double hpl_floor = 0.0;         // layout units
+    double heading_pl_floor = 0.0;  // radians
+  };
+  PassageResult Passage(double t_m, const CableFit& fit, const Eigen::Matrix3d& jitter,
+                        int num_used, double undetected_error_sigmas,
+                        const ConstantVelocityTracker& tracker, std::string* message);
+  // The protection levels of a trusted sample outside any passage (the
+  // allowance carried into the next passage).
+  void NoteProtectionLevels(double hpl, double heading_pl_rad) {
+    if (!in_passage_) {
+      last_hpl_ = hpl;
+      last_heading_pl_ = heading_pl_rad;
+    }
+  }
+  const ConstantVelocityTracker& passage_track() const { return passage_track_; }
+  bool in_passage() const { return in_passage_; }
+  double passage_start_t_m() const { return passage_start_t_m_; }
+
+  void Reset() {
+    have_verified_ = false;
+    track_continuous_ = false;
+    in_passage_ = false;
+  }
 
  private:
   const Layout& layout_;
@@ -62,6 +119,13 @@ class IntegrityGuard {
   const Thresholds& thresholds_;
   ReadingCheckLimits motion_;
   bool have_verified_ = false;
+  bool track_continuous_ = false;  // no track restart since the verified pose
+  bool in_passage_ = false;        // in a weak-geometry passage
+  double passage_start_t_m_ = 0.0;
+  ConstantVelocityTracker passage_track_;
+  double last_hpl_ = 0.0, last_heading_pl_ = 0.0;    // before the passage
+  double entry_hpl_ = 0.0, entry_heading_pl_ = 0.0;  // carried through it
+  double k_position_ = 0.0, k_heading_ = 0.0;        // integrity quantiles
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
   std::array<RobustFit::Result, RobustFit::kMaxSolutions> roots_;

@@ -20,6 +20,7 @@ Thresholds::Thresholds(const PoseEstimatorOptions& o, int n) {
   integrity = NormalUpperQuantile(o.integrity_risk / 2.0);
   innovation = NormalUpperQuantile(p_fa / (2.0 * n));
   cos_min_angle = std::cos(DegToRad(o.min_signature_angle_deg));
+  sound_exclusion = ChiSquareUpperQuantile(o.false_exclusion_probability, 3);
   // Stationary sigma of an EWMA of a unit-variance error whose fraction f is
   // white and the rest static: sqrt((1 - f) + f lambda / (2 - lambda)).
   const double l = o.bias_ewma_lambda;

@@ -38,6 +38,10 @@ class Thresholds {
   double ewma = 0.0;           // the persistent-bias test's limit (white_error_fraction)
   double integrity = 0.0;      // two-sided normal quantile at the integrity risk
   double cos_min_angle = 1.0;  // cos(min_signature_angle_deg)
+  // Sound exclusion with the prediction: a cable's hypothesis stays plausible
+  // while its disagreement with the prediction is below this chi-square (3
+  // dof) quantile at false_exclusion_probability.
+  double sound_exclusion = 0.0;
 
  private:
   std::vector<double> chi2_, window_chi2_;

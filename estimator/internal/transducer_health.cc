@@ -20,6 +20,7 @@ TransducerHealth::TransducerHealth(const Layout& layout, const PoseEstimatorOpti
   consistent_count_.assign(n_, 0);
   check_.assign(n_, ReadingCheck::kPass);
   candidates_.assign(n_, 0);
+  passing_.assign(n_, 0);
 }
 
 void TransducerHealth::Reset() {
@@ -44,7 +45,8 @@ int TransducerHealth::Check(double t, const Eigen::VectorXd& readings,
       excluded_[i] = 1;
       consistent_count_[i] = 0;
     }
-    candidates_[i] = check_[i] == ReadingCheck::kPass && !excluded_[i];
+    passing_[i] = check_[i] == ReadingCheck::kPass;
+    candidates_[i] = passing_[i] && !excluded_[i];
     m += candidates_[i];
   }
   if (m < 3) {

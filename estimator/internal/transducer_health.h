@@ -42,6 +42,9 @@ class TransducerHealth {
 
   // After Check: candidates[i] != 0 for the transducers the fit may use.
   const std::vector<uint8_t>& candidates() const { return candidates_; }
+  // After Check: the transducers whose reading passed its checks (the
+  // candidates and those excluded until readmission).
+  const std::vector<uint8_t>& passing() const { return passing_; }
   // A reading check excluded transducer i at this sample (it was in).
   bool newly_failed(int i) const { return newly_failed_[i] != 0; }
   bool any_newly_failed() const;
@@ -71,7 +74,7 @@ class TransducerHealth {
   std::vector<uint8_t> newly_failed_;
   std::vector<int> consistent_count_;  // toward readmission
   std::vector<ReadingCheck> check_;
-  std::vector<uint8_t> candidates_;
+  std::vector<uint8_t> candidates_, passing_;
 };
 
 }  // namespace internal
