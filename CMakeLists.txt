@@ -14,6 +14,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(WIREPOSE_BUILD_TESTS "Build the tests" ON)
 option(WIREPOSE_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
 option(WIREPOSE_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(WIREPOSE_BUILD_PYTHON
+  "Build the Python binding (pybind11, Python 3 with NumPy; off with a message when missing)" ON)
 
 include(GNUInstallDirs)
 
@@ -62,6 +64,36 @@ add_subdirectory(realdata)
 add_subdirectory(calibration)
 add_subdirectory(layout_opt)
 add_subdirectory(apps)
+
+# The Python binding (python/, docs/PYTHON.md). Debian's /usr/bin/python3 is
+# the one with python3-numpy; a python3 first on PATH (pyenv, a venv) may lack
+# NumPy, so it is preferred unless -DPython_EXECUTABLE says otherwise.
+if(WIREPOSE_BUILD_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the binding")
+  endif()
+  find_package(Python 3 COMPONENTS Interpreter Development.Module)
+  set(_wirepose_python_missing "")
+  if(Python_FOUND)
+    execute_process(COMMAND ${Python_EXECUTABLE} -c "import numpy"
+                    RESULT_VARIABLE _numpy_rc OUTPUT_QUIET ERROR_QUIET)
+    if(NOT _numpy_rc EQUAL 0)
+      set(_wirepose_python_missing "NumPy for ${Python_EXECUTABLE}")
+    endif()
+    find_package(pybind11 CONFIG)
+    if(NOT pybind11_FOUND)
+      set(_wirepose_python_missing "pybind11 (Debian pybind11-dev)")
+    endif()
+  else()
+    set(_wirepose_python_missing "a Python 3 interpreter with its headers (python3-dev)")
+  endif()
+  if(_wirepose_python_missing STREQUAL "")
+    add_subdirectory(python)
+  else()
+    message(STATUS "Python binding not built: no ${_wirepose_python_missing}")
+    set(WIREPOSE_BUILD_PYTHON OFF)
+  endif()
+endif()
 
 if(WIREPOSE_BUILD_TESTS)
   enable_testing()

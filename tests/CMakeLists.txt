@@ -39,3 +39,22 @@ endforeach()
 if(WIREPOSE_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+
+# The Python binding's tests (tests/python/test_*.py, pytest), one CTest test
+# per file, run by the binding's interpreter against build/python.
+if(WIREPOSE_BUILD_PYTHON)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest"
+                  RESULT_VARIABLE _pytest_rc OUTPUT_QUIET ERROR_QUIET)
+  if(_pytest_rc EQUAL 0)
+    file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+    foreach(src ${python_tests})
+      get_filename_component(name ${src} NAME_WE)
+      add_test(NAME python.${name}
+               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${src})
+      set_tests_properties(python.${name} PROPERTIES ENVIRONMENT
+        "PYTHONPATH=${CMAKE_BINARY_DIR}/python;WIREPOSE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};WIREPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+    endforeach()
+  else()
+    message(STATUS "pytest not found for ${Python_EXECUTABLE}: tests/python not run")
+  endif()
+endif()
