@@ -20,3 +20,52 @@ echo "$out"
 # T2 = A1(0,-4,4) -> M10 at (10,-4,3.5): sqrt(100.25) = 10.012492.
 echo "$out" | grep -q "^T2 10.012492$"
 echo "install + find_package(wirepose) consumer: ok"
+
+# The Python package (python/, docs/PYTHON.md), when the build has it: under
+# PREFIX/WIREPOSE_PYTHON_INSTALL_DIR, importable from there with nothing of the
+# build tree, and that directory relative to the default prefix (/usr/local)
+# or the interpreter's own prefix is on the interpreter's sys.path.
+cache="$build_dir/CMakeCache.txt"
+py_rel="$(sed -n 's/^WIREPOSE_PYTHON_INSTALL_DIR:STRING=//p' "$cache")"
+python="$(sed -n 's/^Python_EXECUTABLE:[A-Z]*=//p' "$cache")"
+if [ -z "$py_rel" ]; then
+  echo "Python binding not configured in this build: package not checked"
+  exit 0
+fi
+pkg="$work/prefix/$py_rel/wirepose"
+for f in __init__.py __init__.pyi _wirepose.pyi py.typed; do
+  test -f "$pkg/$f" || { echo "python: $f not installed in $pkg"; exit 1; }
+done
+ls "$pkg"/_wirepose*.so > /dev/null || { echo "python: no extension in $pkg"; exit 1; }
+# Only the prefix on PYTHONPATH, run from the scratch directory: the build tree
+# cannot be found (and is not moved: other tests use it in parallel).
+cp "$src/data/layouts/ic9254_nominal.json" "$work/nominal.json"
+out="$(cd "$work" && PYTHONPATH="$work/prefix/$py_rel" "$python" -c '
+import math, sys
+import numpy as np
+import wirepose
+for m in (wirepose, wirepose._wirepose):
+    assert m.__file__.startswith(sys.argv[1]), m.__file__
+l = wirepose.load_layout("nominal.json")
+# Readings of the pose (12, 0.5, 5 deg) from FORMATS.md geometry, computed here.
+x, y, h = 12.0, 0.5, math.radians(5.0)
+c, s = math.cos(h), math.sin(h)
+r = []
+for i in range(4):
+    a = l.anchors[l.transducer_anchor[i]]
+    b = l.attachments[l.transducer_attachment[i]]
+    p = np.array([x + c * b[0] - s * b[1], y + s * b[0] + c * b[1], b[2]])
+    r.append(np.linalg.norm(a - p))
+rep = wirepose.PoseEstimator(l).update(0.0, r)
+assert rep.status == "ok", rep.message
+assert np.allclose(rep.pose, [x, y, h], atol=1e-8), rep.pose
+print("pose ok")
+' "$work/prefix")"
+[ "$out" = "pose ok" ] || { echo "python: unexpected output '$out'"; exit 1; }
+"$python" -c '
+import os, sys
+rel = sys.argv[1]
+candidates = [os.path.join(p, rel) for p in ("/usr/local", sys.prefix)]
+assert any(c in sys.path for c in candidates), (candidates, sys.path)
+' "$py_rel" || { echo "python: $py_rel is not on the interpreter's sys.path"; exit 1; }
+echo "install + import wirepose from the prefix: ok"
