@@ -5,8 +5,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <time.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -931,8 +931,17 @@ py::dict Estimate(const Layout& layout, py::handle t_obj, py::handle readings_ob
   return out;
 }
 
-// Seconds of the bare C++ Update loop over the rows (no result kept): the
-// reference of the per-call overhead benchmark (bench/python_bench.py).
+// CPU seconds of this thread (time.thread_time() on the Python side).
+double ThreadCpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Thread CPU seconds of the bare C++ Update loop over the rows (no result
+// kept): the reference of the per-call overhead benchmark
+// (bench/python_bench.py). CPU time, not wall time, so that other processes
+// on a loaded machine do not count.
 double CppUpdateLoopSeconds(const Layout& layout, py::handle t_obj, py::handle readings_obj,
                             py::kwargs kwargs) {
   const PoseEstimatorOptions options = OptionsFromKwargs(kwargs);
@@ -942,16 +951,16 @@ double CppUpdateLoopSeconds(const Layout& layout, py::handle t_obj, py::handle r
   Eigen::VectorXd values(in.m);
   double checksum = 0;
   py::gil_scoped_release release;
-  const auto start = std::chrono::steady_clock::now();
+  const double start = ThreadCpuSeconds();
   for (int i = 0; i < in.n; ++i) {
     std::memcpy(values.data(), in.readings.data() + static_cast<size_t>(i) * in.m,
                 sizeof(double) * in.m);
     checksum += estimator.Update(in.t.data()[i], values).pose.x;
   }
-  const auto end = std::chrono::steady_clock::now();
+  const double end = ThreadCpuSeconds();
   volatile double sink = checksum;  // keeps the loop
   (void)sink;
-  return std::chrono::duration<double>(end - start).count();
+  return end - start;
 }
 
 }  // namespace
@@ -970,6 +979,6 @@ PYBIND11_MODULE(_wirepose, m) {
   m.def("estimate", &Estimate, py::arg("layout"), py::arg("t"), py::arg("readings"), kEstimateDoc);
   m.def("_cpp_update_loop_seconds", &CppUpdateLoopSeconds, py::arg("layout"), py::arg("t"),
         py::arg("readings"),
-        "Benchmark helper: wall seconds of the bare C++ PoseEstimator::Update loop.");
+        "Benchmark helper: thread CPU seconds of the bare C++ PoseEstimator::Update loop.");
   BindTools(m);
 }
