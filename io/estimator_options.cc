@@ -7,7 +7,6 @@
 #include "common/csv_table.h"
 #include "common/strict_json.h"
 #include "common/text_format.h"
-#include "estimator/layout.h"
 
 namespace wirepose {
 namespace {
@@ -179,30 +178,6 @@ Status Convert(const EstimatorOptionField& f, const OptionValue& value, double* 
   return Status(StatusCode::kInternal, where + ": unknown type");
 }
 
-// The smallest layout ValidateLayout accepts: three cables from a triangle of
-// anchors. Only used to run the estimator's option checks.
-Layout CheckLayout() {
-  Layout layout;
-  layout.name = "option-check";
-  layout.units = LengthUnit::kMeters;
-  const double anchors[3][2] = {{0, 0}, {10, 0}, {0, 10}};
-  const double attachments[3][2] = {{1, 0}, {0, 1}, {-1, 0}};
-  for (int i = 0; i < 3; ++i) {
-    const std::string k = std::to_string(i + 1);
-    layout.anchors.push_back({"A" + k, Eigen::Vector3d(anchors[i][0], anchors[i][1], 0)});
-    layout.attachments.push_back(
-        {"M" + k, Eigen::Vector3d(attachments[i][0], attachments[i][1], 0)});
-    Transducer t;
-    t.id = "T" + k;
-    t.anchor = i;
-    t.attachment = i;
-    t.range = 100.0;
-    t.sigma = 0.01;
-    layout.transducers.push_back(t);
-  }
-  return layout;
-}
-
 }  // namespace
 
 const char* OptionTypeName(OptionType type) {
@@ -332,9 +307,7 @@ OptionValue GetEstimatorOption(const EstimatorOptionField& f, const PoseEstimato
 }
 
 Status ValidateEstimatorOptions(const PoseEstimatorOptions& options) {
-  static const Layout* layout = new Layout(CheckLayout());
-  const PoseEstimator estimator(*layout, options);
-  return estimator.status();
+  return ValidateOptions(options);
 }
 
 }  // namespace wirepose

@@ -89,9 +89,8 @@ Status SetEstimatorOption(const std::string& name, const OptionValue& value,
 OptionValue GetEstimatorOption(const EstimatorOptionField& field,
                                const PoseEstimatorOptions& options);
 
-// The estimator's own checks of a whole options struct (those PoseEstimator
-// applies at construction: the status it would report), independent of any
-// layout.
+// The estimator's own checks of a whole options struct: ValidateOptions of
+// pose_estimator.h, which PoseEstimator applies at construction.
 Status ValidateEstimatorOptions(const PoseEstimatorOptions& options);
 
 }  // namespace wirepose
