@@ -351,7 +351,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
           "The layout as a dict shaped like its JSON.")
       .def(
           "save",
-          [](const Layout& l, py::handle path) {
+          [](const Layout& l, py::object path) {
             ThrowIfError(ValidateLayout(l, "layout"));
             const std::string p = PathString(path, "path");
             ThrowIfError(SaveLayout(l, p));
@@ -363,14 +363,14 @@ transducer_anchor / transducer_attachment give each transducer's indices.
           "range > 0, at least three transducers, distinct points).")
       .def(
           "add_anchor",
-          [](Layout& l, const std::string& id, py::handle xyz) {
+          [](Layout& l, const std::string& id, py::object xyz) {
             l.anchors.push_back({id, Xyz(xyz, "xyz")});
             return static_cast<int>(l.anchors.size()) - 1;
           },
           py::arg("id"), py::arg("xyz"), "Adds an anchor (local frame); returns its index.")
       .def(
           "add_attachment",
-          [](Layout& l, const std::string& id, py::handle xyz) {
+          [](Layout& l, const std::string& id, py::object xyz) {
             l.attachments.push_back({id, Xyz(xyz, "xyz")});
             return static_cast<int>(l.attachments.size()) - 1;
           },
@@ -445,7 +445,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
             for (const Anchor& a : l.anchors) p.push_back(a.xyz_local);
             return Points(p);
           },
-          [](Layout& l, py::handle v) {
+          [](Layout& l, py::object v) {
             const auto p = PointsFrom(v, "anchors", l.anchors.size());
             for (size_t i = 0; i < p.size(); ++i) l.anchors[i].xyz_local = p[i];
           },
@@ -457,7 +457,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
             for (const Attachment& a : l.attachments) p.push_back(a.xyz_machine);
             return Points(p);
           },
-          [](Layout& l, py::handle v) {
+          [](Layout& l, py::object v) {
             const auto p = PointsFrom(v, "attachments", l.attachments.size());
             for (size_t i = 0; i < p.size(); ++i) l.attachments[i].xyz_machine = p[i];
           },
@@ -482,22 +482,22 @@ transducer_anchor / transducer_attachment give each transducer's indices.
           "Index into attachments of each transducer's attachment.")
       .def_property(
           "range", [](const Layout& l) { return TransducerColumn(l, &Transducer::range); },
-          [](Layout& l, py::handle v) { SetTransducerColumn(l, &Transducer::range, v, "range"); },
+          [](Layout& l, py::object v) { SetTransducerColumn(l, &Transducer::range, v, "range"); },
           "Full-scale travel per transducer.")
       .def_property(
           "sigma", [](const Layout& l) { return TransducerColumn(l, &Transducer::sigma); },
-          [](Layout& l, py::handle v) { SetTransducerColumn(l, &Transducer::sigma, v, "sigma"); },
+          [](Layout& l, py::object v) { SetTransducerColumn(l, &Transducer::sigma, v, "sigma"); },
           "1-sigma length error per transducer.")
       .def_property(
           "zero_length",
           [](const Layout& l) { return TransducerColumn(l, &Transducer::zero_length); },
-          [](Layout& l, py::handle v) {
+          [](Layout& l, py::object v) {
             SetTransducerColumn(l, &Transducer::zero_length, v, "zero_length");
           },
           "Anchor-to-attachment distance at reading 0, per transducer.")
       .def_property(
           "scale", [](const Layout& l) { return TransducerColumn(l, &Transducer::scale); },
-          [](Layout& l, py::handle v) { SetTransducerColumn(l, &Transducer::scale, v, "scale"); },
+          [](Layout& l, py::object v) { SetTransducerColumn(l, &Transducer::scale, v, "scale"); },
           "Scale per transducer: distance = zero_length + scale * reading.")
       .def_property(
           "calibration",
@@ -511,7 +511,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
             }
             return a;
           },
-          [](Layout& l, py::handle v) {
+          [](Layout& l, py::object v) {
             auto a = DoubleArray(v, "calibration", 2);
             if (static_cast<size_t>(a.shape(0)) != l.transducers.size() || a.shape(1) != 2)
               ThrowValueError("calibration: expected shape (" +
@@ -538,7 +538,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
 
   m.def(
       "load_layout",
-      [](py::handle path) {
+      [](py::object path) {
         const std::string p = PathString(path, "path");
         Layout layout;
         ThrowIfError(LoadLayout(p, &layout));
@@ -733,7 +733,7 @@ lengths in layout units.
            "PoseEstimator(layout, **options): ValueError for an invalid layout or option.")
       .def(
           "update",
-          [](Estimator& e, double t, py::handle readings) {
+          [](Estimator& e, double t, py::object readings) {
             auto a = DoubleArray(readings, "readings", 1);
             if (a.shape(0) != e.values.size()) {
               ThrowValueError("readings: " + std::to_string(a.shape(0)) + " values for " +
@@ -843,7 +843,7 @@ the CSV replaces ',' by ';'). Times must be finite and non-decreasing, as in a
 readings CSV (ValueError naming the row). Options as for PoseEstimator.
 )doc";
 
-py::dict Estimate(const Layout& layout, py::handle t_obj, py::handle readings_obj,
+py::dict Estimate(const Layout& layout, py::object t_obj, py::object readings_obj,
                   py::kwargs kwargs) {
   bool volts = false;
   if (kwargs.contains("volts")) volts = kwargs["volts"].cast<bool>();
@@ -942,7 +942,7 @@ double ThreadCpuSeconds() {
 // kept): the reference of the per-call overhead benchmark
 // (bench/python_bench.py). CPU time, not wall time, so that other processes
 // on a loaded machine do not count.
-double CppUpdateLoopSeconds(const Layout& layout, py::handle t_obj, py::handle readings_obj,
+double CppUpdateLoopSeconds(const Layout& layout, py::object t_obj, py::object readings_obj,
                             py::kwargs kwargs) {
   const PoseEstimatorOptions options = OptionsFromKwargs(kwargs);
   RunInput in = CheckRun(layout, t_obj, readings_obj);

@@ -79,8 +79,8 @@ py::array_t<double> PosesArray(const std::vector<Pose2>& poses) {
 
 // ---------------------------------------------------------------- simulate
 
-py::dict Simulate(const Layout& layout, py::handle maneuver, double rate_hz, uint64_t seed,
-                  py::handle faults, const std::string& errors_name, const std::string& transducer,
+py::dict Simulate(const Layout& layout, py::object maneuver, double rate_hz, uint64_t seed,
+                  py::object faults, const std::string& errors_name, const std::string& transducer,
                   double linearity_pct_fs, double transducer_noise_pct_fs, py::object adc,
                   py::object quantize, double adc_noise_lsb, double adc_accuracy_pct_fsr,
                   const std::string& sampling) {
@@ -252,8 +252,8 @@ std::string JoinText(py::handle obj, const char* what, bool pairs) {
   return text;
 }
 
-py::dict CalibrateBench(py::handle bench, py::handle step_travel, const std::string& volts_column,
-                        py::handle use_ideal_for, py::object merge_into, py::handle map) {
+py::dict CalibrateBench(py::object bench, py::object step_travel, const std::string& volts_column,
+                        py::object use_ideal_for, py::object merge_into, py::object map) {
   // The steps of apps/wirepose_calibrate.cc RunBench.
   BenchOptions options;
   options.volts_column = volts_column;
@@ -298,10 +298,10 @@ py::dict CalibrateBench(py::handle bench, py::handle step_travel, const std::str
 
 // ---------------------------------------------------------------- geometric calibration
 
-py::dict CalibrateGeometric(const Layout& initial, py::handle readings, py::handle t,
-                            py::handle truth, const std::string& solve, int max_rows,
+py::dict CalibrateGeometric(const Layout& initial, py::object readings, py::object t,
+                            py::object truth, const std::string& solve, int max_rows,
                             double huber_sigmas, double outlier_sigmas, double max_time_offset_s,
-                            py::handle initial_pose) {
+                            py::object initial_pose) {
   // The checks of apps/wirepose_calibrate.cc RunGeometric.
   GeometricCalibrationOptions options;
   ThrowIfError(ParseCalibrationParameterSet(solve, &options.solve));
@@ -414,10 +414,10 @@ py::dict FiguresDict(const VerifyFigures& f) {
   return d;
 }
 
-py::dict DesignLayout(py::handle problem_obj, uint32_t seed, int max_evals,
+py::dict DesignLayout(py::object problem_obj, uint32_t seed, int max_evals,
                       const std::string& global_algorithm, int search_poses, int dense_poses,
                       bool verify, int mc_draws, int estimator_draws, bool report,
-                      py::handle base_dir) {
+                      py::object base_dir) {
   // The checks of apps/wirepose_layout.cc.
   if (max_evals < 10) ThrowValueError("max_evals must be >= 10");
   if (search_poses < 2 || dense_poses < 2)

@@ -237,3 +237,22 @@ def test_gil_is_released_during_estimate(nominal):
         th.join()
     for res in results:
         np.testing.assert_array_equal(res["x"], want["x"])
+
+
+def test_type_stubs_name_everything_the_module_has():
+    import ast
+    import os
+    stub_path = os.path.join(os.path.dirname(wirepose._wirepose.__file__), "_wirepose.pyi")
+    with open(stub_path) as f:
+        tree = ast.parse(f.read())
+    stub_functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    stub_classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
+    public = {n for n in dir(wirepose._wirepose) if not n.startswith("_")}
+    assert stub_functions | set(stub_classes) == public
+    for name, node in stub_classes.items():
+        members = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+        members |= {n.target.id for n in node.body if isinstance(n, ast.AnnAssign)}
+        cls = getattr(wirepose._wirepose, name)
+        have = {m for m in vars(cls) if not m.startswith("_")}
+        assert have - members == set(), (name, have - members)
+        assert {m for m in members if not m.startswith("_")} - have == set(), name
