@@ -224,6 +224,9 @@ OptionValue OptionValue::Vector2(double x, double y) {
 std::string OptionValueToString(const OptionValue& value) {
   switch (value.kind) {
     case OptionValue::Kind::kNumber:
+      // Whole numbers as integers ("20", not ShortestRoundTrip's "2e+01").
+      if (std::abs(value.number) < 1e15 && value.number == std::floor(value.number))
+        return std::to_string(static_cast<long long>(value.number));
       return ShortestRoundTrip(value.number);
     case OptionValue::Kind::kBool:
       return value.flag ? "true" : "false";

@@ -163,7 +163,7 @@ TEST(EstimatorOptions, WrongTypesAreRefusedAndLeaveTheOptionsAlone) {
       {"max_gap_s", OptionValue::Text("soon"), "\"soon\" is not a number"},
       {"branch_ambiguity_radius_m", OptionValue::Number(nan), "NaN is not a value"},
       {"recovery_samples", OptionValue::Number(2.5), "expected an integer, got 2.5"},
-      {"recovery_samples", OptionValue::Number(1e10), "expected an integer, got 1e+10"},
+      {"recovery_samples", OptionValue::Number(1e10), "expected an integer, got 10000000000"},
       {"recovery_samples", OptionValue::Number(INFINITY), "expected an integer, got inf"},
       {"check_rate", OptionValue::Number(1), "expected true or false, got 1"},
       {"check_rate", OptionValue::Text("yes"), "expected true or false, got yes"},
@@ -208,6 +208,9 @@ TEST(EstimatorOptions, TheEstimatorsOwnChecksRefuseOutOfRangeValues) {
 
 TEST(EstimatorOptions, ValuesPrintAsTheyParse) {
   EXPECT_EQ(OptionValueToString(OptionValue::Number(1e-4)), "0.0001");
+  EXPECT_EQ(OptionValueToString(OptionValue::Number(20)), "20");
+  EXPECT_EQ(OptionValueToString(OptionValue::Number(-3)), "-3");
+  EXPECT_EQ(OptionValueToString(OptionValue::Number(1e20)), "1e+20");
   EXPECT_EQ(OptionValueToString(OptionValue::Number(INFINITY)), "inf");
   EXPECT_EQ(OptionValueToString(OptionValue::Vector2(1, -0.5)), "1,-0.5");
   EXPECT_EQ(OptionValueToString(OptionValue::Bool(false)), "false");
