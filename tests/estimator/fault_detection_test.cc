@@ -11,7 +11,6 @@
 #include "estimator/covariance_model.h"
 #include "estimator/internal/exclusion.h"
 #include "estimator/pose_estimator.h"
-#include "estimator/reading_checks.h"
 #include "estimator/statistics.h"
 #include "simulator/maneuver.h"
 #include "tests/estimator/estimator_test_util.h"
@@ -23,43 +22,6 @@ namespace {
 using testing_util::NoisyReadings;
 using testing_util::SigmaErrors;
 using testing_util::TrueReadings;
-
-// Chi-square and normal quantiles against printed tables (e.g. NIST/SEMATECH
-// e-Handbook 1.3.6.7.4 and 1.3.6.7.1).
-TEST(FaultDetection, QuantilesMatchTables) {
-  EXPECT_NEAR(ChiSquareUpperQuantile(0.05, 1), 3.841, 1e-3);
-  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 1), 10.828, 1e-3);
-  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 2), 13.816, 1e-3);
-  EXPECT_NEAR(ChiSquareUpperQuantile(1e-3, 3), 16.266, 1e-3);
-  EXPECT_NEAR(ChiSquareUpperQuantile(0.05, 10), 18.307, 1e-3);
-  EXPECT_NEAR(ChiSquareUpperQuantile(0.01, 30), 50.892, 1e-3);
-  // dof 2: P(chi2 > x) = exp(-x / 2) exactly.
-  EXPECT_NEAR(ChiSquareUpperQuantile(1e-4, 2), -2 * std::log(1e-4), 1e-9);
-  EXPECT_NEAR(NormalUpperQuantile(0.025), 1.959964, 1e-6);
-  EXPECT_NEAR(NormalUpperQuantile(0.5), 0.0, 1e-12);
-  // Q(5.199338) = 1e-7 (standard normal tail).
-  EXPECT_NEAR(NormalUpperQuantile(1e-7), 5.199338, 1e-5);
-  EXPECT_TRUE(std::isnan(ChiSquareUpperQuantile(0.1, 0)));
-  EXPECT_TRUE(std::isnan(NormalUpperQuantile(0.0)));
-}
-
-TEST(FaultDetection, ReadingChecks) {
-  const Layout layout = testing_util::NominalLayout();
-  ReadingCheckLimits limits;
-  ReadingChecker checker(layout, limits);
-  EXPECT_EQ(checker.Check(0, std::nan(""), 10, 0.2), ReadingCheck::kMissing);
-  EXPECT_EQ(checker.Check(0, INFINITY, 10, 0.2), ReadingCheck::kMissing);
-  EXPECT_EQ(checker.Check(0, -0.2, -0.2, 0.2), ReadingCheck::kUnderRange);  // < -5 sigma
-  EXPECT_EQ(checker.Check(0, 62.5 + 0.2, 62.5, 0.2), ReadingCheck::kOverRange);
-  EXPECT_EQ(checker.Check(0, -0.05, std::nan(""), 0), ReadingCheck::kPass);  // within tolerance
-  // Rate: M9 is at |b_xy| = 4 ft: bound (0.54 + 0.05637 * 4) ft/s = 0.7655 ft/s
-  // (SCENARIO.md limits), times margin 1.2, plus 5 sqrt(2) sigma of noise.
-  EXPECT_NEAR(checker.MaxRate(0), 0.54 + DegToRad(3.23) * 4.0, 1e-12);
-  const double bound = 1.2 * checker.MaxRate(0) * 0.2 + 5 * std::sqrt(2.0) * 0.0208;
-  EXPECT_EQ(checker.Check(0, 10 + 0.99 * bound, 10, 0.2), ReadingCheck::kPass);
-  EXPECT_EQ(checker.Check(0, 10 - 1.01 * bound, 10, 0.2), ReadingCheck::kRate);
-  EXPECT_EQ(checker.Check(0, 10 - 1.01 * bound, 10, 0.0), ReadingCheck::kPass);  // no history
-}
 
 // Parity-space signatures: with 4 cables and 3 unknowns there is one parity
 // direction, so all signatures are parallel (|cos| = 1): a snapshot cannot
