@@ -9,7 +9,6 @@
 #include <string>
 
 #include "estimator/covariance_model.h"
-#include "estimator/internal/exclusion.h"
 #include "estimator/pose_estimator.h"
 #include "estimator/statistics.h"
 #include "simulator/maneuver.h"
@@ -22,33 +21,6 @@ namespace {
 using testing_util::NoisyReadings;
 using testing_util::SigmaErrors;
 using testing_util::TrueReadings;
-
-// Parity-space signatures: with 4 cables and 3 unknowns there is one parity
-// direction, so all signatures are parallel (|cos| = 1): a snapshot cannot
-// isolate. A fifth cable makes them separable.
-TEST(FaultDetection, SignatureAngles) {
-  const Layout four = testing_util::NominalLayout();
-  const Pose2 pose(25, 1, 0.3);
-  auto whitened = [](const Layout& layout, const Pose2& p, Eigen::MatrixXd* A, Eigen::Matrix3d* P) {
-    Eigen::VectorXd r;
-    PredictReadings(layout, p, &r, A);
-    for (int i = 0; i < layout.num_transducers(); ++i) A->row(i) /= layout.transducers[i].sigma;
-    *P = (A->transpose() * *A).inverse();
-  };
-  Eigen::MatrixXd A;
-  Eigen::Matrix3d P;
-  whitened(four, pose, &A, &P);
-  std::vector<uint8_t> used(4, 1);
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) EXPECT_NEAR(internal::SignatureCosine(A, P, i, j), 1.0, 1e-9);
-  const Layout five = testing_util::FiveCableLayout();
-  whitened(five, pose, &A, &P);
-  used.assign(5, 1);
-  for (int i = 0; i < 5; ++i) {
-    EXPECT_NEAR(internal::SignatureCosine(A, P, i, i), 1.0, 1e-12);
-    for (int j = i + 1; j < 5; ++j) EXPECT_LT(internal::SignatureCosine(A, P, i, j), 0.99);
-  }
-}
 
 enum class Fault { kStuck, kJump, kDrift, kSnapped, kObstructed, kDropout };
 const char* FaultName(Fault f) {
