@@ -210,6 +210,38 @@ TEST(Exclusion, FiveCablesIsolateAGrossFaultFromTheSnapshot) {
   EXPECT_GT(isolated, 15);
 }
 
+// Each leave-one-out fit is judged at its own redundancy (m - 4), not the
+// snapshot's: T5 5.6 sigma off at (26, 1, 0.2 rad), noise-free. Without T5
+// the rest fit exactly; without any other cable chi2 exceeds the 1-dof limit
+// (15.14), for one of them not the 2-dof one (18.42): judged at the
+// snapshot's dof that one would pass too and nothing would be isolated.
+TEST(Exclusion, LeaveOneOutFitsAreJudgedAtTheirOwnDof) {
+  const Layout layout = FiveCableLayout();
+  Stage s(layout);
+  const Pose2 truth(26, 1, 0.2);
+  Eigen::VectorXd r = testing_util::TrueReadings(layout, truth);
+  r[4] += 5.6 * 0.0208;
+  CableFit without;
+  without.Resize(5);
+  int within_two_dof = 0;
+  for (int j = 0; j < 5; ++j) {
+    std::vector<uint8_t> u = All(5);
+    u[j] = 0;
+    s.fitter.FitSet(r, u, truth, nullptr, &without);
+    if (j == 4) {
+      ASSERT_LT(without.chi2, 1e-9);
+    } else {
+      ASSERT_GT(without.chi2, s.thresholds.Chi2(1)) << j;
+      within_two_dof += without.chi2 <= s.thresholds.Chi2(2);
+    }
+  }
+  ASSERT_GE(within_two_dof, 1);
+  const ExclusionResult x = s.Run(r, truth);
+  ASSERT_TRUE(s.result.snapshot_inconsistent);
+  EXPECT_EQ(x.status, PoseStatus::kExcluded) << s.message;
+  EXPECT_EQ(x.isolated, 4);
+}
+
 // Signatures closer than min_signature_angle_deg are not told apart: at 89.9
 // deg (cos 0.0017) every pair here is "too close" and the fault is alarmed,
 // with the chi-square in the message.
@@ -408,6 +440,43 @@ TEST(Exclusion, SeveralFaultsLeftOutTogether) {
   }
   std::printf("24 ranges, 2-4 faults of 15 sigma: %d of %d samples excluded\n", excluded, samples);
   EXPECT_GE(excluded, 0.9 * samples);
+}
+
+// Several at once leaves out the largest w first, and that can be a healthy
+// range: three faults (a1t2, a3t0, a6t2: +1.08, +0.765, -1.055 m) at
+// (-0.3375, 0.946, 0.846 rad) make the healthy a5t2's w the largest. Without
+// the four the rest is consistent, but a5t2 agrees with it on its own
+// (|predictive residual| <= w): the rule refuses the set, the sample alarms.
+TEST(Exclusion, SeveralAtOnceRefusesASetWithACableThatAgrees) {
+  const Layout uwb = UwbLayout();
+  const int n = uwb.num_transducers();
+  Stage s(uwb);
+  const Pose2 truth(-0.33754185274965265, 0.94597190680892251, 0.84593148455368494);
+  Eigen::VectorXd r = testing_util::TrueReadings(uwb, truth);
+  r[5] += 1.08;
+  r[9] += 0.765;
+  r[20] -= 1.055;
+  s.fitter.FitSet(r, All(n), truth, nullptr, &s.snapshot);
+  int largest = -1;
+  double best = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double w = std::abs(StandardisedResidual(s.snapshot.lin, s.snapshot.covariance, i));
+    if (w > best) {
+      best = w;
+      largest = i;
+    }
+  }
+  ASSERT_EQ(largest, 17);
+  std::vector<uint8_t> rest = All(n);
+  for (int i : {5, 9, 17, 20}) rest[i] = 0;
+  s.fitter.FitSet(r, rest, truth, nullptr, &s.check);
+  ASSERT_FALSE(s.thresholds.Inconsistent(s.check.chi2, n - 4 - 3));
+  ASSERT_LE(std::abs(PredictiveResidual(s.check.lin, s.check.covariance, 17)), s.thresholds.w);
+  const ExclusionResult x = s.Run(r, truth);
+  ASSERT_TRUE(s.result.snapshot_inconsistent);
+  EXPECT_EQ(x.status, PoseStatus::kAlarm);
+  EXPECT_EQ(x.num_isolated_together, 0);
+  EXPECT_EQ(s.exclusion.used(), All(n));
 }
 
 // The limits of several-at-once: at most max_exclusions_per_sample, never

@@ -163,8 +163,8 @@ TEST(TransducerHealth, AnInconsistentOrUntrustedSampleRestartsTheCount) {
       return candidate;
     };
     for (int k = 0; k < 9; ++k) EXPECT_FALSE(step(true, 0.5));
-    // The tenth breaks the run.
-    EXPECT_FALSE(untrusted ? step(false, 0.5) : step(true, 2.0 * h.w));
+    // The tenth breaks the run (a residual beyond -w counts as beyond w).
+    EXPECT_FALSE(untrusted ? step(false, 0.5) : step(true, -1.01 * h.w));
     for (int k = 0; k < 10; ++k) EXPECT_FALSE(step(true, -0.5)) << untrusted << " " << k;
     EXPECT_TRUE(step(true, 0.0)) << untrusted;
   }
