@@ -96,8 +96,9 @@ TEST(ConsistencyTests, SnapshotFalseAlarmRatesMatchTheirProbabilities) {
       double max_w = 0.0;
       for (int i = 0; i < n; ++i)
         max_w = std::max(max_w, std::abs(StandardisedResidual(s.fit.lin, s.fit.covariance, i)));
-      if (std::abs(max_w - k_fa) > 1e-6 * k_fa)
+      if (std::abs(max_w - k_fa) > 1e-6 * k_fa) {
         EXPECT_EQ(c.separation.separation_alarm, max_w > k_fa) << max_w << " " << k_fa;
+      }
       EXPECT_EQ(c.snapshot_inconsistent, chi2 || c.separation.separation_alarm);
       EXPECT_FALSE(c.prior_disagrees);
       chi2_alarms += chi2;

@@ -130,7 +130,9 @@ TEST(IntegrityGuard, UndetectedErrorBoundIsTheShiftOfTheLargestUndetectedBias) {
         // The cable that attains it (unless another is within the tolerance).
         std::vector<double> sorted = per_cable;
         std::sort(sorted.rbegin(), sorted.rend());
-        if (sorted[0] - sorted[1] > 2 * tol * bound) EXPECT_EQ(worst, measured_worst) << n;
+        if (sorted[0] - sorted[1] > 2 * tol * bound) {
+          EXPECT_EQ(worst, measured_worst) << n;
+        }
         if (!linear)
           std::printf("%d cables: bound %.3f sigma, measured %.3f (cable %d)\n", n, bound, measured,
                       measured_worst);
@@ -344,8 +346,9 @@ TEST(IntegrityGuard, ReachabilityFromTheMachinesSpeedLimits) {
       if (axis == 2) p.heading_rad -= f * turn;
       const bool ok = g.guard.Reachable(10.2, FitAt(p, 0.01, 0.001), 3, &message);
       EXPECT_EQ(ok, f < 1) << "axis " << axis << " f " << f;
-      if (!ok)
+      if (!ok) {
         EXPECT_NE(message.find("more than the machine's speed limits allow"), std::string::npos);
+      }
     }
   }
 }
