@@ -71,6 +71,12 @@ std::vector<EstimatorOptionField>* MakeFields() {
                  "fault signatures closer than this angle (deg) cannot be told apart, in [0, 90)"));
   v->push_back(I("max_exclusions_per_sample", &O::max_exclusions_per_sample,
                  "most cables left out together at one sample (1: single faults only)"));
+  v->push_back(D("false_exclusion_probability", &O::false_exclusion_probability,
+                 "isolation with the tracker's prediction only when the probability of leaving "
+                 "out a healthy cable is below this, in (0, 0.5)"));
+  v->push_back(I("dual_fault_max_cables", &O::dual_fault_max_cables,
+                 "protection levels bound every pair of faulty cables with 5 up to this many "
+                 "monitored cables, in [0, 12]"));
   v->push_back(D("bias_ewma_lambda", &O::bias_ewma_lambda,
                  "persistent-bias test: EWMA weight per sample of each cable's standardised "
                  "residual, in [0, 1) (0 disables it)"));
@@ -85,6 +91,9 @@ std::vector<EstimatorOptionField>* MakeFields() {
   v->push_back(D("hold_free_undetected_sigmas", &O::hold_free_undetected_sigmas,
                  "no alarm hold where an undetected fault moves the pose at most this many "
                  "sigmas (>= 0)"));
+  v->push_back(D("hold_continuity_max_s", &O::hold_continuity_max_s,
+                 "a hold older than this (s) is not released by agreement with the coasted "
+                 "pre-alarm track (>= 0)"));
   v->push_back(I("recovery_samples", &O::recovery_samples,
                  "consistent samples before an isolated transducer is taken back (>= 1)"));
   v->push_back(D("branch_ambiguity_radius_m", &O::branch_ambiguity_radius_m,

@@ -137,12 +137,41 @@ TEST(AlarmHold, StrongGeometryReleasesAtOnce) {
 TEST(AlarmHold, WeakGeometryNeverReleases) {
   Hold h;
   h.Step(Hold::Unresolved());
-  for (int k = 0; k < 50; ++k) {
+  // 30 samples (6 s) above the release bound, then 10 at it: released on the
+  // 10th, 8 s after the hold began (within hold_continuity_max_s = 10 s).
+  for (int k = 0; k < 30; ++k) {
     EXPECT_EQ(h.Step(Hold::Good(12.5)), PoseStatus::kAlarm) << k;
     EXPECT_TRUE(h.held);
   }
   for (int k = 0; k < 9; ++k) EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kAlarm);
   EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kOk);
+}
+
+// Past hold_continuity_max_s the coasted track vouches for nothing: ten
+// consistent samples no longer release (50 samples = 10 s above the bound
+// first), only a geometry that bounds an undetected fault within
+// hold_free_undetected_sigmas (5) does, at once.
+TEST(AlarmHold, PastTheHorizonOnlyTheReadingsRelease) {
+  Hold h;
+  h.Step(Hold::Unresolved());
+  for (int k = 0; k < 50; ++k) EXPECT_EQ(h.Step(Hold::Good(12.5)), PoseStatus::kAlarm) << k;
+  for (int k = 0; k < 30; ++k) {
+    EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kAlarm) << k;
+    EXPECT_NE(h.message.find("longer than the pre-alarm track can vouch"), std::string::npos);
+  }
+  EXPECT_EQ(h.Step(Hold::Good(5.0)), PoseStatus::kOk);
+}
+
+// A hold raised because the pose left its track in weak geometry
+// (vouch_only) is released only where the readings vouch for themselves,
+// however consistent the samples.
+TEST(AlarmHold, VouchOnlyHoldIgnoresContinuity) {
+  Hold h;
+  HoldInput start = Hold::Unresolved();
+  start.vouch_only = true;
+  h.Step(start);
+  for (int k = 0; k < 20; ++k) EXPECT_EQ(h.Step(Hold::Good(8.0)), PoseStatus::kAlarm) << k;
+  EXPECT_EQ(h.Step(Hold::Good(4.9)), PoseStatus::kOk);
 }
 
 // "Consecutive": a sample that is not ok / excluded, or a new unresolved

@@ -339,6 +339,7 @@ TEST(IntegrityGuard, ReachabilityFromTheMachinesSpeedLimits) {
       Guard g(NominalLayout());
       std::string message;
       ASSERT_TRUE(g.guard.Reachable(10.0, FitAt(verified, 0.01, 0.001), 4, &message));
+      g.guard.NoteTrusted(10.0, FitAt(verified, 0.01, 0.001), 4);
       Pose2 p = verified;
       if (axis == 0) p.x += f * reach * std::cos(0.7);
       if (axis == 0) p.y += f * reach * std::sin(0.7);
@@ -353,14 +354,17 @@ TEST(IntegrityGuard, ReachabilityFromTheMachinesSpeedLimits) {
   }
 }
 
-// Only a pose with >= 4 cables becomes the verified one; before any, a
-// three-cable pose is accepted; headings wrap; Reset forgets.
+// Only a trusted pose with >= 4 cables becomes the verified one (NoteTrusted,
+// after the hold decided the sample); before any, a three-cable pose is
+// accepted; headings wrap; Reset forgets.
 TEST(IntegrityGuard, ReachabilityKeepsTheLastVerifiedPose) {
   Guard g(NominalLayout());
   std::string message;
   const Pose2 a(30, 0, DegToRad(179.8));
   EXPECT_TRUE(g.guard.Reachable(0.0, FitAt(Pose2(100, 100, 0), 0.01, 0.001), 3, &message));
+  g.guard.NoteTrusted(0.0, FitAt(Pose2(100, 100, 0), 0.01, 0.001), 3);  // three: not verified
   EXPECT_TRUE(g.guard.Reachable(0.0, FitAt(a, 0.01, 0.001), 4, &message));
+  g.guard.NoteTrusted(0.0, FitAt(a, 0.01, 0.001), 4);
   // Three-cable poses do not move the reference: at 0.4 s the reach from a
   // is 0.54 * 1.2 * 0.4 + 0.0707 = 0.330 ft, so 0.30 passes and 0.35 fails
   // (from the pose at 0.2 s, 0.20 ft in 0.2 s, it would pass).
@@ -378,6 +382,23 @@ TEST(IntegrityGuard, ReachabilityKeepsTheLastVerifiedPose) {
       g.guard.Reachable(-1.0, FitAt(Pose2(30.08, 0, a.heading_rad), 0.01, 0.001), 3, &message));
   g.guard.Reset();
   EXPECT_TRUE(g.guard.Reachable(0.4, FitAt(Pose2(90, 9, 0), 0.01, 0.001), 3, &message));
+}
+
+// A track that restarted since the verified pose leaves a three-cable pose's
+// branch unknown: refused even right beside the verified pose; a new
+// verified pose (>= 4 cables, trusted) restores continuity.
+TEST(IntegrityGuard, ThreeCablesAfterATrackRestartAreRefused) {
+  Guard g(NominalLayout());
+  std::string message;
+  const Pose2 a(30, 0, 0.0);
+  g.guard.NoteTrusted(0.0, FitAt(a, 0.01, 0.001), 4);
+  g.guard.NoteTrack(true);
+  EXPECT_TRUE(g.guard.Reachable(0.2, FitAt(a, 0.01, 0.001), 3, &message));
+  g.guard.NoteTrack(false);  // no prediction at this sample: the track restarted
+  EXPECT_FALSE(g.guard.Reachable(0.2, FitAt(a, 0.01, 0.001), 3, &message));
+  EXPECT_NE(message.find("the track restarted"), std::string::npos) << message;
+  g.guard.NoteTrusted(0.4, FitAt(a, 0.01, 0.001), 4);
+  EXPECT_TRUE(g.guard.Reachable(0.6, FitAt(a, 0.01, 0.001), 3, &message));
 }
 
 }  // namespace
