@@ -33,6 +33,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <map>
 #include <random>
@@ -45,6 +46,7 @@
 #include "estimator/cable_model.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
+#include "simulator/fault_campaign.h"
 #include "simulator/fault_model.h"
 #include "simulator/maneuver.h"
 #include "simulator/sensor_model.h"
@@ -71,300 +73,22 @@ namespace wp = wirepose;
 
 namespace {
 
-constexpr double kFt = 0.3048;  // metres per foot
+using wp::campaign::CaseResult;
+using wp::campaign::CaseSpec;
+using wp::campaign::FaultSpec;
+using wp::campaign::Kind;
+using wp::campaign::KindName;
+using wp::campaign::LayoutSetup;
+using wp::campaign::RandomFault;
+using wp::campaign::SizeClass;
+using wp::campaign::Tally;
 
-enum class Kind { kJump, kDrift, kStuck, kSnapped };
-const char* KindName(Kind k) {
-  switch (k) {
-    case Kind::kJump:
-      return "jump";
-    case Kind::kDrift:
-      return "drift";
-    case Kind::kStuck:
-      return "stuck";
-    case Kind::kSnapped:
-      return "snapped";
-  }
-  return "";
-}
-bool ParseKind(const std::string& s, Kind* k) {
-  for (Kind c : {Kind::kJump, Kind::kDrift, Kind::kStuck, Kind::kSnapped}) {
-    if (s == KindName(c)) {
-      *k = c;
-      return true;
-    }
-  }
-  return false;
-}
-
-struct FaultSpec {
-  Kind kind = Kind::kJump;
-  int cable = 0;
-  double onset_s = 0.0;
-  double size_ft = 0.0;  // jump ft, drift ft/s, snapped reading ft; stuck: unused
-};
-
-struct CaseSpec {
-  std::string layout;    // "nominal", "five_in", "six_in"
-  std::string maneuver;  // "advance", "crosscut"
-  std::vector<FaultSpec> faults;
-  uint64_t seed = 0;
-  bool paper = false;  // the paper's error model (simulator) instead of white noise
-
-  std::string ToString(const wp::Layout& layout) const {
-    std::ostringstream o;
-    o << this->layout << " " << maneuver;
-    for (const FaultSpec& f : faults) {
-      o << " " << KindName(f.kind) << " " << layout.transducers[f.cable].id << " "
-        << wp::Fmt("%.2f", f.onset_s) << " " << wp::ShortestRoundTrip(f.size_ft);
-    }
-    o << " seed " << seed << (paper ? " paper" : "");
-    return o.str();
-  }
-};
-
-// A size class for the tables.
-std::string SizeClass(const FaultSpec& f) {
-  const double a = std::abs(f.size_ft);
-  switch (f.kind) {
-    case Kind::kJump:
-      return a < 0.1 ? "0.03-0.1 ft" : a < 0.3 ? "0.1-0.3 ft" : "0.3-1.5 ft";
-    case Kind::kDrift:
-      return a < 0.01 ? "0.003-0.01 ft/s" : a < 0.03 ? "0.01-0.03 ft/s" : "0.03-0.1 ft/s";
-    case Kind::kStuck:
-      return "-";
-    case Kind::kSnapped:
-      return "0-5 ft";
-  }
-  return "";
-}
-
-struct Tally {
-  long cases = 0, rows = 0, rows_after = 0, trusted = 0, trusted_after = 0;
-  long beyond_hpl = 0, beyond_heading_pl = 0, beyond_5_sigma = 0, wrong_exclusion = 0;
-  long cases_beyond_pl = 0, cases_beyond_5_sigma = 0;
-  long non_ok = 0;          // rows not ok
-  long alarm_events = 0;    // rows not ok after an ok row (the decisions that raised them)
-  std::vector<int> delays;  // samples from onset to the first non-ok row (detected cases)
-  long undetected_cases = 0;
-  double worst_ratio = 0.0;  // max over trusted rows of max(e/hpl, e_h/hdg_pl)
-
-  void Add(const Tally& o) {
-    cases += o.cases;
-    rows += o.rows;
-    rows_after += o.rows_after;
-    trusted += o.trusted;
-    trusted_after += o.trusted_after;
-    beyond_hpl += o.beyond_hpl;
-    beyond_heading_pl += o.beyond_heading_pl;
-    beyond_5_sigma += o.beyond_5_sigma;
-    wrong_exclusion += o.wrong_exclusion;
-    cases_beyond_pl += o.cases_beyond_pl;
-    cases_beyond_5_sigma += o.cases_beyond_5_sigma;
-    non_ok += o.non_ok;
-    alarm_events += o.alarm_events;
-    delays.insert(delays.end(), o.delays.begin(), o.delays.end());
-    undetected_cases += o.undetected_cases;
-    worst_ratio = std::max(worst_ratio, o.worst_ratio);
-  }
-};
-
-struct CaseResult {
-  Tally tally;
-  double worst_ratio = 0.0;
-  double worst_sigma = 0.0;
-  std::string worst_row;
-};
-
-struct Setup {
-  std::string name;
-  wp::Layout layout;
-  double ft = 1.0;  // layout units per foot
-};
-
-// True poses in layout units along a reference maneuver (SCENARIO.md, feet).
-wp::Pose2 ToUnits(const wp::Pose2& p_ft, double ft) {
-  return wp::Pose2(p_ft.x * ft, p_ft.y * ft, p_ft.heading_rad);
-}
-
-// One case, row by row. `print` writes every row (replay).
-CaseResult RunCase(const Setup& setup, const CaseSpec& spec, bool print) {
-  const wp::Layout& layout = setup.layout;
-  const int n = layout.num_transducers();
-  wp::Maneuver maneuver;
-  wp::Maneuver::Reference(spec.maneuver, &maneuver);
-  const std::vector<double> times = maneuver.SampleTimes(5.0);
-  wp::PoseEstimatorOptions options;
+wp::campaign::RunOptions BaseRunOptions() {
+  wp::campaign::RunOptions run;
   if (FLAGS_false_alarm_probability > 0)
-    options.false_alarm_probability = FLAGS_false_alarm_probability;
-  if (FLAGS_tell_whiteness) options.white_error_fraction = spec.paper ? 0.0 : 1.0;
-  std::vector<Eigen::VectorXd> readings(times.size());
-  std::vector<wp::Pose2> truths(times.size());
-  if (spec.paper) {
-    // The simulator's paper model (static transducer and A/D errors, the 5 Hz
-    // hold), its trajectory in layout units; faults added below as for white.
-    std::vector<wp::Pose2> poses(times.size());
-    for (size_t k = 0; k < times.size(); ++k)
-      poses[k] = ToUnits(maneuver.PoseAt(times[k]), setup.ft);
-    wp::Trajectory trajectory;
-    wp::Status s = wp::Trajectory::FromSamples(times, poses, &trajectory);
-    CHECK(s.ok()) << s.message();
-    wp::SimulationOptions sim;
-    sim.seed = spec.seed;
-    wp::SimulationResult run;
-    s = wp::Simulate(layout, trajectory, times, sim, &run);
-    CHECK(s.ok()) << s.message();
-    for (size_t k = 0; k < times.size(); ++k) {
-      readings[k] = run.samples[k].readings;
-      truths[k] = run.samples[k].truth;
-    }
-    options.reading_delay_s = 0.1;  // the 5 Hz hold: 1 / (2 rate), 1 / (rate sqrt 12)
-    options.reading_time_jitter_s = 0.2 / std::sqrt(12.0);
-  } else {
-    std::mt19937_64 rng(spec.seed);
-    std::normal_distribution<double> gauss(0.0, 1.0);
-    for (size_t k = 0; k < times.size(); ++k) {
-      truths[k] = ToUnits(maneuver.PoseAt(times[k]), setup.ft);
-      wp::PredictReadings(layout, truths[k], &readings[k]);
-      for (int i = 0; i < n; ++i) readings[k][i] += layout.transducers[i].sigma * gauss(rng);
-    }
-  }
-  // Faults on the readings (the true reading for the fault's own evolution).
-  std::vector<double> frozen(spec.faults.size(), std::nan(""));
-  std::vector<std::vector<uint8_t>> faulty(times.size(), std::vector<uint8_t>(n, 0));
-  std::vector<double> fault_size(times.size(), 0.0);  // largest |faulty - true| / sigma
-  for (size_t k = 0; k < times.size(); ++k) {
-    Eigen::VectorXd clean;
-    wp::PredictReadings(layout, truths[k], &clean);
-    for (size_t q = 0; q < spec.faults.size(); ++q) {
-      const FaultSpec& f = spec.faults[q];
-      if (times[k] < f.onset_s) continue;
-      double& r = readings[k][f.cable];
-      switch (f.kind) {
-        case Kind::kJump:
-          r += f.size_ft * setup.ft;
-          break;
-        case Kind::kDrift:
-          r += f.size_ft * setup.ft * (times[k] - f.onset_s);
-          break;
-        case Kind::kStuck:
-          if (std::isnan(frozen[q])) frozen[q] = r;
-          r = frozen[q];
-          break;
-        case Kind::kSnapped:
-          r = f.size_ft * setup.ft;
-          break;
-      }
-      faulty[k][f.cable] = 1;
-      fault_size[k] =
-          std::max(fault_size[k], std::abs(r - clean[f.cable]) / layout.transducers[f.cable].sigma);
-    }
-  }
-  double first_onset = 1e300;
-  for (const FaultSpec& f : spec.faults) first_onset = std::min(first_onset, f.onset_s);
-
-  wp::PoseEstimator estimator(layout, options);
-  CHECK(estimator.status().ok()) << estimator.status().message();
-  CaseResult result;
-  Tally& t = result.tally;
-  t.cases = 1;
-  int delay = -1, sample_after = 0;
-  bool previous_ok = true;
-  bool beyond_pl = false, beyond_5 = false;
-  for (size_t k = 0; k < times.size(); ++k) {
-    const wp::PoseReport& r = estimator.Update(times[k], readings[k]);
-    const bool after = !spec.faults.empty() && times[k] >= first_onset;
-    ++t.rows;
-    if (after) ++t.rows_after;
-    if (r.status != wp::PoseStatus::kOk) {
-      ++t.non_ok;
-      if (previous_ok) ++t.alarm_events;
-    }
-    previous_ok = r.status == wp::PoseStatus::kOk;
-    if (after && delay < 0 && r.status != wp::PoseStatus::kOk) delay = sample_after;
-    if (after) ++sample_after;
-    const bool trusted = r.status == wp::PoseStatus::kOk || r.status == wp::PoseStatus::kExcluded;
-    const wp::Pose2& truth = truths[k];
-    const double ex = r.pose.x - truth.x, ey = r.pose.y - truth.y;
-    const double eh = wp::WrapAngle(r.pose.heading_rad - truth.heading_rad);
-    const double e = std::hypot(ex, ey);
-    double z = 0.0, ratio = 0.0;
-    if (trusted) {
-      ++t.trusted;
-      if (after) ++t.trusted_after;
-      z = std::max({std::abs(ex) / std::sqrt(r.covariance(0, 0)),
-                    std::abs(ey) / std::sqrt(r.covariance(1, 1)),
-                    std::abs(eh) / std::sqrt(r.covariance(2, 2))});
-      ratio = std::max(e / r.hpl, std::abs(eh) / r.heading_pl_rad);
-      if (e > r.hpl) ++t.beyond_hpl;
-      if (std::abs(eh) > r.heading_pl_rad) ++t.beyond_heading_pl;
-      if (e > r.hpl || std::abs(eh) > r.heading_pl_rad) beyond_pl = true;
-      if (z >= 5.0) {
-        ++t.beyond_5_sigma;
-        beyond_5 = true;
-      }
-      bool uses_faulty = false, drops_healthy = false;
-      for (int i = 0; i < n; ++i) {
-        if (faulty[k][i] && r.transducers[i].used) uses_faulty = true;
-        if (!faulty[k][i] && !r.transducers[i].used) drops_healthy = true;
-      }
-      if (uses_faulty && drops_healthy && fault_size[k] > 20.0) ++t.wrong_exclusion;
-      t.worst_ratio = std::max(t.worst_ratio, ratio);
-      if (ratio > result.worst_ratio || z > result.worst_sigma) {
-        if (ratio > result.worst_ratio) result.worst_ratio = ratio;
-        if (z > result.worst_sigma) result.worst_sigma = z;
-        std::ostringstream o;
-        o << "t " << wp::Fmt("%.1f", times[k]) << " " << wp::PoseStatusName(r.status) << " error "
-          << wp::Fmt("%.3g", e) << " (hpl " << wp::Fmt("%.3g", r.hpl) << "), heading "
-          << wp::Fmt("%.3g", wp::RadToDeg(eh)) << " deg (PL "
-          << wp::Fmt("%.3g", wp::RadToDeg(r.heading_pl_rad)) << "), " << wp::Fmt("%.1f", z)
-          << " sigma, excluded '" << r.excluded_ids << "': " << r.message;
-        result.worst_row = o.str();
-      }
-    }
-    if (print) {
-      std::printf(
-          "%7.1f %-8s e %8.4f hpl %8.4g eh %7.3f hpl_h %8.4g z %6.2f f %7.1f U %6.1f [%s] %s\n",
-          times[k], wp::PoseStatusName(r.status), e, r.hpl, wp::RadToDeg(eh),
-          wp::RadToDeg(r.heading_pl_rad), z, fault_size[k], r.undetected_error_sigmas,
-          r.excluded_ids.c_str(), r.message.c_str());
-    }
-  }
-  if (!spec.faults.empty()) {
-    if (delay >= 0) {
-      t.delays.push_back(delay);
-    } else {
-      ++t.undetected_cases;
-    }
-  }
-  t.cases_beyond_pl = beyond_pl;
-  t.cases_beyond_5_sigma = beyond_5;
-  return result;
-}
-
-FaultSpec RandomFault(std::mt19937_64* rng, int n, const wp::Maneuver& m) {
-  std::uniform_int_distribution<int> kind(0, 3), cable(0, n - 1);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  FaultSpec f;
-  f.kind = static_cast<Kind>(kind(*rng));
-  f.cable = cable(*rng);
-  f.onset_s = 2.0 + u(*rng) * (m.duration() - 7.0);
-  const double sign = u(*rng) < 0.5 ? -1.0 : 1.0;
-  switch (f.kind) {
-    case Kind::kJump:
-      f.size_ft = sign * 0.03 * std::pow(50.0, u(*rng));  // 0.03 .. 1.5
-      break;
-    case Kind::kDrift:
-      f.size_ft = sign * 0.003 * std::pow(100.0 / 3.0, u(*rng));  // 0.003 .. 0.1
-      break;
-    case Kind::kStuck:
-      f.size_ft = 0.0;
-      break;
-    case Kind::kSnapped:
-      f.size_ft = 5.0 * u(*rng);
-      break;
-  }
-  return f;
+    run.estimator.false_alarm_probability = FLAGS_false_alarm_probability;
+  run.tell_whiteness = FLAGS_tell_whiteness;
+  return run;
 }
 
 struct Group {
@@ -408,49 +132,33 @@ void TableRow(std::ostream& o, const std::string& title, const Tally& t) {
     << wp::Fmt("%.2f", t.worst_ratio) << " |\n";
 }
 
-bool LoadSetup(const std::string& name, Setup* s) {
-  s->name = name;
-  const std::string path =
-      std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_" + name + ".json";
-  const wp::Status st = wp::LoadLayout(path, &s->layout);
-  if (!st.ok()) {
-    std::cerr << "fault_campaign_report: " << st.message() << "\n";
-    return false;
-  }
-  s->ft = kFt / wp::MetersPerUnit(s->layout.units);
-  return true;
+bool LoadSetup(const std::string& name, LayoutSetup* s) {
+  const wp::Status st = wp::campaign::LoadSetup(name, WIREPOSE_SOURCE_DIR, s);
+  if (!st.ok()) std::cerr << "fault_campaign_report: " << st.message() << "\n";
+  return st.ok();
 }
 
 int Replay(const std::string& text) {
   std::istringstream in(text);
+  std::string name;
+  in >> name;
+  LayoutSetup setup;
+  if (!LoadSetup(name, &setup)) return 1;
   CaseSpec spec;
-  in >> spec.layout >> spec.maneuver;
-  Setup setup;
-  if (!LoadSetup(spec.layout, &setup)) return 1;
-  std::string word;
-  while (in >> word) {
-    if (word == "seed") {
-      in >> spec.seed;
-      continue;
-    }
-    if (word == "paper") {
-      spec.paper = true;
-      continue;
-    }
-    FaultSpec f;
-    std::string cable;
-    if (!ParseKind(word, &f.kind) || !(in >> cable >> f.onset_s >> f.size_ft)) {
-      std::cerr << "fault_campaign_report: cannot read the case at \"" << word << "\"\n";
-      return 1;
-    }
-    f.cable = setup.layout.TransducerIndex(cable);
-    if (f.cable < 0) {
-      std::cerr << "fault_campaign_report: no transducer " << cable << "\n";
-      return 1;
-    }
-    spec.faults.push_back(f);
+  const wp::Status s = wp::campaign::ParseCase(text, setup.layout, &spec);
+  if (!s.ok()) {
+    std::cerr << "fault_campaign_report: " << s.message() << "\n";
+    return 1;
   }
-  const CaseResult r = RunCase(setup, spec, true);
+  std::vector<std::string> rows;
+  wp::campaign::RunOptions run = BaseRunOptions();
+  run.rows = &rows;
+  const CaseResult r = wp::campaign::RunCase(setup, spec, run);
+  if (!r.error.empty()) {
+    std::cerr << "fault_campaign_report: " << r.error << "\n";
+    return 1;
+  }
+  for (const std::string& row : rows) std::printf("%s\n", row.c_str());
   std::printf("worst error / PL %.3f, worst %.2f sigma: %s\n", r.worst_ratio, r.worst_sigma,
               r.worst_row.c_str());
   return 0;
@@ -467,7 +175,7 @@ int main(int argc, char** argv) {
   if (!FLAGS_replay.empty()) return Replay(FLAGS_replay);
   const auto started = std::chrono::steady_clock::now();
 
-  std::vector<Setup> setups;
+  std::vector<LayoutSetup> setups;
   {
     std::istringstream in(FLAGS_layouts);
     std::string name;
@@ -494,8 +202,12 @@ int main(int argc, char** argv) {
   Tally all_faults, all_double, all_free;
   long total_rows = 0;
   uint64_t seed = FLAGS_seed;
-  auto run = [&](const Setup& setup, const CaseSpec& spec, const std::string& scenario) {
-    const CaseResult r = RunCase(setup, spec, false);
+  auto run = [&](const LayoutSetup& setup, const CaseSpec& spec, const std::string& scenario) {
+    const CaseResult r = wp::campaign::RunCase(setup, spec, BaseRunOptions());
+    if (!r.error.empty()) {
+      std::cerr << "fault_campaign_report: " << r.error << "\n";
+      std::exit(1);
+    }
     total_rows += r.tally.rows;
     std::string title = setup.name + ", " + scenario;
     if (spec.faults.size() == 1) {
@@ -513,7 +225,7 @@ int main(int argc, char** argv) {
       worst.push_back({r.worst_ratio, r.worst_sigma, spec.ToString(setup.layout), r.worst_row});
     }
   };
-  for (const Setup& setup : setups) {
+  for (const LayoutSetup& setup : setups) {
     const int n = setup.layout.num_transducers();
     for (bool paper : {false, true}) {
       const int count = paper ? FLAGS_paper_cases : FLAGS_cases;
