@@ -199,7 +199,7 @@ int main(int argc, char** argv) {
     groups[it->second].tally.Add(t);
   };
   std::vector<Worst> worst;
-  Tally all_faults, all_double, all_free;
+  Tally all_faults, all_white, all_paper, all_double, all_free;
   long total_rows = 0;
   uint64_t seed = FLAGS_seed;
   auto run = [&](const LayoutSetup& setup, const CaseSpec& spec, const std::string& scenario) {
@@ -218,6 +218,7 @@ int main(int argc, char** argv) {
       all_free.Add(r.tally);
     } else if (spec.faults.size() == 1) {
       all_faults.Add(r.tally);
+      (spec.paper ? all_paper : all_white).Add(r.tally);
     } else {
       all_double.Add(r.tally);
     }
@@ -296,6 +297,8 @@ int main(int argc, char** argv) {
   o << "## Totals\n\n";
   TableHeader(o);
   TableRow(o, "single faults, all layouts", all_faults);
+  TableRow(o, "... of which white noise", all_white);
+  TableRow(o, "... of which the paper's error model", all_paper);
   TableRow(o, "two faults (5 and 6 cables)", all_double);
   TableRow(o,
            "fault-free (rows not ok: " + std::to_string(all_free.non_ok) + " of " +
@@ -332,10 +335,13 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "rows=%ld single_beyond_hpl=%ld single_beyond_heading_pl=%ld single_beyond_5sigma_pct=%s "
+      "(white %s, paper %s) "
       "double_beyond_pl=%ld fault_free_not_ok_pct=%s fault_free_alarms_per_sample=%.2g "
       "seconds=%.0f\n",
       total_rows, all_faults.beyond_hpl, all_faults.beyond_heading_pl,
       Pct(all_faults.beyond_5_sigma, all_faults.trusted).c_str(),
+      Pct(all_white.beyond_5_sigma, all_white.trusted).c_str(),
+      Pct(all_paper.beyond_5_sigma, all_paper.trusted).c_str(),
       all_double.beyond_hpl + all_double.beyond_heading_pl,
       Pct(all_free.non_ok, all_free.rows).c_str(),
       static_cast<double>(all_free.alarm_events) / std::max<long>(1, all_free.rows), seconds);

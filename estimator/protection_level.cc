@@ -53,33 +53,41 @@ double ProtectionLevel::KMd1(int n, int hypotheses) const {
 
 namespace {
 
-// min over the box |beta_c| <= bound_c of |d - U beta|^2 in the metric W
-// (U: 3 x 2), a convex quadratic: the unconstrained minimum if inside, else
-// the best of the four edges (each a clamped one-dimensional minimum).
-double BoxMinimum(const Eigen::Vector3d& d, const Eigen::Matrix<double, 3, 2>& U,
-                  const Eigen::Vector2d& bound, const Eigen::Matrix3d& W) {
+// min over c with c^T G c <= R^2 of |d - U c|^2 in the metric W (U: 3 x 2,
+// G >= 0 symmetric 2 x 2): the unconstrained minimum if it is inside, else
+// the boundary point where (U^T W U + mu G) c = U^T W d (mu >= 0 found by
+// bisection on c^T G c = R^2, which decreases with mu). Directions where G is
+// 0 are unconstrained.
+double EllipseMinimum(const Eigen::Vector3d& d, const Eigen::Matrix<double, 3, 2>& U,
+                      const Eigen::Matrix2d& G, double R2, const Eigen::Matrix3d& W) {
   const Eigen::Matrix2d H = U.transpose() * W * U;
   const Eigen::Vector2d g = U.transpose() * W * d;
-  auto value = [&](const Eigen::Vector2d& b) {
-    const Eigen::Vector3d r = d - U * b;
+  auto value = [&](const Eigen::Vector2d& c) {
+    const Eigen::Vector3d r = d - U * c;
     return r.dot(W * r);
   };
-  if (H.determinant() > 1e-12 * std::max(1.0, H.trace() * H.trace())) {
-    const Eigen::Vector2d b = H.ldlt().solve(g);
-    if (std::abs(b[0]) <= bound[0] && std::abs(b[1]) <= bound[1]) return value(b);
-  }
-  double best = std::numeric_limits<double>::infinity();
-  for (int c = 0; c < 2; ++c) {
-    const int o = 1 - c;
-    for (double side : {-1.0, 1.0}) {
-      Eigen::Vector2d b;
-      b[c] = side * bound[c];
-      b[o] = H(o, o) > 0 ? (g[o] - H(o, c) * b[c]) / H(o, o) : 0.0;
-      b[o] = std::max(-bound[o], std::min(bound[o], b[o]));
-      best = std::min(best, value(b));
+  auto solve = [&](double mu) -> Eigen::Vector2d {
+    const Eigen::Matrix2d K = H + mu * G;
+    const double det = K.determinant();
+    if (!(std::abs(det) > 1e-300)) return Eigen::Vector2d::Zero();
+    Eigen::Matrix2d inv;
+    inv << K(1, 1), -K(0, 1), -K(1, 0), K(0, 0);
+    return inv * g / det;
+  };
+  const double scale = std::max(1e-300, H.trace());
+  Eigen::Vector2d c = solve(1e-12 * scale);  // a tiny ridge: H may be singular
+  if (c.dot(G * c) <= R2) return value(c);
+  double lo = 0.0, hi = scale;
+  for (int it = 0; it < 60 && solve(hi).dot(G * solve(hi)) > R2; ++it) hi *= 10.0;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    if (solve(mid).dot(G * solve(mid)) > R2) {
+      lo = mid;
+    } else {
+      hi = mid;
     }
   }
-  return best;
+  return value(solve(hi));
 }
 
 }  // namespace
@@ -132,25 +140,31 @@ ProtectionLevel::DualFaultBound ProtectionLevel::ComputeDualFault(
         }
       }
       if (prediction != nullptr) {
-        // What a fault on j and k could have fed into the track: along u_f,
-        // as large as the tests miss (for a cable left out of x0, as if it
-        // were in: Sherman-Morrison).
-        Eigen::Matrix<double, 3, 2> U;
-        Eigen::Vector2d bound;
-        int col = 0;
-        for (int f : {j, k}) {
-          const Eigen::Vector3d a = A_rows.row(f).transpose();
-          const Eigen::Vector3d Pa = P0 * a;
-          const double aPa = a.dot(Pa);
-          const double r = used[f] ? 1.0 - aPa : 1.0 / (1.0 + aPa);
-          U.col(col) = used[f] ? Pa : Pa / (1.0 + aPa);
-          bound[col] = prediction->detection / std::sqrt(std::max(r, 1e-12));
-          ++col;
+        // What a fault on j and k could have fed into a track that followed
+        // the fit with both in (as if used): a bias c on them moves it by
+        // U c (U = P' [a_j a_k]) and the tests miss it while its parity
+        // c^T G c (G = the parity projector on j, k) stays within
+        // (detection)^2; combinations the parity cannot see (two faults that
+        // conspire) are unbounded.
+        Eigen::Matrix3d I_u = Eigen::Matrix3d::Zero();
+        for (int i = 0; i < n_all; ++i) {
+          if (!(used[i] || i == j || i == k)) continue;
+          const Eigen::Vector3d a = A_rows.row(i).transpose();
+          I_u += a * a.transpose();
         }
+        const Eigen::Matrix3d P_u = I_u.inverse();
+        Eigen::Matrix<double, 3, 2> U;
+        U.col(0) = P_u * aj;
+        U.col(1) = P_u * ak;
+        Eigen::Matrix2d G;
+        G(0, 0) = 1.0 - aj.dot(U.col(0));
+        G(1, 1) = 1.0 - ak.dot(U.col(1));
+        G(0, 1) = G(1, 0) = -aj.dot(U.col(1));
         Eigen::Vector3d d = delta - prediction->offset;
         d[2] = WrapAngle(d[2]);
         const Eigen::Matrix3d W = (P_F + prediction->covariance).inverse();
-        if (BoxMinimum(d, U, bound, W) > prediction->threshold) {
+        const double R2 = prediction->detection * prediction->detection;
+        if (EllipseMinimum(d, U, G, R2, W) > prediction->threshold) {
           ++b.ruled_out;
           continue;  // the truth cannot be where this pair's rest puts it
         }

@@ -79,11 +79,12 @@ class ProtectionLevel {
   // The tracker's prediction, for ruling out the pair hypotheses it
   // contradicts: under "F is faulty" the rest's pose x_F is the truth, which
   // the prediction x_p bounds up to its covariance and up to what a fault on
-  // F the tests missed could have fed into the track: a shift
-  // beta_f u_f along each f's pose signature (u_f = P a_f per unit whitened
-  // bias, |beta_f| <= (detection + k) / sqrt(r_f), as the sound exclusion of
-  // pose_estimator.h). A pair with
-  //   min over beta of |x_F - x_p - sum beta_f u_f|^2 in (P_F + P_p)^-1 > threshold
+  // F the tests missed could have fed into the track: a shift U c (U = P'
+  // [a_j a_k], P' the covariance of the fit with j and k in) for any bias c
+  // whose parity c^T G c (G the parity projector restricted to j, k) stays
+  // within detection^2, unbounded along a combination the parity cannot see
+  // (two faults that conspire). A pair with
+  //   min over such c of |x_F - x_p - U c|^2 in (P_F + P_p)^-1 > threshold
   // is ruled out.
   struct PredictionCheck {
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // x_p - x0 (heading wrapped)

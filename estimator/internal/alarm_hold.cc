@@ -35,24 +35,31 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     return status;
   }
   if (!holding_) return status;
-  if (in.resolved) {
-    holding_ = false;
-    return status;
-  }
-  if (status != PoseStatus::kOk && status != PoseStatus::kExcluded) {
-    count_ = 0;
-    return status;
-  }
+  const bool trusted = status == PoseStatus::kOk || status == PoseStatus::kExcluded;
   // Agreement with the pre-alarm track coasted to now, while it can vouch.
   const bool within_horizon = !vouch_only_ && in.t_m - start_t_m_ <= options_.hold_continuity_max_s;
   bool track_agrees = within_horizon;
   Pose2 coasted;
   Eigen::Matrix3d coasted_cov;
-  if (within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov)) {
+  if (trusted && within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov)) {
     const Eigen::Vector3d nu(in.pose.x - coasted.x, in.pose.y - coasted.y,
                              WrapAngle(in.pose.heading_rad - coasted.heading_rad));
     const Eigen::Matrix3d S = coasted_cov + in.covariance + in.jitter;
     track_agrees = nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(3);
+  }
+  const bool vouches =
+      in.num_used >= 4 && in.undetected_error_sigmas <= options_.hold_free_undetected_sigmas;
+  // An isolation or a new reading-check failure names the fault: the hold
+  // ends, if the pose it gives is one the pre-alarm track (or the geometry)
+  // vouches for. Several faults can make a wrong set consistent at a wrong
+  // pose after a long alarm.
+  if (in.resolved && (!trusted || track_agrees || vouches)) {
+    holding_ = false;
+    return status;
+  }
+  if (!trusted) {
+    count_ = 0;
+    return status;
   }
   if (track_agrees && ((in.num_used >= 4 && in.undetected_error_sigmas <=
                                                 options_.alarm_release_max_undetected_sigmas) ||
@@ -64,8 +71,7 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
   // Where no undetected fault could move the pose further than the integrity
   // goal, the readings vouch for themselves: no wait (and, past the horizon,
   // no track needed).
-  const bool strong = (track_agrees || !within_horizon) && in.num_used >= 4 &&
-                      in.undetected_error_sigmas <= options_.hold_free_undetected_sigmas;
+  const bool strong = (track_agrees || !within_horizon) && vouches;
   if (count_ >= options_.recovery_samples || strong) {
     holding_ = false;
     return status;
