@@ -56,6 +56,9 @@ DEFINE_int32(cases, 1250, "single-fault cases per layout and error model (white 
 DEFINE_int32(double_cases, 400, "two-fault cases per layout with five or more cables");
 DEFINE_int32(paper_cases, 200, "single-fault cases per layout under the paper's error model");
 DEFINE_int32(fault_free_runs, 100, "fault-free runs per layout and maneuver (white noise)");
+DEFINE_int32(lost_runs, 125,
+             "three cables left (issue 15): runs per cable and maneuver of the nominal layout "
+             "with one cable lost for good at a random onset, paper error model");
 DEFINE_uint64(seed, 20261215, "base seed");
 DEFINE_string(out, "", "markdown report (default docs/FAULT_CAMPAIGN.md; - for stdout)");
 DEFINE_string(layouts, "nominal,five_in,six_in", "layouts (data/layouts/ic9254_<name>.json)");
@@ -199,7 +202,8 @@ int main(int argc, char** argv) {
     groups[it->second].tally.Add(t);
   };
   std::vector<Worst> worst;
-  Tally all_faults, all_white, all_paper, all_double, all_free;
+  Tally all_faults, all_white, all_paper, all_double, all_free, all_lost;
+  std::vector<Group> lost_groups;
   long total_rows = 0;
   uint64_t seed = FLAGS_seed;
   auto run = [&](const LayoutSetup& setup, const CaseSpec& spec, const std::string& scenario) {
@@ -266,6 +270,41 @@ int main(int argc, char** argv) {
       spec.seed = ++seed;
       run(setup, spec, "fault-free");
     }
+    if (n == 4) {
+      // Each cable lost in turn, both maneuvers, the paper's error model.
+      for (int cable = 0; cable < n; ++cable) {
+        for (const std::string& m : maneuver_names) {
+          Tally lost;
+          for (int c = 0; c < FLAGS_lost_runs; ++c) {
+            std::mt19937_64 rng(++seed * 7919);
+            CaseSpec spec;
+            spec.layout = setup.name;
+            spec.maneuver = m;
+            spec.seed = seed;
+            spec.paper = true;
+            FaultSpec f;
+            f.kind = Kind::kLost;
+            f.cable = cable;
+            f.onset_s = 5.0 + 15.0 * std::uniform_real_distribution<double>(0, 1)(rng);
+            spec.faults.push_back(f);
+            const CaseResult r = wp::campaign::RunCase(setup, spec, BaseRunOptions());
+            if (!r.error.empty()) {
+              std::cerr << "fault_campaign_report: " << r.error << "\n";
+              std::exit(1);
+            }
+            total_rows += r.tally.rows;
+            lost.Add(r.tally);
+            if (r.worst_ratio > 1.0 || r.worst_sigma >= 5.0)
+              worst.push_back(
+                  {r.worst_ratio, r.worst_sigma, spec.ToString(setup.layout), r.worst_row});
+          }
+          lost_groups.push_back({setup.name + ", " + setup.layout.transducers[cable].id +
+                                     " lost, " + m + ", paper model",
+                                 lost});
+          all_lost.Add(lost);
+        }
+      }
+    }
   }
   std::sort(worst.begin(), worst.end(), [](const Worst& a, const Worst& b) {
     return a.ratio != b.ratio ? a.ratio > b.ratio : a.sigma > b.sigma;
@@ -314,6 +353,25 @@ int main(int argc, char** argv) {
   std::sort(sorted.begin(), sorted.end(),
             [](const Group& a, const Group& b) { return a.title < b.title; });
   for (const Group& g : sorted) TableRow(o, g.title, g.tally);
+  o << "\n## Three cables left (issue 15)\n\n"
+    << "Each cable of the nominal layout lost for good (no reading) at a random onset in 5-20 s, "
+       "both maneuvers, the paper's error model, "
+    << FLAGS_lost_runs
+    << " runs each. The three-cable Cramer-Rao region: rows after the onset where the three "
+       "cables left fix the pose within 2 sigma <= 0.25 ft and 3 deg at the truth "
+       "(covariance_model.h); availability there = trusted rows among them.\n\n"
+    << "| group | runs | rows after onset | in the Cramer-Rao region | trusted there | "
+       "availability there | trusted rows beyond HPL | beyond heading PL | beyond 5 sigma | "
+       "in the region: beyond a PL / 5 sigma |\n"
+       "|---|---|---|---|---|---|---|---|---|---|\n";
+  auto lost_row = [&](const std::string& title, const Tally& t) {
+    o << "| " << title << " | " << t.cases << " | " << t.rows_after << " | " << t.cr_rows << " | "
+      << t.cr_trusted << " | " << Pct(t.cr_trusted, t.cr_rows) << " pct | " << t.beyond_hpl << " | "
+      << t.beyond_heading_pl << " | " << t.beyond_5_sigma << " | " << t.cr_beyond_pl << " / "
+      << t.cr_beyond_5_sigma << " |\n";
+  };
+  for (const Group& g : lost_groups) lost_row(g.title, g.tally);
+  lost_row("all", all_lost);
   o << "\n## Worst cases (replay with --replay=\"...\")\n\n";
   for (int i = 0; i < static_cast<int>(worst.size()) && i < FLAGS_worst; ++i) {
     o << "- `" << worst[i].spec << "`: error / PL " << wp::Fmt("%.2f", worst[i].ratio) << ", "
@@ -335,13 +393,16 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "rows=%ld single_beyond_hpl=%ld single_beyond_heading_pl=%ld single_beyond_5sigma_pct=%s "
-      "(white %s, paper %s) "
+      "(white %s, paper %s) lost_cable_cr_availability_pct=%s lost_cable_beyond_pl=%ld "
+      "lost_cable_beyond_5sigma=%ld "
       "double_beyond_pl=%ld fault_free_not_ok_pct=%s fault_free_alarms_per_sample=%.2g "
       "seconds=%.0f\n",
       total_rows, all_faults.beyond_hpl, all_faults.beyond_heading_pl,
       Pct(all_faults.beyond_5_sigma, all_faults.trusted).c_str(),
       Pct(all_white.beyond_5_sigma, all_white.trusted).c_str(),
       Pct(all_paper.beyond_5_sigma, all_paper.trusted).c_str(),
+      Pct(all_lost.cr_trusted, all_lost.cr_rows).c_str(),
+      all_lost.beyond_hpl + all_lost.beyond_heading_pl, all_lost.beyond_5_sigma,
       all_double.beyond_hpl + all_double.beyond_heading_pl,
       Pct(all_free.non_ok, all_free.rows).c_str(),
       static_cast<double>(all_free.alarm_events) / std::max<long>(1, all_free.rows), seconds);

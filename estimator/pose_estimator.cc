@@ -64,6 +64,8 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad("integrity_risk must be in (0, 0.5)");
   if (!(o.false_exclusion_probability > 0 && o.false_exclusion_probability < 0.5))
     return bad("false_exclusion_probability must be in (0, 0.5)");
+  if (!(o.three_cable_max_position_2sigma_m > 0) || !(o.three_cable_max_heading_2sigma_deg > 0))
+    return bad("three_cable_max_position_2sigma_m and _heading_2sigma_deg must be > 0");
   if (o.dual_fault_max_cables < 0 || o.dual_fault_max_cables > 12)
     return bad("dual_fault_max_cables must be in [0, 12] (0: single faults only)");
   if (o.recovery_samples < 1) return bad("recovery_samples must be >= 1");
@@ -293,6 +295,7 @@ Prediction PoseEstimatorImpl::Predict(double t_m) {
   p.have = s_->tracker.Predict(t_m, &p.pose, &p.covariance);
   if (p.have) {
     const Eigen::Vector3d v = s_->tracker.state().tail<3>();
+    p.velocity = v;
     p.jitter =
         v * v.transpose() * (options_.reading_time_jitter_s * options_.reading_time_jitter_s);
     p.covariance += p.jitter;
@@ -430,13 +433,18 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   const ExclusionResult exclusion = s.exclusion.Run(
       readings, candidates, m, s.snapshot, robust_pose, tests, prediction, &report_.message);
   report_.prior_used = exclusion.prior_used;
-  const CableFit& fit = s.exclusion.fit();
   const std::vector<uint8_t>& used = s.exclusion.used();
   report_.status = exclusion.status;
-  // 6. Integrity guard: branch ambiguity, undetected-error bound, reachability.
-  const bool branch_ambiguous =
-      report_.status != PoseStatus::kAlarm &&
-      s.guard.BranchAmbiguous(readings, used, fit, s.fitter.solver(), &report_.message);
+  // 6. Integrity guard: the three-cable branch, the undetected-error bound,
+  // reachability, weak-geometry passages, the exclusion monitor.
+  IntegrityGuard::BranchResult branch;
+  branch.fit = &s.exclusion.fit();
+  if (report_.status != PoseStatus::kAlarm) {
+    branch = s.guard.CheckBranch(readings, used, s.exclusion.fit(), s.fitter, prediction,
+                                 &report_.message);
+  }
+  const CableFit& fit = *branch.fit;
+  const bool branch_ambiguous = branch.ambiguous;
   if (branch_ambiguous) report_.status = PoseStatus::kAlarm;
   RecordIsolation(exclusion, candidates, used);
   bool any_left_out = false;
@@ -453,6 +461,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
                   layout_.transducers[std::max(0, weakest)].id.c_str(), undetected);
   }
   if (Trusted(report_.status) && !s.guard.Reachable(t, fit, num_used, &report_.message))
+    report_.status = PoseStatus::kAlarm;
+  if (Trusted(report_.status) && !s.guard.ThreeCableGeometryGood(fit, num_used, &report_.message))
     report_.status = PoseStatus::kAlarm;
   // Through weak geometry the pose must follow the track from before it.
   IntegrityGuard::PassageResult passage;
@@ -547,6 +557,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     s.tracker.Update(t_m, fit.pose,
                      fit.covariance + prediction.jitter +
                          s.guard.UndetectedShiftCovariance(fit, used, num_used));
+  } else if ((branch_ambiguous && branch.on_track) ||
+             (report_.alarm_held && s.hold.branch_only() && prediction.prior)) {
+    // Where the branches meet the readings cannot correct the track: it
+    // coasts on its model, and decides the branch when they separate.
+    s.tracker.Coast(t_m);
   } else if (report_.status == PoseStatus::kAlarm && m == 3) {
     // No redundancy to judge: follow the cables so an alarm does not hold.
     s.tracker.Restart(t_m, s.snapshot.pose, s.snapshot.covariance);

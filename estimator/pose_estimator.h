@@ -211,6 +211,15 @@ struct PoseEstimatorOptions {
   // (kAlarm): the branches of eqs. 57-60 meet at singular poses.
   double branch_ambiguity_radius_m = 1.5;
   double branch_ambiguity_heading_deg = 45.0;
+  // With three cables left of a larger layout, a pose is trusted only where
+  // their geometry fixes it within the paper's overall budget (IC 9254: "of
+  // the order of 0.25 ft and 3 deg"): 2-sigma position (2 sqrt of the largest
+  // eigenvalue of the xy covariance) and heading (2 sigma) at most these;
+  // else kAlarm. Beyond it (the nominal crosscut's end) static reading errors
+  // through the ill-conditioned three-cable solution move the pose many
+  // sigmas, and the track follows (issue 15's campaign). Infinity: no limit.
+  double three_cable_max_position_2sigma_m = 0.0762;  // 0.25 ft
+  double three_cable_max_heading_2sigma_deg = 3.0;
 
   // --- Tracking (tracker.h) ---
   // A gap longer than this (s) between samples (or with no good pose) restarts

@@ -48,6 +48,17 @@ bool ConstantVelocityTracker::Extrapolate(double t, Pose2* pose,
   return true;
 }
 
+bool ConstantVelocityTracker::Coast(double t) {
+  if (!initialized_ || !(t >= last_t_)) return false;
+  Vector6d x;
+  Matrix6d P;
+  PredictState(t - last_t_, &x, &P);
+  x_ = x;
+  P_ = P;
+  last_t_ = t;
+  return true;
+}
+
 void ConstantVelocityTracker::Restart(double t, const Pose2& pose, const Eigen::Matrix3d& R) {
   x_.setZero();
   x_.head<3>() = pose.ToVector();

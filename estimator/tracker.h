@@ -51,6 +51,11 @@ class ConstantVelocityTracker {
   bool Update(double t, const Pose2& pose, const Eigen::Matrix3d& R);
   // Starts a new track at this pose.
   void Restart(double t, const Pose2& pose, const Eigen::Matrix3d& R);
+  // Advances the track to t on its model alone (no measurement; its
+  // covariance grows with the process noise): the track goes on through
+  // samples that may not correct it. False without a track or for t before
+  // its last update.
+  bool Coast(double t);
 
   const Vector6d& state() const { return x_; }
   const Matrix6d& covariance() const { return P_; }

@@ -91,6 +91,12 @@ std::vector<EstimatorOptionField>* MakeFields() {
   v->push_back(D("hold_free_undetected_sigmas", &O::hold_free_undetected_sigmas,
                  "no alarm hold where an undetected fault moves the pose at most this many "
                  "sigmas (>= 0)"));
+  v->push_back(D("three_cable_max_position_2sigma_m", &O::three_cable_max_position_2sigma_m,
+                 "with three cables left, trusted only where their 2-sigma position is at most "
+                 "this (m; > 0)"));
+  v->push_back(D("three_cable_max_heading_2sigma_deg", &O::three_cable_max_heading_2sigma_deg,
+                 "with three cables left, trusted only where their 2-sigma heading is at most "
+                 "this (deg; > 0)"));
   v->push_back(D("hold_continuity_max_s", &O::hold_continuity_max_s,
                  "a hold older than this (s) is not released by agreement with the coasted "
                  "pre-alarm track (>= 0)"));

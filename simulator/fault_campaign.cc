@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "common/text_format.h"
 #include "estimator/cable_model.h"
+#include "estimator/covariance_model.h"
 #include "simulator/simulator.h"
 
 namespace wirepose {
@@ -93,10 +95,15 @@ CaseResult RunCase(const LayoutSetup& setup, const CaseSpec& spec, const RunOpti
         case Kind::kSnapped:
           r = f.size_ft * setup.ft;
           break;
+        case Kind::kLost:
+          r = std::numeric_limits<double>::quiet_NaN();
+          break;
       }
       faulty[k][f.cable] = 1;
-      fault_size[k] =
-          std::max(fault_size[k], std::abs(r - clean[f.cable]) / layout.transducers[f.cable].sigma);
+      fault_size[k] = f.kind == Kind::kLost
+                          ? 1e9
+                          : std::max(fault_size[k], std::abs(r - clean[f.cable]) /
+                                                        layout.transducers[f.cable].sigma);
     }
   }
   double first_onset = 1e300;
@@ -125,6 +132,19 @@ CaseResult RunCase(const LayoutSetup& setup, const CaseSpec& spec, const RunOpti
     if (after && delay < 0 && r.status != PoseStatus::kOk) delay = sample_after;
     if (after) ++sample_after;
     const bool trusted = r.status == PoseStatus::kOk || r.status == PoseStatus::kExcluded;
+    bool in_cr = false;
+    if (after) {
+      // The Cramer-Rao bound of the cables left, at the truth.
+      std::vector<bool> left(n);
+      for (int i = 0; i < n; ++i) left[i] = !faulty[k][i];
+      const PoseCovarianceResult cr = PoseCovariance(layout, truths[k], &left);
+      in_cr = cr.ok && cr.position_bound_2sigma <= 0.25 * setup.ft &&
+              cr.heading_bound_2sigma_rad <= DegToRad(3.0);
+      if (in_cr) {
+        ++t.cr_rows;
+        if (trusted) ++t.cr_trusted;
+      }
+    }
     const Pose2& truth = truths[k];
     const double ex = r.pose.x - truth.x, ey = r.pose.y - truth.y;
     const double eh = WrapAngle(r.pose.heading_rad - truth.heading_rad);
@@ -139,8 +159,12 @@ CaseResult RunCase(const LayoutSetup& setup, const CaseSpec& spec, const RunOpti
       ratio = std::max(e / r.hpl, std::abs(eh) / r.heading_pl_rad);
       if (e > r.hpl) ++t.beyond_hpl;
       if (std::abs(eh) > r.heading_pl_rad) ++t.beyond_heading_pl;
-      if (e > r.hpl || std::abs(eh) > r.heading_pl_rad) beyond_pl = true;
+      if (e > r.hpl || std::abs(eh) > r.heading_pl_rad) {
+        beyond_pl = true;
+        if (in_cr) ++t.cr_beyond_pl;
+      }
       if (z >= 5.0) {
+        if (in_cr) ++t.cr_beyond_5_sigma;
         ++t.beyond_5_sigma;
         beyond_5 = true;
       }
@@ -194,12 +218,14 @@ const char* KindName(Kind k) {
       return "stuck";
     case Kind::kSnapped:
       return "snapped";
+    case Kind::kLost:
+      return "lost";
   }
   return "";
 }
 
 bool ParseKind(const std::string& s, Kind* k) {
-  for (Kind c : {Kind::kJump, Kind::kDrift, Kind::kStuck, Kind::kSnapped}) {
+  for (Kind c : {Kind::kJump, Kind::kDrift, Kind::kStuck, Kind::kSnapped, Kind::kLost}) {
     if (s == KindName(c)) {
       *k = c;
       return true;
@@ -219,6 +245,8 @@ std::string SizeClass(const FaultSpec& f) {
       return "-";
     case Kind::kSnapped:
       return "0-5 ft";
+    case Kind::kLost:
+      return "-";
   }
   return "";
 }
@@ -246,6 +274,10 @@ void Tally::Add(const Tally& o) {
   wrong_exclusion += o.wrong_exclusion;
   cases_beyond_pl += o.cases_beyond_pl;
   cases_beyond_5_sigma += o.cases_beyond_5_sigma;
+  cr_rows += o.cr_rows;
+  cr_trusted += o.cr_trusted;
+  cr_beyond_pl += o.cr_beyond_pl;
+  cr_beyond_5_sigma += o.cr_beyond_5_sigma;
   non_ok += o.non_ok;
   alarm_events += o.alarm_events;
   delays.insert(delays.end(), o.delays.begin(), o.delays.end());
@@ -273,6 +305,8 @@ FaultSpec RandomFault(std::mt19937_64* rng, int n, const Maneuver& m) {
       break;
     case Kind::kSnapped:
       f.size_ft = 5.0 * u(*rng);
+      break;
+    case Kind::kLost:
       break;
   }
   return f;

@@ -35,7 +35,9 @@
 namespace wirepose {
 namespace campaign {
 
-enum class Kind { kJump, kDrift, kStuck, kSnapped };
+// kLost: the reading is missing from the onset (a cable lost for good: the
+// three-cable availability campaign of issue 15).
+enum class Kind { kJump, kDrift, kStuck, kSnapped, kLost };
 
 struct FaultSpec {
   Kind kind = Kind::kJump;
@@ -64,6 +66,11 @@ struct Tally {
   std::vector<int> delays;  // samples from onset to the first non-ok row (detected cases)
   long undetected_cases = 0;
   double worst_ratio = 0.0;  // max over trusted rows of max(e/hpl, e_h/hdg_pl)
+  // Rows after the onset where the cables left (all but the faulty ones) fix
+  // the pose within 2 sigma <= 0.25 ft and 3 deg at the truth (their
+  // Cramer-Rao bound, covariance_model.h), and those of them trusted.
+  long cr_rows = 0, cr_trusted = 0;
+  long cr_beyond_pl = 0, cr_beyond_5_sigma = 0;  // trusted rows in the region beyond a PL / 5 sigma
 
   void Add(const Tally& o);
 };

@@ -58,6 +58,8 @@ class AlarmHold {
                    std::string* message, bool* held);
 
   bool holding() const { return holding_; }
+  // Held only for branch ambiguities (three cables, no fault suspected).
+  bool branch_only() const { return holding_ && branch_only_; }
   void Reset();
 
  private:

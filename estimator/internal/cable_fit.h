@@ -78,6 +78,9 @@ class CableFitter {
 
   int num_transducers() const { return n_; }
   RobustFit& solver() { return *solver_; }
+  // The IC 9254 2 x 2 topology, when the layout has it (and use_closed_form).
+  bool has_topology() const { return has_topology_; }
+  const ClosedFormTopology& topology() const { return topology_; }
 
   // Least-squares fit of the cables with used[i] != 0 from `start`, with an
   // optional Gaussian prior on the pose; writes *out (its buffers reused).

@@ -39,6 +39,7 @@ struct Prediction {
   Pose2 pose;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // includes jitter
   Eigen::Matrix3d jitter = Eigen::Matrix3d::Zero();      // v v^T jitter^2
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();    // the track's (x, y, heading) rates
 };
 
 struct ConsistencyResult {

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "estimator/internal/cable_fit.h"
+#include "estimator/internal/consistency_tests.h"
 #include "estimator/internal/thresholds.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
@@ -41,10 +42,34 @@ class IntegrityGuard {
   IntegrityGuard(const Layout& layout, const PoseEstimatorOptions& options,
                  const Thresholds& thresholds, const ReadingCheckLimits& motion_limits);
 
-  // True when `fit` uses exactly three cables and another exact solution of
-  // them lies close (writes *message).
-  bool BranchAmbiguous(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
-                       const CableFit& fit, RobustFit& solver, std::string* message);
+  // Three cables left (`fit` uses exactly three): which of their exact
+  // solutions is the machine's (IC 9254's branches, eqs. 57-60).
+  //
+  // On the 2 x 2 topology the closed form gives both branches, told apart by
+  // the sign (a or b) of the anchor's side of the line through the two
+  // attachments; the branches meet where the anchor is on that line (the
+  // paper's nu or eta ~ 0 or pi). On a track continuous from a verified pose
+  // (warmed-up prediction) the sign is the predicted pose's: where the
+  // prediction puts the anchor more than k sigma (the integrity quantile, the
+  // prediction's covariance) off the line the branch with that sign is the
+  // answer - the fit is moved onto it if needed (readings biased near the
+  // meeting point make the branches pass each other without meeting, so
+  // nearness alone would follow the wrong one) - and the side it crosses to
+  // must be the side the track's rates carry the line to (the paper's
+  // angular-rate rule as a cross-check). Within k sigma of the line: in doubt.
+  //
+  // Other layouts, or without such a track: another solution the prediction
+  // cannot rule out (NIS against the prediction and the fit's covariance
+  // above chi2_3 at false_exclusion_probability), or without a track one
+  // within branch_ambiguity_radius_m and _heading_deg, puts it in doubt.
+  struct BranchResult {
+    bool ambiguous = false;
+    bool on_track = false;          // in doubt only because the branches meet: coast the track
+    const CableFit* fit = nullptr;  // the fit to report (`fit`, or the other branch's)
+  };
+  BranchResult CheckBranch(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                           const CableFit& fit, CableFitter& fitter, const Prediction& prediction,
+                           std::string* message);
 
   // The undetected-error bound of `fit` over the cables in `used` (num_used
   // of them; +inf below 4) and the cable that attains it (-1 if none).
@@ -64,6 +89,10 @@ class IntegrityGuard {
   // reachable from the last verified pose (NoteTrusted). Returns false (and
   // writes *message) when it is not.
   bool Reachable(double t, const CableFit& fit, int num_used, std::string* message);
+  // Three cables left of a larger layout: false (writes *message) where their
+  // geometry does not fix the pose within three_cable_max_position_2sigma_m
+  // and _heading_2sigma_deg.
+  bool ThreeCableGeometryGood(const CableFit& fit, int num_used, std::string* message) const;
   // End of a sample whose pose is trusted (after the hold): with >= 4 cables
   // it becomes the verified pose the reachability guard measures from.
   void NoteTrusted(double t, const CableFit& fit, int num_used);
@@ -111,6 +140,7 @@ class IntegrityGuard {
     have_verified_ = false;
     track_continuous_ = false;
     in_passage_ = false;
+    last_branch_sign_ = 0;
   }
 
  private:
@@ -120,7 +150,9 @@ class IntegrityGuard {
   ReadingCheckLimits motion_;
   bool have_verified_ = false;
   bool track_continuous_ = false;  // no track restart since the verified pose
-  bool in_passage_ = false;        // in a weak-geometry passage
+  CableFit branch_fit_;            // the fit moved onto the predicted branch
+  int last_branch_sign_ = 0;
+  bool in_passage_ = false;  // in a weak-geometry passage
   double passage_start_t_m_ = 0.0;
   ConstantVelocityTracker passage_track_;
   double last_hpl_ = 0.0, last_heading_pl_ = 0.0;    // before the passage
@@ -128,6 +160,9 @@ class IntegrityGuard {
   double k_position_ = 0.0, k_heading_ = 0.0;        // integrity quantiles
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
+  // The exact solutions of the three cables left (root, then its chi2).
+  int ThreeCableRoots(const Eigen::VectorXd& readings, const std::vector<uint8_t>& used,
+                      CableFitter& fitter);
   std::array<RobustFit::Result, RobustFit::kMaxSolutions> roots_;
 };
 

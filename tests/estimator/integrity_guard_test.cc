@@ -240,7 +240,7 @@ BranchCase Branches(double u) {
   g.fitter.FitSet(r, used, truth, nullptr, &g.fit);
   EXPECT_TRUE(g.fit.ok);
   BranchCase c;
-  c.guard_says = g.guard.BranchAmbiguous(r, used, g.fit, g.fitter.solver(), &c.message);
+  c.guard_says = g.guard.CheckBranch(r, used, g.fit, g.fitter, Prediction(), &c.message).ambiguous;
   const double radius = 1.5 / 0.3048;  // branch_ambiguity_radius_m in feet
   for (const Pose2& q : ExactRoots(layout, {1, 2, 3}, r, g.fit.pose, radius)) {
     const double d = std::hypot(q.x - g.fit.pose.x, q.y - g.fit.pose.y);
@@ -267,8 +267,9 @@ TEST(IntegrityGuard, BranchAmbiguityAgreesWithAnIndependentRootSearch) {
     if (c.guard_says && c.other_root_near) {
       char expected[160];
       std::snprintf(expected, sizeof(expected),
-                    "three cables left and another solution %.3g away fits: branch ambiguous",
-                    c.other_distance);
+                    "three cables left and another solution %.3g ft (%.3g deg) away fits: "
+                    "branch ambiguous",
+                    c.other_distance, std::abs(c.other_heading_deg));
       EXPECT_EQ(c.message, expected) << u;
       ++ambiguous;
     }
@@ -276,18 +277,15 @@ TEST(IntegrityGuard, BranchAmbiguityAgreesWithAnIndependentRootSearch) {
   EXPECT_GE(ambiguous, 7);  // u 0.60 .. 1.0
 }
 
-// DEFECT (integrity_guard.cc:26 relies on RobustFit::SolveGlobalAll,
-// robust_fit.cc:574-638): the roots are enumerated from a 5 deg heading scan
-// (72 headings) by refining the local minima of the grid cost; two exact
-// solutions within about one grid step fall into one minimum and only one is
-// refined. So the branch check misses the other branch exactly where the
-// branches meet (the case the check exists for). Nominal layout, T1 left out,
-// exact readings on the crosscut: the independent Newton search finds another
-// exact solution at u 0.72: 0.696 ft / 10.0 deg, u 0.74: 0.436 ft / 6.2 deg,
-// u 0.78: 0.048 ft / -0.7 deg, u 0.80: 0.270 ft / -3.9 deg (all within 1.5 m
-// and 45 deg), yet BranchAmbiguous returns false at each; at u 0.76 and 0.82
-// the scan happens to land on the other root and the check fires.
-TEST(IntegrityGuard, DISABLED_BranchAmbiguityIsSeenWhereTheBranchesMeet) {
+// Where the branches meet. The heading scan (5 deg steps) used to miss the
+// other branch there: two exact solutions within about one grid step fell
+// into one minimum. On the 2 x 2 topology the guard now takes both branches
+// from the closed form (eqs. 20-51). Nominal layout, T1 left out, exact
+// readings on the crosscut: the independent Newton search finds another exact
+// solution at u 0.72: 0.696 ft / 10.0 deg, u 0.74: 0.436 ft / 6.2 deg, u 0.78:
+// 0.048 ft / -0.7 deg, u 0.80: 0.270 ft / -3.9 deg (all within 1.5 m and 45
+// deg), and the guard must report each.
+TEST(IntegrityGuard, BranchAmbiguityIsSeenWhereTheBranchesMeet) {
   for (const double u : {0.72, 0.74, 0.76, 0.78, 0.80, 0.82}) {
     const BranchCase c = Branches(u);
     ASSERT_TRUE(c.other_root_near) << u;
@@ -303,7 +301,7 @@ TEST(IntegrityGuard, BranchCheckOnlyForThreeCablesOfALargerLayout) {
   const Eigen::VectorXd r = testing_util::TrueReadings(layout, truth);
   std::string message;
   g.fitter.FitSet(r, All(4), truth, nullptr, &g.fit);
-  EXPECT_FALSE(g.guard.BranchAmbiguous(r, All(4), g.fit, g.fitter.solver(), &message));
+  EXPECT_FALSE(g.guard.CheckBranch(r, All(4), g.fit, g.fitter, Prediction(), &message).ambiguous);
   // A three-transducer layout: its branches are its normal state.
   Layout three = layout;
   three.transducers.erase(three.transducers.begin());
@@ -311,7 +309,7 @@ TEST(IntegrityGuard, BranchCheckOnlyForThreeCablesOfALargerLayout) {
   const Eigen::VectorXd q = testing_util::TrueReadings(three, truth);
   h.fitter.FitSet(q, All(3), truth, nullptr, &h.fit);
   ASSERT_TRUE(h.fit.ok);
-  EXPECT_FALSE(h.guard.BranchAmbiguous(q, All(3), h.fit, h.fitter.solver(), &message));
+  EXPECT_FALSE(h.guard.CheckBranch(q, All(3), h.fit, h.fitter, Prediction(), &message).ambiguous);
   EXPECT_TRUE(message.empty());
 }
 
@@ -399,6 +397,115 @@ TEST(IntegrityGuard, ThreeCablesAfterATrackRestartAreRefused) {
   EXPECT_NE(message.find("the track restarted"), std::string::npos) << message;
   g.guard.NoteTrusted(0.4, FitAt(a, 0.01, 0.001), 4);
   EXPECT_TRUE(g.guard.Reachable(0.6, FitAt(a, 0.01, 0.001), 3, &message));
+}
+
+}  // namespace
+}  // namespace internal
+}  // namespace wirepose
+
+namespace wirepose {
+namespace internal {
+namespace {
+
+// The paper's branches on the 2 x 2 topology (eqs. 57-60): T1 left out of
+// the nominal layout, both closed-form branches, the prediction at the truth
+// with its covariance; the guard on a verified, continuous track.
+struct BranchSetup {
+  BranchSetup() : g(NominalLayout()) {
+    truth = Crosscut(0.5);
+    r = testing_util::TrueReadings(g.layout, truth);
+    ClosedFormTopology topo;
+    EXPECT_TRUE(FindClosedFormTopology(g.layout, &topo).ok());
+    const ThreeTransducerSolution three = SolveThreeTransducer(g.layout, topo, r, 0);
+    for (const ClosedFormSolution& b : three.branch) {
+      const double d = std::hypot(b.pose.x - truth.x, b.pose.y - truth.y);
+      if (d > 0.5) other = b.pose;  // the branch the machine is not on
+    }
+    prediction.have = prediction.prior = true;
+    prediction.pose = truth;
+    prediction.covariance = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+    CableFit verified;
+    verified.Resize(4);
+    g.fitter.FitSet(r, All(4), truth, nullptr, &verified);
+    g.guard.NoteTrusted(0.0, verified, 4);
+    g.guard.NoteTrack(true);
+  }
+  Guard g;
+  Pose2 truth, other;
+  Eigen::VectorXd r;
+  Prediction prediction;
+  const std::vector<uint8_t> used = {0, 1, 1, 1};
+};
+
+// A fit on the other branch (readings biased near a meeting point make the
+// branches pass each other) is moved onto the branch the prediction's side
+// of the line gives: the answer is the truth again.
+TEST(IntegrityGuard, TheBranchIsThePredictedSide) {
+  BranchSetup b;
+  ASSERT_GT(std::hypot(b.other.x - b.truth.x, b.other.y - b.truth.y), 0.5);
+  b.g.fitter.FitSet(b.r, b.used, b.other, nullptr, &b.g.fit);
+  ASSERT_TRUE(b.g.fit.ok);
+  std::string message;
+  const IntegrityGuard::BranchResult res =
+      b.g.guard.CheckBranch(b.r, b.used, b.g.fit, b.g.fitter, b.prediction, &message);
+  EXPECT_FALSE(res.ambiguous) << message;
+  ASSERT_NE(res.fit, &b.g.fit);
+  EXPECT_NEAR(res.fit->pose.x, b.truth.x, 1e-6);
+  EXPECT_NEAR(res.fit->pose.y, b.truth.y, 1e-6);
+  // A fit already on the predicted branch is kept as it is.
+  b.g.fitter.FitSet(b.r, b.used, b.truth, nullptr, &b.g.fit);
+  const IntegrityGuard::BranchResult same =
+      b.g.guard.CheckBranch(b.r, b.used, b.g.fit, b.g.fitter, b.prediction, &message);
+  EXPECT_FALSE(same.ambiguous);
+  EXPECT_EQ(same.fit, &b.g.fit);
+}
+
+// Within k sigma (the integrity quantile, 5.33) of the line the prediction
+// cannot tell the sides: in doubt, and the track coasts (on_track).
+TEST(IntegrityGuard, NearTheLineTheBranchIsInDoubt) {
+  BranchSetup b;
+  b.g.fitter.FitSet(b.r, b.used, b.truth, nullptr, &b.g.fit);
+  b.prediction.covariance = Eigen::Vector3d(25.0, 25.0, 0.3).asDiagonal();  // 5 ft, 31 deg
+  std::string message;
+  const IntegrityGuard::BranchResult res =
+      b.g.guard.CheckBranch(b.r, b.used, b.g.fit, b.g.fitter, b.prediction, &message);
+  EXPECT_TRUE(res.ambiguous);
+  EXPECT_TRUE(res.on_track);
+  EXPECT_NE(message.find("the branches meet there"), std::string::npos) << message;
+}
+
+// The paper's angular-rate rule as a cross-check: the predicted side flips
+// while the track's rates carry the line the other way: in doubt.
+TEST(IntegrityGuard, AFlipAgainstTheTracksRatesIsInDoubt) {
+  BranchSetup b;
+  b.g.fitter.FitSet(b.r, b.used, b.truth, nullptr, &b.g.fit);
+  std::string message;
+  ASSERT_FALSE(
+      b.g.guard.CheckBranch(b.r, b.used, b.g.fit, b.g.fitter, b.prediction, &message).ambiguous);
+  // Now the prediction on the other branch's side, the rates unchanged
+  // (zero: nothing carries the line across).
+  b.prediction.pose = b.other;
+  b.prediction.velocity.setZero();
+  const IntegrityGuard::BranchResult res =
+      b.g.guard.CheckBranch(b.r, b.used, b.g.fit, b.g.fitter, b.prediction, &message);
+  EXPECT_TRUE(res.ambiguous);
+  EXPECT_FALSE(res.on_track);
+  EXPECT_NE(message.find("rates carry it the other way"), std::string::npos) << message;
+}
+
+// The trust region of three cables (the paper's budget, 2 sigma 0.25 ft and
+// 3 deg): the fit's own covariance decides.
+TEST(IntegrityGuard, ThreeCablesAreTrustedOnlyWithinThePapersBudget) {
+  Guard g(NominalLayout());
+  std::string message;
+  CableFit f = FitAt(Pose2(30, 0, 0), 0.06, DegToRad(1.4));  // 2 sigma 0.17 ft, 2.8 deg
+  EXPECT_TRUE(g.guard.ThreeCableGeometryGood(f, 3, &message));
+  f = FitAt(Pose2(30, 0, 0), 0.13, DegToRad(1.0));  // 2 sqrt(lambda_max) = 0.26 ft
+  EXPECT_FALSE(g.guard.ThreeCableGeometryGood(f, 3, &message));
+  EXPECT_NE(message.find("geometry too weak"), std::string::npos);
+  f = FitAt(Pose2(30, 0, 0), 0.05, DegToRad(1.6));  // 3.2 deg
+  EXPECT_FALSE(g.guard.ThreeCableGeometryGood(f, 3, &message));
+  EXPECT_TRUE(g.guard.ThreeCableGeometryGood(f, 4, &message));  // redundancy: not this rule
 }
 
 }  // namespace

@@ -22,7 +22,7 @@ LayoutSetup Load(const std::string& name) {
   return s;
 }
 
-CaseResult Run(const std::string& text) {
+CaseResult RunText(const std::string& text) {
   const std::string name = text.substr(0, text.find(' '));
   const LayoutSetup setup = Load(name);
   CaseSpec spec;
@@ -37,7 +37,7 @@ CaseResult Run(const std::string& text) {
 // no estimator can then avoid leaving out the healthy one, only bound the
 // result, so those cases check the protection levels alone.
 void ExpectIntegrity(const std::string& text, bool single_fault = true) {
-  const CaseResult r = Run(text);
+  const CaseResult r = RunText(text);
   ASSERT_TRUE(r.error.empty()) << r.error;
   EXPECT_EQ(r.tally.beyond_hpl, 0) << text << ": " << r.worst_row;
   EXPECT_EQ(r.tally.beyond_heading_pl, 0) << text << ": " << r.worst_row;
@@ -109,6 +109,57 @@ TEST(FaultCampaign, RandomSingleFaultsStayWithinTheProtectionLevels) {
     EXPECT_EQ(total.cases, 24);
     EXPECT_GT(total.trusted, 0);
   }
+}
+
+// Issue 15's case: T3 jumps 1.0 ft at 15 s on the crosscut and is excluded
+// for good; three cables carry the pose. Every row where the three cables fix
+// the pose within the paper's budget (2 sigma <= 0.25 ft and 3 deg at the
+// truth: the Cramer-Rao region) is trusted, none beyond a protection level
+// or 5 sigma. Before the branch rule every row from heading 66.8 deg on was a
+// held alarm (67 pct of the rows usable; now 81 pct).
+TEST(FaultCampaign, ThreeCablesCarryThePoseWhereTheirGeometryAllows) {
+  for (int seed : {3, 4, 5}) {
+    const CaseResult r = RunText("nominal crosscut jump T3 15 1.0 seed " + std::to_string(seed));
+    ASSERT_TRUE(r.error.empty()) << r.error;
+    EXPECT_GE(r.tally.cr_trusted, 0.95 * r.tally.cr_rows) << seed;
+    EXPECT_GT(r.tally.cr_rows, 200) << seed;
+    EXPECT_EQ(r.tally.beyond_hpl + r.tally.beyond_heading_pl, 0) << seed << ": " << r.worst_row;
+    EXPECT_EQ(r.tally.beyond_5_sigma, 0) << seed << ": " << r.worst_row;
+    EXPECT_GE(r.tally.trusted, 0.78 * r.tally.rows) << seed;
+  }
+}
+
+// Each cable of the nominal layout lost for good, both maneuvers, the
+// paper's error model (static errors): availability in the three-cable
+// Cramer-Rao region and integrity. Without the geometry limit the crosscut's
+// end gave trusted rows 20-30 sigma off (T1 or T2 lost).
+TEST(FaultCampaign, EachCableLostInTurn) {
+  const LayoutSetup setup = Load("nominal");
+  Tally total;
+  for (int cable = 0; cable < 4; ++cable) {
+    for (const char* m : {"advance", "crosscut"}) {
+      for (int seed = 0; seed < 3; ++seed) {
+        CaseSpec spec;
+        spec.layout = "nominal";
+        spec.maneuver = m;
+        spec.seed = 500 + 10 * cable + seed;
+        spec.paper = true;
+        FaultSpec f;
+        f.kind = Kind::kLost;
+        f.cable = cable;
+        f.onset_s = 6.0 + 4.0 * seed;
+        spec.faults.push_back(f);
+        const CaseResult r = RunCase(setup, spec, RunOptions());
+        ASSERT_TRUE(r.error.empty()) << r.error;
+        EXPECT_EQ(r.tally.beyond_hpl + r.tally.beyond_heading_pl, 0)
+            << spec.ToString(setup.layout) << ": " << r.worst_row;
+        EXPECT_EQ(r.tally.beyond_5_sigma, 0) << spec.ToString(setup.layout) << ": " << r.worst_row;
+        total.Add(r.tally);
+      }
+    }
+  }
+  EXPECT_GT(total.cr_rows, 5000);
+  EXPECT_GE(total.cr_trusted, 0.95 * total.cr_rows);
 }
 
 TEST(FaultCampaign, CaseTextRoundTripsAndBadTextIsRefused) {
