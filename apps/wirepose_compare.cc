@@ -19,6 +19,7 @@
 #include "common/file_util.h"
 #include "estimator/layout.h"
 #include "io/readings_csv.h"
+#include "layout_opt/layout_problem.h"
 #include "realdata/pose_comparison.h"
 
 DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
@@ -28,6 +29,10 @@ DEFINE_string(stamps, "", "optional CSV t,stamp (wirepose_uwb_convert --stamps)"
 DEFINE_string(out_poses, "", "with --stamps: output poses CSV with a `stamp` column");
 DEFINE_string(svg, "", "optional output SVG: trajectory and errors against time");
 DEFINE_string(title, "poses vs truth", "title of the SVG");
+DEFINE_string(mine, "",
+              "optional layout problem JSON (docs/LAYOUT.md) whose mine.free_space the SVG draws "
+              "behind the trajectory (data/layout_problems/ic9254_reference.json is SCENARIO.md's "
+              "entry and crosscut); its units must be the layout's");
 DEFINE_double(time_tolerance_s, 1e-4, "largest pose/truth time difference of one epoch (s)");
 
 namespace {
@@ -56,10 +61,23 @@ int main(int argc, char** argv) {
   wirepose::PoseComparisonOptions options;
   options.time_tolerance_s = FLAGS_time_tolerance_s;
   wirepose::Status s;
+  wirepose::ComparisonSvgOptions svg_options;
   if (!FLAGS_layout.empty()) {
     wirepose::Layout layout;
     if (!(s = wirepose::LoadLayout(FLAGS_layout, &layout)).ok()) return Fail(s.message());
     options.meters_per_unit = wirepose::MetersPerUnit(layout.units);
+    svg_options.unit = wirepose::LengthUnitName(layout.units);
+  }
+  if (!FLAGS_mine.empty()) {
+    wirepose::LayoutProblem problem;
+    if (!(s = wirepose::LoadLayoutProblem(FLAGS_mine, &problem)).ok()) return Fail(s.message());
+    if (wirepose::MetersPerUnit(problem.units) != options.meters_per_unit) {
+      return Fail("--mine=" + FLAGS_mine + " is in " + wirepose::LengthUnitName(problem.units) +
+                  " but the poses are in " + svg_options.unit +
+                  (FLAGS_layout.empty() ? " (no --layout: m assumed)" : ""));
+    }
+    for (const wirepose::Polygon2& polygon : problem.free_space)
+      svg_options.free_space.push_back(polygon.vertices);
   }
   wirepose::CsvTable poses, truth;
   if (!(s = wirepose::ReadCsvTable(FLAGS_poses, &poses)).ok()) return Fail(s.message());
@@ -83,7 +101,7 @@ int main(int argc, char** argv) {
   }
   if (!FLAGS_svg.empty() &&
       (!(s = svg.Open(FLAGS_svg)).ok() ||
-       !(s = svg.Write(wirepose::ComparisonSvg(comparison, FLAGS_title))).ok())) {
+       !(s = svg.Write(wirepose::ComparisonSvg(comparison, FLAGS_title, svg_options))).ok())) {
     return Fail(s.message());
   }
   if ((!FLAGS_out_poses.empty() && !(s = out_poses.Commit()).ok()) ||

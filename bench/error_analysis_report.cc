@@ -28,11 +28,14 @@
 #include <vector>
 
 #include "common/file_util.h"
+#include "common/svg.h"
+#include "common/text_format.h"
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
 #include "estimator/robust_fit.h"
+#include "layout_opt/layout_problem.h"
 #include "simulator/fault_model.h"
 #include "simulator/maneuver.h"
 #include "simulator/sensor_model.h"
@@ -46,6 +49,9 @@ DEFINE_bool(short, false,
 DEFINE_string(layout, "", "layout JSON (default: data/layouts/ic9254_nominal.json)");
 DEFINE_string(out, "", "markdown report (default: docs/ERROR_ANALYSIS.md in the source tree)");
 DEFINE_string(figures, "", "SVG directory (default: docs/figures in the source tree)");
+DEFINE_string(mine, "",
+              "layout problem JSON whose mine.free_space the plan figures draw (default: "
+              "data/layout_problems/ic9254_reference.json, SCENARIO.md's entry and crosscut)");
 DEFINE_string(estimator, "pose",
               "pose: wirepose::PoseEstimator (default options plus each case's sampling model and "
               "error whiteness, OptionsFor); gn: a plain "
@@ -164,26 +170,13 @@ double Percentile(std::vector<float> v, double q) {
   return v[k];
 }
 
-std::string Fmt(double v, int precision = 3) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "n/a" : "inf";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", precision, v);
-  return buf;
-}
-
 std::string Pct(double fraction) {
-  if (!std::isfinite(fraction)) return "n/a";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.1f%%", 100.0 * fraction);
-  return buf;
+  return std::isfinite(fraction) ? wp::FixedOrNa(100.0 * fraction, 1) + "%" : "n/a";
 }
 
 // Small rates (false alarms) with three decimals and the count scale.
 std::string PctFine(double fraction) {
-  if (!std::isfinite(fraction)) return "n/a";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.3f%%", 100.0 * fraction);
-  return buf;
+  return std::isfinite(fraction) ? wp::FixedOrNa(100.0 * fraction, 3) + "%" : "n/a";
 }
 
 // The source tree's commit, and whether estimator/ has uncommitted changes
@@ -584,13 +577,13 @@ std::string FaultSizeText(const FaultCell& c, const std::string& units) {
   switch (c.kind) {
     case wp::FaultKind::kJump:
     case wp::FaultKind::kObstructed:
-      return Fmt(c.size, 2) + " " + units;
+      return wp::FixedOrNa(c.size, 2) + " " + units;
     case wp::FaultKind::kDrift:
-      return Fmt(c.size, 3) + " " + units + "/s";
+      return wp::FixedOrNa(c.size, 3) + " " + units + "/s";
     case wp::FaultKind::kStuck:
       return "held";
     case wp::FaultKind::kSnapped:
-      return "reads " + Fmt(c.size, 2);
+      return "reads " + wp::FixedOrNa(c.size, 2);
     case wp::FaultKind::kDropout:
       return "missing";
   }
@@ -599,164 +592,149 @@ std::string FaultSizeText(const FaultCell& c, const std::string& units) {
 
 // ------------------------------------------------------------------ SVG
 
-struct Box {
-  double x0, x1, y0, y1;
-};
-
-class Svg {
- public:
-  Svg(double width, double height) : w_(width), h_(height) {
-    out_ << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w_ << "\" height=\"" << h_
-         << "\" viewBox=\"0 0 " << w_ << " " << h_ << "\" font-family=\"sans-serif\" "
-         << "font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  }
-  void Raw(const std::string& s) { out_ << s << "\n"; }
-  void Line(double x1, double y1, double x2, double y2, const std::string& style) {
-    out_ << "<line x1=\"" << x1 << "\" y1=\"" << y1 << "\" x2=\"" << x2 << "\" y2=\"" << y2 << "\" "
-         << style << "/>\n";
-  }
-  void Text(double x, double y, const std::string& text, const std::string& extra = "") {
-    out_ << "<text x=\"" << x << "\" y=\"" << y << "\" " << extra << ">" << text << "</text>\n";
-  }
-  void Polyline(const std::vector<std::pair<double, double>>& pts, const std::string& style) {
-    out_ << "<polyline fill=\"none\" " << style << " points=\"";
-    for (const auto& p : pts) out_ << p.first << "," << p.second << " ";
-    out_ << "\"/>\n";
-  }
-  std::string Finish() {
-    out_ << "</svg>\n";
-    return out_.str();
-  }
-
- private:
-  double w_, h_;
-  std::ostringstream out_;
-};
-
-// Plan view: entry walls, anchors, the origin's path, the machine outline at
-// start and end, and 2-sigma ellipses (predicted and Monte Carlo) magnified.
-std::string PlanSvg(const wp::Layout& layout, const SourceResult& r, const std::string& title,
-                    double magnify) {
-  const double W = 860, H = 580, margin = 50;
-  const Box world{-10, 80, -25, 40};
-  const double sx = (W - 2 * margin) / (world.x1 - world.x0);
-  const double sy = (H - 2 * margin) / (world.y1 - world.y0);
-  const double s = std::min(sx, sy);
-  auto X = [&](double x) { return margin + (x - world.x0) * s; };
-  auto Y = [&](double y) { return H - margin - (y - world.y0) * s; };
-  Svg svg(W, H);
-  svg.Text(margin, 25, title, "font-size=\"15\"");
-  // Entry |y| <= 10 and the crosscut 30 <= x <= 50 opening to the left (SCENARIO.md).
-  const std::string wall = "stroke=\"#8a6d3b\" stroke-width=\"2\"";
-  svg.Line(X(-10), Y(-10), X(80), Y(-10), wall);
-  svg.Line(X(-10), Y(10), X(30), Y(10), wall);
-  svg.Line(X(50), Y(10), X(80), Y(10), wall);
-  svg.Line(X(30), Y(10), X(30), Y(40), wall);
-  svg.Line(X(50), Y(10), X(50), Y(40), wall);
-  // Grid every 10 ft.
-  for (double gx = 0; gx <= 80; gx += 10) {
-    svg.Line(X(gx), Y(world.y0), X(gx), Y(world.y0) + 5, "stroke=\"black\"");
-    svg.Text(X(gx) - 6, Y(world.y0) + 18, Fmt(gx, 0));
-  }
-  svg.Text(X(80) + 8, Y(world.y0) + 18, "x (ft)");
-  for (const wp::Anchor& a : layout.anchors) {
-    svg.Raw("<rect x=\"" + Fmt(X(a.xyz_local.x()) - 4, 1) + "\" y=\"" +
-            Fmt(Y(a.xyz_local.y()) - 4, 1) + "\" width=\"8\" height=\"8\" fill=\"black\"/>");
-    svg.Text(X(a.xyz_local.x()) - 22, Y(a.xyz_local.y()) + 4, a.id, "font-size=\"10\"");
-  }
-  // Machine body outline (0..34, +-5.5) and its boom at the first and last pose.
-  auto outline = [&](const wp::Pose2& p, const std::string& style) {
-    std::vector<std::pair<double, double>> pts;
-    for (const auto& c :
-         std::vector<Eigen::Vector2d>{{0, -5.5}, {34, -5.5}, {34, 5.5}, {0, 5.5}, {0, -5.5}}) {
-      const Eigen::Vector2d q = p.TransformToLocal(c);
-      pts.emplace_back(X(q.x()), Y(q.y()));
-    }
-    svg.Polyline(pts, style);
+// Plan view: the mine's free space (from the problem file), anchors, the
+// origin's path with heading marks, the machine outline at start and end, and
+// 2-sigma ellipses (predicted and Monte Carlo) magnified.
+std::string PlanSvg(const wp::Layout& layout, const std::vector<wp::Polygon2>& free_space,
+                    const SourceResult& r, const std::string& title, double magnify) {
+  const std::string units = wp::LengthUnitName(layout.units);
+  // Extent: anchors, the path and the body at start and end, plus 8 units.
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  auto extend = [&](const Eigen::Vector2d& p) {
+    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
   };
-  outline(r.truth.front(), "stroke=\"#999\" stroke-dasharray=\"4,3\"");
-  outline(r.truth.back(), "stroke=\"#555\"");
+  const std::vector<Eigen::Vector2d> body = {{0, -5.5}, {34, -5.5}, {34, 5.5}, {0, 5.5}};
+  for (const wp::Anchor& a : layout.anchors) extend(a.xyz_local.head<2>());
+  for (const wp::Pose2& p : r.truth) extend(Eigen::Vector2d(p.x, p.y));
+  for (const wp::Pose2* p : {&r.truth.front(), &r.truth.back()})
+    for (const auto& c : body) extend(p->TransformToLocal(c));
+  x0 -= 8, x1 += 8, y0 -= 8, y1 += 8;
+  const double W = 860, left = 60, top = 40, right = 20;
+  const double s = (W - left - right) / (x1 - x0);
+  const double panel_h = (y1 - y0) * s;
+  const double H = top + panel_h + 44 + 3 * 16 + 16;
+  const wp::SvgScale X{x0, x1, left, W - right};
+  const wp::SvgScale Y{y0, y1, top + panel_h, top};
+  wp::SvgDocument svg(W, H);
+  svg.Text(left, 25, title, wp::SvgTextStyle(15));
+  const wp::SvgRect box{left, top, W - right - left, panel_h};
+  svg.BeginGroup(svg.ClipRect(box));
+  if (!free_space.empty()) {
+    svg.Rect(box, wp::SvgStyle::Filled("#c8b89f"));
+    for (const wp::Polygon2& poly : free_space) {
+      std::vector<wp::SvgPoint> pts;
+      for (const auto& v : poly.vertices) pts.push_back({X(v.x()), Y(v.y())});
+      svg.Polygon(pts, wp::SvgStyle::Filled("#f7f4ec"));
+      pts.push_back(pts.front());
+      svg.Polyline(pts, wp::SvgStyle::Line("#8a6d3b", 1.5));
+    }
+  }
+  const std::vector<double> tx = wp::NiceTicks(x0, x1, 12), ty = wp::NiceTicks(y0, y1, 8);
+  svg.GridX(X, top, top + panel_h, tx);
+  svg.GridY(Y, left, W - right, ty);
+  // Machine body outline (0..34, +-5.5, SCENARIO.md) at the first and last pose.
+  auto outline = [&](const wp::Pose2& p, const wp::SvgStyle& style) {
+    std::vector<wp::SvgPoint> pts;
+    for (const auto& c : body) {
+      const Eigen::Vector2d q = p.TransformToLocal(c);
+      pts.push_back({X(q.x()), Y(q.y())});
+    }
+    svg.Polygon(pts, style);
+  };
+  outline(r.truth.front(), wp::SvgStyle::Line("#999", 1).WithDash("4,3"));
+  outline(r.truth.back(), wp::SvgStyle::Line("#555", 1));
   // Cables at the last pose.
   for (int i = 0; i < layout.num_transducers(); ++i) {
     const Eigen::Vector3d a = layout.AnchorOf(i);
     const Eigen::Vector3d b = wp::AttachmentInLocal(layout.AttachmentOf(i), r.truth.back());
-    svg.Line(X(a.x()), Y(a.y()), X(b.x()), Y(b.y()), "stroke=\"#2ca02c\" stroke-width=\"0.8\"");
+    svg.Line(X(a.x()), Y(a.y()), X(b.x()), Y(b.y()), wp::SvgStyle::Line("#2ca02c", 0.8));
   }
-  std::vector<std::pair<double, double>> path;
-  for (const wp::Pose2& p : r.truth) path.emplace_back(X(p.x), Y(p.y));
-  svg.Polyline(path, "stroke=\"black\" stroke-width=\"1\"");
-  // Ellipses every 5 s.
-  auto ellipse = [&](const wp::Pose2& p, const Eigen::Matrix2d& cov, const std::string& style) {
+  std::vector<wp::SvgPoint> path;
+  for (const wp::Pose2& p : r.truth) path.push_back({X(p.x), Y(p.y)});
+  svg.Polyline(path, wp::SvgStyle::Line("black", 1));
+  // Ellipses and heading marks every 5 s.
+  auto ellipse = [&](const wp::Pose2& p, const Eigen::Matrix2d& cov, const wp::SvgStyle& style) {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
-    std::vector<std::pair<double, double>> pts;
-    for (int k = 0; k <= 48; ++k) {
-      const double a = 2 * wp::kPi * k / 48;
-      const Eigen::Vector2d u(std::cos(a), std::sin(a));
-      const Eigen::Vector2d e =
-          es.eigenvectors() * (2.0 * es.eigenvalues().cwiseMax(0).cwiseSqrt().cwiseProduct(u));
-      pts.emplace_back(X(p.x + magnify * e.x()), Y(p.y + magnify * e.y()));
-    }
-    svg.Polyline(pts, style);
+    const Eigen::Vector2d sd = es.eigenvalues().cwiseMax(0).cwiseSqrt();
+    const Eigen::Vector2d major = es.eigenvectors().col(1);
+    // Screen y points down: the angle of the major axis flips sign.
+    const double angle_deg = -wp::RadToDeg(std::atan2(major.y(), major.x()));
+    svg.Ellipse(X(p.x), Y(p.y), 2 * magnify * sd[1] * s, 2 * magnify * sd[0] * s, angle_deg, style);
   };
   const int step = std::max(1, static_cast<int>(std::lround(5.0 / (r.t[1] - r.t[0]))));
   for (size_t k = 0; k < r.t.size(); k += step) {
-    ellipse(r.truth[k], r.pred_cov_xy[k], "stroke=\"#1f77b4\" stroke-width=\"1.2\"");
-    ellipse(r.truth[k], r.mc_cov_xy[k], "stroke=\"#d62728\" stroke-dasharray=\"3,2\"");
+    const wp::Pose2& p = r.truth[k];
+    svg.Arrow(X(p.x), Y(p.y), X(p.x) + 18 * std::cos(p.heading_rad),
+              Y(p.y) - 18 * std::sin(p.heading_rad), 5, wp::SvgStyle::Line("#555", 0.8));
+    ellipse(p, r.pred_cov_xy[k], wp::SvgStyle::Line("#1f77b4", 1.2));
+    ellipse(p, r.mc_cov_xy[k], wp::SvgStyle::Line("#d62728", 1).WithDash("3,2"));
   }
-  svg.Text(margin, H - 22,
-           "blue: predicted 2-sigma (layout sigma); red dashed: Monte Carlo 2-sigma "
-           "(second moment about the truth, bias included);",
-           "font-size=\"11\"");
-  svg.Text(margin, H - 8,
-           "both magnified x" + Fmt(magnify, 0) +
-               ", every 5 s; black: path of the machine origin; grey: body at start (dashed) "
-               "and end; green: cables at the end",
-           "font-size=\"11\"");
+  svg.EndGroup();
+  for (const wp::Anchor& a : layout.anchors) {
+    svg.Rect(X(a.xyz_local.x()) - 4, Y(a.xyz_local.y()) - 4, 8, 8, wp::SvgStyle::Filled("black"));
+    svg.Text(X(a.xyz_local.x()) - 8, Y(a.xyz_local.y()) + 4, a.id,
+             wp::SvgTextStyle(10).Anchor(wp::SvgAnchor::kEnd));
+  }
+  svg.Rect(box, wp::SvgStyle::Line("#888", 1));
+  const double axis_bottom = svg.BottomAxis(X, top + panel_h, tx, "x (" + units + ")");
+  svg.LeftAxis(Y, left, ty, "y (" + units + ")");
+  svg.TextLines(left, axis_bottom + 16,
+                wp::WrapText("Blue: predicted 2-sigma ellipse (layout sigma); red dashed: Monte "
+                             "Carlo 2-sigma (second moment about the truth, bias included); both "
+                             "magnified x" +
+                                 wp::FixedOrNa(magnify, 0) +
+                                 ", every 5 s, with a heading mark. Black: path of the machine "
+                                 "origin; grey: body at start (dashed) and end; green: cables at "
+                                 "the end; brown: pillars, light: the mine's free space.",
+                             W - left - right, 11),
+                wp::SvgTextStyle(11), 16);
   return svg.Finish();
 }
 
 // Error against time: RMS position and heading error (Monte Carlo) and the
-// predicted 1-sigma of each.
-std::string TimeSvg(const SourceResult& r, const std::string& title) {
-  const double W = 860, H = 520, left = 70, right = 20;
-  Svg svg(W, H);
-  svg.Text(left, 22, title, "font-size=\"15\"");
+// predicted 1-sigma of each as a band.
+std::string TimeSvg(const SourceResult& r, const std::string& units, const std::string& title) {
+  const double W = 860, H = 560, left = 70, right = 20;
+  wp::SvgDocument svg(W, H);
+  svg.Text(left, 22, title, wp::SvgTextStyle(15));
   const double t1 = r.t.back();
+  const wp::SvgScale X{0, t1, left, W - right};
+  const std::vector<double> tt = wp::NiceTicks(0, t1, 12);
   auto panel = [&](double top, double height, const std::vector<double>& mc,
-                   const std::vector<double>& pred, const std::string& label) {
+                   const std::vector<double>& pred, const std::string& label,
+                   const std::string& axis_title) {
     double ymax = 0;
     for (double v : mc) ymax = std::max(ymax, v);
     for (double v : pred) ymax = std::max(ymax, v);
     ymax *= 1.1;
     if (!(ymax > 0)) ymax = 1;
-    auto X = [&](double t) { return left + (W - left - right) * t / t1; };
-    auto Y = [&](double v) { return top + height - height * v / ymax; };
-    svg.Line(left, top + height, W - right, top + height, "stroke=\"black\"");
-    svg.Line(left, top, left, top + height, "stroke=\"black\"");
-    for (int k = 0; k <= 4; ++k) {
-      const double v = ymax * k / 4;
-      svg.Line(left - 4, Y(v), left, Y(v), "stroke=\"black\"");
-      svg.Text(4, Y(v) + 4, Fmt(v, 3), "font-size=\"10\"");
-    }
-    for (double t = 0; t <= t1; t += 10) {
-      svg.Line(X(t), top + height, X(t), top + height + 4, "stroke=\"black\"");
-      svg.Text(X(t) - 6, top + height + 16, Fmt(t, 0), "font-size=\"10\"");
-    }
-    std::vector<std::pair<double, double>> a, b;
+    const wp::SvgScale Y{0, ymax, top + height, top};
+    const std::vector<double> ty = wp::NiceTicks(0, ymax, 5);
+    svg.GridY(Y, left, W - right, ty);
+    svg.GridX(X, top, top + height, tt);
+    std::vector<wp::SvgPoint> band, line;
     for (size_t k = 0; k < r.t.size(); ++k) {
-      a.emplace_back(X(r.t[k]), Y(mc[k]));
-      b.emplace_back(X(r.t[k]), Y(pred[k]));
+      band.push_back({X(r.t[k]), Y(pred[k])});
+      line.push_back({X(r.t[k]), Y(mc[k])});
     }
-    svg.Polyline(b, "stroke=\"#1f77b4\" stroke-width=\"1.5\"");
-    svg.Polyline(a, "stroke=\"#d62728\" stroke-width=\"1.2\"");
-    svg.Text(left + 8, top + 14, label, "font-size=\"12\"");
+    band.push_back({X(r.t.back()), Y(0)});
+    band.push_back({X(r.t.front()), Y(0)});
+    svg.Polygon(band, wp::SvgStyle::Filled("#c6dbef"));
+    svg.Polyline(line, wp::SvgStyle::Line("#d62728", 1.2));
+    svg.Rect(left, top, W - right - left, height, wp::SvgStyle::Line("#888", 1));
+    svg.LeftAxis(Y, left, ty, axis_title, 10);
+    svg.Text(left + 8, top + 14, label, wp::SvgTextStyle(12));
   };
-  panel(40, 190, r.rms_pos_t, r.pred_pos_t, "position error (ft)");
-  panel(280, 190, r.rms_head_t, r.pred_head_t, "heading error (deg)");
-  svg.Text(W - right - 30, H - 24, "t (s)");
-  svg.Text(left + 200, H - 8,
-           "red: Monte Carlo RMS over runs; blue: predicted 1-sigma (layout sigma)",
-           "font-size=\"11\"");
+  panel(40, 190, r.rms_pos_t, r.pred_pos_t, "position error (" + units + ")", units);
+  panel(270, 190, r.rms_head_t, r.pred_head_t, "heading error (deg)", "deg");
+  const double bottom = svg.BottomAxis(X, 460, tt, "t (s)", 10);
+  svg.Legend(left, bottom + 8,
+             {{"Monte Carlo RMS error over the runs", wp::SvgLegendEntry::Kind::kLine,
+               wp::SvgStyle::Line("#d62728", 1.2)},
+              {"predicted 1-sigma (layout sigma)", wp::SvgLegendEntry::Kind::kBand,
+               wp::SvgStyle::Filled("#c6dbef")}},
+             11);
   return svg.Finish();
 }
 
@@ -770,13 +748,14 @@ std::string SourceTable(const std::vector<SourceCase>& cases,
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (size_t c = 0; c < cases.size(); ++c) {
     for (const SourceResult& r : results[c]) {
-      md << "| " << cases[c].name << " | " << r.maneuver << " | " << Fmt(r.rms_pos, 4) << " | "
-         << Fmt(r.p95_pos, 4) << " | " << Fmt(r.max_pos, 4) << " | " << Fmt(r.rms_head_deg, 3)
-         << " | " << Fmt(r.p95_head_deg, 3) << " | " << Fmt(r.max_head_deg, 3) << " | "
-         << Fmt(r.worst_t, 1) << " s, (" << Fmt(r.worst_pose.x, 1) << ", " << Fmt(r.worst_pose.y, 1)
-         << ", " << Fmt(wp::RadToDeg(r.worst_pose.heading_rad), 0) << "), "
-         << Fmt(r.worst_rms_pos, 4) << " / " << Fmt(r.worst_rms_head_deg, 3) << " | "
-         << PctFine(r.not_ok_fraction) << " |\n";
+      md << "| " << cases[c].name << " | " << r.maneuver << " | " << wp::FixedOrNa(r.rms_pos, 4)
+         << " | " << wp::FixedOrNa(r.p95_pos, 4) << " | " << wp::FixedOrNa(r.max_pos, 4) << " | "
+         << wp::FixedOrNa(r.rms_head_deg, 3) << " | " << wp::FixedOrNa(r.p95_head_deg, 3) << " | "
+         << wp::FixedOrNa(r.max_head_deg, 3) << " | " << wp::FixedOrNa(r.worst_t, 1) << " s, ("
+         << wp::FixedOrNa(r.worst_pose.x, 1) << ", " << wp::FixedOrNa(r.worst_pose.y, 1) << ", "
+         << wp::FixedOrNa(wp::RadToDeg(r.worst_pose.heading_rad), 0) << "), "
+         << wp::FixedOrNa(r.worst_rms_pos, 4) << " / " << wp::FixedOrNa(r.worst_rms_head_deg, 3)
+         << " | " << PctFine(r.not_ok_fraction) << " |\n";
     }
   }
   (void)full;
@@ -791,11 +770,12 @@ std::string CovarianceTable(const std::vector<SourceCase>& cases,
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (size_t c = 0; c < cases.size(); ++c) {
     for (const SourceResult& r : results[c]) {
-      md << "| " << cases[c].name << " | " << r.maneuver << " | " << Fmt(r.reading_error_sd, 4)
-         << " | " << Fmt(r.mean_ratio_sd_x, 2) << " | " << Fmt(r.mean_ratio_sd_y, 2) << " | "
-         << Fmt(r.mean_ratio_sd_h, 2) << " | " << Fmt(r.nees, 2) << " | "
-         << (cases[c].efficiency_defined ? Fmt(r.efficiency, 2) : std::string("n/a")) << " | "
-         << Fmt(r.max_bias_pos, 4) << " |\n";
+      md << "| " << cases[c].name << " | " << r.maneuver << " | "
+         << wp::FixedOrNa(r.reading_error_sd, 4) << " | " << wp::FixedOrNa(r.mean_ratio_sd_x, 2)
+         << " | " << wp::FixedOrNa(r.mean_ratio_sd_y, 2) << " | "
+         << wp::FixedOrNa(r.mean_ratio_sd_h, 2) << " | " << wp::FixedOrNa(r.nees, 2) << " | "
+         << (cases[c].efficiency_defined ? wp::FixedOrNa(r.efficiency, 2) : std::string("n/a"))
+         << " | " << wp::FixedOrNa(r.max_bias_pos, 4) << " |\n";
     }
   }
   return md.str();
@@ -813,10 +793,11 @@ std::string FaultTable(const std::vector<FaultResult>& results, const std::strin
     md << "| " << wp::FaultKindName(r.cell.kind) << " | " << FaultSizeText(r.cell, units) << " | "
        << r.maneuver << " | " << r.runs << " | " << Pct(r.run_detect) << " | "
        << Pct(r.sample_detect) << " | " << Pct(r.sample_isolate) << " | " << Pct(r.wrong_isolation)
-       << " | " << Fmt(r.median_delay_s, 1) << " | " << Fmt(r.max_pos_trusted, 3) << " | "
-       << Fmt(r.max_head_trusted_deg, 2) << " | " << Fmt(r.max_pos_ok, 3) << " | "
-       << Fmt(r.max_pos_over_hpl, 3) << " | " << Fmt(r.max_head_over_pl, 3) << " | "
-       << r.over_5_sigma << " of " << r.trusted << " |\n";
+       << " | " << wp::FixedOrNa(r.median_delay_s, 1) << " | "
+       << wp::FixedOrNa(r.max_pos_trusted, 3) << " | " << wp::FixedOrNa(r.max_head_trusted_deg, 2)
+       << " | " << wp::FixedOrNa(r.max_pos_ok, 3) << " | " << wp::FixedOrNa(r.max_pos_over_hpl, 3)
+       << " | " << wp::FixedOrNa(r.max_head_over_pl, 3) << " | " << r.over_5_sigma << " of "
+       << r.trusted << " |\n";
   }
   return md.str();
 }
@@ -868,8 +849,9 @@ int main(int argc, char** argv) {
       results[c].push_back(RunSourceCase(layout, maneuvers[m], static_cast<int>(m), cases[c],
                                          static_cast<int>(c), FLAGS_runs, gn, FLAGS_seed));
       std::cerr << "error_analysis_report: " << cases[c].name << " / " << maneuvers[m].name()
-                << ": " << FLAGS_runs << " runs, pos RMS " << Fmt(results[c].back().rms_pos, 4)
-                << " ft (" << Fmt(elapsed(), 1) << " s)\n";
+                << ": " << FLAGS_runs << " runs, pos RMS "
+                << wp::FixedOrNa(results[c].back().rms_pos, 4) << " ft ("
+                << wp::FixedOrNa(elapsed(), 1) << " s)\n";
     }
   }
   const std::vector<FaultCell> cells = FaultCells(FLAGS_short);
@@ -879,8 +861,8 @@ int main(int argc, char** argv) {
       fault_results.push_back(RunFaultCell(layout, maneuvers[m], static_cast<int>(m), cells[k],
                                            static_cast<int>(k), fault_runs, gn, FLAGS_seed));
       std::cerr << "error_analysis_report: fault " << wp::FaultKindName(cells[k].kind) << " "
-                << cells[k].size << " / " << maneuvers[m].name() << " (" << Fmt(elapsed(), 1)
-                << " s)\n";
+                << cells[k].size << " / " << maneuvers[m].name() << " ("
+                << wp::FixedOrNa(elapsed(), 1) << " s)\n";
     }
   }
   const double total_s = elapsed();
@@ -908,7 +890,7 @@ int main(int argc, char** argv) {
 
   if (FLAGS_short) {
     std::cout << "wirepose error analysis (short): layout " << layout.name
-              << ", estimator: " << estimator_name << ", " << Fmt(total_s, 1) << " s\n\n"
+              << ", estimator: " << estimator_name << ", " << wp::FixedOrNa(total_s, 1) << " s\n\n"
               << tables.str();
     return 0;
   }
@@ -920,20 +902,27 @@ int main(int argc, char** argv) {
   std::error_code mkdir_error;
   std::filesystem::create_directories(figures_dir, mkdir_error);
   if (mkdir_error) return Fail(figures_dir + ": " + mkdir_error.message());
+  wp::LayoutProblem mine;
+  s = wp::LoadLayoutProblem(
+      FLAGS_mine.empty() ? source_dir + "/data/layout_problems/ic9254_reference.json" : FLAGS_mine,
+      &mine);
+  if (!s.ok()) return Fail(s.message());
+  if (mine.units != layout.units) return Fail("--mine: its units are not the layout's");
   for (size_t m = 0; m < maneuvers.size(); ++m) {
     const SourceResult& r = results[paper][m];
     const std::string name = maneuvers[m].name();
     s = wp::WriteFileAtomically(
         figures_dir + "/error_plan_" + name + ".svg",
-        PlanSvg(layout, r,
+        PlanSvg(layout, mine.free_space, r,
                 "wirepose " + name + ": 2-sigma position ellipses, paper error model, " +
                     std::to_string(FLAGS_runs) + " runs",
                 20.0));
     if (!s.ok()) return Fail(s.message());
     s = wp::WriteFileAtomically(
         figures_dir + "/error_time_" + name + ".svg",
-        TimeSvg(r, "wirepose " + name + ": error against time, paper error model, " +
-                       std::to_string(FLAGS_runs) + " runs"));
+        TimeSvg(r, units,
+                "wirepose " + name + ": error against time, paper error model, " +
+                    std::to_string(FLAGS_runs) + " runs"));
     if (!s.ok()) return Fail(s.message());
   }
 
@@ -948,7 +937,7 @@ int main(int argc, char** argv) {
      << "```\ncmake --build build --target error_analysis_report\n"
      << "build/bin/error_analysis_report --runs=" << FLAGS_runs << (gn ? " --estimator=gn" : "")
      << (FLAGS_seed != 20260101 ? " --seed=" + std::to_string(FLAGS_seed) : "") << "\n```\n\n"
-     << "(" << Fmt(cpu_s, 0) << " s of CPU, " << Fmt(total_s, 0)
+     << "(" << wp::FixedOrNa(cpu_s, 0) << " s of CPU, " << wp::FixedOrNa(total_s, 0)
      << " s wall on the shared 2-core build machine; `--runs=50 --short` prints a short "
      << "version for scripts/demo.) Layout `" << layout.name << "` ("
      << layout_path.substr(layout_path.rfind('/') + 1)
@@ -964,8 +953,8 @@ int main(int argc, char** argv) {
      << "| transducer, typical | static non-linearity per transducer and run, zero at both "
         "ends: bound * (c1 sin(pi u) + c2 sin(2 pi u)) / (abs(c1) + abs(c2)), c ~ N(0,1) | +-0.05 "
         "pct FS | +-"
-     << Fmt(5e-4 * t1.range, 4) << " | ERROR ANALYSIS, linear transducers (typical) |\n"
-     << "| transducer, stated | the same | +-0.1 pct FS | +-" << Fmt(1e-3 * t1.range, 4)
+     << wp::FixedOrNa(5e-4 * t1.range, 4) << " | ERROR ANALYSIS, linear transducers (typical) |\n"
+     << "| transducer, stated | the same | +-0.1 pct FS | +-" << wp::FixedOrNa(1e-3 * t1.range, 4)
      << " | the same (stated) |\n"
      << "| transducer, appendix | appendix A output curve (piecewise linear) through the "
         "transducer's appendix B line | residuals up to 0.35 in | up to 0.029 | appendices A, B |\n"
@@ -973,11 +962,12 @@ int main(int argc, char** argv) {
         "appendix B | residuals up to 1.7 in | up to 0.14 | appendix B |\n"
      << "| A/D accuracy | static offset + gain per channel, each within half the bound | "
         "+-0.035 pct FSR = +-3.5 mV | +-"
-     << Fmt(3.5e-3 / slope, 4) << " | appendix C |\n"
+     << wp::FixedOrNa(3.5e-3 / slope, 4) << " | appendix C |\n"
      << "| A/D quantisation | 12 bits over 10 V, round to nearest | +-0.5 LSB, LSB = 2.44 mV | LSB "
         "= "
-     << Fmt(lsb_units, 4) << ", sd " << Fmt(lsb_units / std::sqrt(12.0), 4) << " | appendix C |\n"
-     << "| A/D noise | white Gaussian | 0.2 LSB RMS | " << Fmt(0.2 * lsb_units, 4)
+     << wp::FixedOrNa(lsb_units, 4) << ", sd " << wp::FixedOrNa(lsb_units / std::sqrt(12.0), 4)
+     << " | appendix C |\n"
+     << "| A/D noise | white Gaussian | 0.2 LSB RMS | " << wp::FixedOrNa(0.2 * lsb_units, 4)
      << " | appendix C |\n"
      << "| calibration line | volts <-> travel through the layout's `calibration` (appendix B "
         "lines of transducers 1-4 in the nominal layout) | | exact unless the appendix modes | "
@@ -998,8 +988,9 @@ int main(int argc, char** argv) {
         "at their midpoint (the smoothstep's peak rate is 1.5 times its mean): the advance "
         "peaks at 0.54 ft/s with no turn; the crosscut is speed-limited (73.07 s), so its peak "
         "turn rate is 1.5 * 90 / 73.07 = "
-     << Fmt(1.5 * 90.0 / maneuvers[1].duration(), 2) << " deg/s and its sampling heading error "
-     << "at most " << Fmt(0.2 * 1.5 * 90.0 / maneuvers[1].duration(), 2)
+     << wp::FixedOrNa(1.5 * 90.0 / maneuvers[1].duration(), 2)
+     << " deg/s and its sampling heading error "
+     << "at most " << wp::FixedOrNa(0.2 * 1.5 * 90.0 / maneuvers[1].duration(), 2)
      << " deg, below the paper's 0.6 deg, which needs the full 3.23 deg/s. With the hold "
         "model the age is uniform, so at the peak the RMS is 0.108 / sqrt(3) = 0.062 ft.\n\n"
      << tables.str()
@@ -1010,7 +1001,7 @@ int main(int argc, char** argv) {
         "alarms and exclusions). *MC/pred sd*: the Monte Carlo standard deviation (second "
         "moment about the truth, so bias counts) over the predicted one (PoseCovariance with "
         "the layout sigma "
-     << Fmt(t1.sigma, 4) << " " << units
+     << wp::FixedOrNa(t1.sigma, 4) << " " << units
      << "), averaged over the "
         "samples: 1 = the covariance is right, < 1 = it is pessimistic. *NEES*: mean of "
         "e^T P^-1 e with the covariance the estimator reported (3 = consistent). *efficiency*: "
@@ -1037,20 +1028,23 @@ int main(int argc, char** argv) {
     const SourceResult& c = results[paper][1];
     md << "- Overall, paper \"of the order of 0.25 ft and 3 deg\"; measured with the paper's "
           "model: advance RMS "
-       << Fmt(a.rms_pos, 3) << " ft / " << Fmt(a.rms_head_deg, 2)
-       << " deg (95%: " << Fmt(a.p95_pos, 3) << " ft / " << Fmt(a.p95_head_deg, 2) << " deg, max "
-       << Fmt(a.max_pos, 3) << " ft / " << Fmt(a.max_head_deg, 2) << " deg); crosscut RMS "
-       << Fmt(c.rms_pos, 3) << " ft / " << Fmt(c.rms_head_deg, 2)
-       << " deg (95%: " << Fmt(c.p95_pos, 3) << " ft / " << Fmt(c.p95_head_deg, 2) << " deg, max "
-       << Fmt(c.max_pos, 3) << " ft / " << Fmt(c.max_head_deg, 2) << " deg).\n";
+       << wp::FixedOrNa(a.rms_pos, 3) << " ft / " << wp::FixedOrNa(a.rms_head_deg, 2)
+       << " deg (95%: " << wp::FixedOrNa(a.p95_pos, 3) << " ft / "
+       << wp::FixedOrNa(a.p95_head_deg, 2) << " deg, max " << wp::FixedOrNa(a.max_pos, 3)
+       << " ft / " << wp::FixedOrNa(a.max_head_deg, 2) << " deg); crosscut RMS "
+       << wp::FixedOrNa(c.rms_pos, 3) << " ft / " << wp::FixedOrNa(c.rms_head_deg, 2)
+       << " deg (95%: " << wp::FixedOrNa(c.p95_pos, 3) << " ft / "
+       << wp::FixedOrNa(c.p95_head_deg, 2) << " deg, max " << wp::FixedOrNa(c.max_pos, 3)
+       << " ft / " << wp::FixedOrNa(c.max_head_deg, 2) << " deg).\n";
   }
   for (size_t c = 0; c < cases.size(); ++c) {
     if (cases[c].name != "sampling latency 5 Hz" && cases[c].name != "sampling hold 5 Hz") continue;
     md << "- Sampling, paper 0.1 ft / 0.6 deg at 0.54 ft/s and 3.23 deg/s; measured ("
-       << cases[c].name << "): max " << Fmt(results[c][0].max_pos, 4) << " ft on the advance, "
-       << Fmt(results[c][1].max_pos, 4) << " ft / " << Fmt(results[c][1].max_head_deg, 3)
-       << " deg on the crosscut (RMS " << Fmt(results[c][0].rms_pos, 4) << " / "
-       << Fmt(results[c][1].rms_pos, 4) << " ft).\n";
+       << cases[c].name << "): max " << wp::FixedOrNa(results[c][0].max_pos, 4)
+       << " ft on the advance, " << wp::FixedOrNa(results[c][1].max_pos, 4) << " ft / "
+       << wp::FixedOrNa(results[c][1].max_head_deg, 3) << " deg on the crosscut (RMS "
+       << wp::FixedOrNa(results[c][0].rms_pos, 4) << " / "
+       << wp::FixedOrNa(results[c][1].rms_pos, 4) << " ft).\n";
   }
   md << "\n";
   // Hand-written discussion below the marker survives regeneration.
@@ -1064,6 +1058,6 @@ int main(int argc, char** argv) {
   s = wp::WriteFileAtomically(out_path, md.str());
   if (!s.ok()) return Fail(s.message());
   std::cerr << "error_analysis_report: wrote " << out_path << " and 4 figures in " << figures_dir
-            << " (" << Fmt(total_s, 1) << " s)\n";
+            << " (" << wp::FixedOrNa(total_s, 1) << " s)\n";
   return 0;
 }

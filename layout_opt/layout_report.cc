@@ -2,36 +2,21 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <sstream>
 
+#include "common/svg.h"
+#include "common/text_format.h"
 #include "estimator/cable_model.h"
 
 namespace wirepose {
 namespace {
 
-std::string Fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, v);
-  return buf;
-}
-
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '<')
-      out += "&lt;";
-    else if (c == '>')
-      out += "&gt;";
-    else if (c == '&')
-      out += "&amp;";
-    else if (c == '"')
-      out += "&quot;";
-    else
-      out += c;
-  }
-  return out;
-}
+constexpr double kMargin = 20;
+constexpr double kLeft = 70;  // room for the y axis
+constexpr double kPanelWidth = 860;
+const char kPillar[] = "#8c7a66";
+const char kFree[] = "#f4f1ea";
+const char kCable[] = "#1f5fa8";
+const char kAnchor[] = "#d62728";
 
 // Score (bound / target) to colour: green at 0, yellow at 1 (on target), red at >= 2.
 std::string ScoreColour(double score) {
@@ -44,146 +29,133 @@ std::string ScoreColour(double score) {
     r = 255;
     g = static_cast<int>(200 * (2.0 - s));
   }
-  char buf[16];
-  std::snprintf(buf, sizeof(buf), "#%02x%02x30", r, g);
-  return buf;
+  static const char* hex = "0123456789abcdef";
+  std::string c = "#";
+  for (int v : {r, g, 0x30}) {
+    c += hex[(v >> 4) & 15];
+    c += hex[v & 15];
+  }
+  return c;
 }
 
-struct View {
-  double min_x, max_y, scale, left, top;
-  double X(double x) const { return left + (x - min_x) * scale; }
-  double Y(double y) const { return top + (max_y - y) * scale; }
-};
-
-std::string PointsAttr(const View& v, const std::vector<Eigen::Vector2d>& pts) {
-  std::string s;
-  for (const auto& p : pts) s += Fmt("%.1f", v.X(p.x())) + "," + Fmt("%.1f", v.Y(p.y())) + " ";
-  return s;
-}
-
-std::vector<Eigen::Vector2d> BoxOutline(const Box3& box, const Pose2& pose) {
-  std::vector<Eigen::Vector2d> out;
+std::vector<SvgPoint> BoxOutline(const Box3& box, const Pose2& pose, const SvgScale& x,
+                                 const SvgScale& y) {
+  std::vector<SvgPoint> out;
   const Eigen::Vector2d c[4] = {{box.min.x(), box.min.y()},
                                 {box.max.x(), box.min.y()},
                                 {box.max.x(), box.max.y()},
                                 {box.min.x(), box.max.y()}};
-  for (const auto& p : c) out.push_back(pose.TransformToLocal(p));
+  for (const auto& p : c) {
+    const Eigen::Vector2d q = pose.TransformToLocal(p);
+    out.push_back({x(q.x()), y(q.y())});
+  }
   return out;
 }
 
-void Panel(std::ostringstream& svg, const LayoutProblem& problem, const View& v, double width,
-           double height, const std::string& title, const Layout& layout,
-           const std::vector<PoseSample>& poses, const LayoutEvaluation& eval) {
-  // Pillars are everything outside the free space.
-  svg << "<rect x='" << v.left << "' y='" << v.top << "' width='" << width << "' height='" << height
-      << "' fill='#8c7a66'/>\n";
-  for (const Polygon2& poly : problem.free_space)
-    svg << "<polygon points='" << PointsAttr(v, poly.vertices)
-        << "' fill='#f4f1ea' stroke='#5a4a3a' stroke-width='1'/>\n";
-  svg << "<text x='" << v.left + 6 << "' y='" << v.top + 16
-      << "' font-size='14' font-weight='bold'>" << Escape(title) << "</text>\n";
-  // Machine, cables and attachments at a few poses of each maneuver.
+std::string Xyz(const Eigen::Vector3d& p, int decimals) {
+  return "(" + FixedOrNa(p.x(), decimals) + ", " + FixedOrNa(p.y(), decimals) + ", " +
+         FixedOrNa(p.z(), decimals) + ")";
+}
+
+// One plan view: pillars, free space, the machine with cables at a few poses
+// of each maneuver, the score along the maneuvers, anchors and attachments
+// with labels that do not collide.
+void Panel(SvgDocument& svg, const LayoutProblem& problem, const SvgScale& x, const SvgScale& y,
+           const std::string& title, const Layout& layout, const std::vector<PoseSample>& poses,
+           const LayoutEvaluation& eval) {
+  const std::string unit = LengthUnitName(problem.units);
+  const SvgRect box{x.px_lo, y.px_hi, x.px_hi - x.px_lo, y.px_lo - y.px_hi};
+  const std::string clip = svg.ClipRect(box);
+  svg.BeginGroup(clip);
+  svg.Rect(box, SvgStyle::Filled(kPillar));
+  for (const Polygon2& poly : problem.free_space) {
+    std::vector<SvgPoint> pts;
+    for (const auto& v : poly.vertices) pts.push_back({x(v.x()), y(v.y())});
+    svg.Polygon(pts, SvgStyle::Filled(kFree));
+    pts.push_back(pts.front());
+    svg.Polyline(pts, SvgStyle::Line("#5a4a3a", 1));
+  }
+  // Machine, heading, cables and attachments at a few poses of each maneuver.
   const int kShown = 4;
-  for (size_t m = 0; m < problem.maneuvers.size(); ++m) {
-    const ManeuverPath& path = problem.maneuvers[m];
+  std::vector<SvgRect> marks;
+  for (const ManeuverPath& path : problem.maneuvers) {
     for (double t : path.EvenTimes(kShown)) {
       const Pose2 pose = path.PoseAt(t);
-      svg << "<polygon points='" << PointsAttr(v, BoxOutline(problem.body_machine, pose))
-          << "' fill='none' stroke='#444' stroke-width='0.8' stroke-dasharray='3,2'/>\n";
-      for (const Box3& box : problem.keep_out_machine)
-        svg << "<polygon points='" << PointsAttr(v, BoxOutline(box, pose))
-            << "' fill='none' stroke='#a33' stroke-width='0.8' stroke-dasharray='2,2'/>\n";
+      svg.Polygon(BoxOutline(problem.body_machine, pose, x, y),
+                  SvgStyle::Line("#444", 0.8).WithDash("3,2"));
+      for (const Box3& ko : problem.keep_out_machine)
+        svg.Polygon(BoxOutline(ko, pose, x, y), SvgStyle::Line("#a33", 0.8).WithDash("2,2"));
+      // Heading: an arrow from the machine origin along its x axis, a third
+      // of the body long.
+      const double reach = std::max(1e-6, problem.body_machine.max.x() / 3);
+      const Eigen::Vector2d tip = pose.TransformToLocal(Eigen::Vector2d(reach, 0));
+      svg.Arrow(x(pose.x), y(pose.y), x(tip.x()), y(tip.y()), 6, SvgStyle::Line("#222", 1));
       for (int k = 0; k < layout.num_transducers(); ++k) {
         const Eigen::Vector3d a = layout.AnchorOf(k);
         const Eigen::Vector3d b = AttachmentInLocal(layout.AttachmentOf(k), pose);
-        svg << "<line x1='" << Fmt("%.1f", v.X(a.x())) << "' y1='" << Fmt("%.1f", v.Y(a.y()))
-            << "' x2='" << Fmt("%.1f", v.X(b.x())) << "' y2='" << Fmt("%.1f", v.Y(b.y()))
-            << "' stroke='#1f5fa8' stroke-width='0.7' opacity='0.7'/>\n";
+        svg.Line(x(a.x()), y(a.y()), x(b.x()), y(b.y()),
+                 SvgStyle::Line(kCable, 0.7).WithOpacity(0.7));
       }
       for (const Attachment& at : layout.attachments) {
         const Eigen::Vector3d b = AttachmentInLocal(at.xyz_machine, pose);
-        svg << "<rect x='" << Fmt("%.1f", v.X(b.x()) - 2.5) << "' y='"
-            << Fmt("%.1f", v.Y(b.y()) - 2.5) << "' width='5' height='5' fill='#1f5fa8'/>\n";
+        svg.Rect(x(b.x()) - 2.5, y(b.y()) - 2.5, 5, 5, SvgStyle::Filled(kCable));
+        marks.push_back({x(b.x()) - 3, y(b.y()) - 3, 6, 6});
       }
     }
   }
-  // Heat map of the pose score along the maneuvers (origin of the machine frame).
+  // Score along the maneuvers (machine-frame origin).
   for (size_t k = 0; k < poses.size() && k < eval.scores.size(); k += 2) {
-    svg << "<circle cx='" << Fmt("%.1f", v.X(poses[k].pose.x)) << "' cy='"
-        << Fmt("%.1f", v.Y(poses[k].pose.y)) << "' r='2.2' fill='"
-        << ScoreColour(eval.scores[k].score) << "'/>\n";
+    svg.Circle(x(poses[k].pose.x), y(poses[k].pose.y), 2.2,
+               SvgStyle::Filled(ScoreColour(eval.scores[k].score)));
   }
   for (const Anchor& a : layout.anchors) {
-    svg << "<circle cx='" << Fmt("%.1f", v.X(a.xyz_local.x())) << "' cy='"
-        << Fmt("%.1f", v.Y(a.xyz_local.y())) << "' r='5' fill='#d62728' stroke='black'/>\n";
-    svg << "<text x='" << Fmt("%.1f", v.X(a.xyz_local.x()) + 7) << "' y='"
-        << Fmt("%.1f", v.Y(a.xyz_local.y()) + 4) << "' font-size='11'>" << Escape(a.id) << " ("
-        << Fmt("%.2f", a.xyz_local.x()) << ", " << Fmt("%.2f", a.xyz_local.y()) << ", "
-        << Fmt("%.2f", a.xyz_local.z()) << ")</text>\n";
+    svg.Circle(x(a.xyz_local.x()), y(a.xyz_local.y()), 5,
+               SvgStyle::Line("black", 1).WithFill(kAnchor));
+    marks.push_back({x(a.xyz_local.x()) - 6, y(a.xyz_local.y()) - 6, 12, 12});
   }
+  svg.EndGroup();
+  svg.Rect(box, SvgStyle::Line("#5a4a3a", 1));
+
+  // Labels: the title, then anchors (id and position), then each attachment
+  // at the last shown pose of every maneuver, placed clear of each other and
+  // of the marks.
+  SvgLabelPlacer placer(box.Grown(-2));
+  const SvgTextStyle title_style = SvgTextStyle(14).Bold().Halo();
+  const SvgRect title_box = EstimateTextBox(box.x + 6, box.y + 18, title, title_style);
+  svg.Text(box.x + 6, box.y + 18, title, title_style);
+  placer.AddObstacle(title_box.Grown(2));
+  for (const SvgRect& m : marks) placer.AddObstacle(m);
+  auto label = [&](double px, double py, const std::string& text) {
+    const SvgLabelPlacer::Placement p = placer.Place(px, py, text, SvgTextStyle(11).Halo(), 7);
+    svg.Text(p.x, p.y, text, p.style);
+  };
+  for (const Anchor& a : layout.anchors)
+    label(x(a.xyz_local.x()), y(a.xyz_local.y()), a.id + " " + Xyz(a.xyz_local, 2));
+  for (const ManeuverPath& path : problem.maneuvers) {
+    const Pose2 pose = path.PoseAt(path.duration());
+    for (const Attachment& at : layout.attachments) {
+      const Eigen::Vector3d b = AttachmentInLocal(at.xyz_machine, pose);
+      label(x(b.x()), y(b.y()), at.id);
+    }
+  }
+  (void)unit;
 }
+
+// A table row: three cells.
+struct Row {
+  std::string a, b, c;
+  bool bold = false;
+};
 
 }  // namespace
 
 std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResult& result,
                             const VerifyResult* verify) {
-  // Extent: the free space's bounding box.
-  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
-  for (const Polygon2& poly : problem.free_space)
-    for (const auto& p : poly.vertices) {
-      min_x = std::min(min_x, p.x());
-      max_x = std::max(max_x, p.x());
-      min_y = std::min(min_y, p.y());
-      max_y = std::max(max_y, p.y());
-    }
-  const double scale = 900.0 / std::max(1e-9, max_x - min_x);
-  const double panel_w = (max_x - min_x) * scale, panel_h = (max_y - min_y) * scale;
-  const double margin = 20, header = 66;
-  const int table_rows =
-      14 + static_cast<int>(result.layout.anchors.size() + result.layout.attachments.size());
-  const double table_h = 22.0 * table_rows + 40;
-  const double width = panel_w + 2 * margin;
-  const double height = header + 2 * (panel_h + margin) + table_h + 60;
   const std::string unit = LengthUnitName(problem.units);
-
-  std::ostringstream svg;
-  svg << "<?xml version='1.0' encoding='UTF-8'?>\n"
-      << "<svg xmlns='http://www.w3.org/2000/svg' width='" << Fmt("%.0f", width) << "' height='"
-      << Fmt("%.0f", height) << "' font-family='sans-serif'>\n"
-      << "<rect width='100%' height='100%' fill='white'/>\n";
-  svg << "<text x='" << margin << "' y='28' font-size='18' font-weight='bold'>"
-      << Escape("Layout design: " + problem.name) << "</text>\n";
-  svg << "<text x='" << margin << "' y='42' font-size='11'>"
-      << Escape("Plan view (x along the entry, y to the left; " + unit +
-                "). Brown: pillars. Blue: cables and attachments at 4 poses per maneuver; "
-                "dashed: body (black), keep-out boxes (red).")
-      << "</text>\n";
-  svg << "<text x='" << margin << "' y='56' font-size='11'>"
-      << Escape(
-             "Dots: machine origin along the maneuvers, coloured by score = max(bound / "
-             "target): green 0, yellow 1 (on target), red 2 or more.")
-      << "</text>\n";
-  View v{min_x, max_y, scale, margin, header};
-  Panel(svg, problem, v, panel_w, panel_h,
-        "Nominal (initial): worst score " + Fmt("%.3f", result.initial_dense.worst_score),
-        result.initial_layout, result.dense_poses, result.initial_dense);
-  v.top = header + panel_h + margin;
-  Panel(svg, problem, v, panel_w, panel_h,
-        "Optimised: worst score " + Fmt("%.3f", result.dense.worst_score), result.layout,
-        result.dense_poses, result.dense);
-
-  // Table: nominal vs optimised.
-  double y = header + 2 * (panel_h + margin) + 20;
-  const double c0 = margin, c1 = margin + 420, c2 = margin + 700;
+  std::vector<Row> rows;
   auto row = [&](const std::string& a, const std::string& b, const std::string& c,
                  bool bold = false) {
-    svg << "<text x='" << c0 << "' y='" << y << "' font-size='13'"
-        << (bold ? " font-weight='bold'" : "") << ">" << Escape(a) << "</text>"
-        << "<text x='" << c1 << "' y='" << y << "' font-size='13'"
-        << (bold ? " font-weight='bold'" : "") << ">" << Escape(b) << "</text>"
-        << "<text x='" << c2 << "' y='" << y << "' font-size='13'"
-        << (bold ? " font-weight='bold'" : "") << ">" << Escape(c) << "</text>\n";
-    y += 22;
+    rows.push_back({a, b, c, bold});
   };
   const LayoutEvaluation& n = result.initial_dense;
   const LayoutEvaluation& o = result.dense;
@@ -251,8 +223,79 @@ std::string LayoutReportSvg(const LayoutProblem& problem, const LayoutSearchResu
           Fmt("%.1f", result.seconds) + " s, " + std::to_string(result.refinement_rounds) +
           " dense-grid rounds",
       "", "");
-  svg << "</svg>\n";
-  return svg.str();
+
+  // Extent: the free space's bounding box.
+  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
+  for (const Polygon2& poly : problem.free_space)
+    for (const auto& p : poly.vertices) {
+      min_x = std::min(min_x, p.x());
+      max_x = std::max(max_x, p.x());
+      min_y = std::min(min_y, p.y());
+      max_y = std::max(max_y, p.y());
+    }
+  // A margin so that marks on a rib or the face stay whole.
+  const double pad = 0.02 * std::max(max_x - min_x, max_y - min_y);
+  min_x -= pad, max_x += pad, min_y -= pad, max_y += pad;
+  const double scale = kPanelWidth / std::max(1e-9, max_x - min_x);
+  const double panel_h = (max_y - min_y) * scale;
+
+  // Table columns sized to their widest cell.
+  const double table_font = 13, row_h = 22;
+  double w0 = 0, w1 = 0, w2 = 0;
+  for (const Row& r : rows) {
+    w0 = std::max(w0, EstimateTextWidth(r.a, table_font));
+    w1 = std::max(w1, EstimateTextWidth(r.b, table_font));
+    w2 = std::max(w2, EstimateTextWidth(r.c, table_font));
+  }
+  const double c0 = kMargin, c1 = c0 + w0 + 24, c2 = c1 + w1 + 24;
+  const double width = std::max(kLeft + kPanelWidth + kMargin, c2 + w2 + kMargin);
+
+  const std::vector<std::string> intro = WrapText(
+      "Plan view, x along the entry, y to the left, in " + unit +
+          ". Brown: pillars (solid coal); light: free space. Blue: cables and attachments "
+          "(squares) at 4 poses per maneuver; dashed outlines: the body (black) and keep-out "
+          "boxes (red); arrows: the machine's heading. Dots: the machine origin along the "
+          "maneuvers, coloured by score = max(bound / target): green 0, yellow 1 (on target), "
+          "red 2 or more. Red circles: anchors, labelled with their position (x, y, z).",
+      width - 2 * kMargin, 12);
+  const double intro_top = 48;
+  const double header = intro_top + 16.0 * intro.size() + 8;
+  const double axis_room = 40;
+  const double panel1_top = header, panel2_top = panel1_top + panel_h + axis_room + 14;
+  const double table_top = panel2_top + panel_h + axis_room + 30;
+  const double height = table_top + row_h * rows.size() + kMargin;
+
+  SvgDocument svg(width, height);
+  svg.Text(kMargin, 28, "Layout design: " + problem.name, SvgTextStyle(18).Bold());
+  svg.TextLines(kMargin, intro_top, intro, SvgTextStyle(12), 16);
+  const SvgScale x{min_x, max_x, kLeft, kLeft + kPanelWidth};
+  const std::vector<double> tx = NiceTicks(min_x, max_x, 12);
+  const std::vector<double> ty = NiceTicks(min_y, max_y, 6);
+  for (int panel = 0; panel < 2; ++panel) {
+    const double top = panel == 0 ? panel1_top : panel2_top;
+    const SvgScale y{min_y, max_y, top + panel_h, top};
+    if (panel == 0) {
+      Panel(svg, problem, x, y,
+            "Nominal (initial): worst score " + Fmt("%.3f", result.initial_dense.worst_score),
+            result.initial_layout, result.dense_poses, result.initial_dense);
+    } else {
+      Panel(svg, problem, x, y, "Optimised: worst score " + Fmt("%.3f", result.dense.worst_score),
+            result.layout, result.dense_poses, result.dense);
+    }
+    svg.BottomAxis(x, top + panel_h, tx, "x (" + unit + ")");
+    svg.LeftAxis(y, kLeft, ty, "y (" + unit + ")");
+  }
+
+  double ty_row = table_top;
+  for (const Row& r : rows) {
+    SvgTextStyle st(table_font);
+    if (r.bold) st = st.Bold();
+    svg.Text(c0, ty_row, r.a, st);
+    svg.Text(c1, ty_row, r.b, st);
+    svg.Text(c2, ty_row, r.c, st);
+    ty_row += row_h;
+  }
+  return svg.Finish();
 }
 
 }  // namespace wirepose

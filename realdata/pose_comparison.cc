@@ -5,16 +5,16 @@
 #include <cstdio>
 #include <limits>
 
+#include "common/svg.h"
+#include "common/text_format.h"
 #include "estimator/pose2.h"
 
 namespace wirepose {
 namespace {
 
+// The summary line's numbers: "nan" for anything not finite (no epoch scored).
 std::string Fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "nan";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
+  return std::isfinite(v) ? FixedOrNa(v, decimals) : "nan";
 }
 
 double Quantile(std::vector<double> v, double q) {
@@ -82,6 +82,12 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
                            std::to_string(truth.rows.size()) + ": one pose per truth row");
   }
   if (poses.rows.empty()) return InvalidArgument(poses.source + ": no rows");
+  // Optional columns (FORMATS.md sigmas, the hpl / heading_pl_deg extensions).
+  int oc[5];
+  const char* optional_names[] = {"sigma_x", "sigma_y", "sigma_heading_deg", "hpl",
+                                  "heading_pl_deg"};
+  for (int k = 0; k < 5; ++k) oc[k] = poses.Column(optional_names[k]);
+  comparison->meters_per_unit = options.meters_per_unit;
   std::vector<double> trans_cm, head_deg;
   std::map<std::string, int> exclusions;
   for (size_t i = 0; i < poses.rows.size(); ++i) {
@@ -128,6 +134,11 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
       e.heading_error_deg = RadToDeg(WrapAngle(DegToRad(e.heading_deg - e.truth_heading_deg)));
     } else {
       e.translation_error_m = e.heading_error_deg = std::numeric_limits<double>::quiet_NaN();
+    }
+    double* const optional[] = {&e.sigma_x, &e.sigma_y, &e.sigma_heading_deg, &e.hpl,
+                                &e.heading_pl_deg};
+    for (int k = 0; k < 5; ++k) {
+      if (oc[k] >= 0) FieldDouble(poses, row, oc[k], optional[k]);
     }
     if (e.scored) {
       trans_cm.push_back(100.0 * e.translation_error_m);
@@ -221,195 +232,336 @@ Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double tim
 
 namespace {
 
-// Maps data coordinates to a pixel box.
-struct Axis {
-  double lo, hi, px_lo, px_hi;
-  double operator()(double v) const { return px_lo + (v - lo) / (hi - lo) * (px_hi - px_lo); }
-};
+constexpr double kWidth = 960;
+constexpr double kMargin = 20;
 
-std::string Px(double v) { return Fixed(v, 1); }
+const char kTruthColour[] = "#000000";
+const char kEstimateColour[] = "#1f77b4";
+const char kExcludedColour[] = "#ff7f0e";
+const char kAlarmColour[] = "#d62728";
+const char kInvalidColour[] = "#7f7f7f";
+const char kOkColour[] = "#b7dfb7";
+const char kBandColour[] = "#c6dbef";
+const char kPlColour[] = "#9467bd";
+const char kPillarColour[] = "#c8b89f";
+const char kFreeColour[] = "#f7f4ec";
 
-// Polyline of points, dropping those within 0.7 px of the last kept one.
-std::string Polyline(const std::vector<std::pair<double, double>>& pts, const char* style) {
-  std::string s = std::string("<polyline style=\"fill:none;") + style + "\" points=\"";
-  double lx = -1e9, ly = -1e9;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const double x = pts[i].first, y = pts[i].second;
-    if (i + 1 < pts.size() && std::hypot(x - lx, y - ly) < 0.7) continue;
-    s += Px(x) + "," + Px(y) + " ";
-    lx = x;
-    ly = y;
-  }
-  return s + "\"/>\n";
+const char* StatusColour(const std::string& status) {
+  if (status == "excluded") return kExcludedColour;
+  if (status == "alarm") return kAlarmColour;
+  if (status == "invalid") return kInvalidColour;
+  return kOkColour;
 }
 
-// Per pixel column: min and max (keeps every spike visible at any length).
-std::string MinMaxPolyline(const std::vector<std::pair<double, double>>& pts, const char* style) {
-  std::vector<std::pair<double, double>> out;
-  size_t i = 0;
-  while (i < pts.size()) {
-    const double col = std::floor(pts[i].first);
-    double lo = pts[i].second, hi = pts[i].second;
-    size_t j = i;
-    while (j < pts.size() && std::floor(pts[j].first) == col) {
-      lo = std::min(lo, pts[j].second);
-      hi = std::max(hi, pts[j].second);
-      ++j;
-    }
-    out.push_back({col, lo});
-    if (hi != lo) out.push_back({col + 0.5, hi});
-    i = j;
-  }
-  std::string s = std::string("<polyline style=\"fill:none;") + style + "\" points=\"";
-  for (const auto& p : out) s += Px(p.first) + "," + Px(p.second) + " ";
-  return s + "\"/>\n";
+bool HasPose(const EpochError& e) {
+  return std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.heading_deg);
 }
 
-std::string XmlEscape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
+double Percentile(std::vector<double> v, double q) { return Quantile(std::move(v), q); }
 
-std::string Text(double x, double y, const std::string& text, const char* extra = "") {
-  return "<text x=\"" + Px(x) + "\" y=\"" + Px(y) + "\" " + extra + ">" + XmlEscape(text) +
-         "</text>\n";
+// An upper end for an error axis: the larger of twice the 95th percentile of
+// the scored errors (capped at their max) and 1.2 x the 95th percentile of
+// the band, at least `floor`.
+double AxisTop(const std::vector<double>& errors, const std::vector<double>& band, double floor) {
+  double top = 0;
+  if (!errors.empty()) {
+    const double p95 = Percentile(errors, 0.95);
+    const double mx = *std::max_element(errors.begin(), errors.end());
+    top = std::max(top, std::min(mx, 2 * p95));
+  }
+  if (!band.empty()) top = std::max(top, 1.2 * Percentile(band, 0.95));
+  return std::isfinite(top) && top > floor ? top * 1.05 : floor;
 }
 
 }  // namespace
 
 std::string ComparisonSvg(const PoseComparison& c, const std::string& title) {
-  const double width = 960, height = 940;
-  std::string svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + Px(width) +
-                    "\" height=\"" + Px(height) + "\" viewBox=\"0 0 " + Px(width) + " " +
-                    Px(height) +
-                    "\" font-family=\"sans-serif\" font-size=\"13\">\n"
-                    "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  svg += Text(20, 24, title, "font-size=\"16\" font-weight=\"bold\"");
-  if (c.epochs.empty()) return svg + "</svg>\n";
+  return ComparisonSvg(c, title, ComparisonSvgOptions());
+}
 
-  // --- Trajectory: equal scales, bounds from the truth plus a margin. ---
+std::string ComparisonSvg(const PoseComparison& c, const std::string& title,
+                          const ComparisonSvgOptions& options) {
+  const std::string& unit = options.unit;
+  const double unit_per_m = 1.0 / c.meters_per_unit;
+  const SvgTextStyle body(12);
+
+  // Vertical layout, top to bottom; the height follows from the contents.
+  const std::vector<std::string> title_lines = WrapText(title, kWidth - 2 * kMargin, 16);
+  double y = kMargin;
+  const double title_base = y + 14;
+  y = title_base + 20.0 * title_lines.size();
+  const double plan_left = 80, plan_top = y + 6, plan_size = 440;
+  const double plan_bottom = plan_top + plan_size;
+  const double plan_axis_bottom = plan_bottom + 44;  // ticks, labels, title
+  const double strip_left = 80, strip_right = kWidth - kMargin;
+  const double status_top = plan_axis_bottom + 34, status_h = 16;
+  const double pos_top = status_top + status_h + 34, pos_h = 150;
+  const double head_top = pos_top + pos_h + 34, head_h = 150;
+  const double note_lines = 3;
+  const double height = head_top + head_h + 44 + 16 * note_lines + kMargin;
+
+  SvgDocument svg(kWidth, height);
+  svg.TextLines(kMargin, title_base, title_lines, SvgTextStyle(16).Bold(), 20);
+  if (c.epochs.empty()) return svg.Finish();
+
+  // --- Plan view: equal scales around the truth and the estimates. ---
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (const EpochError& e : c.epochs) {
-    x0 = std::min(x0, e.truth_x), x1 = std::max(x1, e.truth_x);
-    y0 = std::min(y0, e.truth_y), y1 = std::max(y1, e.truth_y);
-  }
-  const double span = std::max({x1 - x0, y1 - y0, 1e-6}) * 1.1;
-  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
-  const double box = 460, left = 50, top = 50;
-  const Axis ax{cx - span / 2, cx + span / 2, left, left + box};
-  const Axis ay{cy - span / 2, cy + span / 2, top + box, top};  // y up
-  svg += "<defs><clipPath id=\"traj\"><rect x=\"" + Px(left) + "\" y=\"" + Px(top) + "\" width=\"" +
-         Px(box) + "\" height=\"" + Px(box) + "\"/></clipPath></defs>\n";
-  svg += "<rect x=\"" + Px(left) + "\" y=\"" + Px(top) + "\" width=\"" + Px(box) + "\" height=\"" +
-         Px(box) + "\" fill=\"none\" stroke=\"#888\"/>\n";
-  std::vector<std::pair<double, double>> truth_pts, est_pts;
-  std::string flagged;
-  for (const EpochError& e : c.epochs) {
-    truth_pts.push_back({ax(e.truth_x), ay(e.truth_y)});
-    if (e.scored) est_pts.push_back({ax(e.x), ay(e.y)});
-    if (!e.scored) {
-      flagged += "<circle cx=\"" + Px(ax(e.truth_x)) + "\" cy=\"" + Px(ay(e.truth_y)) +
-                 "\" r=\"3\" fill=\"red\"/>\n";
-    }
-  }
-  svg += "<g clip-path=\"url(#traj)\">\n";
-  svg += Polyline(truth_pts, "stroke:#000;stroke-width:2");
-  svg += Polyline(est_pts, "stroke:#1f77b4;stroke-width:1");
-  svg += flagged + "</g>\n";
-  svg += Text(left, top + box + 18,
-              "x " + Fixed(ax.lo, 2) + " .. " + Fixed(ax.hi, 2) + ", y " + Fixed(ay.lo, 2) +
-                  " .. " + Fixed(ay.hi, 2) + " (layout units, equal scales)");
-  // Legend and figures.
-  double ly = top + 10;
-  const double lx = left + box + 30;
-  svg += "<line x1=\"" + Px(lx) + "\" y1=\"" + Px(ly) + "\" x2=\"" + Px(lx + 30) + "\" y2=\"" +
-         Px(ly) + "\" stroke=\"#000\" stroke-width=\"2\"/>" + Text(lx + 38, ly + 4, "truth");
-  ly += 20;
-  svg += "<line x1=\"" + Px(lx) + "\" y1=\"" + Px(ly) + "\" x2=\"" + Px(lx + 30) + "\" y2=\"" +
-         Px(ly) + "\" stroke=\"#1f77b4\"/>" +
-         Text(lx + 38, ly + 4, "estimate (ok / excluded epochs)");
-  ly += 20;
-  svg += "<circle cx=\"" + Px(lx + 15) + "\" cy=\"" + Px(ly) + "\" r=\"3\" fill=\"red\"/>" +
-         Text(lx + 38, ly + 4, "flagged epoch (alarm / invalid), at the truth");
-  ly += 34;
-  auto line = [&](const std::string& s) {
-    svg += Text(lx, ly, s);
-    ly += 18;
+  auto extend = [&](double x, double yy) {
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, yy), y1 = std::max(y1, yy);
   };
-  line("epochs " + std::to_string(c.num_epochs()) + ": ok " + std::to_string(c.num_ok) +
-       ", excluded " + std::to_string(c.num_excluded));
-  line("alarm " + std::to_string(c.num_alarm) + ", invalid " + std::to_string(c.num_invalid) +
-       " (flagged " + Fixed(c.flagged_pct, 2) + " %)");
-  line("translation error cm: rmse " + Fixed(c.translation_cm.rmse, 2) + ", median " +
-       Fixed(c.translation_cm.median, 2));
-  line("   p95 " + Fixed(c.translation_cm.p95, 2) + ", max " + Fixed(c.translation_cm.max, 2));
-  line("heading error deg: rmse " + Fixed(c.heading_deg.rmse, 2) + ", median |e| " +
-       Fixed(c.heading_deg.median, 2));
-  line("   p95 " + Fixed(c.heading_deg.p95, 2) + ", max " + Fixed(c.heading_deg.max, 2));
-
-  // --- Errors against time: two strips. ---
-  const double t0 = c.epochs.front().t, t1 = std::max(c.epochs.back().t, t0 + 1e-6);
-  const double sl = 60, sw = width - sl - 30, sh = 150;
-  auto strip = [&](double st, const std::string& label, double ymin, double ymax, bool is_heading) {
-    const Axis at{t0, t1, sl, sl + sw};
-    const Axis ae{ymin, ymax, st + sh, st};
-    const std::string id = is_heading ? "eh" : "et";
-    svg += "<defs><clipPath id=\"" + id + "\"><rect x=\"" + Px(sl) + "\" y=\"" + Px(st) +
-           "\" width=\"" + Px(sw) + "\" height=\"" + Px(sh) + "\"/></clipPath></defs>\n";
-    svg += "<rect x=\"" + Px(sl) + "\" y=\"" + Px(st) + "\" width=\"" + Px(sw) + "\" height=\"" +
-           Px(sh) + "\" fill=\"none\" stroke=\"#888\"/>\n";
-    if (ymin < 0) {
-      svg += "<line x1=\"" + Px(sl) + "\" y1=\"" + Px(ae(0)) + "\" x2=\"" + Px(sl + sw) +
-             "\" y2=\"" + Px(ae(0)) + "\" stroke=\"#ccc\"/>\n";
+  for (const EpochError& e : c.epochs) {
+    extend(e.truth_x, e.truth_y);
+    if (e.scored) extend(e.x, e.y);
+  }
+  // With a mine outline, show the ribs around the path too.
+  const double grow = options.free_space.empty() ? 1.15 : 1.8;
+  const double span = std::max({x1 - x0, y1 - y0, 1e-6}) * grow;
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  const SvgScale px{cx - span / 2, cx + span / 2, plan_left, plan_left + plan_size};
+  const SvgScale py{cy - span / 2, cy + span / 2, plan_bottom, plan_top};  // y up
+  const SvgRect plan_box{plan_left, plan_top, plan_size, plan_size};
+  const std::string plan_clip = svg.ClipRect(plan_box);
+  svg.BeginGroup(plan_clip);
+  if (!options.free_space.empty()) {
+    svg.Rect(plan_box, SvgStyle::Filled(kPillarColour));
+    for (const auto& polygon : options.free_space) {
+      std::vector<SvgPoint> pts;
+      for (const Eigen::Vector2d& v : polygon) pts.push_back({px(v.x()), py(v.y())});
+      svg.Polygon(pts, SvgStyle::Filled(kFreeColour));
     }
-    std::vector<std::pair<double, double>> pts;
-    std::string ticks;
+    for (const auto& polygon : options.free_space) {
+      std::vector<SvgPoint> pts;
+      for (const Eigen::Vector2d& v : polygon) pts.push_back({px(v.x()), py(v.y())});
+      pts.push_back(pts.front());
+      svg.Polyline(pts, SvgStyle::Line("#6b5a45", 1.2));
+    }
+  }
+  const std::vector<double> plan_ticks_x = NiceTicks(px.lo, px.hi, 8);
+  const std::vector<double> plan_ticks_y = NiceTicks(py.lo, py.hi, 8);
+  svg.GridX(px, plan_top, plan_bottom, plan_ticks_x);
+  svg.GridY(py, plan_left, plan_left + plan_size, plan_ticks_y);
+  std::vector<SvgPoint> truth_pts, est_pts;
+  for (const EpochError& e : c.epochs) {
+    truth_pts.push_back({px(e.truth_x), py(e.truth_y)});
+    // The estimate line joins the scored epochs; it breaks where the
+    // estimator did not vouch for a pose.
+    est_pts.push_back(e.scored ? SvgPoint{px(e.x), py(e.y)} : SvgPoint{NAN, NAN});
+  }
+  svg.Polyline(ThinPoints(truth_pts, 0.7), SvgStyle::Line(kTruthColour, 2));
+  svg.Polyline(ThinPoints(est_pts, 0.7), SvgStyle::Line(kEstimateColour, 1));
+  // Heading marks: about 24 along the run, truth black, estimate blue.
+  const size_t mark_step = std::max<size_t>(1, c.epochs.size() / 24);
+  const double mark_px = 16;
+  for (size_t k = 0; k < c.epochs.size(); k += mark_step) {
+    const EpochError& e = c.epochs[k];
+    const double ht = DegToRad(e.truth_heading_deg);
+    svg.Arrow(px(e.truth_x), py(e.truth_y), px(e.truth_x) + mark_px * std::cos(ht),
+              py(e.truth_y) - mark_px * std::sin(ht), 5, SvgStyle::Line(kTruthColour, 1));
+    if (e.scored) {
+      const double he = DegToRad(e.heading_deg);
+      svg.Arrow(px(e.x), py(e.y), px(e.x) + mark_px * std::cos(he),
+                py(e.y) - mark_px * std::sin(he), 5, SvgStyle::Line(kEstimateColour, 1));
+    }
+  }
+  // Epochs the estimator did not report ok: at the estimate when there is
+  // one, at the truth otherwise.
+  for (const EpochError& e : c.epochs) {
+    if (e.status == "ok") continue;
+    const bool pose = HasPose(e);
+    const double mx = pose ? px(e.x) : px(e.truth_x), my = pose ? py(e.y) : py(e.truth_y);
+    if (e.status == "excluded") {
+      svg.Marker(mx, my, SvgMarker::kDiamond, 2.5, SvgStyle::Filled(kExcludedColour));
+    } else if (e.status == "alarm") {
+      svg.Marker(mx, my, SvgMarker::kTriangle, 3, SvgStyle::Filled(kAlarmColour));
+    } else {
+      svg.Marker(mx, my, SvgMarker::kCross, 3, SvgStyle::Line(kInvalidColour, 1.2));
+    }
+  }
+  svg.EndGroup();
+  svg.Rect(plan_box, SvgStyle::Line("#888", 1));
+  svg.BottomAxis(px, plan_bottom, plan_ticks_x, "x (" + unit + ")");
+  svg.LeftAxis(py, plan_left, plan_ticks_y, "y (" + unit + ")");
+
+  // --- Legend and figures, right of the plan view. ---
+  const double lx = plan_left + plan_size + 30;
+  std::vector<SvgLegendEntry> legend;
+  legend.push_back({"truth", SvgLegendEntry::Kind::kLine, SvgStyle::Line(kTruthColour, 2)});
+  legend.push_back({"estimate (ok and excluded epochs)", SvgLegendEntry::Kind::kLine,
+                    SvgStyle::Line(kEstimateColour, 1)});
+  legend.push_back({"heading marks (truth black, estimate blue)", SvgLegendEntry::Kind::kLine,
+                    SvgStyle::Line(kTruthColour, 1)});
+  SvgLegendEntry ex{"excluded: a cable left out, pose still valid", SvgLegendEntry::Kind::kMarker,
+                    SvgStyle::Filled(kExcludedColour)};
+  ex.marker = SvgMarker::kDiamond;
+  SvgLegendEntry al{"alarm: do not trust this pose", SvgLegendEntry::Kind::kMarker,
+                    SvgStyle::Filled(kAlarmColour)};
+  al.marker = SvgMarker::kTriangle;
+  SvgLegendEntry inv{"invalid: no pose (marked at the truth)", SvgLegendEntry::Kind::kMarker,
+                     SvgStyle::Line(kInvalidColour, 1.2)};
+  inv.marker = SvgMarker::kCross;
+  legend.push_back(ex);
+  legend.push_back(al);
+  legend.push_back(inv);
+  if (!options.free_space.empty()) {
+    legend.push_back({"free space (entry, crosscut)", SvgLegendEntry::Kind::kBand,
+                      SvgStyle::Filled(kFreeColour).WithDash("")});
+    legend.back().style.stroke = "#6b5a45";
+    legend.push_back(
+        {"pillar (solid coal)", SvgLegendEntry::Kind::kBand, SvgStyle::Filled(kPillarColour)});
+  }
+  double ty = plan_top + svg.Legend(lx, plan_top, legend, 12) + 18;
+  const double text_width = kWidth - kMargin - lx;
+  auto para = [&](const std::string& text) {
+    ty = svg.TextLines(lx, ty, WrapText(text, text_width, 12), body, 16) + 4;
+  };
+  const double cm_per_unit = 100.0 * c.meters_per_unit;
+  auto both = [&](double cm) {
+    return FixedOrNa(cm / cm_per_unit, unit == "m" ? 4 : 3) + " " + unit + " (" + FixedOrNa(cm, 2) +
+           " cm)";
+  };
+  const int n = c.num_epochs();
+  para("epochs " + std::to_string(n) + ": ok " + std::to_string(c.num_ok) + ", excluded " +
+       std::to_string(c.num_excluded) + ", alarm " + std::to_string(c.num_alarm) + ", invalid " +
+       std::to_string(c.num_invalid) + ".");
+  para("scored (ok and excluded, with a pose): " + std::to_string(c.num_scored) + " of " +
+       std::to_string(n) + " epochs.");
+  para("position error over the scored epochs: rmse " + both(c.translation_cm.rmse) + ", p95 " +
+       both(c.translation_cm.p95) + ", max " + both(c.translation_cm.max) + ".");
+  para("heading error over the scored epochs: rmse " + FixedOrNa(c.heading_deg.rmse, 2) +
+       " deg, p95 " + FixedOrNa(c.heading_deg.p95, 2) + " deg, max " +
+       FixedOrNa(c.heading_deg.max, 2) + " deg.");
+  (void)unit_per_m;
+
+  // --- Against time: status, position error, heading error. ---
+  const double t0 = c.epochs.front().t, t1 = std::max(c.epochs.back().t, t0 + 1e-6);
+  const SvgScale at{t0, t1, strip_left, strip_right};
+  const std::vector<double> t_ticks = NiceTicks(t0, t1, 10);
+  // Status strip: one coloured run per stretch of equal status.
+  svg.Text(strip_left, status_top - 8,
+           "status of every epoch: green ok, orange excluded, red alarm, grey invalid",
+           SvgTextStyle(12));
+  for (size_t i = 0; i < c.epochs.size();) {
+    size_t j = i;
+    while (j < c.epochs.size() && c.epochs[j].status == c.epochs[i].status) ++j;
+    const double xa = at(c.epochs[i].t), xb = j < c.epochs.size() ? at(c.epochs[j].t) : at(t1);
+    svg.Rect(xa, status_top, std::max(1.0, xb - xa), status_h,
+             SvgStyle::Filled(StatusColour(c.epochs[i].status)));
+    i = j;
+  }
+  svg.Rect(strip_left, status_top, strip_right - strip_left, status_h, SvgStyle::Line("#888", 1));
+
+  auto strip = [&](double top, double h, bool heading) {
+    std::vector<double> scored_err, band_vals;
     for (const EpochError& e : c.epochs) {
-      if (e.scored) {
-        pts.push_back(
-            {at(e.t), ae(is_heading ? e.heading_error_deg : 100.0 * e.translation_error_m)});
+      const double err =
+          heading ? std::abs(e.heading_error_deg) : e.translation_error_m * unit_per_m;
+      const double sig = heading ? 2 * e.sigma_heading_deg : 2 * std::hypot(e.sigma_x, e.sigma_y);
+      if (e.scored && std::isfinite(err)) scored_err.push_back(err);
+      if (e.scored && std::isfinite(sig)) band_vals.push_back(sig);
+    }
+    std::vector<double> pl_vals;
+    for (const EpochError& e : c.epochs) {
+      const double pl = heading ? e.heading_pl_deg : e.hpl;
+      if (e.scored && std::isfinite(pl)) pl_vals.push_back(pl);
+    }
+    double top_value = AxisTop(scored_err, band_vals, heading ? 0.1 : 1e-3);
+    // The protection level joins the axis when it is not far above the
+    // errors; else the strip says where it is.
+    std::string pl_note;
+    if (!pl_vals.empty()) {
+      const double pl_p95 = Percentile(pl_vals, 0.95);
+      if (pl_p95 <= 3 * top_value) {
+        top_value = std::max(top_value, 1.05 * pl_p95);
       } else {
-        ticks += "<line x1=\"" + Px(at(e.t)) + "\" y1=\"" + Px(st + sh - 8) + "\" x2=\"" +
-                 Px(at(e.t)) + "\" y2=\"" + Px(st + sh) + "\" stroke=\"red\"/>\n";
+        const double pl_min = *std::min_element(pl_vals.begin(), pl_vals.end());
+        const double pl_max = *std::max_element(pl_vals.begin(), pl_vals.end());
+        const std::string u = heading ? " deg" : " " + unit;
+        pl_note = std::string(heading ? "heading protection level" : "protection level hpl") +
+                  " above this axis: " + FixedOrNa(pl_min, 2) + " to " + FixedOrNa(pl_max, 2) + u +
+                  " on the scored epochs";
       }
     }
-    svg += "<g clip-path=\"url(#" + id + ")\">\n" +
-           MinMaxPolyline(pts, "stroke:#1f77b4;stroke-width:1") + ticks + "</g>\n";
-    svg += Text(sl, st - 6, label);
-    svg += Text(sl - 6, st + 10, Fixed(ymax, 1), "text-anchor=\"end\"");
-    svg += Text(sl - 6, st + sh, Fixed(ymin, 1), "text-anchor=\"end\"");
-    svg += Text(sl, st + sh + 16, "t = " + Fixed(t0, 1) + " s");
-    svg += Text(sl + sw, st + sh + 16, Fixed(t1, 1) + " s", "text-anchor=\"end\"");
+    const double lo = heading ? -top_value : 0.0;
+    const SvgScale ae{lo, top_value, top + h, top};
+    const std::vector<double> ticks = NiceTicks(lo, top_value, 5);
+    const SvgRect box{strip_left, top, strip_right - strip_left, h};
+    const std::string clip = svg.ClipRect(box);
+    svg.GridY(ae, strip_left, strip_right, ticks);
+    svg.GridX(at, top, top + h, t_ticks);
+    svg.BeginGroup(clip);
+    // 2-sigma band (a filled polygon per run of epochs with a sigma).
+    std::vector<std::vector<SvgPoint>> bands(1);
+    std::vector<SvgPoint> lower;
+    auto close_band = [&] {
+      // Long runs reduced to their pixel columns (the band's edges move by
+      // less than a pixel).
+      std::vector<SvgPoint> upper = ColumnEnvelope(bands.back());
+      std::vector<SvgPoint> low = ColumnEnvelope(lower);
+      bands.back().clear();
+      if (upper.size() >= 2) {
+        bands.back() = upper;
+        for (auto it = low.rbegin(); it != low.rend(); ++it) bands.back().push_back(*it);
+        bands.emplace_back();
+      }
+      lower.clear();
+    };
+    std::vector<SvgPoint> pl_up, pl_down, err_pts, flagged_pts;
+    for (const EpochError& e : c.epochs) {
+      const double sig = heading ? 2 * e.sigma_heading_deg : 2 * std::hypot(e.sigma_x, e.sigma_y);
+      const double pl = heading ? e.heading_pl_deg : e.hpl;
+      const double err = heading ? e.heading_error_deg : e.translation_error_m * unit_per_m;
+      const double x = at(e.t);
+      if (e.scored && std::isfinite(sig)) {
+        bands.back().push_back({x, ae(std::min(sig, 10 * top_value))});
+        lower.push_back({x, ae(heading ? -std::min(sig, 10 * top_value) : 0.0)});
+      } else {
+        close_band();
+      }
+      const bool pl_ok = e.scored && std::isfinite(pl);
+      pl_up.push_back(pl_ok ? SvgPoint{x, ae(std::min(pl, 10 * top_value))} : SvgPoint{NAN, NAN});
+      if (heading)
+        pl_down.push_back(pl_ok ? SvgPoint{x, ae(-std::min(pl, 10 * top_value))}
+                                : SvgPoint{NAN, NAN});
+      if (e.scored) {
+        err_pts.push_back({x, ae(std::clamp(err, lo - top_value, 2 * top_value))});
+      } else if (std::isfinite(err)) {
+        flagged_pts.push_back({x, ae(std::clamp(err, lo, top_value))});
+      }
+    }
+    close_band();
+    std::vector<std::vector<SvgPoint>> filled;
+    for (auto& b : bands)
+      if (b.size() >= 3) filled.push_back(b);
+    svg.Path(filled, true, SvgStyle::Filled(kBandColour));
+    if (heading) svg.Line(strip_left, ae(0), strip_right, ae(0), SvgStyle::Line("#999", 1));
+    svg.Polyline(ColumnEnvelope(pl_up, true), SvgStyle::Line(kPlColour, 1).WithDash("5,3"));
+    svg.Polyline(ColumnEnvelope(pl_down, true), SvgStyle::Line(kPlColour, 1).WithDash("5,3"));
+    svg.Polyline(ColumnEnvelope(err_pts), SvgStyle::Line(kEstimateColour, 1));
+    for (const SvgPoint& p : flagged_pts) svg.Circle(p.x, p.y, 1.6, SvgStyle::Filled(kAlarmColour));
+    svg.EndGroup();
+    svg.Rect(box, SvgStyle::Line("#888", 1));
+    if (!pl_note.empty())
+      svg.Text(strip_right - 6, top + 14, pl_note,
+               SvgTextStyle(11).Anchor(SvgAnchor::kEnd).Colour(kPlColour));
+    svg.LeftAxis(ae, strip_left, ticks, heading ? "deg" : unit);
+    const std::string what = heading ? "heading error (deg)" : "position error (" + unit + ")";
+    svg.Text(strip_left, top - 8,
+             what +
+                 ": blue scored epochs, red dots not scored, blue band 2 sigma, dashed "
+                 "purple protection level",
+             SvgTextStyle(11));
   };
-  // Scales: up to twice the 95th percentile (larger errors are clipped at the
-  // strip's edge; the max is printed above).
-  const double tmax = std::isfinite(c.translation_cm.p95)
-                          ? std::max(1.0, std::min(c.translation_cm.max, 2 * c.translation_cm.p95))
-                          : 1.0;
-  const double hmax = std::isfinite(c.heading_deg.p95)
-                          ? std::max(1.0, std::min(c.heading_deg.max, 2 * c.heading_deg.p95))
-                          : 1.0;
-  strip(600, "translation error (cm) against time; red ticks: flagged epochs", 0, tmax, false);
-  strip(780, "heading error (deg) against time", -hmax, hmax, true);
-  return svg + "</svg>\n";
+  strip(pos_top, pos_h, false);
+  strip(head_top, head_h, true);
+  const double axis_bottom = svg.BottomAxis(at, head_top + head_h, t_ticks, "t (s)");
+  svg.TextLines(kMargin, axis_bottom + 18,
+                {"Scored epochs: status ok or excluded with a pose (the estimator vouches for "
+                 "them). Sigma bands and protection levels come from the poses file",
+                 "(sigma_x, sigma_y, sigma_heading_deg, hpl, heading_pl_deg) where present; "
+                 "for position the band is 2 sqrt(sigma_x^2 + sigma_y^2).",
+                 "Errors in " + unit + " (the layout's unit); the summary line reports cm."},
+                SvgTextStyle(11), 16);
+  return svg.Finish();
 }
 
 }  // namespace wirepose

@@ -17,6 +17,8 @@
 #ifndef WIREPOSE_REALDATA_POSE_COMPARISON_H_
 #define WIREPOSE_REALDATA_POSE_COMPARISON_H_
 
+#include <Eigen/Core>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -43,6 +45,13 @@ struct EpochError {
   double truth_x = 0, truth_y = 0, truth_heading_deg = 0;
   double translation_error_m = 0;  // |(x, y) - truth|, metres
   double heading_error_deg = 0;    // wrapped estimate - truth
+  // From the poses file when it has the columns (NaN otherwise): 1-sigma of
+  // x, y (units of the poses) and heading, and the protection levels.
+  double sigma_x = std::numeric_limits<double>::quiet_NaN();
+  double sigma_y = std::numeric_limits<double>::quiet_NaN();
+  double sigma_heading_deg = std::numeric_limits<double>::quiet_NaN();
+  double hpl = std::numeric_limits<double>::quiet_NaN();
+  double heading_pl_deg = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct ErrorStats {
@@ -59,6 +68,7 @@ struct PoseComparison {
   // How often each transducer id appears in the `excluded` column (any
   // status), most frequent first.
   std::vector<std::pair<std::string, int>> exclusions;
+  double meters_per_unit = 1.0;  // of the poses and truth (PoseComparisonOptions)
   int num_epochs() const { return static_cast<int>(epochs.size()); }
 };
 
@@ -80,8 +90,23 @@ std::string ComparisonReport(const PoseComparison& comparison);
 Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double time_tolerance_s,
                        std::string* csv);
 
-// SVG: the trajectory (truth line, estimate line, flagged epochs marked) and
-// the translation and heading errors against time.
+struct ComparisonSvgOptions {
+  // Name of the poses' length unit ("ft", "m"), for the axes.
+  std::string unit = "m";
+  // The mine's free space (polygons in the local frame, the poses' units),
+  // drawn behind the trajectory; everything else in the plan view is pillar.
+  // Empty: no outline.
+  std::vector<std::vector<Eigen::Vector2d>> free_space;
+};
+
+// SVG: the plan view (the mine's free space when given, the truth and the
+// estimate with heading marks, excluded / alarm / invalid epochs marked), then
+// against time the status of every epoch, the position error with the 2-sigma
+// band and the protection level, and the heading error with its 2-sigma band
+// and protection level (bands and levels when the poses file has the
+// columns). Every label lies inside the picture.
+std::string ComparisonSvg(const PoseComparison& comparison, const std::string& title,
+                          const ComparisonSvgOptions& options);
 std::string ComparisonSvg(const PoseComparison& comparison, const std::string& title);
 
 }  // namespace wirepose

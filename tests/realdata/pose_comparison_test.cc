@@ -6,6 +6,7 @@
 #include <string>
 
 #include "io/readings_csv.h"
+#include "tests/common/svg_inspect.h"
 
 namespace wirepose {
 namespace {
@@ -64,7 +65,7 @@ TEST(PoseComparison, ScoresOkAndExcludedEpochsAndCountsEveryEpoch) {
   EXPECT_NE(ComparisonReport(c).find("alarm 1, invalid 1"), std::string::npos);
   const std::string svg = ComparisonSvg(c, "a < b & c");
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
-  EXPECT_NE(svg.find("rmse 3.54"), std::string::npos);
+  EXPECT_NE(svg.find("(3.54 cm)"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
   EXPECT_NE(svg.find(">a &lt; b &amp; c<"), std::string::npos);  // the title, escaped
 }
@@ -127,6 +128,78 @@ TEST(PoseComparison, AddsTheStampColumnRowByRow) {
   const CsvTable late = Table("t,stamp\n0,a\n0.01,b\n0.02,c\n0.5,d\n", "s.csv");
   Status s = PosesWithStamps(poses, late, 1e-6, &csv);
   EXPECT_NE(s.message().find("s.csv"), std::string::npos) << s.message();
+}
+
+// A 200-epoch run in feet along SCENARIO.md's entry, with every status, the
+// sigma and protection-level columns, and the mine outline.
+std::string LongRun(CsvTable* poses, CsvTable* truth) {
+  std::string p =
+      "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,hpl,"
+      "heading_pl_deg\n";
+  std::string tr = "t,x,y,heading_deg\n";
+  for (int i = 0; i < 200; ++i) {
+    const double t = 0.2 * i, x = 10 + 0.1 * i, h = 0.2 * i;
+    const char* status = i < 120 ? "ok" : i < 150 ? "excluded" : i < 190 ? "alarm" : "invalid";
+    char row[256];
+    if (i < 190) {
+      std::snprintf(row, sizeof(row), "%.1f,%.4f,%.4f,%.3f,0.02,0.03,0.2,%s,%s,0.4,2.5\n", t,
+                    x + 0.01 * std::sin(i), 0.01 * std::cos(i), h + 0.1, status,
+                    i >= 120 && i < 150 ? "T2" : "");
+    } else {
+      std::snprintf(row, sizeof(row), "%.1f,nan,nan,nan,nan,nan,nan,invalid,,nan,nan\n", t);
+    }
+    p += row;
+    std::snprintf(row, sizeof(row), "%.1f,%.4f,0,%.3f\n", t, x, h);
+    tr += row;
+  }
+  *poses = Table(p, "p.csv");
+  *truth = Table(tr, "t.csv");
+  return p;
+}
+
+TEST(PoseComparison, PictureKeepsEveryLabelInsideAndMarksEveryStatus) {
+  CsvTable poses, truth;
+  LongRun(&poses, &truth);
+  PoseComparisonOptions o;
+  o.meters_per_unit = 0.3048;
+  PoseComparison c;
+  ASSERT_TRUE(ComparePoses(poses, truth, o, &c).ok());
+  ComparisonSvgOptions so;
+  so.unit = "ft";
+  so.free_space = {{{-20, -10}, {90, -10}, {90, 10}, {-20, 10}},
+                   {{30, 10}, {50, 10}, {50, 45}, {30, 45}}};
+  const std::string svg = ComparisonSvg(
+      c,
+      "a long title that has to wrap because it names the dataset, the run, the split and "
+      "the calibration unknowns, as scripts/realdata does",
+      so);
+  using testing_svg::Count;
+  const auto outside = testing_svg::TextsOutside(svg);
+  EXPECT_TRUE(outside.empty()) << outside.size() << " texts outside, first " << outside[0];
+  const auto overlaps = testing_svg::OverlappingTexts(svg);
+  EXPECT_TRUE(overlaps.empty()) << overlaps.size() << " overlaps, first " << overlaps[0];
+  using testing_svg::CountElements;
+  // The mine: both free-space polygons, on pillar colour.
+  EXPECT_EQ(CountElements(svg, "polygon", "fill=\"#f7f4ec\""), 2);
+  EXPECT_EQ(CountElements(svg, "rect", "fill=\"#c8b89f\""), 1 + 1);  // + legend
+  // Markers: 30 excluded diamonds and 40 alarm triangles in the plan view
+  // (plus one of each in the legend); 10 invalid crosses (plus the legend's).
+  EXPECT_EQ(CountElements(svg, "polygon", "fill=\"#ff7f0e\""), 30 + 1);
+  EXPECT_EQ(CountElements(svg, "polygon", "fill=\"#d62728\""), 40 + 1);
+  EXPECT_EQ(CountElements(svg, "path", "stroke=\"#7f7f7f\""), 10 + 1);
+  // Status strip: one run each of ok, excluded, alarm, invalid.
+  for (const char* colour : {"#b7dfb7", "#ff7f0e", "#d62728", "#7f7f7f"})
+    EXPECT_EQ(CountElements(svg, "rect", "height=\"16\" fill=\"" + std::string(colour) + "\""), 1)
+        << colour;
+  // Bands (2 sigma, one per strip, over the 150 scored epochs) and the
+  // protection levels (dashed: one line in the position strip, two in the
+  // heading strip).
+  EXPECT_EQ(CountElements(svg, "path", "fill=\"#c6dbef\""), 2);
+  EXPECT_EQ(CountElements(svg, "polyline", "stroke-dasharray=\"5,3\""), 3);
+  // Heading marks (truth and estimate arrows) and axes in feet.
+  EXPECT_GE(CountElements(svg, "path", "stroke=\"#000000\""), 24);
+  EXPECT_EQ(Count(svg, ">x (ft)</text>"), 1);
+  EXPECT_EQ(Count(svg, ">t (s)</text>"), 1);
 }
 
 }  // namespace
