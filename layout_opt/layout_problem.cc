@@ -7,6 +7,7 @@
 
 #include "common/csv_table.h"
 #include "common/file_util.h"
+#include "common/strict_json.h"
 
 namespace wirepose {
 namespace {
@@ -20,6 +21,13 @@ class Reader {
 
   Status Error(const std::string& key, const std::string& what) const {
     return InvalidArgument(source_ + ": " + key + ": " + what);
+  }
+  // The object at `path` holds only `known` keys (and "x-" comments).
+  Status Keys(const Json& object, const std::string& path,
+              std::initializer_list<std::string_view> known) const {
+    Status s = CheckKnownKeys(object, path, known);
+    if (!s.ok()) return InvalidArgument(source_ + ": " + s.message());
+    return Status::Ok();
   }
   Status Number(const Json& j, const std::string& key, double* out) const {
     if (!j.is_number()) return Error(key, "expected a number");
@@ -72,8 +80,11 @@ class Reader {
     *out = &*it;
     return Status::Ok();
   }
-  Status Box(const Json& j, const std::string& key, Box3* box) const {
+  // A box {"min": [x, y, z], "max": [...]} (and "name" when `named`).
+  Status Box(const Json& j, const std::string& key, Box3* box, bool named = false) const {
     if (!j.is_object()) return Error(key, "expected an object with min and max");
+    Status k = named ? Keys(j, key, {"min", "max", "name"}) : Keys(j, key, {"min", "max"});
+    if (!k.ok()) return k;
     if (!j.contains("min")) return Error(key + ".min", "missing");
     if (!j.contains("max")) return Error(key + ".max", "missing");
     Status s = Vec3(j["min"], key + ".min", &box->min);
@@ -98,6 +109,8 @@ Status ParsePoints(const Reader& r, const Json& root, const char* name, double s
     const Json& j = (*it)[i];
     const std::string key = std::string(name) + "[" + std::to_string(i) + "]";
     if (!j.is_object()) return r.Error(key, "expected an object");
+    Status k = r.Keys(j, key, {"id", "region", "initial"});
+    if (!k.ok()) return k;
     PointSpec p;
     if (!j.contains("id") || !j["id"].is_string() || j["id"].get<std::string>().empty())
       return r.Error(key + ".id", "expected a non-empty string");
@@ -212,9 +225,14 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
                                               const std::string& source,
                                               const std::string& base_dir, LayoutProblem* problem) {
   const Reader r(source);
-  const Json root = Json::parse(json_text, nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded()) return InvalidArgument(source + ": not valid JSON");
+  Json root;
+  Status parsed = ParseJson(json_text, source, &root);
+  if (!parsed.ok()) return parsed;
   if (!root.is_object()) return InvalidArgument(source + ": expected a JSON object");
+  parsed = r.Keys(root, "",
+                  {"name", "units", "mine", "machine", "maneuvers", "transducers", "anchors",
+                   "attachments", "topology", "objective", "constraints"});
+  if (!parsed.ok()) return parsed;
   LayoutProblem p;
   p.source = source;
   if (root.contains("name") && !root["name"].is_string())
@@ -229,6 +247,7 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   const Json* mine = nullptr;
   Status s = r.Object(root, "", "mine", &mine);
   if (!s.ok()) return s;
+  if (!(s = r.Keys(*mine, "mine", {"seam_height", "free_space"})).ok()) return s;
   s = r.OptPositive(*mine, "mine", "seam_height", &p.seam_height);
   if (!s.ok()) return s;
   auto fs = mine->find("free_space");
@@ -238,6 +257,7 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   for (size_t i = 0; i < fs->size(); ++i) {
     const std::string key = "mine.free_space[" + std::to_string(i) + "]";
     const Json& j = (*fs)[i];
+    if (j.is_object() && !(s = r.Keys(j, key, {"name", "polygon"})).ok()) return s;
     const Json& poly = j.is_object() && j.contains("polygon") ? j["polygon"] : j;
     if (!poly.is_array() || poly.size() < 3)
       return r.Error(key, "expected a polygon of at least 3 [x, y] points");
@@ -263,6 +283,7 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   const Json* machine = nullptr;
   s = r.Object(root, "", "machine", &machine);
   if (!s.ok()) return s;
+  if (!(s = r.Keys(*machine, "machine", {"body", "keep_out"})).ok()) return s;
   if (!machine->contains("body")) return r.Error("machine.body", "missing");
   s = r.Box((*machine)["body"], "machine.body", &p.body_machine);
   if (!s.ok()) return s;
@@ -272,7 +293,7 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
     for (size_t i = 0; i < ko.size(); ++i) {
       const std::string key = "machine.keep_out[" + std::to_string(i) + "]";
       Box3 box;
-      s = r.Box(ko[i], key, &box);
+      s = r.Box(ko[i], key, &box, /*named=*/true);
       if (!s.ok()) return s;
       p.keep_out_machine.push_back(box);
       if (ko[i].contains("name") && !ko[i]["name"].is_string())
@@ -288,6 +309,7 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   for (size_t i = 0; i < mv->size(); ++i) {
     const std::string key = "maneuvers[" + std::to_string(i) + "]";
     const Json& j = (*mv)[i];
+    if (j.is_object() && !(s = r.Keys(j, key, {"name", "poses_csv"})).ok()) return s;
     if (!j.is_object() || !j.contains("name") || !j["name"].is_string())
       return r.Error(key + ".name", "expected a string");
     const std::string name = j["name"].get<std::string>();
@@ -311,6 +333,8 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   const Json* tr = nullptr;
   s = r.Object(root, "", "transducers", &tr);
   if (!s.ok()) return s;
+  s = r.Keys(*tr, "transducers", {"range", "sigma", "accuracy", "zero_length", "min_length"});
+  if (!s.ok()) return s;
   s = r.OptPositive(*tr, "transducers", "range", &p.transducer.range);
   if (s.ok()) s = r.OptPositive(*tr, "transducers", "sigma", &p.transducer.sigma);
   if (s.ok()) s = r.OptPositive(*tr, "transducers", "accuracy", &p.transducer.accuracy);
@@ -333,6 +357,8 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
     for (size_t a = 0; a < p.anchors.size(); ++a)
       for (size_t m = 0; m < p.attachments.size(); ++m)
         p.pairs.emplace_back(static_cast<int>(a), static_cast<int>(m));
+  } else if (topo->is_object() && !(s = r.Keys(*topo, "topology", {"pairs"})).ok()) {
+    return s;
   } else if (topo->is_object() && topo->contains("pairs") && (*topo)["pairs"].is_array()) {
     const Json& pairs = (*topo)["pairs"];
     std::set<std::pair<int, int>> seen;
@@ -361,6 +387,10 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   if (root.contains("objective")) {
     const Json& o = root["objective"];
     if (!o.is_object()) return r.Error("objective", "expected an object");
+    s = r.Keys(o, "objective",
+               {"target_position", "target_heading_deg", "one_transducer_lost", "sample_rate_error",
+                "sample_rate_hz", "fault_target", "fault_noncentrality"});
+    if (!s.ok()) return s;
     ObjectiveSpec& ob = p.objective;
     s = r.OptPositive(o, "objective", "target_position", &ob.target_position);
     if (s.ok()) s = r.OptPositive(o, "objective", "target_heading_deg", &ob.target_heading_deg);
@@ -378,6 +408,11 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
   if (root.contains("constraints")) {
     const Json& c = root["constraints"];
     if (!c.is_object()) return r.Error("constraints", "expected an object");
+    s = r.Keys(c, "constraints",
+               {"min_anchor_spacing", "min_attachment_spacing", "min_cable_angle_deg",
+                "keep_out_clearance", "body_clearance", "attachment_exempt_length",
+                "side_condition", "side_margin"});
+    if (!s.ok()) return s;
     ConstraintSpec& cs = p.constraints;
     s = r.OptPositive(c, "constraints", "min_anchor_spacing", &cs.min_anchor_spacing, true);
     if (s.ok())

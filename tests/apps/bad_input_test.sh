@@ -595,6 +595,32 @@ Y "problem name a number" "p_name_num.json.*name" --problem="$D/p_name_num.json"
 sed 's/"name": "conveyor_boom"/"name": ["conveyor_boom"]/' "$PROBLEM" > "$D/p_keepout_name.json"
 Y "problem keep_out name an array" "p_keepout_name.json.*name" --problem="$D/p_keepout_name.json" \
   --out="$O/L.json"
+# Typos in the problem file are refused with the key's path and the known key
+# (issue 17: these were ignored, or gave an unrelated message); invalid JSON
+# gives the line and column.
+sed 's/"one_transducer_lost"/"one_transducer_loss"/' "$PROBLEM" > "$D/p_typo_lost.json"
+Y "problem typo one_transducer_loss" \
+  'p_typo_lost.json: objective.one_transducer_loss: unknown key \(did you mean "one_transducer_lost"\?\)' \
+  --problem="$D/p_typo_lost.json" --out="$O/L.json"
+sed 's/"body_clearance"/"body_clearence"/' "$PROBLEM" > "$D/p_typo_body.json"
+Y "problem typo body_clearence" \
+  'p_typo_body.json: constraints.body_clearence: unknown key \(did you mean "body_clearance"\?\)' \
+  --problem="$D/p_typo_body.json" --out="$O/L.json"
+sed 's/"seam_height"/"seam_hieght"/' "$PROBLEM" > "$D/p_typo_seam.json"
+Y "problem typo seam_hieght" \
+  'p_typo_seam.json: mine.seam_hieght: unknown key \(did you mean "seam_height"\?\)' \
+  --problem="$D/p_typo_seam.json" --out="$O/L.json"
+sed '0,/"initial"/s//"intial"/' "$PROBLEM" > "$D/p_typo_initial.json"
+Y "problem typo anchors[0].intial" \
+  'p_typo_initial.json: anchors\[0\].intial: unknown key \(did you mean "initial"\?\)' \
+  --problem="$D/p_typo_initial.json" --out="$O/L.json"
+sed 's/"mine": {/"mine" {/' "$PROBLEM" > "$D/p_syntax.json"
+Y "problem invalid JSON" 'p_syntax.json:4:10: not valid JSON' --problem="$D/p_syntax.json" \
+  --out="$O/L.json"
+# "x-" keys are comments: accepted anywhere.
+sed 's/"seam_height": 6.0/"x-survey": "2024-03", "seam_height": 6.0/' "$PROBLEM" > "$D/p_comment.json"
+reset_out
+ok "layout: x- comment key" "$LAY" --problem="$D/p_comment.json" --out="$O/L.json" $FAST
 SETUP="mkdir '$O/R.svg'"
 Y "report is a directory" "R.svg" --problem="$PROBLEM" --out="$O/L.json" --report="$O/R.svg" $FAST
 PRE="L.json"

@@ -33,7 +33,7 @@ void ExpectRejected(const std::string& text, const std::string& needle) {
   Status s = ParseLayoutProblemJson(text, "bad.json", ".", &p);
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(s.message().find("bad.json: "), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().rfind("bad.json:", 0), 0u) << s.message();
   EXPECT_NE(s.message().find(needle), std::string::npos)
       << "message: " << s.message() << "\nexpected to contain: " << needle;
 }
@@ -77,7 +77,7 @@ TEST(LayoutProblem, VariantsParse) {
 
 TEST(LayoutProblem, ErrorsNameTheKey) {
   ExpectRejected("{ not json", "not valid JSON");
-  ExpectRejected(Edit("\"mine\"", "\"mines\""), "mine: missing");
+  ExpectRejected(Edit("\"mine\"", "\"mines\""), "mines: unknown key (did you mean \"mine\"?)");
   ExpectRejected(Edit("[[-20, -10], [90, -10], [90, 10], [-20, 10]]", "[[0, 0], [1, 1]]"),
                  "mine.free_space[0]");
   ExpectRejected(Edit("\"seam_height\": 6.0", "\"seam_height\": -6.0"),
@@ -92,6 +92,62 @@ TEST(LayoutProblem, ErrorsNameTheKey) {
   ExpectRejected(Edit("\"topology\": \"2x2\"", "\"topology\": {\"pairs\": [[\"A1\", \"M7\"]]}"),
                  "topology.pairs[0]: unknown attachment M7");
   ExpectRejected(Edit("\"topology\": \"2x2\"", "\"topology\": \"3x3\""), "topology: expected");
+}
+
+TEST(LayoutProblem, TyposAreRefusedWithTheirPathAndTheKnownKey) {
+  // issue 17: each of these was ignored (the search ran as if absent) or gave
+  // an unrelated message.
+  ExpectRejected(Edit("\"one_transducer_lost\"", "\"one_transducer_loss\""),
+                 "bad.json: objective.one_transducer_loss: unknown key (did you mean "
+                 "\"one_transducer_lost\"?)");
+  ExpectRejected(Edit("\"body_clearance\"", "\"body_clearence\""),
+                 "bad.json: constraints.body_clearence: unknown key (did you mean "
+                 "\"body_clearance\"?)");
+  ExpectRejected(Edit("\"seam_height\"", "\"seam_hieght\""),
+                 "bad.json: mine.seam_hieght: unknown key (did you mean \"seam_height\"?)");
+  // Every level has its keys checked.
+  ExpectRejected(Edit("\"region\": {\"min\": [-20", "\"regoin\": {\"min\": [-20"),
+                 "anchors[0].regoin: unknown key (did you mean \"region\"?)");
+  ExpectRejected(Edit("\"min\": [-20, -10, 0]", "\"mni\": [-20, -10, 0]"),
+                 "anchors[0].region.mni: unknown key (did you mean \"min\"?)");
+  ExpectRejected(Edit("\"accuracy\"", "\"acuracy\""),
+                 "transducers.acuracy: unknown key (did you mean \"accuracy\"?)");
+  ExpectRejected(Edit("{\"name\": \"advance\"}", "{\"name\": \"advance\", \"poses\": \"a.csv\"}"),
+                 "maneuvers[0].poses: unknown key");
+  ExpectRejected(Edit("{\"name\": \"entry\", \"polygon\"", "{\"name\": \"entry\", \"polygons\""),
+                 "mine.free_space[0].polygons: unknown key (did you mean \"polygon\"?)");
+  ExpectRejected(Edit("\"keep_out\": [", "\"keepout\": ["),
+                 "machine.keepout: unknown key (did you mean \"keep_out\"?)");
+  ExpectRejected(Edit("\"body\": {\"min\"", "\"body\": {\"name\": \"b\", \"min\""),
+                 "machine.body.name: unknown key");
+  ExpectRejected(Edit("\"topology\": \"2x2\"", "\"topology\": {\"pair\": []}"),
+                 "topology.pair: unknown key (did you mean \"pairs\"?)");
+  ExpectRejected(Edit("\"units\": \"ft\"", "\"unit\": \"ft\""),
+                 "bad.json: unit: unknown key (did you mean \"units\"?)");
+}
+
+TEST(LayoutProblem, SyntaxErrorsGiveLineAndColumn) {
+  // Line 4 of the reference is `  "mine": {`; drop its colon: the parser stops
+  // at column 10, the `{` where it expected ':'.
+  ExpectRejected(Edit("\"mine\": {", "\"mine\" {"), "bad.json:4:10: not valid JSON");
+  ExpectRejected("{\n  \"name\": \"x\",\n}", "bad.json:3:1: not valid JSON");
+  ExpectRejected(Edit("\"units\": \"ft\"", "\"units\": \"ft\", \"units\": \"m\""),
+                 "\"units\" appears twice");
+}
+
+TEST(LayoutProblem, XKeysAreCommentsAtAnyLevel) {
+  std::string text = Edit("\"name\": \"ic9254-reference\"",
+                          "\"x-note\": \"surveyed 2024-03\", \"name\": \"ic9254-reference\"");
+  const size_t at = text.find("\"seam_height\"");
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at, "\"x-why\": {\"anything\": [1, 2]}, ");
+  const size_t at2 = text.find("\"id\": \"A1\"");
+  ASSERT_NE(at2, std::string::npos);
+  text.insert(at2, "\"x-post\": \"P7\", ");
+  LayoutProblem p;
+  const Status s = ParseLayoutProblemJson(text, "p.json", ".", &p);
+  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_DOUBLE_EQ(p.seam_height, 6.0);
 }
 
 TEST(LayoutProblem, OneLostNeedsFourTransducers) {
