@@ -1,12 +1,24 @@
 // wirepose_estimate: the online estimator over a readings CSV (FORMATS.md).
 //
-//   wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts]
+//   wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts] [--strict]
 //
 // `-` for --readings is standard input, for --poses standard output; one
-// poses row per readings row, flushed per row. On bad input: one error line on
-// stderr naming the line, exit 1, and no output file (the rows go to a
-// temporary file renamed over --poses only at the end). A summary line (rows,
-// counts by status) goes to stderr at the end.
+// poses row per readings row, flushed per row. A malformed data row (a wrong
+// field count, "12.3.4", a time that goes backwards or is not finite) becomes
+// an `invalid` row with the reason in its message and the run goes on; with
+// --strict it stops the run instead: one error line on stderr naming the line,
+// exit 1, and no output file (the rows go to a temporary file renamed over
+// --poses only at the end). Header and layout errors always stop. At the end
+// a summary goes to stderr: rows by status, when the alarms and invalid rows
+// happened, and each transducer that was out of the fit, when and why
+// (io/run_summary.h).
+//
+// Lengths and speeds on the command line are in the layout's units
+// (--max_speed, --horizontal_alert_limit, --accel_sigma) or, as before, in
+// metres (the *_m_per_s, *_m, *_m_per_s2 flags); giving both of a pair is an
+// error. A readings file that carries its sampling model (the columns
+// reading_delay_s, reading_time_jitter_s: wirepose_simulate writes them) has it
+// applied unless --reading_delay_s or --reading_time_jitter_s is given.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -18,6 +30,7 @@
 
 #include "apps/internal/app_init.h"
 #include "common/file_util.h"
+#include "common/text_format.h"
 #include "estimator/layout.h"
 #include "io/estimate_run.h"
 
@@ -27,6 +40,9 @@ DEFINE_string(poses, "-", "poses CSV file to write, or - for standard output");
 DEFINE_bool(volts, false,
             "readings are volts: convert each through its transducer's calibration "
             "(reading = (volts - offset_v) / slope_v_per_unit)");
+DEFINE_bool(strict, false,
+            "stop at the first malformed data row (exit 1, no poses file) instead of writing "
+            "it as an invalid row and going on");
 DEFINE_string(loss, "huber", "robust loss of the cable fit: none, huber or cauchy");
 DEFINE_double(loss_scale, 3.0, "robust loss scale, in sigmas of each transducer");
 DEFINE_double(false_alarm_probability, 1e-4,
@@ -42,10 +58,17 @@ DEFINE_double(max_gap_s, 1.0, "a gap between samples longer than this restarts t
 // The machine's dynamics; defaults are the Joy 16CM's (SCENARIO.md). Another
 // vehicle (e.g. the UWB dataset's trolley, docs/REAL_DATA.md) sets its own.
 DEFINE_double(max_speed_m_per_s, 0.164592,
-              "machine speed limit for the rate check (m/s; 0.54 ft/s = 0.164592 m/s)");
+              "machine speed limit for the rate check (m/s; 0.54 ft/s = 0.164592 m/s); or "
+              "--max_speed in layout units");
+DEFINE_double(max_speed, 0,
+              "machine speed limit for the rate check in layout units per second (0.54 for the "
+              "Joy 16CM in a layout in ft); default: --max_speed_m_per_s");
 DEFINE_double(max_yaw_rate_deg_per_s, 3.23, "machine turn-rate limit for the rate check (deg/s)");
 DEFINE_double(accel_sigma_m_per_s2, 0.02,
-              "tracker process noise: 1-sigma linear acceleration (m/s^2)");
+              "tracker process noise: 1-sigma linear acceleration (m/s^2); or --accel_sigma");
+DEFINE_double(accel_sigma, 0,
+              "tracker process noise: 1-sigma linear acceleration in layout units per s^2; "
+              "default: --accel_sigma_m_per_s2");
 DEFINE_double(bias_ewma_lambda, 0.1,
               "persistent-bias test: EWMA weight per sample of each cable's standardised "
               "residual (0 disables it; it assumes white reading errors)");
@@ -66,7 +89,10 @@ DEFINE_double(reading_time_jitter_s, 0.0,
               "1-sigma jitter of the readings' sampling time (a 5 Hz hold: 0.0577)");
 DEFINE_double(horizontal_alert_limit_m, std::numeric_limits<double>::infinity(),
               "a pose whose horizontal protection level hpl exceeds this (m) is an alarm "
-              "(default: no limit)");
+              "(default: no limit); or --horizontal_alert_limit");
+DEFINE_double(horizontal_alert_limit, std::numeric_limits<double>::infinity(),
+              "a pose whose horizontal protection level hpl exceeds this (layout units, as hpl "
+              "in the poses file) is an alarm; default: --horizontal_alert_limit_m");
 DEFINE_double(heading_alert_limit_deg, std::numeric_limits<double>::infinity(),
               "a pose whose heading protection level exceeds this (deg) is an alarm");
 DEFINE_bool(report_fused, false,
@@ -77,12 +103,27 @@ namespace {
 
 const char kUsage[] =
     "online pose estimator: one poses row per readings row.\n"
-    "  wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts]\n"
+    "  wirepose_estimate --layout=L.json --readings=R.csv --poses=P.csv [--volts] [--strict]\n"
     "  --readings=- reads standard input, --poses=- writes standard output.";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_estimate: " << message << "\n";
   return 1;
+}
+
+bool Given(const char* flag) { return !gflags::GetCommandLineFlagInfoOrDie(flag).is_default; }
+
+// A length (or speed, acceleration) flag pair: the value in metres from
+// whichever was given; both given is an error.
+bool MetricValue(const char* layout_flag, double layout_value, const char* metric_flag,
+                 double metric_value, double meters_per_unit, double* out, std::string* error) {
+  if (Given(layout_flag) && Given(metric_flag)) {
+    *error = std::string("--") + layout_flag + " and --" + metric_flag +
+             " give the same limit twice (one is in layout units, the other in metres): give one";
+    return false;
+  }
+  *out = Given(layout_flag) ? layout_value * meters_per_unit : metric_value;
+  return true;
 }
 
 }  // namespace
@@ -108,9 +149,7 @@ int main(int argc, char** argv) {
   est.check_rate = FLAGS_check_rate;
   est.recovery_samples = FLAGS_recovery_samples;
   est.max_gap_s = FLAGS_max_gap_s;
-  est.max_speed_m_per_s = FLAGS_max_speed_m_per_s;
   est.max_yaw_rate_deg_per_s = FLAGS_max_yaw_rate_deg_per_s;
-  est.accel_sigma_m_per_s2 = FLAGS_accel_sigma_m_per_s2;
   est.bias_ewma_lambda = FLAGS_bias_ewma_lambda;
   est.angular_accel_sigma_deg_per_s2 = FLAGS_angular_accel_sigma_deg_per_s2;
   est.white_error_fraction = FLAGS_white_error_fraction;
@@ -118,12 +157,35 @@ int main(int argc, char** argv) {
   est.reading_delay_s = FLAGS_reading_delay_s;
   est.reading_time_jitter_s = FLAGS_reading_time_jitter_s;
   est.report_fused = FLAGS_report_fused;
-  est.horizontal_alert_limit_m = FLAGS_horizontal_alert_limit_m;
   est.heading_alert_limit_deg = FLAGS_heading_alert_limit_deg;
+  options.strict = FLAGS_strict;
+  // Explicit sampling flags win over the readings' own sampling columns.
+  options.sampling_from_readings = !Given("reading_delay_s") && !Given("reading_time_jitter_s");
 
   wirepose::Layout layout;
   wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);
   if (!s.ok()) return Fail(s.message());
+  const double m_per_unit = wirepose::MetersPerUnit(layout.units);
+  std::string error;
+  if (!MetricValue("max_speed", FLAGS_max_speed, "max_speed_m_per_s", FLAGS_max_speed_m_per_s,
+                   m_per_unit, &est.max_speed_m_per_s, &error) ||
+      !MetricValue("accel_sigma", FLAGS_accel_sigma, "accel_sigma_m_per_s2",
+                   FLAGS_accel_sigma_m_per_s2, m_per_unit, &est.accel_sigma_m_per_s2, &error) ||
+      !MetricValue("horizontal_alert_limit", FLAGS_horizontal_alert_limit,
+                   "horizontal_alert_limit_m", FLAGS_horizontal_alert_limit_m, m_per_unit,
+                   &est.horizontal_alert_limit_m, &error)) {
+    return Fail(error);
+  }
+  // Notes while the rows stream (malformed rows, sampling, column typos): the
+  // first 20, then a count in the summary.
+  int notes = 0;
+  options.note = [&notes](const std::string& text) {
+    if (++notes <= 20) {
+      std::cerr << "wirepose_estimate: " << text << "\n";
+    } else if (notes == 21) {
+      std::cerr << "wirepose_estimate: further notes not shown (the summary counts them)\n";
+    }
+  };
 
   std::ios::sync_with_stdio(false);
   std::ifstream file;
@@ -148,6 +210,9 @@ int main(int argc, char** argv) {
                 (FLAGS_poses == "-" ? " on standard output)" : "; no poses file written)"));
   }
   if (!(s = out.Commit()).ok()) return Fail(s.message());
-  std::cerr << "wirepose_estimate: " << source << ": " << summary.ToString() << "\n";
+  const std::vector<std::string> lines = summary.Lines();
+  for (size_t i = 0; i < lines.size(); ++i)
+    std::cerr << "wirepose_estimate: " << (i == 0 ? source + ": " : std::string("  ")) << lines[i]
+              << "\n";
   return 0;
 }

@@ -8,23 +8,37 @@
 // soon as its reading arrives. The app and the tests call RunEstimation; the
 // app only parses flags, opens files and reports.
 //
-// Input errors stop the run with a status naming the source and the line: a
-// file that is not text, no header, a missing transducer column, a wrong
-// field count, a non-numeric field, a time that is not finite or goes
-// backwards. Rows already written stay in the sink; the caller decides what
-// to do with them (the app abandons its temporary output file).
+// A stream survives a bad line: a malformed data row (a wrong field count, a
+// field that is not a number such as "12.3.4", a time that is not finite or
+// goes backwards, a control byte) becomes one `invalid` poses row whose
+// message gives the reason, the estimator is not called (its state is kept)
+// and the run goes on: FORMATS.md's one row out per row in holds. With
+// options.strict the first malformed row stops the run instead (batch use).
+// Errors that stop every run: a file that is not text at its header, no
+// header, a missing transducer column, a failed read. Rows already written
+// stay in the sink; the caller decides what to do with them (the app abandons
+// its temporary output file).
+//
+// The readings may say how they were sampled (docs/formats.md): optional
+// columns `reading_delay_s` and `reading_time_jitter_s` with the same values
+// on every row (wirepose_simulate writes them for its sample-and-hold). With
+// options.sampling_from_readings they set the estimator's options of the same
+// names; a row whose values differ from the first row's is malformed.
 //
 // Nothing is allocated per row once the first rows have sized the buffers.
 #ifndef WIREPOSE_IO_ESTIMATE_RUN_H_
 #define WIREPOSE_IO_ESTIMATE_RUN_H_
 
+#include <functional>
 #include <istream>
 #include <string>
+#include <vector>
 
 #include "common/file_util.h"
 #include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
+#include "io/run_summary.h"
 
 namespace wirepose {
 
@@ -65,6 +79,18 @@ struct EstimateRunOptions {
   // Readings are volts, converted through each transducer's calibration. A
   // layout with a transducer that has no calibration is refused.
   bool volts = false;
+  // Stop at the first malformed data row (today's batch behaviour) instead of
+  // writing it as an `invalid` row and going on.
+  bool strict = false;
+  // Apply the readings' own sampling columns (reading_delay_s,
+  // reading_time_jitter_s) to the estimator options when present; false:
+  // ignore them (the caller set the sampling, e.g. from explicit flags).
+  bool sampling_from_readings = true;
+  // Called with a one-line note for every malformed row (with its reason),
+  // for a header column no reader uses whose name is close to one that is
+  // read (a typo), and when the readings' sampling columns are applied or
+  // ignored. May be empty.
+  std::function<void(const std::string&)> note;
   // Flush the sink after every row (streaming); off only for throughput runs.
   bool flush_every_row = true;
   // Stop after this many data rows (0: no limit). Fuzzers bound their work.
@@ -79,8 +105,19 @@ struct EstimateRunSummary {
   int excluded = 0;
   int alarm = 0;
   int invalid = 0;
+  int malformed = 0;  // of the invalid rows, those the parser refused
+  // The readings' sampling columns: present, and the values applied (when
+  // options.sampling_from_readings).
+  bool sampling_columns = false;
+  bool sampling_applied = false;
+  double reading_delay_s = 0.0;
+  double reading_time_jitter_s = 0.0;
+  // Per status and per transducer: when and why (io/run_summary.h).
+  RunSummary details;
   // "13000 rows: 12990 ok, 6 excluded, 2 alarm, 2 invalid".
   std::string ToString() const;
+  // details.Lines(): the counts, alarm and invalid times, transducers out.
+  std::vector<std::string> Lines() const { return details.Lines(); }
 };
 
 // Converts volts to readings in place with each transducer's calibration;

@@ -319,22 +319,22 @@ E "readings blank lines" "r_blank.csv.*(empty|header)" $L --readings="$D/r_blank
 E "readings stdin empty" "stdin.*(empty|header)" $L --readings=- $P
 E "readings --readings=" "readings" $L --readings= $P
 E "readings garbage" "garbage:1" $L --readings="$D/garbage" $P
-E "readings control byte" "r_nul.csv:4.*byte" $L --readings="$D/r_nul.csv" $P
+E "readings control byte" "r_nul.csv:4.*byte" $L --readings="$D/r_nul.csv" $P --strict
 E "readings missing column" "r_missing_col.csv:1.*T4" $L --readings="$D/r_missing_col.csv" $P
 E "readings duplicate column" "r_dup_col.csv:1.*duplicate" $L --readings="$D/r_dup_col.csv" $P
 E "readings no t column" "r_no_t.csv:1.*t" $L --readings="$D/r_no_t.csv" $P
-E "readings 3 fields" "r_fields3.csv:4.*fields" $L --readings="$D/r_fields3.csv" $P
-E "readings 6 fields" "r_fields6.csv:4.*fields" $L --readings="$D/r_fields6.csv" $P
-E "readings t text" "r_t_text.csv:4.*abc" $L --readings="$D/r_t_text.csv" $P
-E "readings t nan" "r_t_nan.csv:4.*nan" $L --readings="$D/r_t_nan.csv" $P
-E "readings t inf" "r_t_inf.csv:4.*inf" $L --readings="$D/r_t_inf.csv" $P
-E "readings t backwards" "r_t_back.csv:4.*backwards" $L --readings="$D/r_t_back.csv" $P
-E "readings value text" "r_val_text.csv:4.*ten" $L --readings="$D/r_val_text.csv" $P
-E "readings value 10.0ft" "r_val_trail.csv:4.*10.0ft" $L --readings="$D/r_val_trail.csv" $P
+E "readings 3 fields" "r_fields3.csv:4.*fields" $L --readings="$D/r_fields3.csv" $P --strict
+E "readings 6 fields" "r_fields6.csv:4.*fields" $L --readings="$D/r_fields6.csv" $P --strict
+E "readings t text" "r_t_text.csv:4.*abc" $L --readings="$D/r_t_text.csv" $P --strict
+E "readings t nan" "r_t_nan.csv:4.*nan" $L --readings="$D/r_t_nan.csv" $P --strict
+E "readings t inf" "r_t_inf.csv:4.*inf" $L --readings="$D/r_t_inf.csv" $P --strict
+E "readings t backwards" "r_t_back.csv:4.*backwards" $L --readings="$D/r_t_back.csv" $P --strict
+E "readings value text" "r_val_text.csv:4.*ten" $L --readings="$D/r_val_text.csv" $P --strict
+E "readings value 10.0ft" "r_val_trail.csv:4.*10.0ft" $L --readings="$D/r_val_trail.csv" $P --strict
 E "--volts without calibration" "calibration" --layout="$D/l_no_cal.json" $R $P --volts
 # A failed run leaves an existing poses file as it was, and leaves no temporary.
 PRE="poses.csv"
-E "bad row keeps old poses" "r_t_back.csv:4" $L --readings="$D/r_t_back.csv" $P
+E "bad row keeps old poses" "r_t_back.csv:4" $L --readings="$D/r_t_back.csv" $P --strict
 PRE="poses.csv"
 E "bad layout keeps old poses" "l_truncated.json" --layout="$D/l_truncated.json" $R $P
 # Output paths that cannot be written.
@@ -349,6 +349,33 @@ if [ "$RO_OK" = 1 ]; then
   bad "estimate: old poses in read-only directory" "^wirepose_estimate: .*ro/poses.csv" \
     "${AS_USER[@]}" "$EST" $L $R --poses="$O/ro/poses.csv"
 fi
+
+# Without --strict a malformed data row becomes one `invalid` row with the
+# reason in its message and the run goes on (issue 17: a garbled line ended
+# the online stream): exit 0, one row out per row in, the reason named.
+for bad_row in r_fields3:fields r_fields6:fields r_t_text:abc r_t_nan:nan r_t_inf:inf \
+    r_t_back:backwards r_val_text:ten r_val_trail:10.0ft r_nul:byte; do
+  f="${bad_row%%:*}"; why="${bad_row#*:}"
+  reset_out
+  if ok "estimate: survives $f" "$EST" $L --readings="$D/$f.csv" $P; then
+    rows_in=$(($(grep -c . "$D/$f.csv") - 1))
+    rows_out=$(($(wc -l < "$O/poses.csv") - 1))
+    [ "$rows_in" = "$rows_out" ] || fail "estimate: survives $f: $rows_out rows out for $rows_in in"
+    row4="$(sed -n 4p "$O/poses.csv")"
+    case "$row4" in
+      *,invalid,*"$f.csv:4"*"$why"*"the estimator's state is kept"*) ;;
+      *) fail "estimate: survives $f: row 4 is not an invalid row naming $why: $row4" ;;
+    esac
+    grep -q "1 of them malformed" "$W/stderr" || fail "estimate: survives $f: summary: $(cat "$W/stderr")"
+  fi
+done
+# Flags in the layout's units, or in metres: not both.
+E "--max_speed and --max_speed_m_per_s" "max_speed and --max_speed_m_per_s" $L $R $P \
+  --max_speed=0.54 --max_speed_m_per_s=0.16
+E "--horizontal_alert_limit twice" "horizontal_alert_limit and --horizontal_alert_limit_m" $L $R $P \
+  --horizontal_alert_limit=1 --horizontal_alert_limit_m=0.3
+E "--accel_sigma twice" "accel_sigma and --accel_sigma_m_per_s2" $L $R $P \
+  --accel_sigma=0.1 --accel_sigma_m_per_s2=0.03
 
 # Legal input that must work.
 reset_out

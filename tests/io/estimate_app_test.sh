@@ -146,11 +146,13 @@ grep -q 'T4.*no calibration' "$WORK/err.txt" || fail "--volts without calibratio
 
 # 5. Bad inputs: non-zero exit, one message naming the line, no output left
 # behind, and an existing poses file untouched.
+# (Malformed data rows stop a run only with --strict: $STRICT below.)
+STRICT=""
 expect_error() {  # name, readings file, expected text in the message, [layout]
   local name="$1" readings="$2" needle="$3" layout="${4:-$LAYOUT}"
   local out="$WORK/out_$name.csv"
   local keep="$WORK/keep_$name.csv"
-  if "$APP" --layout="$layout" --readings="$readings" --poses="$out" 2> "$WORK/err.txt"; then
+  if "$APP" --layout="$layout" --readings="$readings" --poses="$out" $STRICT 2> "$WORK/err.txt"; then
     fail "$name: exited 0"
   fi
   grep -qF -- "$needle" "$WORK/err.txt" || fail "$name: message \"$(cat "$WORK/err.txt")\" lacks \"$needle\""
@@ -158,7 +160,7 @@ expect_error() {  # name, readings file, expected text in the message, [layout]
   [ ! -e "$out" ] || fail "$name: left a poses file"
   ls "$WORK" | grep -q "out_$name.csv.tmp" && fail "$name: left a temporary file"
   echo old > "$keep"
-  "$APP" --layout="$layout" --readings="$readings" --poses="$keep" 2> /dev/null
+  "$APP" --layout="$layout" --readings="$readings" --poses="$keep" $STRICT 2> /dev/null
   [ "$(cat "$keep")" = old ] || fail "$name: overwrote an existing poses file"
 }
 
@@ -168,6 +170,7 @@ expect_error not_csv_json "$LAYOUT" "ic9254_nominal.json:1:"
 { echo "t,T1,T2,T4"; echo "0,1,2,3"; } > "$WORK/missing_column.csv"
 expect_error missing_column "$WORK/missing_column.csv" \
     "missing_column.csv:1: no column for transducer \"T3\""
+STRICT="--strict"
 { head -n 3 "$WORK/readings.csv"; echo "zero,1,2,3,4"; tail -n +4 "$WORK/readings.csv"; } \
     > "$WORK/bad_time.csv"
 expect_error non_numeric_t "$WORK/bad_time.csv" "bad_time.csv:4: column t"
@@ -177,19 +180,64 @@ expect_error time_backwards "$WORK/backwards.csv" "backwards.csv:6: column t: ti
 expect_error short_row "$WORK/short_row.csv" "short_row.csv:4: 4 fields, header has 5"
 { head -n 3 "$WORK/readings.csv"; echo "0.4,10,abc,12,10"; } > "$WORK/bad_reading.csv"
 expect_error bad_reading "$WORK/bad_reading.csv" "bad_reading.csv:4: column T2"
+STRICT=""
 : > "$WORK/empty.csv"
 expect_error empty "$WORK/empty.csv" "empty.csv: empty input"
 expect_error unknown_layout "$WORK/readings.csv" "$WORK/no_such_layout.json" \
     "$WORK/no_such_layout.json"
 expect_error missing_readings "$WORK/no_such_readings.csv" "no_such_readings.csv: cannot open"
 
-# Bad input on standard input: non-zero exit and the rows before it only.
-if "$APP" --layout="$LAYOUT" --readings=- --poses=- < "$WORK/backwards.csv" \
+# Bad input on standard input with --strict: non-zero exit and the rows
+# before it only.
+if "$APP" --layout="$LAYOUT" --readings=- --poses=- --strict < "$WORK/backwards.csv" \
     > "$WORK/partial.csv" 2> "$WORK/err.txt"; then
   fail "stdin bad input exited 0"
 fi
 grep -q "<stdin>:6" "$WORK/err.txt" || fail "stdin bad input: $(cat "$WORK/err.txt")"
 [ "$(wc -l < "$WORK/partial.csv")" = 5 ] || fail "stdin bad input: $(wc -l < "$WORK/partial.csv") lines out"
+
+# Without --strict the stream survives a garbled line (issue 17): it becomes
+# one invalid row and every later row still comes out, each at once, with the
+# same poses as without the bad line.
+{ head -n 8 "$WORK/readings.csv"; echo "1.4,12.3.4,12,12,10"; tail -n +9 "$WORK/readings.csv"; } \
+    > "$WORK/garbled.csv"
+"$APP" --layout="$LAYOUT" --readings=- --poses=- < "$WORK/garbled.csv" > "$WORK/survived.csv" \
+    2> "$WORK/err.txt" || fail "garbled line: exit non-zero: $(cat "$WORK/err.txt")"
+[ "$(wc -l < "$WORK/survived.csv")" = $((N + 2)) ] || fail "garbled line: $(wc -l < "$WORK/survived.csv") lines out"
+sed -n 9p "$WORK/survived.csv" | grep -q ',invalid,.*<stdin>:9: column T1: reading "12.3.4" is not a number' \
+  || fail "garbled line: row 9 is $(sed -n 9p "$WORK/survived.csv")"
+sed 9d "$WORK/survived.csv" | cmp -s - "$WORK/poses.csv" || fail "garbled line: the other rows differ from the clean run"
+grep -q "$((N + 1)) rows: $N ok, 0 excluded, 0 alarm, 1 invalid (1 of them malformed" "$WORK/err.txt" \
+  || fail "garbled line: summary: $(cat "$WORK/err.txt")"
+mkfifo "$WORK/in2.fifo" "$WORK/out2.fifo"
+"$APP" --layout="$LAYOUT" --readings=- --poses=- < "$WORK/in2.fifo" > "$WORK/out2.fifo" 2> /dev/null &
+APP_PID=$!
+exec 3> "$WORK/in2.fifo"
+exec 4< "$WORK/out2.fifo"
+{ head -n 2 "$WORK/readings.csv"; echo "0.2,garbage,,,"; sed -n 3p "$WORK/readings.csv"; } >&3
+got=0
+for k in 1 2 3 4; do read -r -t 20 line <&4 && got=$((got + 1)); done
+[ "$got" = 4 ] || fail "streaming past a garbled line: $got of 4 lines within 20 s each"
+case "$line" in 0.2,*,ok,*) ;; *) fail "streaming past a garbled line: last row \"$line\"" ;; esac
+exec 3>&-
+cat <&4 > /dev/null
+exec 4<&-
+wait "$APP_PID" || fail "streaming past a garbled line: exit non-zero"
+
+# Limits in the layout's units give the same run as in metres (layout in ft:
+# 0.54 ft/s = 0.164592 m/s; 0.3 ft = 0.09144 m).
+"$APP" --layout="$LAYOUT" --readings="$WORK/readings.csv" --poses="$WORK/u1.csv" \
+  --max_speed=0.54 --horizontal_alert_limit=0.3 2> /dev/null || fail "--max_speed run"
+"$APP" --layout="$LAYOUT" --readings="$WORK/readings.csv" --poses="$WORK/u2.csv" \
+  --max_speed_m_per_s=0.164592 --horizontal_alert_limit_m=0.09144 2> /dev/null || fail "metric run"
+# (0.54 * 0.3048 is not exactly 0.164592 in binary: compare statuses and
+# poses to 1e-9, not bytes.)
+status_col=$(col "$(head -n 1 "$WORK/u1.csv")" status)
+diffs=$(paste -d, "$WORK/u1.csv" "$WORK/u2.csv" | awk -F, -v s="$status_col" -v n="$(head -n 1 "$WORK/u1.csv" | tr ',' '\n' | wc -l)" '
+  NR > 1 { if ($s != $(n + s)) print NR ": " $s " vs " $(n + s);
+           for (k = 2; k <= 4; ++k) { d = $k - $(n + k); if (d > 1e-9 || d < -1e-9) print NR ": col " k } }')
+[ -z "$diffs" ] || fail "layout-unit and metric flags differ: $(echo "$diffs" | head -3 | tr '\n' ' ')"
+grep -q ",alarm," "$WORK/u1.csv" || fail "--horizontal_alert_limit=0.3 gave no alarm (test cannot fail)"
 
 # 6. --help answers and exits 0; a bad flag value is an error.
 "$APP" --help > "$WORK/help.txt" 2>&1 || fail "--help exited non-zero"

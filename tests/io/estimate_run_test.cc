@@ -212,3 +212,196 @@ TEST(EstimateApp, WholeRunAllocatesNothingPerRow) {
 
 }  // namespace
 }  // namespace wirepose
+
+namespace wirepose {
+namespace {
+
+// The data rows of a poses CSV text (header dropped), one string each.
+std::vector<std::string> DataRows(const std::string& text) {
+  std::vector<std::string> rows;
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) rows.push_back(line);
+  return rows;
+}
+
+// Readings text of Path(n) with `bad` lines inserted before data row k (0-based).
+std::string WithBadLines(const Layout& layout, int n,
+                         const std::vector<std::pair<int, std::string>>& bad) {
+  const std::string clean = ReadingsText(layout, Path(n), false);
+  std::istringstream in(clean);
+  std::string line, out;
+  std::getline(in, line);
+  out = line + "\n";
+  int k = 0;
+  while (std::getline(in, line)) {
+    for (const auto& b : bad)
+      if (b.first == k) out += b.second + "\n";
+    out += line + "\n";
+    ++k;
+  }
+  return out;
+}
+
+TEST(EstimateApp, MalformedRowsBecomeInvalidRowsAndTheStreamGoesOn) {
+  // issue 17: one garbled line ended the online stream. Each bad line gives
+  // one `invalid` row naming the reason; every good row gives exactly the
+  // row a clean run gives (the estimator's state is kept across bad lines).
+  const Layout layout = testing_util::NominalLayout();
+  const int n = 30;
+  const std::vector<std::pair<int, std::string>> bad = {
+      {5, "1.0,12.3.4,10.0,10.0,12.8"},      // "12.3.4"
+      {8, "1.5,12.8,10.0,10.0"},             // a field short
+      {10, "0.4,12.8,10.0,10.0,12.8"},       // time backwards (row 10 is t = 2.0)
+      {12, "nan,12.8,10.0,10.0,12.8"},       // time not finite
+      {12, "inf,12.8,10.0,10.0,12.8"},       //
+      {20, "4.0,12.8,\x01,10.0,12.8"},       // a control byte
+      {25, "5.0,12.8,10.0,10.0,12.8,9.9"}};  // a field too many
+  std::istringstream in(WithBadLines(layout, n, bad));
+  StringSink sink;
+  EstimateRunSummary summary;
+  std::vector<std::string> notes;
+  EstimateRunOptions options;
+  options.note = [&notes](const std::string& text) { notes.push_back(text); };
+  Status s = RunEstimation(layout, in, "r.csv", &sink, options, &summary);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(summary.rows, n + static_cast<int>(bad.size()));
+  EXPECT_EQ(summary.malformed, static_cast<int>(bad.size()));
+  EXPECT_EQ(summary.invalid, static_cast<int>(bad.size()));
+  EXPECT_EQ(summary.ok, n) << summary.ToString();
+  EXPECT_EQ(notes.size(), bad.size());
+
+  std::istringstream clean_in(ReadingsText(layout, Path(n), false));
+  StringSink clean;
+  ASSERT_TRUE(RunEstimation(layout, clean_in, "r.csv", &clean, EstimateRunOptions()).ok());
+  const std::vector<std::string> got = DataRows(sink.text()), want = DataRows(clean.text());
+  ASSERT_EQ(got.size(), want.size() + bad.size());
+  PosesCsv poses;
+  ASSERT_TRUE(ParsePosesCsv(sink.text(), "p.csv", &poses).ok());
+  const char* reasons[] = {"reading \"12.3.4\" is not a number",
+                           "4 fields; header has 5",  // the row message has no commas
+                           "time goes backwards",
+                           "time \"nan\" is not a finite number",
+                           "time \"inf\" is not a finite number",
+                           "byte 0x01",
+                           "6 fields; header has 5"};
+  size_t g = 0, w = 0, b = 0;
+  for (int k = 0; k < n; ++k) {
+    while (b < bad.size() && bad[b].first == k) {
+      const PosesCsvRow& row = poses.rows[g];
+      EXPECT_EQ(row.status, PoseStatus::kInvalid) << got[g];
+      EXPECT_NE(row.message.find(reasons[b]), std::string::npos) << row.message;
+      EXPECT_NE(row.message.find("r.csv:"), std::string::npos) << row.message;
+      EXPECT_TRUE(std::isnan(row.x));
+      ++g, ++b;
+    }
+    EXPECT_EQ(got[g], want[w]) << "data row " << k;
+    ++g, ++w;
+  }
+  // Times: known when the t field is a finite number (the backwards row),
+  // else nan.
+  EXPECT_DOUBLE_EQ(poses.rows[10 + 2].t, 0.4);
+  EXPECT_TRUE(std::isnan(poses.rows[12 + 3].t));
+}
+
+TEST(EstimateApp, StrictStopsAtTheFirstMalformedRow) {
+  const Layout layout = testing_util::NominalLayout();
+  std::istringstream in(WithBadLines(layout, 10, {{4, "0.8,12.3.4,10.0,10.0,12.8"}}));
+  StringSink sink;
+  EstimateRunOptions options;
+  options.strict = true;
+  EstimateRunSummary summary;
+  Status s = RunEstimation(layout, in, "r.csv", &sink, options, &summary);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.message(), "r.csv:6: column T1: reading \"12.3.4\" is not a number");
+  EXPECT_EQ(summary.rows, 4);
+  EXPECT_EQ(DataRows(sink.text()).size(), 4u);
+}
+
+TEST(EstimateApp, HeaderErrorsStillStop) {
+  const Layout layout = testing_util::NominalLayout();
+  std::istringstream in("t,T1,T2,T4\n0,1,2,3\n");
+  StringSink sink;
+  Status s = RunEstimation(layout, in, "r.csv", &sink, EstimateRunOptions());
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no column for transducer \"T3\""), std::string::npos);
+}
+
+// Readings with the sampling columns (docs/formats.md) on every row.
+std::string WithSampling(const std::string& text, const std::string& delay,
+                         const std::string& jitter, int change_at = -1) {
+  std::istringstream in(text);
+  std::string line, out;
+  std::getline(in, line);
+  out = line + ",reading_delay_s,reading_time_jitter_s\n";
+  int k = 0;
+  while (std::getline(in, line)) {
+    out += line + "," + (k == change_at ? "0.2" : delay) + "," + jitter + "\n";
+    ++k;
+  }
+  return out;
+}
+
+TEST(EstimateApp, ReadingsSamplingColumnsSetTheEstimatorsSampling) {
+  const Layout layout = testing_util::NominalLayout();
+  const std::string plain = ReadingsText(layout, Path(40), false, 10);
+  // Reference: the options given directly.
+  EstimateRunOptions told;
+  told.estimator.reading_delay_s = 0.1;
+  told.estimator.reading_time_jitter_s = 0.0577;
+  std::istringstream a(plain);
+  StringSink want;
+  ASSERT_TRUE(RunEstimation(layout, a, "r.csv", &want, told).ok());
+  // The same through the columns.
+  std::istringstream b(WithSampling(plain, "0.1", "0.0577"));
+  StringSink got;
+  EstimateRunSummary summary;
+  ASSERT_TRUE(RunEstimation(layout, b, "r.csv", &got, EstimateRunOptions(), &summary).ok());
+  EXPECT_TRUE(summary.sampling_columns);
+  EXPECT_TRUE(summary.sampling_applied);
+  EXPECT_EQ(summary.reading_delay_s, 0.1);
+  EXPECT_EQ(got.text(), want.text());
+  // Ignored when the caller says so: the same as no columns at all.
+  std::istringstream c(WithSampling(plain, "0.1", "0.0577"));
+  StringSink ignored;
+  EstimateRunOptions not_from_file;
+  not_from_file.sampling_from_readings = false;
+  ASSERT_TRUE(RunEstimation(layout, c, "r.csv", &ignored, not_from_file, &summary).ok());
+  EXPECT_FALSE(summary.sampling_applied);
+  std::istringstream d(plain);
+  StringSink none;
+  ASSERT_TRUE(RunEstimation(layout, d, "r.csv", &none, EstimateRunOptions()).ok());
+  EXPECT_EQ(ignored.text(), none.text());
+  EXPECT_NE(none.text(), want.text());  // the sampling model changes the poses
+  // A row whose sampling differs from the first row's is malformed.
+  std::istringstream e(WithSampling(plain, "0.1", "0.0577", 7));
+  StringSink changed;
+  ASSERT_TRUE(RunEstimation(layout, e, "r.csv", &changed, EstimateRunOptions(), &summary).ok());
+  EXPECT_EQ(summary.malformed, 1);
+  EXPECT_NE(DataRows(changed.text())[7].find("one sampling model per run"), std::string::npos);
+}
+
+TEST(EstimateApp, ACloseMisspellingOfAColumnIsNoted) {
+  const Layout layout = testing_util::NominalLayout();
+  std::string text = ReadingsText(layout, Path(3), false);
+  text.replace(0, text.find('\n'), "t,T1,T2,T3,T4,readng_delay_s,stamp");
+  std::string rows;
+  std::istringstream in0(text);
+  std::string line;
+  std::getline(in0, line);
+  rows = line + "\n";
+  while (std::getline(in0, line)) rows += line + ",0.1,a\n";
+  std::istringstream in(rows);
+  StringSink sink;
+  std::vector<std::string> notes;
+  EstimateRunOptions options;
+  options.note = [&notes](const std::string& t) { notes.push_back(t); };
+  ASSERT_TRUE(RunEstimation(layout, in, "r.csv", &sink, options).ok());
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_EQ(notes[0],
+            "r.csv:1: column readng_delay_s: column not read (did you mean \"reading_delay_s\"?)");
+}
+
+}  // namespace
+}  // namespace wirepose

@@ -55,12 +55,16 @@ Layout EmbeddedLayout(bool five) {
   return layout;
 }
 
+// Strict by default: a malformed data row stops the run (its message is
+// checked below); the surviving, non-strict run is checked on its own.
 Status RunText(const Layout& layout, const std::string& text, bool volts = false,
-               std::string* output = nullptr, EstimateRunSummary* summary = nullptr) {
+               std::string* output = nullptr, EstimateRunSummary* summary = nullptr,
+               bool strict = true) {
   std::istringstream in(text);
   StringSink sink;
   EstimateRunOptions options;
   options.volts = volts;
+  options.strict = strict;
   Status s = RunEstimation(layout, in, "in.csv", &sink, options, summary);
   if (output != nullptr) *output = sink.text();
   return s;
@@ -96,6 +100,22 @@ TEST(ParserCorpus, ReadingsCorpusHoldsTheFuzzProperties) {
     if (IsBad(path)) {
       EXPECT_FALSE(s.ok()) << path << " was accepted";
       EXPECT_NE(s.message().find("in.csv"), std::string::npos) << s.message();
+      // Not strict: a header error still stops the run; a bad data row
+      // becomes an invalid row and the run goes on, one row out per row in.
+      std::string survived;
+      EstimateRunSummary kept;
+      const Status run = RunText(EmbeddedLayout(five), text, false, &survived, &kept, false);
+      if (run.ok()) {
+        EXPECT_GE(kept.malformed, 1) << path;
+        std::istringstream lines(text);
+        std::string line;
+        int data_rows = -1;
+        while (std::getline(lines, line)) data_rows += !IsBlankLine(line);
+        EXPECT_EQ(kept.rows, data_rows) << path;
+        EXPECT_EQ(std::count(survived.begin(), survived.end(), '\n'), data_rows + 1) << path;
+      } else {
+        EXPECT_EQ(run.message(), s.message()) << path;  // the same header error
+      }
     } else if (!IsOdd(path) || s.ok()) {
       ASSERT_TRUE(s.ok()) << path << ": " << s.message();
       // One poses row per data row (non-blank lines after the header).
@@ -163,6 +183,14 @@ TEST(ParserCorpus, RowsBeforeAnErrorAreWrittenAndCounted) {
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(summary.rows, 2);
   EXPECT_EQ(std::count(output.begin(), output.end(), '\n'), 3);  // header + 2 rows
+  // Not strict: the third row is an invalid row and the run completes.
+  s = RunText(EmbeddedLayout(false),
+              "t,T1,T2,T3,T4\n0,12.8,10.0,10.0,12.8\n0.2,12.8,10.0,10.0,12.8\n0.1,1,1,1,1\n", false,
+              &output, &summary, /*strict=*/false);
+  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(summary.rows, 3);
+  EXPECT_EQ(summary.malformed, 1);
+  EXPECT_EQ(std::count(output.begin(), output.end(), '\n'), 4);
 }
 
 TEST(ParserCorpus, MalformedLayoutsGiveMessagesNamingTheKey) {
