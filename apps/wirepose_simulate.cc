@@ -8,8 +8,12 @@
 // Writes the readings CSV (layout units, or A/D volts with --volts) and the
 // truth CSV `t,x,y,heading_deg,fault` of FORMATS.md, each atomically. With no
 // error flags the IC 9254 error model is used (simulator/sensor_model.h;
-// docs/ERROR_ANALYSIS.md). A poses CSV (t, x, y, heading_deg) as the maneuver
-// is interpolated linearly and resampled at --rate_hz from its first time.
+// docs/ERROR_ANALYSIS.md), with its 5 Hz sample-and-hold: the readings file
+// says so in its columns reading_delay_s and reading_time_jitter_s, which
+// wirepose_estimate applies (docs/SIMULATOR.md). A poses CSV (t, x, y,
+// heading_deg) as the maneuver is interpolated linearly and resampled at
+// --rate_hz from its first time; one that moves faster than the machine can
+// (SCENARIO.md: 0.54 ft/s, 3.23 deg/s) is refused unless --allow_beyond_limits.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -19,6 +23,7 @@
 
 #include "apps/internal/app_init.h"
 #include "common/file_util.h"
+#include "common/text_format.h"
 #include "estimator/layout.h"
 #include "simulator/fault_model.h"
 #include "simulator/maneuver.h"
@@ -51,6 +56,9 @@ DEFINE_double(adc_accuracy_pct_fsr, -1,
 DEFINE_string(sampling, "",
               "sample-rate error: none, hold (age uniform in [0, 1/rate)) or latency "
               "(age 1/rate); empty: the base model's (paper: hold)");
+DEFINE_bool(allow_beyond_limits, false,
+            "simulate a --maneuver poses file that moves faster than the machine's limits "
+            "(SCENARIO.md: 0.54 ft/s, 3.23 deg/s); without it such a file is refused");
 DEFINE_string(fault, "",
               "faults, comma-separated type:transducer:start_s:size[:end_s]; types stuck, "
               "jump, drift (size per s), snapped (reads size), obstructed (size > 0 "
@@ -165,6 +173,18 @@ int main(int argc, char** argv) {
                 ": not advance or crosscut, and not a readable poses CSV: " + s.message());
   }
 
+  // The estimator's rate check and tracker assume the machine's limits: a
+  // faster maneuver is a mistake unless the user says it is meant.
+  s = wirepose::CheckMachineLimits(trajectory, layout.units);
+  if (!s.ok()) {
+    if (!FLAGS_allow_beyond_limits) {
+      return Fail("--maneuver=" + FLAGS_maneuver + ": " + s.message() +
+                  " (SCENARIO.md); --allow_beyond_limits simulates it anyway");
+    }
+    std::cerr << "wirepose_simulate: warning: --maneuver=" << FLAGS_maneuver << ": " << s.message()
+              << "; simulated as asked (--allow_beyond_limits)\n";
+  }
+
   wirepose::SimulationResult run;
   // A run of more than ten million samples is a mistake (a 1e12 s maneuver, a
   // MHz rate), not a simulation: refuse it instead of filling memory for hours.
@@ -192,5 +212,14 @@ int main(int argc, char** argv) {
             << " adc=" << (errors.adc.enabled ? "on" : "off")
             << " sampling=" << wirepose::SamplingErrorName(errors.sampling) << ", faults "
             << options.faults.size() << "\n";
+  if (run.reading_delay_s > 0 || run.reading_time_jitter_s > 0) {
+    std::cerr << "wirepose_simulate: the readings are "
+              << wirepose::SamplingErrorName(errors.sampling) << " samples (taken up to "
+              << wirepose::Significant(1.0 / FLAGS_rate_hz, 3)
+              << " s before their row time): the file says reading_delay_s="
+              << wirepose::Significant(run.reading_delay_s, 6)
+              << " reading_time_jitter_s=" << wirepose::Significant(run.reading_time_jitter_s, 6)
+              << " in two columns, which wirepose_estimate applies\n";
+  }
   return 0;
 }

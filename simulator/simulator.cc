@@ -4,20 +4,17 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <sstream>
 
+#include "common/text_format.h"
 #include "estimator/cable_model.h"
 #include "io/readings_csv.h"
 
 namespace wirepose {
 namespace {
 
+// A truth number: 12 significant digits (%.12g), empty for NaN.
 std::string FormatNumber(double v, int precision = 10) {
-  if (std::isnan(v)) return "";
-  std::ostringstream out;
-  out.precision(precision);
-  out << v;
-  return out.str();
+  return std::isnan(v) ? std::string() : Significant(v, precision);
 }
 
 }  // namespace
@@ -114,10 +111,53 @@ std::vector<double> Trajectory::SampleTimes(double rate_hz) const {
   return times;
 }
 
+Trajectory::PeakRates Trajectory::Peak() const {
+  PeakRates peak;
+  if (is_maneuver_) {
+    const double d = maneuver_.duration();
+    if (!(d > 0)) return peak;
+    const Pose2 a = maneuver_.PoseAt(0), b = maneuver_.PoseAt(d);
+    // s(u) = 3u^2 - 2u^3 peaks at u = 1/2 with ds/dt = 1.5 / duration.
+    peak.speed = 1.5 * std::hypot(b.x - a.x, b.y - a.y) / d;
+    peak.turn_rate_deg_s = 1.5 * std::abs(RadToDeg(b.heading_rad - a.heading_rad)) / d;
+    peak.speed_t = peak.turn_t = d / 2;
+    return peak;
+  }
+  for (size_t i = 1; i < times_.size(); ++i) {
+    const double dt = times_[i] - times_[i - 1];
+    const double v = std::hypot(poses_[i].x - poses_[i - 1].x, poses_[i].y - poses_[i - 1].y) / dt;
+    const double w = std::abs(RadToDeg(poses_[i].heading_rad - poses_[i - 1].heading_rad)) / dt;
+    if (v > peak.speed) peak.speed = v, peak.speed_t = times_[i - 1];
+    if (w > peak.turn_rate_deg_s) peak.turn_rate_deg_s = w, peak.turn_t = times_[i - 1];
+  }
+  return peak;
+}
+
+Status CheckMachineLimits(const Trajectory& trajectory, LengthUnit units,
+                          const MachineLimits& limits) {
+  const Trajectory::PeakRates peak = trajectory.Peak();
+  const std::string u = LengthUnitName(units);
+  const double speed_limit = limits.max_speed * 0.3048 / MetersPerUnit(units);
+  const double slack = 1.001;
+  if (peak.speed > speed_limit * slack) {
+    return InvalidArgument("the machine would move at " + Significant(peak.speed, 4) + " " + u +
+                           "/s (from t = " + FixedOrNa(peak.speed_t, 2) +
+                           " s), beyond its speed limit of " + Significant(speed_limit, 4) + " " +
+                           u + "/s");
+  }
+  if (peak.turn_rate_deg_s > limits.max_turn_rate_deg_s * slack) {
+    return InvalidArgument("the machine would turn at " + Significant(peak.turn_rate_deg_s, 4) +
+                           " deg/s (from t = " + FixedOrNa(peak.turn_t, 2) +
+                           " s), beyond its turn-rate limit of " +
+                           Significant(limits.max_turn_rate_deg_s, 4) + " deg/s");
+  }
+  return Status::Ok();
+}
+
 Status Simulate(const Layout& layout, const Trajectory& trajectory,
                 const std::vector<double>& sample_times, const SimulationOptions& options,
                 SimulationResult* result) {
-  result->samples.clear();
+  *result = SimulationResult();
   Status s = ValidateLayout(layout, "simulate: layout");
   if (!s.ok()) return s;
   if (options.errors.sampling != SamplingError::kNone &&
@@ -145,6 +185,17 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
     channels.emplace_back(layout.transducers[i], layout.units, i, options.errors, &rng);
   }
   const double period_s = options.rate_hz > 0 ? 1.0 / options.rate_hz : 0.0;
+  switch (options.errors.sampling) {
+    case SamplingError::kNone:
+      break;
+    case SamplingError::kHold:  // age uniform in [0, period): mean period / 2
+      result->reading_delay_s = period_s / 2;
+      result->reading_time_jitter_s = period_s / std::sqrt(12.0);
+      break;
+    case SamplingError::kLatency:
+      result->reading_delay_s = period_s;
+      break;
+  }
   std::vector<double> stuck(options.faults.size(), 0.0);
   std::vector<bool> latched(options.faults.size(), false);
 
@@ -196,12 +247,18 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
 }
 
 std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result, bool volts) {
+  const bool held = result.reading_delay_s > 0 || result.reading_time_jitter_s > 0;
   std::string out = ReadingsHeader(layout);
-  if (out.empty() || out.back() != '\n') out += "\n";
+  if (!out.empty() && out.back() == '\n') out.pop_back();
+  if (held) out += ",reading_delay_s,reading_time_jitter_s";
+  out += "\n";
+  const std::string sampling = held ? "," + Significant(result.reading_delay_s, 6) + "," +
+                                          Significant(result.reading_time_jitter_s, 6)
+                                    : "";
   for (const SimulatedSample& s : result.samples) {
     std::string row = ReadingsRow(s.t, volts ? s.volts : s.readings);
-    if (row.empty() || row.back() != '\n') row += "\n";
-    out += row;
+    if (!row.empty() && row.back() == '\n') row.pop_back();
+    out += row + sampling + "\n";
   }
   return out;
 }

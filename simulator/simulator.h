@@ -55,6 +55,16 @@ class Trajectory {
   // start, start + 1/rate, ... up to and including the last <= end.
   std::vector<double> SampleTimes(double rate_hz) const;
 
+  // The fastest motion along the trajectory: a Maneuver's smoothstep peak
+  // (1.5 times its mean rate), or the largest rate between consecutive poses
+  // of a table (linear interpolation). Speed in the poses' length unit per
+  // second, turn rate in deg/s, each with the time where it happens.
+  struct PeakRates {
+    double speed = 0.0, speed_t = 0.0;
+    double turn_rate_deg_s = 0.0, turn_t = 0.0;
+  };
+  PeakRates Peak() const;
+
  private:
   bool is_maneuver_ = false;
   Maneuver maneuver_;
@@ -85,7 +95,19 @@ struct SimulatedSample {
 
 struct SimulationResult {
   std::vector<SimulatedSample> samples;
+  // How the readings were sampled, as the estimator's options of the same
+  // names describe it (pose_estimator.h): a hold of 1/rate is delay 1/(2 rate),
+  // jitter 1/(rate sqrt 12); a latency of 1/rate is delay 1/rate. Both 0 for
+  // readings taken at their row time (SamplingError::kNone).
+  double reading_delay_s = 0.0;
+  double reading_time_jitter_s = 0.0;
 };
+
+// A trajectory the machine cannot drive: its peak speed or turn rate above
+// `limits` (MachineLimits: ft/s, converted to `units`) by more than 0.1 pct
+// (kInvalidArgument, naming the rate, the limit and the time); Ok otherwise.
+Status CheckMachineLimits(const Trajectory& trajectory, LengthUnit units,
+                          const MachineLimits& limits = {});
 
 // Fails (kInvalidArgument) on a bad layout, rate, fault or sample time.
 Status Simulate(const Layout& layout, const Trajectory& trajectory,
@@ -93,7 +115,10 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
                 SimulationResult* result);
 
 // CSV text as in FORMATS.md: readings `t,<ids>` (volts instead of layout units
-// when `volts`), and truth `t,x,y,heading_deg,fault`.
+// when `volts`), and truth `t,x,y,heading_deg,fault`. Readings that were
+// sampled and held (or taken with a latency) say so, as FORMATS.md asks: the
+// columns `reading_delay_s,reading_time_jitter_s` (docs/formats.md) follow the
+// ids with the result's values on every row; wirepose_estimate applies them.
 std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& result, bool volts);
 std::string SimulatedTruthCsv(const SimulationResult& result);
 

@@ -18,7 +18,12 @@ grep -q -- "--fault" "$TMP/help.txt" || fail "--help does not list --fault"
 # Advance at 5 Hz: 556 samples (0 .. 111.0 s, SCENARIO.md 1.5*40/0.54 = 111.1 s).
 "$APP" --layout="$LAYOUT" --maneuver=advance --rate_hz=5 --seed=3 \
   --readings="$TMP/r.csv" --truth="$TMP/t.csv" 2> "$TMP/err.txt" || fail "advance run: $(cat "$TMP/err.txt")"
-[ "$(head -1 "$TMP/r.csv")" = "t,T1,T2,T3,T4" ] || fail "readings header: $(head -1 "$TMP/r.csv")"
+# The paper's 5 Hz hold: the file says how it was sampled (delay 1 / (2 x 5 Hz),
+# jitter 1 / (5 Hz sqrt 12) = 0.0577350 s), in two columns after the ids.
+[ "$(head -1 "$TMP/r.csv")" = "t,T1,T2,T3,T4,reading_delay_s,reading_time_jitter_s" ] \
+  || fail "readings header: $(head -1 "$TMP/r.csv")"
+awk -F, 'NR > 1 && ($6 != "0.1" || $7 != "0.057735") { bad = 1 } END { exit bad }' "$TMP/r.csv" \
+  || fail "sampling columns: $(sed -n 2p "$TMP/r.csv")"
 [ "$(head -1 "$TMP/t.csv")" = "t,x,y,heading_deg,fault" ] || fail "truth header"
 [ "$(wc -l < "$TMP/r.csv")" -eq 557 ] || fail "readings rows: $(wc -l < "$TMP/r.csv")"
 [ "$(wc -l < "$TMP/t.csv")" -eq 557 ] || fail "truth rows"
@@ -63,6 +68,43 @@ printf 't,x,y,heading_deg\n0,10,0,0\n3,11.5,0,3\n' > "$TMP/poses.csv"
   --readings="$TMP/p.csv" --truth="$TMP/pt.csv" 2> /dev/null || fail "poses CSV run"
 [ "$(wc -l < "$TMP/pt.csv")" -eq 8 ] || fail "poses CSV rows"
 [ "$(sed -n 4p "$TMP/pt.csv")" = "1.000000,10.5,0,1," ] || fail "interpolated truth: $(sed -n 4p "$TMP/pt.csv")"
+
+# A fault-free run through wirepose_estimate with its default flags: no alarm
+# (issue 17: 40-100 per run when the estimator was not told of the hold).
+EST="$BIN/wirepose_estimate"
+for m in advance crosscut; do
+  "$APP" --layout="$LAYOUT" --maneuver=$m --seed=5 --readings="$TMP/ff.csv" --truth="$TMP/fft.csv" \
+    2> /dev/null || fail "$m fault-free run"
+  "$EST" --layout="$LAYOUT" --readings="$TMP/ff.csv" --poses="$TMP/ffp.csv" 2> "$TMP/err.txt" \
+    || fail "$m estimate: $(cat "$TMP/err.txt")"
+  n=$(($(wc -l < "$TMP/ffp.csv") - 1))
+  grep -q "$n rows: $n ok, 0 excluded, 0 alarm, 0 invalid" "$TMP/err.txt" \
+    || fail "$m fault-free run, default estimator flags: $(head -2 "$TMP/err.txt" | tr '\n' ' ')"
+done
+# Without the sampling error the file has no sampling columns.
+"$APP" --layout="$LAYOUT" --maneuver=advance --sampling=none --readings="$TMP/ns.csv" \
+  --truth="$TMP/nst.csv" 2> /dev/null || fail "--sampling=none run"
+[ "$(head -1 "$TMP/ns.csv")" = "t,T1,T2,T3,T4" ] || fail "--sampling=none header: $(head -1 "$TMP/ns.csv")"
+
+# A maneuver beyond the machine's limits (SCENARIO.md 0.54 ft/s, 3.23 deg/s)
+# is refused unless asked for: 10 ft in 2 s is 5 ft/s; 90 deg in 10 s is 9 deg/s.
+printf 't,x,y,heading_deg\n0,10,0,0\n2,20,0,0\n' > "$TMP/fast.csv"
+printf 't,x,y,heading_deg\n0,10,0,0\n10,10,0,90\n' > "$TMP/spin.csv"
+if "$APP" --layout="$LAYOUT" --maneuver="$TMP/fast.csv" --readings="$TMP/f.csv" \
+    --truth="$TMP/ft.csv" 2> "$TMP/err.txt"; then
+  fail "a 5 ft/s maneuver was accepted"
+fi
+grep -q "move at 5 ft/s (from t = 0.00 s), beyond its speed limit of 0.54 ft/s.*--allow_beyond_limits" \
+  "$TMP/err.txt" || fail "fast maneuver message: $(cat "$TMP/err.txt")"
+[ -e "$TMP/f.csv" ] && fail "readings written for a refused maneuver"
+if "$APP" --layout="$LAYOUT" --maneuver="$TMP/spin.csv" --readings="$TMP/f.csv" \
+    --truth="$TMP/ft.csv" 2> "$TMP/err.txt"; then
+  fail "a 9 deg/s maneuver was accepted"
+fi
+grep -q "turn at 9 deg/s.*3.23 deg/s" "$TMP/err.txt" || fail "spin message: $(cat "$TMP/err.txt")"
+"$APP" --layout="$LAYOUT" --maneuver="$TMP/fast.csv" --allow_beyond_limits --readings="$TMP/f.csv" \
+  --truth="$TMP/ft.csv" 2> "$TMP/err.txt" || fail "--allow_beyond_limits refused: $(cat "$TMP/err.txt")"
+grep -q "warning: .*5 ft/s" "$TMP/err.txt" || fail "--allow_beyond_limits: no warning"
 
 # Bad flags: non-zero exit, one line on stderr, no output files.
 bad() {

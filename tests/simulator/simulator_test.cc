@@ -495,6 +495,66 @@ TEST(Simulator, CsvOutputsFollowFormats) {
   EXPECT_EQ(n, 366);
 }
 
+TEST(Simulator, HeldReadingsSaySoInTheirColumns) {
+  // FORMATS.md: a tool that writes held readings says so in its output. A
+  // hold of 1/rate is a delay of 1/(2 rate) and a jitter of 1/(rate sqrt 12)
+  // (age uniform over the period); a latency of 1/rate a delay of 1/rate.
+  const Layout layout = testing_util::NominalLayout();
+  SimulationOptions options;
+  options.rate_hz = 4.0;
+  SimulationResult run = RunManeuver(layout, "advance", options);
+  EXPECT_DOUBLE_EQ(run.reading_delay_s, 0.125);
+  EXPECT_DOUBLE_EQ(run.reading_time_jitter_s, 0.25 / std::sqrt(12.0));
+  std::string csv = SimulatedReadingsCsv(layout, run, false);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,T1,T2,T3,T4,reading_delay_s,reading_time_jitter_s");
+  const std::string row1 = csv.substr(csv.find('\n') + 1, csv.find('\n', csv.find('\n') + 1));
+  EXPECT_NE(row1.find(",0.125,0.0721688\n"), std::string::npos) << row1;
+  options.errors.sampling = SamplingError::kLatency;
+  run = RunManeuver(layout, "advance", options);
+  EXPECT_DOUBLE_EQ(run.reading_delay_s, 0.25);
+  EXPECT_EQ(run.reading_time_jitter_s, 0.0);
+  options.errors.sampling = SamplingError::kNone;
+  run = RunManeuver(layout, "advance", options);
+  csv = SimulatedReadingsCsv(layout, run, false);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,T1,T2,T3,T4");
+}
+
+TEST(Trajectory, MachineLimitsAreChecked) {
+  // SCENARIO.md's maneuvers are at the limits exactly (their duration is the
+  // shortest that keeps both): accepted.
+  for (const char* name : {"advance", "crosscut"}) {
+    Maneuver m;
+    ASSERT_TRUE(Maneuver::Reference(name, &m));
+    const Trajectory t = Trajectory::FromManeuver(m);
+    EXPECT_TRUE(CheckMachineLimits(t, LengthUnit::kFeet).ok()) << name;
+  }
+  Maneuver advance;
+  Maneuver::Reference("advance", &advance);
+  EXPECT_NEAR(Trajectory::FromManeuver(advance).Peak().speed, 0.54, 1e-12);
+  // A table: 10 ft in 2 s between its second and third rows.
+  Trajectory fast;
+  ASSERT_TRUE(Trajectory::FromSamples({0, 1, 3},
+                                      {Pose2(0, 0, 0), Pose2(0.5, 0, 0), Pose2(10.5, 0, 0)}, &fast)
+                  .ok());
+  EXPECT_DOUBLE_EQ(fast.Peak().speed, 5.0);
+  EXPECT_DOUBLE_EQ(fast.Peak().speed_t, 1.0);
+  Status s = CheckMachineLimits(fast, LengthUnit::kFeet);
+  EXPECT_EQ(s.message(),
+            "the machine would move at 5 ft/s (from t = 1.00 s), beyond its speed limit of 0.54 "
+            "ft/s");
+  // In metres the same table is 5 m/s against 0.1646 m/s.
+  s = CheckMachineLimits(fast, LengthUnit::kMeters);
+  EXPECT_NE(s.message().find("limit of 0.1646 m/s"), std::string::npos) << s.message();
+  // 0.5 ft/s passes; 3.3 deg/s does not (limit 3.23).
+  Trajectory slow, turning;
+  ASSERT_TRUE(Trajectory::FromSamples({0, 2}, {Pose2(0, 0, 0), Pose2(1, 0, 0)}, &slow).ok());
+  EXPECT_TRUE(CheckMachineLimits(slow, LengthUnit::kFeet).ok());
+  ASSERT_TRUE(
+      Trajectory::FromSamples({0, 10}, {Pose2(0, 0, 0), Pose2(0, 0, DegToRad(33))}, &turning).ok());
+  s = CheckMachineLimits(turning, LengthUnit::kFeet);
+  EXPECT_NE(s.message().find("turn at 3.3 deg/s"), std::string::npos) << s.message();
+}
+
 TEST(Trajectory, InterpolatesPoseTablesTheShortWay) {
   Trajectory t;
   ASSERT_TRUE(Trajectory::FromSamples({0.0, 2.0},
