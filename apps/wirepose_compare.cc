@@ -1,11 +1,16 @@
 // wirepose_compare: scores an estimator's poses against truth, row by row
-// (realdata/pose_comparison.h). Prints a short report on stderr and, as the
-// last line on stdout:
+// (realdata/pose_comparison.h). Prints a report on stderr (counts by status,
+// how many epochs were scored and the errors over them and over every epoch
+// with a pose, in the layout's unit and cm, the not-ok share by status, each
+// transducer out of the fit with when and why) and, as the last line on
+// stdout, exactly
 //   translation_rmse_cm=X heading_rmse_deg=Y epochs=N flagged_pct=Z
+// (scripts parse it: errors over the scored epochs, flagged = alarm + invalid).
 // Optionally writes the poses with the dataset's stamp column (--stamps,
-// --out_poses) and an SVG of the trajectory and the errors (--svg).
+// --out_poses) and an SVG of the trajectory and the errors (--svg), with the
+// mine's free space from a layout problem file (--mine).
 //
-//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json]
+//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] [--mine=P.json]
 //     [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
 #include <gflags/gflags.h>
 #include <glog/logging.h>
@@ -24,7 +29,9 @@
 
 DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
 DEFINE_string(truth, "", "truth CSV (t,x,y,heading_deg), one row per pose row");
-DEFINE_string(layout, "", "optional layout JSON: its units convert errors to cm (default m)");
+DEFINE_string(layout, "",
+              "optional layout JSON: the unit of the poses and truth (default m), for the report "
+              "and the cm of the summary line");
 DEFINE_string(stamps, "", "optional CSV t,stamp (wirepose_uwb_convert --stamps)");
 DEFINE_string(out_poses, "", "with --stamps: output poses CSV with a `stamp` column");
 DEFINE_string(svg, "", "optional output SVG: trajectory and errors against time");
@@ -66,14 +73,14 @@ int main(int argc, char** argv) {
     wirepose::Layout layout;
     if (!(s = wirepose::LoadLayout(FLAGS_layout, &layout)).ok()) return Fail(s.message());
     options.meters_per_unit = wirepose::MetersPerUnit(layout.units);
-    svg_options.unit = wirepose::LengthUnitName(layout.units);
+    options.unit = wirepose::LengthUnitName(layout.units);
   }
   if (!FLAGS_mine.empty()) {
     wirepose::LayoutProblem problem;
     if (!(s = wirepose::LoadLayoutProblem(FLAGS_mine, &problem)).ok()) return Fail(s.message());
     if (wirepose::MetersPerUnit(problem.units) != options.meters_per_unit) {
       return Fail("--mine=" + FLAGS_mine + " is in " + wirepose::LengthUnitName(problem.units) +
-                  " but the poses are in " + svg_options.unit +
+                  " but the poses are in " + options.unit +
                   (FLAGS_layout.empty() ? " (no --layout: m assumed)" : ""));
     }
     for (const wirepose::Polygon2& polygon : problem.free_space)

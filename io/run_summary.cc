@@ -117,9 +117,11 @@ void RunSummary::AddRow(double t, PoseStatus status, const std::vector<std::stri
     }
     return;
   }
-  // Only the `excluded` column: the ids listed are out, the others in.
+  // Only the `excluded` column: the ids listed are out, the others in. How
+  // many cables were in the fit is not known (a poses file without why_<id>
+  // columns does not list the transducers that were never left out).
   std::vector<bool> listed(ids_.size(), false);
-  int in_fit = static_cast<int>(ids_.size());
+  const int in_fit = std::numeric_limits<int>::max();
   for (size_t i = 0; i < ids_.size(); ++i) {
     size_t start = 0;
     while (start <= excluded_ids.size() && !listed[i]) {
@@ -128,7 +130,6 @@ void RunSummary::AddRow(double t, PoseStatus status, const std::vector<std::stri
       listed[i] = end > start && excluded_ids.compare(start, end - start, ids_[i]) == 0;
       start = end + 1;
     }
-    in_fit -= listed[i];
   }
   for (size_t i = 0; i < ids_.size(); ++i)
     Transducer(static_cast<int>(i), t, listed[i] ? kExcluded : kNone, message, in_fit);

@@ -40,7 +40,8 @@ class RunSummary {
   // One estimator row.
   void AddReport(const PoseReport& report);
   // One row from its parts: `reasons` (one per transducer, "" when used) may
-  // be null, then `excluded_ids` (';'-joined) says who was out.
+  // be null, then `excluded_ids` (';'-joined) says who was out (and the
+  // number of cables in the fit is unknown).
   void AddRow(double t, PoseStatus status, const std::vector<std::string>* reasons,
               const std::string& excluded_ids, const std::string& message);
   // A row the readings parser refused (an `invalid` row with no estimate).

@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <set>
 
 #include "common/svg.h"
 #include "common/text_format.h"
 #include "estimator/pose2.h"
+#include "io/poses_csv.h"
 
 namespace wirepose {
 namespace {
@@ -88,7 +90,34 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
                                   "heading_pl_deg"};
   for (int k = 0; k < 5; ++k) oc[k] = poses.Column(optional_names[k]);
   comparison->meters_per_unit = options.meters_per_unit;
-  std::vector<double> trans_cm, head_deg;
+  comparison->unit = options.unit;
+  // Per transducer: the why_<id> columns, else the ids of the excluded column.
+  std::vector<std::string> ids;
+  std::vector<int> why_columns;
+  for (size_t k = 0; k < poses.columns.size(); ++k) {
+    if (poses.columns[k].rfind("why_", 0) == 0 && poses.columns[k].size() > 4) {
+      ids.push_back(poses.columns[k].substr(4));
+      why_columns.push_back(static_cast<int>(k));
+    }
+  }
+  if (ids.empty()) {
+    std::set<std::string> seen;
+    for (const auto& row : poses.rows) {
+      const std::string& ex = row[pc[5]];
+      size_t start = 0;
+      while (start < ex.size()) {
+        size_t end = ex.find(';', start);
+        if (end == std::string::npos) end = ex.size();
+        if (end > start) seen.insert(ex.substr(start, end - start));
+        start = end + 1;
+      }
+    }
+    ids.assign(seen.begin(), seen.end());
+  }
+  comparison->run = RunSummary(ids);
+  const int message_column = poses.Column("message");
+  std::vector<std::string> reasons(why_columns.size());
+  std::vector<double> trans_cm, head_deg, trans_all_cm, head_all_deg;
   std::map<std::string, int> exclusions;
   for (size_t i = 0; i < poses.rows.size(); ++i) {
     const int row = static_cast<int>(i);
@@ -144,6 +173,16 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
       trans_cm.push_back(100.0 * e.translation_error_m);
       head_deg.push_back(e.heading_error_deg);
     }
+    if (finite) {
+      trans_all_cm.push_back(100.0 * e.translation_error_m);
+      head_all_deg.push_back(e.heading_error_deg);
+    }
+    PoseStatus status = PoseStatus::kInvalid;
+    ParsePoseStatusName(e.status, &status);
+    for (size_t k = 0; k < why_columns.size(); ++k) reasons[k] = poses.rows[i][why_columns[k]];
+    comparison->run.AddRow(e.t, status, why_columns.empty() ? nullptr : &reasons,
+                           poses.rows[i][pc[5]],
+                           message_column >= 0 ? poses.rows[i][message_column] : std::string());
     const std::string& ex = poses.rows[i][pc[5]];
     size_t start = 0;
     while (start < ex.size()) {
@@ -157,8 +196,14 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
   comparison->num_scored = static_cast<int>(trans_cm.size());
   comparison->translation_cm = Stats(trans_cm);
   comparison->heading_deg = Stats(head_deg);
+  comparison->num_with_pose = static_cast<int>(trans_all_cm.size());
+  comparison->translation_all_cm = Stats(trans_all_cm);
+  comparison->heading_all_deg = Stats(head_all_deg);
   comparison->flagged_pct =
       100.0 * (comparison->num_alarm + comparison->num_invalid) / comparison->num_epochs();
+  comparison->not_ok_pct =
+      100.0 * (comparison->num_excluded + comparison->num_alarm + comparison->num_invalid) /
+      comparison->num_epochs();
   comparison->exclusions.assign(exclusions.begin(), exclusions.end());
   std::stable_sort(comparison->exclusions.begin(), comparison->exclusions.end(),
                    [](const auto& a, const auto& b) { return a.second > b.second; });
@@ -171,24 +216,62 @@ std::string ComparisonSummaryLine(const PoseComparison& c) {
          " epochs=" + std::to_string(c.num_epochs()) + " flagged_pct=" + Fixed(c.flagged_pct, 2);
 }
 
+namespace {
+
+// "0.0348 ft (1.06 cm)": a length in the poses' unit and in cm.
+std::string Length(const PoseComparison& c, double cm) {
+  if (!std::isfinite(cm)) return "n/a";
+  const double per_unit = 100.0 * c.meters_per_unit;
+  return FixedOrNa(cm / per_unit, c.unit == "m" ? 4 : (c.unit == "in" ? 2 : 3)) + " " + c.unit +
+         " (" + FixedOrNa(cm, 2) + " cm)";
+}
+
+std::string Percent(int n, int of) { return FixedOrNa(of > 0 ? 100.0 * n / of : 0.0, 1) + " %"; }
+
+}  // namespace
+
 std::string ComparisonReport(const PoseComparison& c) {
+  const int n = c.num_epochs();
   std::string r;
-  r += "epochs " + std::to_string(c.num_epochs()) + ": ok " + std::to_string(c.num_ok) +
-       ", excluded " + std::to_string(c.num_excluded) + ", alarm " + std::to_string(c.num_alarm) +
-       ", invalid " + std::to_string(c.num_invalid) + "; scored " + std::to_string(c.num_scored) +
-       "\n";
-  r += "translation error cm: rmse " + Fixed(c.translation_cm.rmse, 2) + ", median " +
-       Fixed(c.translation_cm.median, 2) + ", p95 " + Fixed(c.translation_cm.p95, 2) + ", max " +
-       Fixed(c.translation_cm.max, 2) + "\n";
-  r += "heading error deg: rmse " + Fixed(c.heading_deg.rmse, 2) + ", median |e| " +
-       Fixed(c.heading_deg.median, 2) + ", p95 " + Fixed(c.heading_deg.p95, 2) + ", max " +
-       Fixed(c.heading_deg.max, 2) + "\n";
-  r += "left out (times):";
-  if (c.exclusions.empty()) r += " none";
-  for (size_t i = 0; i < c.exclusions.size(); ++i) {
-    r += (i ? ", " : " ") + c.exclusions[i].first + " " + std::to_string(c.exclusions[i].second);
+  r += "epochs " + std::to_string(n) + ": ok " + std::to_string(c.num_ok) + ", excluded " +
+       std::to_string(c.num_excluded) + ", alarm " + std::to_string(c.num_alarm) + ", invalid " +
+       std::to_string(c.num_invalid) + "\n";
+  r += "scored (ok or excluded, with a pose): " + std::to_string(c.num_scored) + " of " +
+       std::to_string(n) + " epochs (" + Percent(c.num_scored, n) + ")";
+  if (c.num_scored < n) {
+    r += "; the headline errors leave out " + std::to_string(n - c.num_scored) + " epochs";
   }
-  return r + "\n";
+  r += "\n";
+  r += "position error over the scored epochs: rmse " + Length(c, c.translation_cm.rmse) +
+       ", median " + Length(c, c.translation_cm.median) + ", p95 " +
+       Length(c, c.translation_cm.p95) + ", max " + Length(c, c.translation_cm.max) + "\n";
+  r += "heading error over the scored epochs: rmse " + FixedOrNa(c.heading_deg.rmse, 2) +
+       " deg, median |e| " + FixedOrNa(c.heading_deg.median, 2) + " deg, p95 " +
+       FixedOrNa(c.heading_deg.p95, 2) + " deg, max " + FixedOrNa(c.heading_deg.max, 2) + " deg\n";
+  if (c.num_with_pose > c.num_scored) {
+    r += "over all " + std::to_string(c.num_with_pose) +
+         " epochs with a pose (alarms included): position rmse " +
+         Length(c, c.translation_all_cm.rmse) + ", max " + Length(c, c.translation_all_cm.max) +
+         "; heading rmse " + FixedOrNa(c.heading_all_deg.rmse, 2) + " deg, max " +
+         FixedOrNa(c.heading_all_deg.max, 2) + " deg\n";
+  } else {
+    r += "every epoch with a pose is scored\n";
+  }
+  r += "not ok: " + std::to_string(c.num_excluded + c.num_alarm + c.num_invalid) + " of " +
+       std::to_string(n) + " epochs (" + FixedOrNa(c.not_ok_pct, 1) + " %): excluded " +
+       std::to_string(c.num_excluded) + " (" + Percent(c.num_excluded, n) +
+       ", a cable left out, pose still valid), alarm " + std::to_string(c.num_alarm) + " (" +
+       Percent(c.num_alarm, n) + "), invalid " + std::to_string(c.num_invalid) + " (" +
+       Percent(c.num_invalid, n) + "); flagged_pct counts alarm and invalid only\n";
+  const std::vector<std::string> lines = c.run.Lines();
+  bool any = false;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    if (lines[i].rfind("alarm:", 0) == 0 || lines[i].rfind("invalid:", 0) == 0) continue;
+    r += lines[i] + "\n";
+    any = true;
+  }
+  if (!any) r += "no transducer was out of the fit\n";
+  return r;
 }
 
 Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double time_tolerance_s,
@@ -281,7 +364,7 @@ std::string ComparisonSvg(const PoseComparison& c, const std::string& title) {
 
 std::string ComparisonSvg(const PoseComparison& c, const std::string& title,
                           const ComparisonSvgOptions& options) {
-  const std::string& unit = options.unit;
+  const std::string unit = options.unit.empty() ? c.unit : options.unit;
   const double unit_per_m = 1.0 / c.meters_per_unit;
   const SvgTextStyle body(12);
 
@@ -430,6 +513,12 @@ std::string ComparisonSvg(const PoseComparison& c, const std::string& title,
   para("heading error over the scored epochs: rmse " + FixedOrNa(c.heading_deg.rmse, 2) +
        " deg, p95 " + FixedOrNa(c.heading_deg.p95, 2) + " deg, max " +
        FixedOrNa(c.heading_deg.max, 2) + " deg.");
+  if (c.num_with_pose > c.num_scored) {
+    para("over all " + std::to_string(c.num_with_pose) +
+         " epochs with a pose (alarms included): position rmse " + both(c.translation_all_cm.rmse) +
+         ", heading rmse " + FixedOrNa(c.heading_all_deg.rmse, 2) + " deg.");
+  }
+  para("not ok: " + FixedOrNa(c.not_ok_pct, 1) + " % of the epochs (excluded, alarm or invalid).");
   (void)unit_per_m;
 
   // --- Against time: status, position error, heading error. ---

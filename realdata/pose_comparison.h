@@ -4,10 +4,16 @@
 // Both tables hold one row per epoch in the same order (the estimator writes
 // one pose per readings row, the converter one truth row per readings row); a
 // row whose times differ is an error, never a silent re-alignment. Every epoch
-// is counted. Errors are taken over the epochs whose status is `ok` or
-// `excluded` (the estimator vouches for those poses); `alarm` and `invalid`
-// epochs are "flagged" and reported as a percentage. Heading errors are
-// wrapped to [-180, 180) deg.
+// is counted. The headline errors are taken over the "scored" epochs, status
+// `ok` or `excluded` with a pose (the estimator vouches for those poses); the
+// report says how many of the epochs that are, and also gives the errors over
+// every epoch with a pose, whatever its status (an alarm's pose is wrong more
+// often than not: that is what the alarm says). `alarm` and `invalid` epochs
+// are "flagged" (flagged_pct, the summary line's figure); excluded epochs,
+// valid poses with a cable left out, are counted apart (not_ok_pct counts all
+// three). Per transducer, when and why it was out of the fit
+// (io/run_summary.h, from the why_<id> columns, else the excluded column).
+// Heading errors are wrapped to [-180, 180) deg.
 //
 //   CsvTable poses, truth;  ReadCsvTable("poses.csv", &poses);  ...
 //   PoseComparison c;
@@ -25,13 +31,15 @@
 
 #include "common/csv_table.h"
 #include "common/status.h"
+#include "io/run_summary.h"
 
 namespace wirepose {
 
 struct PoseComparisonOptions {
-  // Metres per unit of the poses and truth (the layout's unit); the summary
-  // reports centimetres.
+  // Metres per unit of the poses and truth (the layout's unit), and its name;
+  // the report gives errors in that unit and in cm, the summary line in cm.
   double meters_per_unit = 1.0;
+  std::string unit = "m";
   // Largest |t_pose - t_truth| (s) accepted as the same epoch.
   double time_tolerance_s = 1e-4;
 };
@@ -64,11 +72,19 @@ struct PoseComparison {
   int num_scored = 0;         // ok + excluded with finite poses
   ErrorStats translation_cm;  // over scored epochs
   ErrorStats heading_deg;
+  // Over every epoch with a finite pose, whatever its status.
+  int num_with_pose = 0;
+  ErrorStats translation_all_cm;
+  ErrorStats heading_all_deg;
   double flagged_pct = 0;  // (alarm + invalid) / epochs * 100
+  double not_ok_pct = 0;   // (excluded + alarm + invalid) / epochs * 100
+  // Rows by status and transducers out of the fit, when and why.
+  RunSummary run;
   // How often each transducer id appears in the `excluded` column (any
   // status), most frequent first.
   std::vector<std::pair<std::string, int>> exclusions;
   double meters_per_unit = 1.0;  // of the poses and truth (PoseComparisonOptions)
+  std::string unit = "m";
   int num_epochs() const { return static_cast<int>(epochs.size()); }
 };
 
@@ -82,7 +98,10 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
 // decimals; "nan" when no epoch was scored).
 std::string ComparisonSummaryLine(const PoseComparison& comparison);
 
-// A few lines of text: counts by status, error statistics, exclusions.
+// Lines of text for people: counts by status, how many epochs were scored,
+// the errors (layout unit and cm) over the scored epochs and over every epoch
+// with a pose, the not-ok share split by status, and each transducer out of
+// the fit with when and why.
 std::string ComparisonReport(const PoseComparison& comparison);
 
 // The poses table with a column `stamp` (replaced if present) taken row by row
@@ -91,8 +110,8 @@ Status PosesWithStamps(const CsvTable& poses, const CsvTable& stamps, double tim
                        std::string* csv);
 
 struct ComparisonSvgOptions {
-  // Name of the poses' length unit ("ft", "m"), for the axes.
-  std::string unit = "m";
+  // Name of the poses' length unit for the axes; empty: the comparison's.
+  std::string unit;
   // The mine's free space (polygons in the local frame, the poses' units),
   // drawn behind the trajectory; everything else in the plan view is pillar.
   // Empty: no outline.

@@ -91,12 +91,10 @@ TEST(RunSummary, ExcludedColumnAloneAndShortOutagesCounted) {
   const std::vector<std::string> lines = s.Lines(/*max_outages_per_transducer=*/2);
   // b: one outage over all 10 rows; d: five one-row outages, two listed.
   ASSERT_EQ(lines.size(), 1u + 1u + 2u + 1u);
-  const std::string three =
-      "; down to 3 cables in the fit: no redundancy, a second fault could "
-      "not be detected";
-  EXPECT_EQ(lines[1],
-            "b out of the fit from 0.0 s to the end (9.0 s), 10 rows: excluded 10" + three);
-  EXPECT_EQ(lines[2], "d out of the fit at 0.0 s, 1 row: excluded 1" + three);
+  // Nothing said of redundancy: the column does not tell how many cables
+  // were in the fit.
+  EXPECT_EQ(lines[1], "b out of the fit from 0.0 s to the end (9.0 s), 10 rows: excluded 10");
+  EXPECT_EQ(lines[2], "d out of the fit at 0.0 s, 1 row: excluded 1");
   EXPECT_EQ(lines[4], "d: 3 shorter periods out of the fit not listed (3 rows)");
 }
 

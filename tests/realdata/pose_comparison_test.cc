@@ -70,15 +70,71 @@ TEST(PoseComparison, ScoresOkAndExcludedEpochsAndCountsEveryEpoch) {
   EXPECT_NE(svg.find(">a &lt; b &amp; c<"), std::string::npos);  // the title, escaped
 }
 
+TEST(PoseComparison, ReportSaysWhatWasScoredAndScoresEveryPoseToo) {
+  // issue 17: a faulted run scored on 218 of 366 rows looked better than a
+  // fault-free one. The fixture's alarm epoch (pose (5, 5), truth (1, 2)) is
+  // 5 m off: over every epoch with a pose (0, 1, 2) the position RMSE is
+  // sqrt((5^2 + 0^2 + 500^2) / 3) cm = 288.69 cm, heading sqrt((4 + 4 + 900) / 3)
+  // deg = 17.40 deg (the alarm's 40 vs 10); not ok 3 of 4 = 75 pct.
+  PoseComparison c;
+  ASSERT_TRUE(ComparePoses(Table(std::string(kPoseHeader) + kPoses, "p.csv"),
+                           Table(kTruth, "t.csv"), {}, &c)
+                  .ok());
+  EXPECT_EQ(c.num_with_pose, 3);
+  EXPECT_NEAR(c.translation_all_cm.rmse, std::sqrt((25.0 + 250000.0) / 3.0), 1e-9);
+  EXPECT_NEAR(c.heading_all_deg.rmse, std::sqrt((4.0 + 4.0 + 900.0) / 3.0), 1e-9);
+  EXPECT_DOUBLE_EQ(c.not_ok_pct, 75.0);
+  EXPECT_DOUBLE_EQ(c.flagged_pct, 50.0);
+  const std::string r = ComparisonReport(c);
+  EXPECT_NE(r.find("scored (ok or excluded, with a pose): 2 of 4 epochs (50.0 %); the headline "
+                   "errors leave out 2 epochs"),
+            std::string::npos)
+      << r;
+  EXPECT_NE(r.find("over all 3 epochs with a pose (alarms included): position rmse 2.8869 m "
+                   "(288.69 cm)"),
+            std::string::npos)
+      << r;
+  EXPECT_NE(r.find("not ok: 3 of 4 epochs (75.0 %): excluded 1 (25.0 %"), std::string::npos) << r;
+  // Transducers out of the fit, from the excluded column (no why_ columns).
+  EXPECT_NE(r.find("a0t1 out of the fit from 0.0 s to 0.0 s, 2 rows: excluded 2\n"),
+            std::string::npos)
+      << r;
+  EXPECT_NE(r.find("a3t2 out of the fit at 0.0 s, 1 row: excluded 1"), std::string::npos) << r;
+}
+
+TEST(PoseComparison, OutagesFromTheWhyColumnsWithTimes) {
+  const std::string header =
+      "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,why_T1,why_T2,why_T3,"
+      "why_T4,message\n";
+  const std::string rows =
+      "0,1,2,10,0,0,0,ok,,,,,,\n"
+      "30,1,2,10,0,0,0,excluded,T2,,isolated,,,isolated T2\n"
+      "30.2,1,2,10,0,0,0,excluded,T2,,recovering,,,\n";
+  PoseComparison c;
+  ASSERT_TRUE(ComparePoses(Table(header + rows, "p.csv"),
+                           Table("t,x,y,heading_deg\n0,1,2,10\n30,1,2,10\n30.2,1,2,10\n", "t"), {},
+                           &c)
+                  .ok());
+  const std::string r = ComparisonReport(c);
+  EXPECT_NE(r.find("T2 out of the fit from 30.0 s to the end (30.2 s), 2 rows: isolated 1, "
+                   "recovering 1; down to 3 cables in the fit: no redundancy, a second fault "
+                   "could not be detected; at 30.0 s the estimator said \"isolated T2\""),
+            std::string::npos)
+      << r;
+}
+
 TEST(PoseComparison, UnitsComeFromTheLayout) {
   // Feet: 0.05 ft = 1.524 cm.
   PoseComparisonOptions o;
   o.meters_per_unit = 0.3048;
+  o.unit = "ft";
   PoseComparison c;
   ASSERT_TRUE(ComparePoses(Table(std::string(kPoseHeader) + "0,1.03,2.04,10,0,0,0,ok,\n", "p"),
                            Table("t,x,y,heading_deg\n0,1,2,10\n", "t"), o, &c)
                   .ok());
   EXPECT_NEAR(c.translation_cm.rmse, 1.524, 1e-9);
+  EXPECT_NE(ComparisonReport(c).find("rmse 0.050 ft (1.52 cm)"), std::string::npos)
+      << ComparisonReport(c);
 }
 
 TEST(PoseComparison, NoScoredEpochGivesNan) {
