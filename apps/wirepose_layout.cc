@@ -9,7 +9,13 @@
 //   worst_position_ft=X worst_heading_deg=Y
 // (the optimised layout's worst 2-sigma bounds on the dense verification grid,
 // as scored by the objective: with the one-transducer-lost and sample-rate
-// options when the problem turns them on).
+// options when the problem turns them on). Every other printed length carries
+// the problem's unit in its key (position_ft=...).
+//
+// Exit status: 0 when the layout meets the problem's targets (worst score
+// <= 1), 2 when it does not (the layout and report are still written: they are
+// the best found; one line on stderr says which target is missed and by how
+// much), 1 on bad input or a failed search (nothing written).
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -45,7 +51,8 @@ namespace {
 
 const char kUsage[] =
     "layout design: anchor and attachment positions with the smallest worst-case error.\n"
-    "  wirepose_layout --problem=P.json --out=L.json --report=R.svg [--seed=N] [--max_evals=N]";
+    "  wirepose_layout --problem=P.json --out=L.json --report=R.svg [--seed=N] [--max_evals=N]\n"
+    "  exit 0: targets met; 2: targets missed (the best layout is still written); 1: error";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_layout: " << message << "\n";
@@ -121,34 +128,54 @@ int main(int argc, char** argv) {
   }
 
   const double ft_per_unit = wirepose::MetersPerUnit(problem.units) / 0.3048;
+  const std::string u = wirepose::LengthUnitName(problem.units);
+  const char* uc = u.c_str();
   std::printf(
       "search: %d evaluations (%d global), %.2f s, %d dense-grid rounds, global=%s local=%s\n",
       result.evaluations, result.global_evaluations, result.seconds, result.refinement_rounds,
       result.global_result.c_str(), result.local_result.c_str());
-  std::printf("nominal:   worst_score=%.4f position=%.4f heading_deg=%.3f\n",
-              result.initial_dense.worst_score, result.initial_dense.worst_position,
+  std::printf("nominal:   worst_score=%.4f position_%s=%.4f heading_deg=%.3f\n",
+              result.initial_dense.worst_score, uc, result.initial_dense.worst_position,
               wirepose::RadToDeg(result.initial_dense.worst_heading_rad));
   std::printf(
-      "optimised: worst_score=%.4f position=%.4f heading_deg=%.3f guaranteed_position=%.4f "
+      "optimised: worst_score=%.4f position_%s=%.4f heading_deg=%.3f guaranteed_position_%s=%.4f "
       "guaranteed_heading_deg=%.3f constraints_violated=%s dense_agrees=%d\n",
-      result.dense.worst_score, result.dense.worst_position,
-      wirepose::RadToDeg(result.dense.worst_heading_rad), result.dense.worst_guaranteed_position,
+      result.dense.worst_score, uc, result.dense.worst_position,
+      wirepose::RadToDeg(result.dense.worst_heading_rad), uc,
+      result.dense.worst_guaranteed_position,
       wirepose::RadToDeg(result.dense.worst_guaranteed_heading_rad),
       result.dense.constraints.Describe(options.constraint_tolerance).c_str(),
       result.dense_agrees ? 1 : 0);
   if (FLAGS_verify) {
     std::printf(
-        "monte_carlo: poses=%d predicted_position=%.4f measured_position=%.4f "
-        "predicted_heading_deg=%.3f measured_heading_deg=%.3f vertex_position=%.4f "
+        "monte_carlo: poses=%d predicted_position_%s=%.4f measured_position_%s=%.4f "
+        "predicted_heading_deg=%.3f measured_heading_deg=%.3f vertex_position_%s=%.4f "
         "vertex_heading_deg=%.3f\n",
-        verify.poses, verify.predicted_position_2sigma, verify.gauss_newton.mc_position_2sigma,
+        verify.poses, uc, verify.predicted_position_2sigma, uc,
+        verify.gauss_newton.mc_position_2sigma,
         wirepose::RadToDeg(verify.predicted_heading_2sigma_rad),
-        wirepose::RadToDeg(verify.gauss_newton.mc_heading_2sigma_rad),
+        wirepose::RadToDeg(verify.gauss_newton.mc_heading_2sigma_rad), uc,
         verify.gauss_newton.vertex_position,
         wirepose::RadToDeg(verify.gauss_newton.vertex_heading_rad));
   }
   std::printf("worst_position_ft=%.4f worst_heading_deg=%.4f\n",
               result.dense.worst_position * ft_per_unit,
               wirepose::RadToDeg(result.dense.worst_heading_rad));
+  std::fflush(stdout);
+  // The target: score = max(bound / target) over the poses (and the options
+  // the problem turns on); above 1 it is missed.
+  if (!(result.dense.worst_score <= 1.0)) {
+    const wirepose::ObjectiveSpec& ob = problem.objective;
+    std::fprintf(stderr,
+                 "wirepose_layout: target missed: worst score %.3f > 1 (position bound %.4f %s "
+                 "against the target %.4g %s, heading bound %.3f deg against %.4g deg%s); the "
+                 "best layout found is written (exit status 2)\n",
+                 result.dense.worst_score, result.dense.worst_position, uc, ob.target_position, uc,
+                 wirepose::RadToDeg(result.dense.worst_heading_rad), ob.target_heading_deg,
+                 ob.one_transducer_lost || ob.sample_rate_error || ob.fault_target > 0
+                     ? ", with the problem's one-lost / sample-rate / fault terms"
+                     : "");
+    return 2;
+  }
   return 0;
 }

@@ -644,8 +644,11 @@ Y "problem typo anchors[0].intial" \
 sed 's/"mine": {/"mine" {/' "$PROBLEM" > "$D/p_syntax.json"
 Y "problem invalid JSON" 'p_syntax.json:4:10: not valid JSON' --problem="$D/p_syntax.json" \
   --out="$O/L.json"
-# "x-" keys are comments: accepted anywhere.
-sed 's/"seam_height": 6.0/"x-survey": "2024-03", "seam_height": 6.0/' "$PROBLEM" > "$D/p_comment.json"
+# "x-" keys are comments: accepted anywhere. (Targets a 10-evaluation search
+# meets: a missed target is exit status 2.)
+sed -e 's/"seam_height": 6.0/"x-survey": "2024-03", "seam_height": 6.0/' \
+  -e 's/"target_position": 0.10, "target_heading_deg": 0.5/"target_position": 100, "target_heading_deg": 1000/' \
+  "$PROBLEM" > "$D/p_comment.json"
 reset_out
 ok "layout: x- comment key" "$LAY" --problem="$D/p_comment.json" --out="$O/L.json" $FAST
 SETUP="mkdir '$O/R.svg'"

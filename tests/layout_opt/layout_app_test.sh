@@ -15,10 +15,26 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 "$app" --help > "$tmp/help.txt" 2>&1 || fail "--help exited non-zero"
 grep -q -- "--problem" "$tmp/help.txt" || fail "--help does not list --problem"
 
+# 800 evaluations reach a worst score just above 1 on the reference problem
+# (targets 0.10 ft / 0.5 deg): the target is missed, exit status 2, one line on
+# stderr says so, and the best layout and its report are still written.
 "$app" --problem="$src/data/layout_problems/ic9254_reference.json" --out="$tmp/L.json" \
   --report="$tmp/R.svg" --seed=3 --max_evals=800 --search_poses=10 --dense_poses=100 \
-  --mc_draws=5 --estimator_draws=0 > "$tmp/out.txt" 2> "$tmp/err.txt" \
-  || fail "search failed: $(cat "$tmp/err.txt")"
+  --mc_draws=5 --estimator_draws=0 > "$tmp/out.txt" 2> "$tmp/err.txt"
+rc=$?
+[ "$rc" = 2 ] || fail "target missed: exit $rc, expected 2: $(tail -n 2 "$tmp/err.txt")"
+[ "$(grep -c 'target missed' "$tmp/err.txt")" = 1 ] || fail "no one-line 'target missed': $(cat "$tmp/err.txt")"
+grep -q 'target missed: worst score 1\.[0-9]* > 1 (position bound [0-9.]* ft against the target 0.1 ft, heading bound [0-9.]* deg against 0.5 deg)' \
+  "$tmp/err.txt" || fail "target-missed line: $(grep 'target missed' "$tmp/err.txt")"
+grep -q 'position_ft=' "$tmp/out.txt" || fail "lengths without their unit: $(cat "$tmp/out.txt")"
+# The same search against targets it meets (0.2 ft, 1 deg): exit 0.
+sed 's/"target_position": 0.10, "target_heading_deg": 0.5/"target_position": 0.2, "target_heading_deg": 1.0/' \
+  "$src/data/layout_problems/ic9254_reference.json" > "$tmp/loose.json"
+grep -q '"target_position": 0.2' "$tmp/loose.json" || fail "test problem not edited"
+"$app" --problem="$tmp/loose.json" --out="$tmp/L2.json" --seed=3 --max_evals=800 \
+  --search_poses=10 --dense_poses=100 --verify=false > /dev/null 2> "$tmp/err2.txt" \
+  || fail "targets met: exit non-zero: $(tail -n 2 "$tmp/err2.txt")"
+grep -q 'target missed' "$tmp/err2.txt" && fail "targets met but 'target missed' said"
 last="$(tail -n 1 "$tmp/out.txt")"
 echo "$last" | grep -Eq '^worst_position_ft=[0-9]+\.[0-9]+ worst_heading_deg=[0-9]+\.[0-9]+$' \
   || fail "last line: '$last'"
