@@ -9,9 +9,9 @@
 // --strict it stops the run instead: one error line on stderr naming the line,
 // exit 1, and no output file (the rows go to a temporary file renamed over
 // --poses only at the end). Header and layout errors always stop. At the end
-// a summary goes to stderr: rows by status, when the alarms and invalid rows
-// happened, and each transducer that was out of the fit, when and why
-// (io/run_summary.h).
+// a summary goes to stderr: when the alarms and invalid rows happened, each
+// transducer that was out of the fit, when and why (io/run_summary.h), and
+// last the line "SOURCE: N rows: A ok, B excluded, C alarm, D invalid".
 //
 // Lengths and speeds on the command line are in the layout's units
 // (--max_speed, --horizontal_alert_limit, --accel_sigma) or, as before, in
@@ -210,9 +210,11 @@ int main(int argc, char** argv) {
                 (FLAGS_poses == "-" ? " on standard output)" : "; no poses file written)"));
   }
   if (!(s = out.Commit()).ok()) return Fail(s.message());
+  // The details first, the counts last (the line scripts have read with
+  // `tail -n 1` since before the details existed).
   const std::vector<std::string> lines = summary.Lines();
-  for (size_t i = 0; i < lines.size(); ++i)
-    std::cerr << "wirepose_estimate: " << (i == 0 ? source + ": " : std::string("  ")) << lines[i]
-              << "\n";
+  for (size_t i = 1; i < lines.size(); ++i)
+    std::cerr << "wirepose_estimate:   " << lines[i] << "\n";
+  std::cerr << "wirepose_estimate: " << source << ": " << lines[0] << "\n";
   return 0;
 }

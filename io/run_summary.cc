@@ -155,7 +155,8 @@ std::string RunSummary::CountsLine() const {
   return line;
 }
 
-std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer) const {
+std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer,
+                                           int max_transducers) const {
   std::vector<std::string> lines = {CountsLine()};
   for (PoseStatus s : {PoseStatus::kAlarm, PoseStatus::kInvalid}) {
     const int n = count(s);
@@ -172,11 +173,21 @@ std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer) const
                     " rows written as invalid; the first: " + Quote(first_malformed_));
   }
   const std::vector<std::string>& names = ReasonNames();
-  for (size_t i = 0; i < ids_.size(); ++i) {
+  // Transducers by their rows out of the fit, most first; the first
+  // max_transducers in detail, the others in one line.
+  std::vector<int> rows_out(ids_.size(), 0);
+  for (const Outage& o : outages_) rows_out[o.transducer] += o.rows;
+  std::vector<int> order;
+  for (size_t i = 0; i < ids_.size(); ++i)
+    if (rows_out[i] > 0) order.push_back(static_cast<int>(i));
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return rows_out[a] > rows_out[b]; });
+  const size_t detailed = std::min(order.size(), static_cast<size_t>(std::max(1, max_transducers)));
+  for (size_t r = 0; r < detailed; ++r) {
+    const int i = order[r];
     std::vector<const Outage*> mine;
     for (const Outage& o : outages_)
-      if (o.transducer == static_cast<int>(i)) mine.push_back(&o);
-    if (mine.empty()) continue;
+      if (o.transducer == i) mine.push_back(&o);
     std::vector<const Outage*> longest = mine;
     std::stable_sort(longest.begin(), longest.end(),
                      [](const Outage* a, const Outage* b) { return a->rows > b->rows; });
@@ -221,6 +232,18 @@ std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer) const
                       " shorter periods out of the fit not listed (" + std::to_string(rest_rows) +
                       " rows)");
     }
+  }
+  if (order.size() > detailed) {
+    int rest_rows = 0, most = 0;
+    std::string names_list;
+    for (size_t r = detailed; r < order.size(); ++r) {
+      rest_rows += rows_out[order[r]];
+      most = std::max(most, rows_out[order[r]]);
+      names_list += (r > detailed ? " " : "") + ids_[order[r]];
+    }
+    lines.push_back(std::to_string(order.size() - detailed) +
+                    " more transducers out of the fit for at most " + std::to_string(most) +
+                    " rows each (" + std::to_string(rest_rows) + " rows in all): " + names_list);
   }
   return lines;
 }

@@ -73,9 +73,11 @@ class RunSummary {
   // "366 rows: 150 ok, 208 excluded, 0 alarm, 8 invalid (3 malformed input rows)".
   std::string CountsLine() const;
   // CountsLine, then a line per status with rows (alarm, invalid: first and
-  // last time, first message), then one line per transducer outage (the
-  // longest `max_outages_per_transducer` of each; shorter ones counted).
-  std::vector<std::string> Lines(int max_outages_per_transducer = 3) const;
+  // last time, first message), then the transducers out of the fit, most rows
+  // first: for each of the first `max_transducers`, a line per outage (the
+  // longest `max_outages_per_transducer`, in time order; shorter ones
+  // counted), the others together in one line.
+  std::vector<std::string> Lines(int max_outages_per_transducer = 3, int max_transducers = 6) const;
 
  private:
   struct StatusSpan {

@@ -62,10 +62,11 @@ TEST(RunSummary, CountsSpansAndOutages) {
             "invalid: 1 row at 1.2 s; the first says \"r.csv:8: column T2: reading \"12.3.4\" is "
             "not a number\"");
   EXPECT_EQ(lines[3].rfind("malformed input: 1 rows written as invalid", 0), 0u) << lines[3];
-  EXPECT_EQ(lines[4],
+  // Transducers with the most rows out first.
+  EXPECT_EQ(lines[5],
             "T1 out of the fit at 0.8 s, 1 row: missing 1; down to fewer than 3 "
             "cables: no pose then");
-  EXPECT_EQ(lines[5],
+  EXPECT_EQ(lines[4],
             "T3 out of the fit from 0.6 s to the end (1.4 s), 4 rows: over_range 1, isolated 2, "
             "recovering 1; down to fewer than 3 cables: no pose then; at 0.6 s the estimator "
             "said \"T3 over range\"");
@@ -96,6 +97,30 @@ TEST(RunSummary, ExcludedColumnAloneAndShortOutagesCounted) {
   EXPECT_EQ(lines[1], "b out of the fit from 0.0 s to the end (9.0 s), 10 rows: excluded 10");
   EXPECT_EQ(lines[2], "d out of the fit at 0.0 s, 1 row: excluded 1");
   EXPECT_EQ(lines[4], "d: 3 shorter periods out of the fit not listed (3 rows)");
+}
+
+TEST(RunSummary, ManyTransducersBrieflyOutAreOneLine) {
+  // 24 ranges (the UWB dataset): each out for i + 1 rows; the 2 with most
+  // rows in detail, the other 22 in one line.
+  std::vector<std::string> ids;
+  for (int i = 0; i < 24; ++i) ids.push_back("r" + std::to_string(i));
+  RunSummary s(ids);
+  for (int row = 0; row < 30; ++row) {
+    std::vector<std::string> why(24);
+    for (int i = 0; i < 24; ++i) why[i] = row <= i ? "missing" : "";
+    s.AddRow(0.1 * row, PoseStatus::kOk, &why, "", "");
+  }
+  const std::vector<std::string> lines = s.Lines(1, 2);
+  ASSERT_EQ(lines.size(), 1u + 2u + 1u);
+  EXPECT_EQ(lines[1].rfind("r23 out of the fit from 0.0 s to 2.3 s, 24 rows: missing 24", 0), 0u)
+      << lines[1];
+  EXPECT_EQ(lines[2].rfind("r22 out of the fit", 0), 0u) << lines[2];
+  // r0..r21 out for 1..22 rows: 253 rows.
+  EXPECT_EQ(lines[3].rfind("22 more transducers out of the fit for at most 22 rows each (253 "
+                           "rows in all): r21 r20",
+                           0),
+            0u)
+      << lines[3];
 }
 
 TEST(RunSummary, WholeSampleRejectedNeitherStartsNorBreaksAnOutage) {
