@@ -157,6 +157,14 @@ int main(int argc, char** argv) {
         wirepose::RadToDeg(verify.gauss_newton.mc_heading_2sigma_rad), uc,
         verify.gauss_newton.vertex_position,
         wirepose::RadToDeg(verify.gauss_newton.vertex_heading_rad));
+    if (verify.estimator_run) {
+      const auto& n = verify.estimator.by_status;
+      std::printf(
+          "pose_estimator_check: samples=%d ok=%d excluded=%d alarm=%d invalid=%d "
+          "position_2sigma_%s=%.4f heading_2sigma_deg=%.3f\n",
+          verify.estimator.samples, n[0], n[1], n[2], n[3], uc, verify.estimator.mc_position_2sigma,
+          wirepose::RadToDeg(verify.estimator.mc_heading_2sigma_rad));
+    }
   }
   std::printf("worst_position_ft=%.4f worst_heading_deg=%.4f\n",
               result.dense.worst_position * ft_per_unit,

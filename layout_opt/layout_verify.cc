@@ -186,6 +186,7 @@ VerifyResult VerifyLayout(const LayoutProblem& problem, const Layout& layout,
           const PoseReport& rep = estimator.Update(clock + poses[k].t, readings);
           ++f.samples;
           if (rep.status != PoseStatus::kOk) ++f.non_ok;
+          ++f.by_status[static_cast<int>(rep.status)];
           if (rep.status == PoseStatus::kInvalid) continue;
           const Eigen::Vector3d e = PoseError(rep.pose, poses[k].pose);
           if (monte_carlo) {

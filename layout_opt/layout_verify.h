@@ -17,6 +17,7 @@
 #ifndef WIREPOSE_LAYOUT_OPT_LAYOUT_VERIFY_H_
 #define WIREPOSE_LAYOUT_OPT_LAYOUT_VERIFY_H_
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -46,6 +47,8 @@ struct VerifyFigures {
   double vertex_heading_rad = 0.0;
   int non_ok = 0;   // PoseEstimator samples not kOk (0 for Gauss-Newton)
   int samples = 0;  // fits run
+  // PoseEstimator samples by status: ok, excluded, alarm, invalid.
+  std::array<int, 4> by_status{};
 };
 
 struct VerifyResult {
