@@ -9,7 +9,7 @@
 #include "common/svg.h"
 #include "common/text_format.h"
 #include "estimator/pose2.h"
-#include "io/poses_csv.h"
+#include "estimator/pose_estimator.h"
 
 namespace wirepose {
 namespace {
@@ -178,7 +178,7 @@ Status ComparePoses(const CsvTable& poses, const CsvTable& truth,
       head_all_deg.push_back(e.heading_error_deg);
     }
     PoseStatus status = PoseStatus::kInvalid;
-    ParsePoseStatusName(e.status, &status);
+    ParsePoseStatus(e.status, &status);
     for (size_t k = 0; k < why_columns.size(); ++k) reasons[k] = poses.rows[i][why_columns[k]];
     comparison->run.AddRow(e.t, status, why_columns.empty() ? nullptr : &reasons,
                            poses.rows[i][pc[5]],

@@ -369,6 +369,16 @@ for bad_row in r_fields3:fields r_fields6:fields r_t_text:abc r_t_nan:nan r_t_in
     grep -q "1 of them malformed" "$W/stderr" || fail "estimate: survives $f: summary: $(cat "$W/stderr")"
   fi
 done
+# A misspelt optional column (readings: reading_delay_s) would be ignored like
+# any unknown column: the run goes on, and stderr names it with the column
+# meant.
+{ echo "t,T1,T2,T3,T4,readng_delay_s"; sed -n '2,$p' "$D/good.csv" | sed 's/$/,0.1/'; } \
+  > "$D/r_typo_col.csv"
+reset_out
+if ok "estimate: readings column typo" "$EST" $L --readings="$D/r_typo_col.csv" $P; then
+  grep -q 'r_typo_col.csv:1: column readng_delay_s: column not read (did you mean "reading_delay_s"?)' \
+    "$W/stderr" || fail "estimate: readings column typo not named: $(head -c 300 "$W/stderr")"
+fi
 # Flags in the layout's units, or in metres: not both.
 E "--max_speed and --max_speed_m_per_s" "max_speed and --max_speed_m_per_s" $L $R $P \
   --max_speed=0.54 --max_speed_m_per_s=0.16
