@@ -17,11 +17,22 @@ APPENDIX_A = os.path.join(SOURCE_DIR, "data", "calibration", "ic9254_appendix_a.
 PROBLEM = os.path.join(SOURCE_DIR, "data", "layout_problems", "ic9254_reference.json")
 
 
-def readings_text(layout, run, key):
-    """io/readings_csv.cc ReadingsRow: t %.6f, values %.10g, NaN empty."""
-    lines = ["t," + ",".join(layout.transducer_ids)]
+def readings_text(layout, run, key, sampling=None):
+    """io/readings_csv.cc ReadingsRow: t %.6f, values %.10g, NaN empty; held
+    readings end in the sampling columns reading_delay_s, reading_time_jitter_s
+    (simulator.h: a hold of 1/rate is 1/(2 rate) and 1/(rate sqrt 12), a latency
+    1/rate and 0; %.6g), `sampling` = (mode, rate_hz) or None for none."""
+    header = "t," + ",".join(layout.transducer_ids)
+    tail = ""
+    if sampling is not None:
+        mode, rate = sampling
+        delay, jitter = (0.5 / rate, 1 / (rate * math.sqrt(12))) if mode == "hold" else (1 / rate, 0)
+        header += ",reading_delay_s,reading_time_jitter_s"
+        tail = ",%.6g,%.6g" % (delay, jitter)
+    lines = [header]
     for t, row in zip(run["t"], run[key]):
-        lines.append("%.6f," % t + ",".join("" if math.isnan(v) else "%.10g" % v for v in row))
+        lines.append("%.6f," % t + ",".join("" if math.isnan(v) else "%.10g" % v for v in row) +
+                     tail)
     return "\n".join(lines) + "\n"
 
 
@@ -33,17 +44,18 @@ def truth_text(run):
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.parametrize("args, kwargs", [
+@pytest.mark.parametrize("args, kwargs, sampling", [
     (["--maneuver=crosscut", "--seed=7", "--fault=jump:T2:20:0.5,dropout:T4:30:0:35"],
-     dict(maneuver="crosscut", seed=7, faults=["jump:T2:20:0.5", "dropout:T4:30:0:35"])),
+     dict(maneuver="crosscut", seed=7, faults=["jump:T2:20:0.5", "dropout:T4:30:0:35"]),
+     ("hold", 5.0)),
     (["--maneuver=advance", "--seed=3", "--rate_hz=10", "--transducer=appendix",
       "--adc=on", "--adc_noise_lsb=0.5", "--sampling=latency"],
      dict(maneuver="advance", seed=3, rate_hz=10.0, transducer="appendix", adc=True,
-          adc_noise_lsb=0.5, sampling="latency")),
+          adc_noise_lsb=0.5, sampling="latency"), ("latency", 10.0)),
     (["--maneuver=advance", "--errors=none", "--transducer_noise_pct_fs=0.03", "--seed=9"],
-     dict(maneuver="advance", errors="none", transducer_noise_pct_fs=0.03, seed=9)),
+     dict(maneuver="advance", errors="none", transducer_noise_pct_fs=0.03, seed=9), None),
 ])
-def test_simulate_equals_the_app(tmp_path, nominal, args, kwargs):
+def test_simulate_equals_the_app(tmp_path, nominal, args, kwargs, sampling):
     r, t = tmp_path / "r.csv", tmp_path / "t.csv"
     v = tmp_path / "v.csv"
     run_app("wirepose_simulate", f"--layout={NOMINAL}", f"--readings={r}", f"--truth={t}",
@@ -51,8 +63,8 @@ def test_simulate_equals_the_app(tmp_path, nominal, args, kwargs):
     run_app("wirepose_simulate", f"--layout={NOMINAL}", f"--readings={v}",
             f"--truth={tmp_path / 't2.csv'}", "--volts", *args)
     run = wirepose.simulate(nominal, **kwargs)
-    assert readings_text(nominal, run, "readings") == r.read_text()
-    assert readings_text(nominal, run, "volts") == v.read_text()
+    assert readings_text(nominal, run, "readings", sampling) == r.read_text()
+    assert readings_text(nominal, run, "volts", sampling) == v.read_text()
     assert truth_text(run) == t.read_text()
 
 
@@ -65,7 +77,7 @@ def test_simulate_a_poses_maneuver_as_path_and_dict(tmp_path, nominal):
     r = tmp_path / "r.csv"
     run_app("wirepose_simulate", f"--layout={NOMINAL}", f"--maneuver={poses}", "--rate_hz=2",
             "--seed=5", f"--readings={r}", f"--truth={tmp_path / 't.csv'}")
-    assert readings_text(nominal, from_path, "readings") == r.read_text()
+    assert readings_text(nominal, from_path, "readings", ("hold", 2.0)) == r.read_text()
     np.testing.assert_array_equal(from_path["readings"], from_dict["readings"])
     np.testing.assert_array_equal(from_path["t"], np.arange(0, 20.5, 0.5))
 
@@ -188,8 +200,11 @@ def test_design_layout_equals_the_app(tmp_path):
     out = tmp_path / "L.json"
     args = ["--seed=3", "--max_evals=300", "--search_poses=8", "--dense_poses=60",
             "--mc_draws=5", "--estimator_draws=0"]
+    # 300 evaluations miss the targets: exit status 2, the layout still written.
     p = run_app("wirepose_layout", f"--problem={PROBLEM}", f"--out={out}", "--progress=false",
-                *args)
+                *args, check=False)
+    assert p.returncode in (0, 2), p.stderr
+    assert (p.returncode == 2) == ("target missed" in p.stderr), p.stderr
     res = wirepose.design_layout(PROBLEM, seed=3, max_evals=300, search_poses=8,
                                  dense_poses=60, mc_draws=5, estimator_draws=0, report=True)
     assert res["layout"].to_json() == out.read_text()
@@ -198,7 +213,7 @@ def test_design_layout_equals_the_app(tmp_path):
                                                                res["worst_heading_deg"])
     assert p.stdout.splitlines()[-1] == last
     mc = p.stdout.splitlines()[-2]
-    assert "measured_position=%.4f" % res["verify"]["gauss_newton"]["mc_position_2sigma"] in mc
+    assert "measured_position_ft=%.4f" % res["verify"]["gauss_newton"]["mc_position_2sigma"] in mc
     assert res["svg"].startswith("<svg") or "<svg" in res["svg"][:200]
     # A dict problem (the file's JSON) gives the same layout.
     with open(PROBLEM) as f:
