@@ -1,11 +1,16 @@
 // wirepose_compare: scores an estimator's poses against truth, row by row
-// (realdata/pose_comparison.h). Prints a short report on stderr and, as the
-// last line on stdout:
+// (realdata/pose_comparison.h). Prints a report on stderr (counts by status,
+// how many epochs were scored and the errors over them and over every epoch
+// with a pose, in the layout's unit and cm, the not-ok share by status, each
+// transducer out of the fit with when and why) and, as the last line on
+// stdout, exactly
 //   translation_rmse_cm=X heading_rmse_deg=Y epochs=N flagged_pct=Z
+// (scripts parse it: errors over the scored epochs, flagged = alarm + invalid).
 // Optionally writes the poses with the dataset's stamp column (--stamps,
-// --out_poses) and an SVG of the trajectory and the errors (--svg).
+// --out_poses) and an SVG of the trajectory and the errors (--svg), with the
+// mine's free space from a layout problem file (--mine).
 //
-//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json]
+//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] [--mine=P.json]
 //     [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
 #include <gflags/gflags.h>
 #include <glog/logging.h>
@@ -19,15 +24,22 @@
 #include "common/file_util.h"
 #include "estimator/layout.h"
 #include "io/readings_csv.h"
+#include "layout_opt/layout_problem.h"
 #include "realdata/pose_comparison.h"
 
 DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
 DEFINE_string(truth, "", "truth CSV (t,x,y,heading_deg), one row per pose row");
-DEFINE_string(layout, "", "optional layout JSON: its units convert errors to cm (default m)");
+DEFINE_string(layout, "",
+              "optional layout JSON: the unit of the poses and truth (default m), for the report "
+              "and the cm of the summary line");
 DEFINE_string(stamps, "", "optional CSV t,stamp (wirepose_uwb_convert --stamps)");
 DEFINE_string(out_poses, "", "with --stamps: output poses CSV with a `stamp` column");
 DEFINE_string(svg, "", "optional output SVG: trajectory and errors against time");
 DEFINE_string(title, "poses vs truth", "title of the SVG");
+DEFINE_string(mine, "",
+              "optional layout problem JSON (docs/LAYOUT.md) whose mine.free_space the SVG draws "
+              "behind the trajectory (data/layout_problems/ic9254_reference.json is SCENARIO.md's "
+              "entry and crosscut); its units must be the layout's");
 DEFINE_double(time_tolerance_s, 1e-4, "largest pose/truth time difference of one epoch (s)");
 
 namespace {
@@ -56,10 +68,23 @@ int main(int argc, char** argv) {
   wirepose::PoseComparisonOptions options;
   options.time_tolerance_s = FLAGS_time_tolerance_s;
   wirepose::Status s;
+  wirepose::ComparisonSvgOptions svg_options;
   if (!FLAGS_layout.empty()) {
     wirepose::Layout layout;
     if (!(s = wirepose::LoadLayout(FLAGS_layout, &layout)).ok()) return Fail(s.message());
     options.meters_per_unit = wirepose::MetersPerUnit(layout.units);
+    options.unit = wirepose::LengthUnitName(layout.units);
+  }
+  if (!FLAGS_mine.empty()) {
+    wirepose::LayoutProblem problem;
+    if (!(s = wirepose::LoadLayoutProblem(FLAGS_mine, &problem)).ok()) return Fail(s.message());
+    if (wirepose::MetersPerUnit(problem.units) != options.meters_per_unit) {
+      return Fail("--mine=" + FLAGS_mine + " is in " + wirepose::LengthUnitName(problem.units) +
+                  " but the poses are in " + options.unit +
+                  (FLAGS_layout.empty() ? " (no --layout: m assumed)" : ""));
+    }
+    for (const wirepose::Polygon2& polygon : problem.free_space)
+      svg_options.free_space.push_back(polygon.vertices);
   }
   wirepose::CsvTable poses, truth;
   if (!(s = wirepose::ReadCsvTable(FLAGS_poses, &poses)).ok()) return Fail(s.message());
@@ -83,7 +108,7 @@ int main(int argc, char** argv) {
   }
   if (!FLAGS_svg.empty() &&
       (!(s = svg.Open(FLAGS_svg)).ok() ||
-       !(s = svg.Write(wirepose::ComparisonSvg(comparison, FLAGS_title))).ok())) {
+       !(s = svg.Write(wirepose::ComparisonSvg(comparison, FLAGS_title, svg_options))).ok())) {
     return Fail(s.message());
   }
   if ((!FLAGS_out_poses.empty() && !(s = out_poses.Commit()).ok()) ||

@@ -319,22 +319,22 @@ E "readings blank lines" "r_blank.csv.*(empty|header)" $L --readings="$D/r_blank
 E "readings stdin empty" "stdin.*(empty|header)" $L --readings=- $P
 E "readings --readings=" "readings" $L --readings= $P
 E "readings garbage" "garbage:1" $L --readings="$D/garbage" $P
-E "readings control byte" "r_nul.csv:4.*byte" $L --readings="$D/r_nul.csv" $P
+E "readings control byte" "r_nul.csv:4.*byte" $L --readings="$D/r_nul.csv" $P --strict
 E "readings missing column" "r_missing_col.csv:1.*T4" $L --readings="$D/r_missing_col.csv" $P
 E "readings duplicate column" "r_dup_col.csv:1.*duplicate" $L --readings="$D/r_dup_col.csv" $P
 E "readings no t column" "r_no_t.csv:1.*t" $L --readings="$D/r_no_t.csv" $P
-E "readings 3 fields" "r_fields3.csv:4.*fields" $L --readings="$D/r_fields3.csv" $P
-E "readings 6 fields" "r_fields6.csv:4.*fields" $L --readings="$D/r_fields6.csv" $P
-E "readings t text" "r_t_text.csv:4.*abc" $L --readings="$D/r_t_text.csv" $P
-E "readings t nan" "r_t_nan.csv:4.*nan" $L --readings="$D/r_t_nan.csv" $P
-E "readings t inf" "r_t_inf.csv:4.*inf" $L --readings="$D/r_t_inf.csv" $P
-E "readings t backwards" "r_t_back.csv:4.*backwards" $L --readings="$D/r_t_back.csv" $P
-E "readings value text" "r_val_text.csv:4.*ten" $L --readings="$D/r_val_text.csv" $P
-E "readings value 10.0ft" "r_val_trail.csv:4.*10.0ft" $L --readings="$D/r_val_trail.csv" $P
+E "readings 3 fields" "r_fields3.csv:4.*fields" $L --readings="$D/r_fields3.csv" $P --strict
+E "readings 6 fields" "r_fields6.csv:4.*fields" $L --readings="$D/r_fields6.csv" $P --strict
+E "readings t text" "r_t_text.csv:4.*abc" $L --readings="$D/r_t_text.csv" $P --strict
+E "readings t nan" "r_t_nan.csv:4.*nan" $L --readings="$D/r_t_nan.csv" $P --strict
+E "readings t inf" "r_t_inf.csv:4.*inf" $L --readings="$D/r_t_inf.csv" $P --strict
+E "readings t backwards" "r_t_back.csv:4.*backwards" $L --readings="$D/r_t_back.csv" $P --strict
+E "readings value text" "r_val_text.csv:4.*ten" $L --readings="$D/r_val_text.csv" $P --strict
+E "readings value 10.0ft" "r_val_trail.csv:4.*10.0ft" $L --readings="$D/r_val_trail.csv" $P --strict
 E "--volts without calibration" "calibration" --layout="$D/l_no_cal.json" $R $P --volts
 # A failed run leaves an existing poses file as it was, and leaves no temporary.
 PRE="poses.csv"
-E "bad row keeps old poses" "r_t_back.csv:4" $L --readings="$D/r_t_back.csv" $P
+E "bad row keeps old poses" "r_t_back.csv:4" $L --readings="$D/r_t_back.csv" $P --strict
 PRE="poses.csv"
 E "bad layout keeps old poses" "l_truncated.json" --layout="$D/l_truncated.json" $R $P
 # Output paths that cannot be written.
@@ -349,6 +349,43 @@ if [ "$RO_OK" = 1 ]; then
   bad "estimate: old poses in read-only directory" "^wirepose_estimate: .*ro/poses.csv" \
     "${AS_USER[@]}" "$EST" $L $R --poses="$O/ro/poses.csv"
 fi
+
+# Without --strict a malformed data row becomes one `invalid` row with the
+# reason in its message and the run goes on (issue 17: a garbled line ended
+# the online stream): exit 0, one row out per row in, the reason named.
+for bad_row in r_fields3:fields r_fields6:fields r_t_text:abc r_t_nan:nan r_t_inf:inf \
+    r_t_back:backwards r_val_text:ten r_val_trail:10.0ft r_nul:byte; do
+  f="${bad_row%%:*}"; why="${bad_row#*:}"
+  reset_out
+  if ok "estimate: survives $f" "$EST" $L --readings="$D/$f.csv" $P; then
+    rows_in=$(($(grep -c . "$D/$f.csv") - 1))
+    rows_out=$(($(wc -l < "$O/poses.csv") - 1))
+    [ "$rows_in" = "$rows_out" ] || fail "estimate: survives $f: $rows_out rows out for $rows_in in"
+    row4="$(sed -n 4p "$O/poses.csv")"
+    case "$row4" in
+      *,invalid,*"$f.csv:4"*"$why"*"the estimator's state is kept"*) ;;
+      *) fail "estimate: survives $f: row 4 is not an invalid row naming $why: $row4" ;;
+    esac
+    grep -q "1 of them malformed" "$W/stderr" || fail "estimate: survives $f: summary: $(cat "$W/stderr")"
+  fi
+done
+# A misspelt optional column (readings: reading_delay_s) would be ignored like
+# any unknown column: the run goes on, and stderr names it with the column
+# meant.
+{ echo "t,T1,T2,T3,T4,readng_delay_s"; sed -n '2,$p' "$D/good.csv" | sed 's/$/,0.1/'; } \
+  > "$D/r_typo_col.csv"
+reset_out
+if ok "estimate: readings column typo" "$EST" $L --readings="$D/r_typo_col.csv" $P; then
+  grep -q 'r_typo_col.csv:1: column readng_delay_s: column not read (did you mean "reading_delay_s"?)' \
+    "$W/stderr" || fail "estimate: readings column typo not named: $(head -c 300 "$W/stderr")"
+fi
+# Flags in the layout's units, or in metres: not both.
+E "--max_speed and --max_speed_m_per_s" "max_speed and --max_speed_m_per_s" $L $R $P \
+  --max_speed=0.54 --max_speed_m_per_s=0.16
+E "--horizontal_alert_limit twice" "horizontal_alert_limit and --horizontal_alert_limit_m" $L $R $P \
+  --horizontal_alert_limit=1 --horizontal_alert_limit_m=0.3
+E "--accel_sigma twice" "accel_sigma and --accel_sigma_m_per_s2" $L $R $P \
+  --accel_sigma=0.1 --accel_sigma_m_per_s2=0.03
 
 # Legal input that must work.
 reset_out
@@ -595,6 +632,35 @@ Y "problem name a number" "p_name_num.json.*name" --problem="$D/p_name_num.json"
 sed 's/"name": "conveyor_boom"/"name": ["conveyor_boom"]/' "$PROBLEM" > "$D/p_keepout_name.json"
 Y "problem keep_out name an array" "p_keepout_name.json.*name" --problem="$D/p_keepout_name.json" \
   --out="$O/L.json"
+# Typos in the problem file are refused with the key's path and the known key
+# (issue 17: these were ignored, or gave an unrelated message); invalid JSON
+# gives the line and column.
+sed 's/"one_transducer_lost"/"one_transducer_loss"/' "$PROBLEM" > "$D/p_typo_lost.json"
+Y "problem typo one_transducer_loss" \
+  'p_typo_lost.json: objective.one_transducer_loss: unknown key \(did you mean "one_transducer_lost"\?\)' \
+  --problem="$D/p_typo_lost.json" --out="$O/L.json"
+sed 's/"body_clearance"/"body_clearence"/' "$PROBLEM" > "$D/p_typo_body.json"
+Y "problem typo body_clearence" \
+  'p_typo_body.json: constraints.body_clearence: unknown key \(did you mean "body_clearance"\?\)' \
+  --problem="$D/p_typo_body.json" --out="$O/L.json"
+sed 's/"seam_height"/"seam_hieght"/' "$PROBLEM" > "$D/p_typo_seam.json"
+Y "problem typo seam_hieght" \
+  'p_typo_seam.json: mine.seam_hieght: unknown key \(did you mean "seam_height"\?\)' \
+  --problem="$D/p_typo_seam.json" --out="$O/L.json"
+sed '0,/"initial"/s//"intial"/' "$PROBLEM" > "$D/p_typo_initial.json"
+Y "problem typo anchors[0].intial" \
+  'p_typo_initial.json: anchors\[0\].intial: unknown key \(did you mean "initial"\?\)' \
+  --problem="$D/p_typo_initial.json" --out="$O/L.json"
+sed 's/"mine": {/"mine" {/' "$PROBLEM" > "$D/p_syntax.json"
+Y "problem invalid JSON" 'p_syntax.json:4:10: not valid JSON' --problem="$D/p_syntax.json" \
+  --out="$O/L.json"
+# "x-" keys are comments: accepted anywhere. (Targets a 10-evaluation search
+# meets: a missed target is exit status 2.)
+sed -e 's/"seam_height": 6.0/"x-survey": "2024-03", "seam_height": 6.0/' \
+  -e 's/"target_position": 0.10, "target_heading_deg": 0.5/"target_position": 100, "target_heading_deg": 1000/' \
+  "$PROBLEM" > "$D/p_comment.json"
+reset_out
+ok "layout: x- comment key" "$LAY" --problem="$D/p_comment.json" --out="$O/L.json" $FAST
 SETUP="mkdir '$O/R.svg'"
 Y "report is a directory" "R.svg" --problem="$PROBLEM" --out="$O/L.json" --report="$O/R.svg" $FAST
 PRE="L.json"
