@@ -276,7 +276,7 @@ bool PoseEstimatorImpl::AcceptInput(double t, const Eigen::VectorXd& readings) {
   }
   if (has_last_t_ && t < last_t_) {
     Invalid(t, "");
-    FormatMessage(&report_.message, "time goes backwards: %.9g after %.9g", t, last_t_);
+    FormatMessage(&report_.message, "time goes backwards: %.9g s after %.9g s", t, last_t_);
     return false;
   }
   has_last_t_ = true;
@@ -340,8 +340,10 @@ bool PoseEstimatorImpl::SnapshotUsable(double t, int m, bool started) {
   if (!(sigma_pos <= options_.max_dilution * s_->min_sigma)) {
     Invalid(t, "");
     FormatMessage(&report_.message,
-                  "degenerate geometry: position sigma %.4g exceeds %.4g (max_dilution x sigma)",
-                  sigma_pos, options_.max_dilution * s_->min_sigma);
+                  "degenerate geometry: position sigma %.4g %s exceeds %.4g %s (max_dilution x "
+                  "sigma)",
+                  sigma_pos, LengthUnitName(layout_.units), options_.max_dilution * s_->min_sigma,
+                  LengthUnitName(layout_.units));
     return false;
   }
   return true;
@@ -400,10 +402,19 @@ void PoseEstimatorImpl::ApplyAlertLimits() {
   if (!Trusted(report_.status)) return;
   if (report_.hpl > s_->alert_limit || report_.heading_pl_rad > s_->heading_alert_limit_rad) {
     report_.status = PoseStatus::kAlarm;
-    FormatMessage(&report_.message,
-                  "protection level %.4g (heading %.4g deg) above the alert limit %.4g (%.4g deg)",
-                  report_.hpl, RadToDeg(report_.heading_pl_rad), s_->alert_limit,
-                  RadToDeg(s_->heading_alert_limit_rad));
+    const char* unit = LengthUnitName(layout_.units);
+    if (report_.hpl > s_->alert_limit) {
+      FormatMessage(&report_.message,
+                    "protection level %.4g %s above the alert limit %.4g %s (heading level %.4g "
+                    "deg)",
+                    report_.hpl, unit, s_->alert_limit, unit, RadToDeg(report_.heading_pl_rad));
+    } else {
+      FormatMessage(&report_.message,
+                    "heading protection level %.4g deg above the alert limit %.4g deg (protection "
+                    "level %.4g %s)",
+                    RadToDeg(report_.heading_pl_rad), RadToDeg(s_->heading_alert_limit_rad),
+                    report_.hpl, unit);
+    }
   }
 }
 

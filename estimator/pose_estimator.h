@@ -61,7 +61,9 @@ struct TransducerReport {
   // sqrt(sigma^2 + J P J^T). NaN when not defined.
   double normalized_residual = std::numeric_limits<double>::quiet_NaN();
   // "" when used; else "missing", "under_range", "over_range", "rate",
-  // "isolated", "recovering" (or "unused" when the whole sample was rejected).
+  // "isolated" (named faulty at this sample), "excluded" (left out and still
+  // disagreeing), "recovering" (left out, consistent again and counting
+  // toward readmission), or "unused" when the whole sample was rejected.
   std::string reason;
 };
 

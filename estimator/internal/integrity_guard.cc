@@ -367,9 +367,9 @@ bool IntegrityGuard::Reachable(double t, const CableFit& fit, int num_used, std:
   const double turned = std::abs(WrapAngle(fit.pose.heading_rad - verified_pose_.heading_rad));
   if (moved > reach || turned > turn) {
     FormatMessage(message,
-                  "three-cable pose moved %.3g (heading %.3g deg) in %.3g s since the last "
+                  "three-cable pose moved %.3g %s (heading %.3g deg) in %.3g s since the last "
                   "verified pose: more than the machine's speed limits allow",
-                  moved, RadToDeg(turned), dt);
+                  moved, LengthUnitName(layout_.units), RadToDeg(turned), dt);
     return false;
   }
   return true;

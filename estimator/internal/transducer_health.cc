@@ -65,7 +65,9 @@ int TransducerHealth::Check(double t, const Eigen::VectorXd& readings,
     if (check_[i] != ReadingCheck::kPass) {
       tr.reason.assign(ReadingCheckReason(check_[i]));
     } else if (!candidates_[i]) {
-      tr.reason.assign("recovering");
+      // Excluded: "recovering" only while it is converging back (consistent
+      // at the last samples), "excluded" while it still disagrees.
+      tr.reason.assign(consistent_count_[i] > 0 ? "recovering" : "excluded");
     } else {
       tr.reason.clear();
     }

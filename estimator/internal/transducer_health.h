@@ -36,7 +36,8 @@ class TransducerHealth {
 
   // Checks every reading of the sample at t and selects the candidates for
   // the fit; writes each transducer's reason into `reports` ("" when a
-  // candidate, the check's reason, or "recovering" while excluded).
+  // candidate, the check's reason, or while excluded "excluded" - "recovering"
+  // once consistent again).
   // Returns the number of candidates.
   int Check(double t, const Eigen::VectorXd& readings, std::vector<TransducerReport>* reports);
 

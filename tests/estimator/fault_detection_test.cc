@@ -314,7 +314,9 @@ TEST(FaultDetection, RecoveredTransducerIsTakenBack) {
       EXPECT_FALSE(rep.transducers[2].used);
     }
     if (t >= 12 && !rep.transducers[2].used) {
-      EXPECT_EQ(rep.transducers[2].reason, "recovering");
+      // The first sample after the jump: still excluded (no consistent
+      // sample yet); then converging back.
+      EXPECT_EQ(rep.transducers[2].reason, sample == 0 ? "excluded" : "recovering") << sample;
       last_excluded = sample;
     }
     if (t >= 12) ++sample;

@@ -133,7 +133,8 @@ TEST(TransducerHealth, ReadmittedAfterExactlyRecoverySamplesConsistentSamples) {
       t += 0.2;
       EXPECT_EQ(h.Check(t, r), 4) << "recovery " << recovery << " sample " << k;
       EXPECT_FALSE(h.Candidate(2));
-      EXPECT_EQ(h.reports[2].reason, "recovering");
+      // "excluded" until it has been consistent once, then "recovering".
+      EXPECT_EQ(h.reports[2].reason, k == 1 ? "excluded" : "recovering") << k;
       EXPECT_FALSE(h.health.newly_failed(2));  // excluded already
       h.Finish(t, r, true, 1.0);
     }
