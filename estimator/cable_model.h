@@ -12,12 +12,12 @@
 #ifndef WIREPOSE_ESTIMATOR_CABLE_MODEL_H_
 #define WIREPOSE_ESTIMATOR_CABLE_MODEL_H_
 
-#include <cmath>
-
 #include <Eigen/Core>
+#include <cmath>
 
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
+#include "estimator/pose3.h"
 
 namespace wirepose {
 
@@ -28,20 +28,16 @@ T CableDistance(const T* pose, const T* anchor_local, const T* attachment_machin
   using std::sin;
   using std::sqrt;
   const T c = cos(pose[2]), s = sin(pose[2]);
-  const T dx = pose[0] + c * attachment_machine[0] - s * attachment_machine[1] -
-               anchor_local[0];
-  const T dy = pose[1] + s * attachment_machine[0] + c * attachment_machine[1] -
-               anchor_local[1];
+  const T dx = pose[0] + c * attachment_machine[0] - s * attachment_machine[1] - anchor_local[0];
+  const T dy = pose[1] + s * attachment_machine[0] + c * attachment_machine[1] - anchor_local[1];
   const T dz = attachment_machine[2] - anchor_local[2];
   return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
 // Distance and (optionally) its analytic Jacobian with respect to
 // (x, y, heading_rad). At d == 0 the Jacobian is set to zero.
-double CableDistance(const Eigen::Vector3d& anchor_local,
-                     const Eigen::Vector3d& attachment_machine,
-                     const Pose2& local_T_machine,
-                     Eigen::RowVector3d* J_distance_pose = nullptr);
+double CableDistance(const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& attachment_machine,
+                     const Pose2& local_T_machine, Eigen::RowVector3d* J_distance_pose = nullptr);
 
 // Local-frame position of an attachment (x, y; z is the attachment's height).
 Eigen::Vector3d AttachmentInLocal(const Eigen::Vector3d& attachment_machine,
@@ -54,8 +50,25 @@ void PredictDistances(const Layout& layout, const Pose2& local_T_machine,
 
 // Readings (layout units) every transducer would show at this pose:
 //   reading_i = (d_i - zero_length_i) / scale_i; J is d reading / d pose.
-void PredictReadings(const Layout& layout, const Pose2& local_T_machine,
-                     Eigen::VectorXd* readings, Eigen::MatrixXd* J = nullptr);
+void PredictReadings(const Layout& layout, const Pose2& local_T_machine, Eigen::VectorXd* readings,
+                     Eigen::MatrixXd* J = nullptr);
+
+// --- Full pose (pose3.h) ---
+// Distance from an anchor to an attachment at the full pose, and (optionally)
+// its analytic Jacobian with respect to (x, y, z, roll, pitch, heading):
+// d = |q - a|, q = (x, y, z) + R b, dd/dpose = u^T dq/dpose with u = (q - a) / d,
+// dq/dangle = dR/dangle b. At d == 0 the Jacobian is zero.
+double CableDistance3(const Eigen::Vector3d& anchor_local,
+                      const Eigen::Vector3d& attachment_machine, const Pose3& local_T_machine,
+                      Eigen::Matrix<double, 1, 6>* J_distance_pose = nullptr);
+// Distances and readings for every transducer at the full pose; J is
+// num_transducers x 6 in Pose3's order. A planar Pose3 gives the planar
+// functions' distances bit for bit (the tilted attachment of pose3.h is b
+// itself and z adds an exact 0), and their Jacobian in columns x, y, heading.
+void PredictDistances3(const Layout& layout, const Pose3& local_T_machine,
+                       Eigen::VectorXd* distances, Eigen::MatrixXd* J = nullptr);
+void PredictReadings3(const Layout& layout, const Pose3& local_T_machine, Eigen::VectorXd* readings,
+                      Eigen::MatrixXd* J = nullptr);
 
 // distance = zero_length + scale * reading.
 inline double ReadingToDistance(const Transducer& t, double reading) {
