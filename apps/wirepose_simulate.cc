@@ -4,6 +4,8 @@
 //       --rate_hz=5 --seed=N --readings=R.csv --truth=T.csv [--volts]
 //       [--errors=paper|none] [--transducer=...] [--adc=on|off] [--sampling=...]
 //       [--fault=stuck:T2:10:0,jump:T1:30:0.5]
+//       [--seam=flat|gradient|rolls|gradient+rolls --seam_slope_deg=5 ...]
+//       [--inclinometer --inclinometer_sigma_deg=0.1 ...]
 //
 // Writes the readings CSV (layout units, or A/D volts with --volts) and the
 // truth CSV `t,x,y,heading_deg,fault` of FORMATS.md, each atomically. With no
@@ -14,19 +16,27 @@
 // heading_deg) as the maneuver is interpolated linearly and resampled at
 // --rate_hz from its first time; one that moves faster than the machine can
 // (SCENARIO.md: 0.54 ft/s, 3.23 deg/s) is refused unless --allow_beyond_limits.
+// The reference maneuvers (SCENARIO.md, feet) are converted to the layout's
+// units. On a seam (simulator/seam.h) the floor gives z, roll and pitch and the
+// truth gains z,roll_deg,pitch_deg; --inclinometer adds roll_deg,pitch_deg
+// readings (simulator/inclinometer.h). docs/SIMULATOR.md has the details.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
+#include <cmath>
 #include <cstring>
 #include <iostream>
 #include <string>
 
 #include "apps/internal/app_init.h"
+#include "common/csv_table.h"
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/layout.h"
 #include "simulator/fault_model.h"
+#include "simulator/inclinometer.h"
 #include "simulator/maneuver.h"
+#include "simulator/seam.h"
 #include "simulator/sensor_model.h"
 #include "simulator/simulator.h"
 
@@ -64,12 +74,40 @@ DEFINE_string(fault, "",
               "jump, drift (size per s), snapped (reads size), obstructed (size > 0 "
               "long), dropout");
 
+DEFINE_string(seam, "flat",
+              "the floor (simulator/seam.h): flat, gradient (constant slope), rolls "
+              "(undulations, IC 9254: up to 5 deg over rolls 20-50 ft wide) or gradient+rolls");
+DEFINE_double(seam_slope_deg, 5.0, "gradient: the floor's slope, degrees (0 to 45)");
+DEFINE_double(seam_direction_deg, 0.0,
+              "gradient: the direction the floor falls towards, degrees counter-clockwise from "
+              "local +x (0: downhill towards the face)");
+DEFINE_double(seam_roll_slope_deg, 5.0,
+              "rolls: the largest slope of the rolls, degrees (0 to 45; IC 9254: up to 5)");
+DEFINE_string(seam_wavelength, "",
+              "rolls: wavelength(s) in LAYOUT UNITS, comma-separated, one to four sinusoids "
+              "(IC 9254: 20-50 ft; e.g. 30 in a ft layout, 360 in an inch one); required with "
+              "rolls");
+DEFINE_string(seam_roll_direction, "x",
+              "rolls: the direction along which the floor undulates: x (along the entry, crests "
+              "across it), y, or degrees counter-clockwise from local +x");
+DEFINE_bool(inclinometer, false,
+            "fit an inclinometer: the readings gain roll_deg,pitch_deg after the transducer ids "
+            "(simulator/inclinometer.h)");
+DEFINE_double(inclinometer_sigma_deg, 0.1,
+              "inclinometer: 1-sigma noise of a reading, degrees (SCENARIO.md: 0.1)");
+DEFINE_double(inclinometer_bias_deg, 0.0, "inclinometer: constant bias on both axes, degrees");
+DEFINE_double(inclinometer_lag_s, 0.0,
+              "inclinometer: first-order lag time constant, seconds (0: none)");
+DEFINE_double(inclinometer_roll_offset_deg, 0.0, "inclinometer: roll mounting offset, degrees");
+DEFINE_double(inclinometer_pitch_offset_deg, 0.0, "inclinometer: pitch mounting offset, degrees");
+
 namespace {
 
 const char kUsage[] =
     "synthetic draw-wire runs with the IC 9254 error model and injected faults.\n"
     "  wirepose_simulate --layout=L.json --maneuver=advance|crosscut|POSES.csv --rate_hz=5\n"
-    "      --seed=N --readings=R.csv --truth=T.csv [--volts] [--fault=stuck:T2:10:0]";
+    "      --seed=N --readings=R.csv --truth=T.csv [--volts] [--fault=stuck:T2:10:0]\n"
+    "      [--seam=gradient+rolls --seam_slope_deg=3 --seam_wavelength=30] [--inclinometer]";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_simulate: " << message << "\n";
@@ -86,6 +124,106 @@ bool ParseOnOff(const std::string& text, bool* value) {
     return true;
   }
   return false;
+}
+
+bool Given(const char* flag) {
+  gflags::CommandLineFlagInfo info;
+  return gflags::GetCommandLineFlagInfo(flag, &info) && !info.is_default;
+}
+
+// A number in degrees or layout units: all of the text, finite.
+bool ParseFinite(const std::string& text, double* value) {
+  return wirepose::ParseDouble(text, value) && std::isfinite(*value);
+}
+
+// --seam and its flags into `seam` (lengths in `units`); "" or the error.
+std::string SeamFromFlags(wirepose::LengthUnit units, wirepose::SeamOptions* seam) {
+  if (!wirepose::ParseSeamKind(FLAGS_seam, &seam->kind)) {
+    return "--seam=" + FLAGS_seam + ": expected flat, gradient, rolls or gradient+rolls";
+  }
+  const std::string u = wirepose::LengthUnitName(units);
+  if (!seam->has_gradient()) {
+    for (const char* f : {"seam_slope_deg", "seam_direction_deg"}) {
+      if (Given(f))
+        return std::string("--") + f +
+               " given without a gradient (--seam=gradient or gradient+rolls)";
+    }
+  }
+  if (!seam->has_rolls()) {
+    for (const char* f : {"seam_roll_slope_deg", "seam_wavelength", "seam_roll_direction"}) {
+      if (Given(f))
+        return std::string("--") + f + " given without rolls (--seam=rolls or gradient+rolls)";
+    }
+  }
+  if (seam->has_gradient()) {
+    seam->slope_deg = FLAGS_seam_slope_deg;
+    seam->direction_deg = FLAGS_seam_direction_deg;
+    if (!std::isfinite(seam->direction_deg)) return "--seam_direction_deg must be a finite number";
+    if (!(seam->slope_deg >= 0 && seam->slope_deg <= 45)) {
+      return "--seam_slope_deg=" + wirepose::Significant(seam->slope_deg, 6) +
+             ": expected 0 to 45 deg";
+    }
+  }
+  if (seam->has_rolls()) {
+    seam->roll_slope_deg = FLAGS_seam_roll_slope_deg;
+    if (!(seam->roll_slope_deg >= 0 && seam->roll_slope_deg <= 45)) {
+      return "--seam_roll_slope_deg=" + wirepose::Significant(seam->roll_slope_deg, 6) +
+             ": expected 0 to 45 deg";
+    }
+    if (FLAGS_seam_wavelength.empty()) {
+      return "--seam=" + FLAGS_seam + " needs --seam_wavelength (" + u +
+             ", the layout's units; IC 9254: rolls 20-50 ft wide)";
+    }
+    std::string text = FLAGS_seam_wavelength;
+    size_t start = 0;
+    while (true) {
+      const size_t comma = text.find(',', start);
+      const std::string part =
+          text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      double w = 0;
+      if (!ParseFinite(part, &w) || !(w > 0)) {
+        return "--seam_wavelength=" + FLAGS_seam_wavelength + ": \"" + part +
+               "\" is not a wavelength > 0 (" + u + ")";
+      }
+      seam->wavelengths.push_back(w);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    if (seam->wavelengths.size() > 4) {
+      return "--seam_wavelength=" + FLAGS_seam_wavelength + ": at most four wavelengths";
+    }
+    if (FLAGS_seam_roll_direction == "x") {
+      seam->roll_direction_deg = 0.0;
+    } else if (FLAGS_seam_roll_direction == "y") {
+      seam->roll_direction_deg = 90.0;
+    } else if (!ParseFinite(FLAGS_seam_roll_direction, &seam->roll_direction_deg)) {
+      return "--seam_roll_direction=" + FLAGS_seam_roll_direction + ": expected x, y or degrees";
+    }
+  }
+  const wirepose::Status s = seam->Validate();
+  if (!s.ok()) return "--seam: " + s.message();
+  return "";
+}
+
+// --inclinometer and its flags; "" or the error.
+std::string InclinometerFromFlags(wirepose::InclinometerModel* model) {
+  const char* flags[] = {"inclinometer_sigma_deg", "inclinometer_bias_deg", "inclinometer_lag_s",
+                         "inclinometer_roll_offset_deg", "inclinometer_pitch_offset_deg"};
+  if (!FLAGS_inclinometer) {
+    for (const char* f : flags) {
+      if (Given(f)) return std::string("--") + f + " given without --inclinometer";
+    }
+    return "";
+  }
+  model->enabled = true;
+  model->sigma_deg = FLAGS_inclinometer_sigma_deg;
+  model->lag_s = FLAGS_inclinometer_lag_s;
+  model->roll_bias_deg = model->pitch_bias_deg = FLAGS_inclinometer_bias_deg;
+  model->roll_offset_deg = FLAGS_inclinometer_roll_offset_deg;
+  model->pitch_offset_deg = FLAGS_inclinometer_pitch_offset_deg;
+  const wirepose::Status s = model->Validate();
+  if (!s.ok()) return "--" + s.message();
+  return "";
 }
 
 }  // namespace
@@ -164,10 +302,16 @@ int main(int argc, char** argv) {
     return Fail("--fault: " + s.message());
   }
 
+  std::string seam_error = SeamFromFlags(layout.units, &options.seam);
+  if (!seam_error.empty()) return Fail(seam_error);
+  std::string inclinometer_error = InclinometerFromFlags(&options.inclinometer);
+  if (!inclinometer_error.empty()) return Fail(inclinometer_error);
+
   wirepose::Trajectory trajectory;
   wirepose::Maneuver maneuver;
   if (wirepose::Maneuver::Reference(FLAGS_maneuver, &maneuver)) {
-    trajectory = wirepose::Trajectory::FromManeuver(maneuver);
+    // SCENARIO.md's maneuvers are in feet; the run is in the layout's units.
+    trajectory = wirepose::Trajectory::FromManeuver(maneuver.InUnits(layout.units));
   } else if (!(s = wirepose::Trajectory::FromPosesCsv(FLAGS_maneuver, &trajectory)).ok()) {
     return Fail("--maneuver=" + FLAGS_maneuver +
                 ": not advance or crosscut, and not a readable poses CSV: " + s.message());
@@ -212,6 +356,27 @@ int main(int argc, char** argv) {
             << " adc=" << (errors.adc.enabled ? "on" : "off")
             << " sampling=" << wirepose::SamplingErrorName(errors.sampling) << ", faults "
             << options.faults.size() << "\n";
+  if (run.seam || run.inclinometer) {
+    std::cerr << "wirepose_simulate: seam " << wirepose::SeamKindName(options.seam.kind)
+              << (run.seam ? " (truth has z,roll_deg,pitch_deg)" : "") << ", inclinometer "
+              << (run.inclinometer ? "on (readings have roll_deg,pitch_deg)" : "off") << "\n";
+  }
+  if (options.seam.has_gradient() && options.seam.slope_deg > 5.0) {
+    std::cerr << "wirepose_simulate: note: --seam_slope_deg beyond IC 9254's typical 5 deg\n";
+  }
+  if (options.seam.has_rolls()) {
+    const double ft_per_unit = wirepose::MetersPerUnit(layout.units) / 0.3048;
+    for (double w : options.seam.wavelengths) {
+      if (w * ft_per_unit < 20.0 - 1e-9 || w * ft_per_unit > 50.0 + 1e-9) {
+        std::cerr << "wirepose_simulate: note: roll wavelength " << wirepose::Significant(w, 6)
+                  << " " << wirepose::LengthUnitName(layout.units)
+                  << " outside IC 9254's 20-50 ft\n";
+      }
+    }
+    if (options.seam.roll_slope_deg > 5.0) {
+      std::cerr << "wirepose_simulate: note: --seam_roll_slope_deg beyond IC 9254's 5 deg\n";
+    }
+  }
   if (run.reading_delay_s > 0 || run.reading_time_jitter_s > 0) {
     std::cerr << "wirepose_simulate: the readings are "
               << wirepose::SamplingErrorName(errors.sampling) << " samples (taken up to "

@@ -29,6 +29,15 @@ bool Maneuver::Reference(const std::string& name, Maneuver* maneuver, const Mach
   return false;
 }
 
+Maneuver Maneuver::InUnits(LengthUnit units) const {
+  if (units == LengthUnit::kFeet) return *this;
+  const double units_per_ft = 0.3048 / MetersPerUnit(units);
+  Maneuver m = *this;
+  m.start_ = Pose2(start_.x * units_per_ft, start_.y * units_per_ft, start_.heading_rad);
+  m.end_ = Pose2(end_.x * units_per_ft, end_.y * units_per_ft, end_.heading_rad);
+  return m;
+}
+
 Pose2 Maneuver::PoseAt(double t) const {
   const double u = duration_ > 0 ? std::clamp(t / duration_, 0.0, 1.0) : 1.0;
   const double s = u * u * (3.0 - 2.0 * u);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/status.h"
+#include "estimator/layout.h"
 #include "estimator/pose2.h"
 
 namespace wirepose {
@@ -33,6 +34,11 @@ class Maneuver {
   // (40,-4,90 deg). Returns false for another name.
   static bool Reference(const std::string& name, Maneuver* maneuver,
                         const MachineLimits& limits = {});
+
+  // A Maneuver's positions are in feet (SCENARIO.md; the limits are ft/s).
+  // The same motion, same duration and times, with positions in `units`;
+  // apply once, to a maneuver in feet.
+  Maneuver InUnits(LengthUnit units) const;
 
   const std::string& name() const { return name_; }
   double duration() const { return duration_; }

@@ -174,6 +174,15 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
     s = ValidateFault(f, layout);
     if (!s.ok()) return InvalidArgument("simulate: " + s.message());
   }
+  SeamFloor floor;
+  s = SeamFloor::Create(options.seam, layout.units, &floor);
+  if (!s.ok()) return InvalidArgument("simulate: " + s.message());
+  if (options.inclinometer.enabled) {
+    s = options.inclinometer.Validate();
+    if (!s.ok()) return InvalidArgument("simulate: " + s.message());
+  }
+  result->seam = !floor.flat();
+  result->inclinometer = options.inclinometer.enabled;
 
   const int n = layout.num_transducers();
   SimRandom rng(options.seed);
@@ -198,6 +207,10 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
   }
   std::vector<double> stuck(options.faults.size(), 0.0);
   std::vector<bool> latched(options.faults.size(), false);
+  // The inclinometer's own random stream: the transducers' draws stay as
+  // they are whether it is fitted or not.
+  SimRandom inclinometer_rng(options.seed ^ 0x5EA3D1A7C11A0B5Eull);
+  InclinometerChannel inclinometer(options.inclinometer);
 
   result->samples.reserve(sample_times.size());
   Eigen::VectorXd travel;
@@ -205,6 +218,7 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
     SimulatedSample sample;
     sample.t = t;
     sample.truth = trajectory.PoseAt(t);
+    sample.truth3 = floor.PoseOn(sample.truth);
     switch (options.errors.sampling) {
       case SamplingError::kNone:
         sample.reading_age_s = 0.0;
@@ -217,7 +231,24 @@ Status Simulate(const Layout& layout, const Trajectory& trajectory,
         break;
     }
     const double t_read = t - sample.reading_age_s;
-    PredictReadings(layout, trajectory.PoseAt(t_read), &travel);
+    const Pose3 read_pose = floor.PoseOn(trajectory.PoseAt(t_read));
+    for (const Pose3* p : {static_cast<const Pose3*>(&sample.truth3), &read_pose}) {
+      if (!(std::abs(p->roll_rad) <= DegToRad(45.0)) ||
+          !(std::abs(p->pitch_rad) <= DegToRad(45.0))) {
+        return InvalidArgument("simulate: at t = " + FixedOrNa(t, 3) +
+                               " s the floor tilts the "
+                               "machine beyond 45 deg (roll " +
+                               Significant(RadToDeg(p->roll_rad), 4) + " deg, pitch " +
+                               Significant(RadToDeg(p->pitch_rad), 4) + " deg)");
+      }
+    }
+    PredictReadings3(layout, read_pose, &travel);
+    if (options.inclinometer.enabled) {
+      const InclinometerOutput tilt = inclinometer.Measure(
+          t_read, RadToDeg(read_pose.roll_rad), RadToDeg(read_pose.pitch_rad), &inclinometer_rng);
+      sample.roll_reading_deg = tilt.roll_deg;
+      sample.pitch_reading_deg = tilt.pitch_deg;
+    }
     std::vector<bool> is_faulty(n, false);
     for (size_t k = 0; k < options.faults.size(); ++k) {
       const Fault& f = options.faults[k];
@@ -250,6 +281,7 @@ std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& r
   const bool held = result.reading_delay_s > 0 || result.reading_time_jitter_s > 0;
   std::string out = ReadingsHeader(layout);
   if (!out.empty() && out.back() == '\n') out.pop_back();
+  if (result.inclinometer) out += ",roll_deg,pitch_deg";
   if (held) out += ",reading_delay_s,reading_time_jitter_s";
   out += "\n";
   const std::string sampling = held ? "," + Significant(result.reading_delay_s, 6) + "," +
@@ -258,19 +290,30 @@ std::string SimulatedReadingsCsv(const Layout& layout, const SimulationResult& r
   for (const SimulatedSample& s : result.samples) {
     std::string row = ReadingsRow(s.t, volts ? s.volts : s.readings);
     if (!row.empty() && row.back() == '\n') row.pop_back();
+    if (result.inclinometer) {
+      row +=
+          "," + FormatNumber(s.roll_reading_deg, 10) + "," + FormatNumber(s.pitch_reading_deg, 10);
+    }
     out += row + sampling + "\n";
   }
   return out;
 }
 
 std::string SimulatedTruthCsv(const SimulationResult& result) {
-  std::string out = "t,x,y,heading_deg,fault\n";
+  std::string out =
+      result.seam ? "t,x,y,heading_deg,fault,z,roll_deg,pitch_deg\n" : "t,x,y,heading_deg,fault\n";
   for (const SimulatedSample& s : result.samples) {
     char t_text[64];
     std::snprintf(t_text, sizeof(t_text), "%.6f", s.t);  // as in the readings rows
     out += std::string(t_text) + "," + FormatNumber(s.truth.x, 12) + "," +
            FormatNumber(s.truth.y, 12) + "," + FormatNumber(RadToDeg(s.truth.heading_rad), 12) +
-           "," + s.fault + "\n";
+           "," + s.fault;
+    if (result.seam) {
+      out += "," + FormatNumber(s.truth3.z, 12) + "," +
+             FormatNumber(RadToDeg(s.truth3.roll_rad), 12) + "," +
+             FormatNumber(RadToDeg(s.truth3.pitch_rad), 12);
+    }
+    out += "\n";
   }
   return out;
 }
