@@ -14,6 +14,11 @@ fail() { echo "FAIL: $*"; exit 1; }
 "$APP" --help > "$TMP/help.txt" 2>&1 || fail "--help exits non-zero"
 grep -q -- "--maneuver" "$TMP/help.txt" || fail "--help does not list --maneuver"
 grep -q -- "--fault" "$TMP/help.txt" || fail "--help does not list --fault"
+for f in seam seam_slope_deg seam_direction_deg seam_roll_slope_deg seam_wavelength \
+    seam_roll_direction inclinometer inclinometer_sigma_deg inclinometer_bias_deg \
+    inclinometer_lag_s inclinometer_roll_offset_deg inclinometer_pitch_offset_deg; do
+  grep -q -- "-$f " "$TMP/help.txt" || fail "--help does not list --$f"
+done
 
 # Advance at 5 Hz: 556 samples (0 .. 111.0 s, SCENARIO.md 1.5*40/0.54 = 111.1 s).
 "$APP" --layout="$LAYOUT" --maneuver=advance --rate_hz=5 --seed=3 \
@@ -106,6 +111,52 @@ grep -q "turn at 9 deg/s.*3.23 deg/s" "$TMP/err.txt" || fail "spin message: $(ca
   --truth="$TMP/ft.csv" 2> "$TMP/err.txt" || fail "--allow_beyond_limits refused: $(cat "$TMP/err.txt")"
 grep -q "warning: .*5 ft/s" "$TMP/err.txt" || fail "--allow_beyond_limits: no warning"
 
+# Seam (simulator/seam.h). --seam=flat is today's output byte for byte.
+"$APP" --layout="$LAYOUT" --maneuver=advance --seed=3 --seam=flat --readings="$TMP/sf.csv" \
+  --truth="$TMP/sft.csv" 2> /dev/null || fail "--seam=flat run"
+cmp -s "$TMP/r.csv" "$TMP/sf.csv" || fail "--seam=flat changed the readings"
+cmp -s "$TMP/t.csv" "$TMP/sft.csv" || fail "--seam=flat changed the truth"
+# A 5 deg gradient falling towards +x, exact model: the advance (heading 0)
+# pitches 5 deg nose down (FORMATS.md: positive pitch lowers the +x end),
+# roll 0, z = -tan(5 deg) x = -0.0874887 x; the truth gains three columns.
+"$APP" --layout="$LAYOUT" --maneuver=advance --errors=none --seam=gradient --seam_slope_deg=5 \
+  --readings="$TMP/g.csv" --truth="$TMP/gt.csv" 2> "$TMP/err.txt" || fail "gradient run: $(cat "$TMP/err.txt")"
+[ "$(head -1 "$TMP/gt.csv")" = "t,x,y,heading_deg,fault,z,roll_deg,pitch_deg" ] \
+  || fail "seam truth header: $(head -1 "$TMP/gt.csv")"
+[ "$(head -1 "$TMP/g.csv")" = "t,T1,T2,T3,T4" ] || fail "seam readings header: $(head -1 "$TMP/g.csv")"
+awk -F, 'NR > 1 { e = $6 + 0.0874886635 * $2; if (e > 1e-8 || e < -1e-8 || $7 > 1e-9 || $7 < -1e-9 ||
+  $8 - 5 > 1e-9 || $8 - 5 < -1e-9) exit 1 }' "$TMP/gt.csv" || fail "gradient truth: $(sed -n 2p "$TMP/gt.csv")"
+# The first T1 on that seam, by hand: M9 at (10, 4, 0) + Ry(5 deg) (0, 4, 3.5)
+# = (10 + 3.5 sin 5, 4, -0.874887 + 3.5 cos 5), from A1 (0, -4, 4):
+# |(10.305045, 8, -1.388205)| = 13.119492.
+awk -F, 'NR == 2 { d = $2 - 13.119492; if (d > 1e-5 || d < -1e-5) exit 1 }' "$TMP/g.csv" \
+  || fail "seam T1 by hand: $(sed -n 2p "$TMP/g.csv")"
+# An inclinometer: roll_deg,pitch_deg after the ids, before the sampling columns.
+"$APP" --layout="$LAYOUT" --maneuver=crosscut --seam=gradient+rolls --seam_slope_deg=2 \
+  --seam_wavelength=30,45 --inclinometer --inclinometer_lag_s=0.5 --readings="$TMP/i.csv" \
+  --truth="$TMP/it.csv" 2> "$TMP/err.txt" || fail "inclinometer run: $(cat "$TMP/err.txt")"
+[ "$(head -1 "$TMP/i.csv")" = "t,T1,T2,T3,T4,roll_deg,pitch_deg,reading_delay_s,reading_time_jitter_s" ] \
+  || fail "inclinometer header: $(head -1 "$TMP/i.csv")"
+grep -q "inclinometer on" "$TMP/err.txt" || fail "inclinometer not reported"
+# Within 1 deg of the truth (sigma 0.1, the lag and the hold add a little).
+paste -d, "$TMP/i.csv" "$TMP/it.csv" | awk -F, 'NR > 1 { a = $6 - $16; b = $7 - $17;
+  if (a > 1 || a < -1 || b > 1 || b < -1) exit 1 }' || fail "inclinometer far from the truth"
+# Off the paper's ranges: a note, not an error.
+"$APP" --layout="$LAYOUT" --seam=rolls --seam_wavelength=10 --readings="$TMP/n.csv" \
+  --truth="$TMP/nt.csv" 2> "$TMP/err.txt" || fail "10 ft rolls refused"
+grep -q "note: roll wavelength 10 ft outside IC 9254's 20-50 ft" "$TMP/err.txt" || fail "no wavelength note"
+
+# Inch layout (the nominal one x 12 plus T5): the reference maneuvers are in
+# feet and are converted, so the first T1 is 12 x 12.816005 = 153.79206 in.
+"$APP" --layout="$SRC/data/layouts/ic9254_five_in.json" --maneuver=advance --errors=none \
+  --readings="$TMP/in.csv" --truth="$TMP/int.csv" 2> "$TMP/err.txt" || fail "inch run: $(cat "$TMP/err.txt")"
+awk -F, 'NR == 2 { d = $2 - 153.79206; if (d > 1e-4 || d < -1e-4 || $2 == "") exit 1 }' "$TMP/in.csv" \
+  || fail "inch layout first T1: $(sed -n 2p "$TMP/in.csv")"
+[ "$(sed -n 2p "$TMP/int.csv")" = "0.000000,120,0,0," ] || fail "inch truth: $(sed -n 2p "$TMP/int.csv")"
+# Last sample 111.0 s of 111.11 s: x within 0.1 in of 50 ft = 600 in.
+tail -1 "$TMP/int.csv" | awk -F, '$1 != "111.000000" || $2 < 599.9 || $2 > 600 { exit 1 }' \
+  || fail "inch advance end: $(tail -1 "$TMP/int.csv")"
+
 # Bad flags: non-zero exit, one line on stderr, no output files.
 bad() {
   rm -f "$TMP/bad_r.csv" "$TMP/bad_t.csv"
@@ -136,6 +187,26 @@ bad --layout="$LAYOUT" --adc=maybe
 bad --layout="$LAYOUT" --linearity_pct_fs=-3
 bad --layout="$LAYOUT" --errors=none --adc_noise_lsb=0.5
 bad --layout="$LAYOUT" extra_argument
+bad --layout="$LAYOUT" --seam=hilly
+bad --layout="$LAYOUT" --seam=gradient --seam_slope_deg=46
+bad --layout="$LAYOUT" --seam=gradient --seam_slope_deg=-1
+bad --layout="$LAYOUT" --seam=gradient --seam_slope_deg=nan
+bad --layout="$LAYOUT" --seam=gradient --seam_direction_deg=inf
+bad --layout="$LAYOUT" --seam=rolls
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=0
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=-30
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=nan
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=30,abc
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=20,30,40,50,60
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=30 --seam_roll_slope_deg=50
+bad --layout="$LAYOUT" --seam=rolls --seam_wavelength=30 --seam_roll_direction=z
+bad --layout="$LAYOUT" --seam=gradient+rolls --seam_slope_deg=30 --seam_roll_slope_deg=30 --seam_wavelength=30
+bad --layout="$LAYOUT" --seam_slope_deg=3
+bad --layout="$LAYOUT" --seam=gradient --seam_wavelength=30
+bad --layout="$LAYOUT" --inclinometer_sigma_deg=0.2
+bad --layout="$LAYOUT" --inclinometer --inclinometer_sigma_deg=-1
+bad --layout="$LAYOUT" --inclinometer --inclinometer_lag_s=nan
+bad --layout="$LAYOUT" --inclinometer --inclinometer_roll_offset_deg=50
 printf 't,x,y,heading_deg\n0,10,0,0\n0,11,0,0\n' > "$TMP/back.csv"
 bad --layout="$LAYOUT" --maneuver="$TMP/back.csv"
 if "$APP" --layout="$LAYOUT" --truth="$TMP/x.csv" 2> /dev/null; then fail "no --readings accepted"; fi
