@@ -61,6 +61,15 @@ struct Transducer {
   std::optional<VoltageCalibration> calibration;
 };
 
+// An inclinometer on the machine (optional key "inclinometer", FORMATS.md):
+// its 1-sigma error and mounting offsets (degrees). A reading is the true
+// attitude plus the offset: roll = roll_deg - roll_offset_deg.
+struct Inclinometer {
+  double sigma_deg = 0.1;
+  double roll_offset_deg = 0.0;
+  double pitch_offset_deg = 0.0;
+};
+
 struct Layout {
   std::string name;
   LengthUnit units = LengthUnit::kFeet;
@@ -70,6 +79,7 @@ struct Layout {
   // Extension (optional key "time_offset_s", default 0): readings stamped t
   // were taken at t + time_offset_s on the truth clock (geometric calibration).
   double time_offset_s = 0.0;
+  std::optional<Inclinometer> inclinometer;
 
   int num_transducers() const { return static_cast<int>(transducers.size()); }
   // Index of the transducer / anchor / attachment with this id, or -1.

@@ -14,6 +14,7 @@
 #include "estimator/internal/integrity_guard.h"
 #include "estimator/internal/message.h"
 #include "estimator/internal/row_time_report.h"
+#include "estimator/internal/seam_attitude.h"
 #include "estimator/internal/thresholds.h"
 #include "estimator/internal/transducer_health.h"
 #include "estimator/protection_level.h"
@@ -34,6 +35,18 @@ const char* PoseStatusName(PoseStatus s) {
       return "invalid";
   }
   return "invalid";
+}
+
+const char* AttitudeSourceName(AttitudeSource source) {
+  switch (source) {
+    case AttitudeSource::kPlanar:
+      return "planar";
+    case AttitudeSource::kInclinometer:
+      return "inclinometer";
+    case AttitudeSource::kLevelAssumed:
+      return "level_assumed";
+  }
+  return "planar";
 }
 
 bool ParsePoseStatus(const std::string& name, PoseStatus* status) {
@@ -92,6 +105,14 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad("min_signature_angle_deg must be in [0, 90)");
   if (!o.machine_side_local.allFinite() || o.machine_side_local.norm() == 0)
     return bad("machine_side_local must be a finite non-zero vector");
+  if (!(o.floor_height_sigma_m >= 0) || !std::isfinite(o.floor_height_sigma_m))
+    return bad("floor_height_sigma_m must be finite and >= 0");
+  if (!(o.missing_inclinometer_attitude_sigma_deg >= 0 &&
+        o.missing_inclinometer_attitude_sigma_deg <= 45) ||
+      !(o.level_seam_attitude_sigma_deg >= 0 && o.level_seam_attitude_sigma_deg <= 45))
+    return bad(
+        "missing_inclinometer_attitude_sigma_deg and level_seam_attitude_sigma_deg must be in [0, "
+        "45]");
   return Status::Ok();
 }
 
@@ -131,7 +152,9 @@ TrackerOptions TrackerOptionsFor(const Layout& layout, const PoseEstimatorOption
 // The stages of one estimator (docs/ESTIMATOR.md); built only for a valid
 // layout and options.
 struct Stages {
-  Stages(const Layout& layout, const PoseEstimatorOptions& options)
+  // `base`: the layout as given; `layout`: the working copy the attitude
+  // stage tilts (every other stage reads it).
+  Stages(const Layout& base, const Layout& layout, const PoseEstimatorOptions& options)
       : n(layout.num_transducers()),
         motion(MotionLimits(layout, options)),
         thresholds(options, n),
@@ -143,7 +166,8 @@ struct Stages {
         guard(layout, options, thresholds, motion),
         monitor(layout),
         hold(options, thresholds),
-        tracker(TrackerOptionsFor(layout, options, motion)) {
+        tracker(TrackerOptionsFor(layout, options, motion)),
+        attitude(base, options) {
     snapshot.Resize(n);
     just_isolated.assign(n, 0);
     min_sigma = layout.transducers[0].sigma;
@@ -164,6 +188,7 @@ struct Stages {
   ExclusionMonitor monitor;
   AlarmHold hold;
   ConstantVelocityTracker tracker;
+  SeamAttitude attitude;
   CableFit snapshot;  // the least-squares fit of this sample's candidates
   std::vector<uint8_t> just_isolated;
   double min_sigma = 0.0;
@@ -174,10 +199,12 @@ struct Stages {
 class PoseEstimatorImpl {
  public:
   PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOptions& options);
-  const PoseReport& Update(double t, const Eigen::VectorXd& readings);
+  const PoseReport& Update(double t, const Eigen::VectorXd& readings,
+                           const AttitudeReading& attitude);
   void Reset();
 
-  Layout layout_;
+  Layout base_layout_;  // as given (PoseEstimator::layout)
+  Layout layout_;       // the working copy: attachments tilted by the attitude
   PoseEstimatorOptions options_;
   Status status_;
   PoseReport report_;
@@ -192,27 +219,31 @@ class PoseEstimatorImpl {
                        const std::vector<uint8_t>& used);
   int ReportTransducers(const Eigen::VectorXd& readings, const CableFit& fit,
                         const std::vector<uint8_t>& used, bool* any_left_out);
+  void AddAttitudeUncertainty(const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0);
+  void FillFullPose();
   void ApplyAlertLimits();
   const PoseReport& Invalid(double t, const char* what);
 
   std::unique_ptr<Stages> s_;
+  std::string attitude_note_;  // this sample's word on its attitude (capacity reserved)
   bool has_last_t_ = false;
   double last_t_ = 0.0;
 };
 
 PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOptions& options)
-    : layout_(layout), options_(options) {
+    : base_layout_(layout), layout_(layout), options_(options) {
   status_ = ValidateLayout(layout_, "layout");
   if (status_.ok()) status_ = ValidateOptions(options_);
   const int n = layout_.num_transducers();
   report_.transducers.resize(n);
   report_.message.reserve(512);
+  attitude_note_.reserve(256);
   size_t ids = 0;
   for (const Transducer& t : layout_.transducers) ids += t.id.size() + 1;
   report_.excluded_ids.reserve(ids + 16);
   for (TransducerReport& tr : report_.transducers) tr.reason.reserve(16);
   if (!status_.ok()) return;
-  s_.reset(new Stages(layout_, options_));
+  s_.reset(new Stages(base_layout_, layout_, options_));
 }
 
 void PoseEstimatorImpl::Reset() {
@@ -223,6 +254,7 @@ void PoseEstimatorImpl::Reset() {
   s_->guard.Reset();
   s_->monitor.Clear();
   s_->hold.Reset();
+  s_->attitude.Reset();
   has_last_t_ = false;
 }
 
@@ -238,6 +270,9 @@ const PoseReport& PoseEstimatorImpl::Invalid(double t, const char* what) {
   report_.chi2_threshold = kNaN;
   report_.undetected_error_sigmas = kNaN;
   report_.message.assign(what);
+  FillFullPose();
+  report_.full_covariance.setZero();
+  report_.attitude_covariance.setZero();
   return report_;
 }
 
@@ -248,6 +283,7 @@ void PoseEstimatorImpl::BeginReport() {
   report_.restarted = false;
   report_.alarm_held = false;
   report_.unbounded_fault_pairs = 0;
+  report_.attitude_covariance.setZero();
   for (TransducerReport& tr : report_.transducers) {
     tr.used = false;
     tr.residual = kNaN;
@@ -419,7 +455,8 @@ void PoseEstimatorImpl::ApplyAlertLimits() {
 }
 
 // One sample, as named stages (docs/ESTIMATOR.md).
-const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& readings) {
+const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& readings,
+                                            const AttitudeReading& attitude) {
   BeginReport();
   if (!AcceptInput(t, readings)) return report_;
   Stages& s = *s_;
@@ -427,6 +464,14 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   const double t_m = t - options_.reading_delay_s;
   const Prediction prediction = Predict(t_m);
   s.guard.NoteTrack(prediction.have);
+  // The seam's attitude: the working layout's attachments tilted by it, z
+  // from the floor under the predicted pose.
+  attitude_note_.clear();
+  bool attitude_accepted = true;
+  if (s.attitude.Select(attitude, prediction.have ? &prediction.pose : nullptr, &layout_,
+                        &attitude_accepted, &attitude_note_))
+    s.fitter.solver().SetAttachments(layout_);
+  if (!attitude_accepted) return Invalid(t, attitude_note_.c_str());
   // 2. Transducer health: reading checks and exclusions select the candidates.
   const int m = s.health.Check(t, readings, &report_.transducers);
   if (m < 3) return TooFewReadings(t, m);
@@ -585,8 +630,69 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.covariance = out.covariance;
   report_.hpl = out.hpl;
   report_.heading_pl_rad = out.heading_pl_rad;
+  // 11. The attitude's uncertainty (a considered parameter), the full pose.
+  if (s.attitude.modelled()) {
+    AddAttitudeUncertainty(used, fit.covariance);
+    if (trusted) s.attitude.Follow(report_.pose);
+  }
+  if (!attitude_note_.empty()) {
+    if (!report_.message.empty()) report_.message.append("; ");
+    report_.message.append(attitude_note_);
+  }
+  FillFullPose();
   ApplyAlertLimits();
   return report_;
+}
+
+// The fit's sensitivity to the attitude it assumed, through the cables used:
+// its covariance is added to the pose's (a static error: the fused track does
+// not average it) and the protection levels grow by its terms at the
+// integrity risk (K_md for the position, K1 for the heading, as
+// protection_level.h splits the risk over the N + 1 hypotheses).
+void PoseEstimatorImpl::AddAttitudeUncertainty(const std::vector<uint8_t>& used,
+                                               const Eigen::Matrix3d& P0) {
+  Eigen::Matrix3d P_att, cross;
+  s_->attitude.Covariance(report_.pose, used, P0, &P_att, &cross);
+  report_.attitude_covariance = P_att;
+  report_.covariance += P_att;
+  report_.hpl += s_->attitude.k_md(report_.num_used) * MaxPositionSigma(P_att);
+  report_.heading_pl_rad +=
+      s_->attitude.k1(report_.num_used) * std::sqrt(std::max(0.0, P_att(2, 2)));
+  // Cross terms into the full covariance (x, y, z, roll, pitch, heading).
+  constexpr int kPlanarIndex[3] = {kPoseX, kPoseY, kPoseHeading};
+  constexpr int kAttitudeIndex[3] = {kPoseZ, kPoseRoll, kPosePitch};
+  Eigen::Matrix<double, 6, 6>& F = report_.full_covariance;
+  F.setZero();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      F(kAttitudeIndex[r], kAttitudeIndex[c]) = s_->attitude.covariance()(r, c);
+      F(kPlanarIndex[r], kAttitudeIndex[c]) = cross(r, c);
+      F(kAttitudeIndex[c], kPlanarIndex[r]) = cross(r, c);
+    }
+  }
+}
+
+// full_pose and the planar block of full_covariance from the report.
+void PoseEstimatorImpl::FillFullPose() {
+  if (!s_) {
+    report_.attitude_source = AttitudeSource::kPlanar;
+    report_.full_pose = Pose3(report_.pose);
+    return;
+  }
+  const SeamAttitude& a = s_->attitude;
+  report_.attitude_source = a.modelled() ? a.source() : AttitudeSource::kPlanar;
+  report_.full_pose = Pose3(report_.pose);
+  if (a.modelled()) {
+    report_.full_pose.z = a.z();
+    report_.full_pose.roll_rad = a.roll_rad();
+    report_.full_pose.pitch_rad = a.pitch_rad();
+  } else {
+    report_.full_covariance.setZero();
+  }
+  constexpr int kPlanarIndex[3] = {kPoseX, kPoseY, kPoseHeading};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      report_.full_covariance(kPlanarIndex[r], kPlanarIndex[c]) = report_.covariance(r, c);
 }
 
 }  // namespace internal
@@ -597,11 +703,15 @@ PoseEstimator::~PoseEstimator() = default;
 PoseEstimator::PoseEstimator(PoseEstimator&&) noexcept = default;
 PoseEstimator& PoseEstimator::operator=(PoseEstimator&&) noexcept = default;
 const PoseReport& PoseEstimator::Update(double t, const Eigen::VectorXd& readings) {
-  return impl_->Update(t, readings);
+  return impl_->Update(t, readings, AttitudeReading());
+}
+const PoseReport& PoseEstimator::Update(double t, const Eigen::VectorXd& readings,
+                                        const AttitudeReading& attitude) {
+  return impl_->Update(t, readings, attitude);
 }
 void PoseEstimator::Reset() { impl_->Reset(); }
 const Status& PoseEstimator::status() const { return impl_->status_; }
-const Layout& PoseEstimator::layout() const { return impl_->layout_; }
+const Layout& PoseEstimator::layout() const { return impl_->base_layout_; }
 const PoseEstimatorOptions& PoseEstimator::options() const { return impl_->options_; }
 
 }  // namespace wirepose

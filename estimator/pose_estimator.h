@@ -36,6 +36,7 @@
 #include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
+#include "estimator/pose3.h"
 #include "estimator/robust_fit.h"
 
 namespace wirepose {
@@ -50,6 +51,31 @@ enum class PoseStatus {
 const char* PoseStatusName(PoseStatus s);
 // Inverse of PoseStatusName; false for any other name.
 bool ParsePoseStatus(const std::string& name, PoseStatus* status);
+
+// An inclinometer sample (FORMATS.md readings columns roll_deg, pitch_deg):
+// the machine's roll and pitch in degrees as the sensor reads them (the
+// layout's inclinometer mounting offsets are removed by the estimator);
+// NaN = missing.
+struct AttitudeReading {
+  double roll_deg = std::numeric_limits<double>::quiet_NaN();
+  double pitch_deg = std::numeric_limits<double>::quiet_NaN();
+};
+
+// Where the attitude (z, roll, pitch) of a pose came from.
+enum class AttitudeSource {
+  // No inclinometer in the layout: the seam is taken as flat (IC 9254's
+  // planar model; z = roll = pitch = 0), as before the full pose existed.
+  kPlanar,
+  // The inclinometer's roll and pitch (offsets removed), z from the floor
+  // model (the anchors' floor, options.floor_height_sigma_m).
+  kInclinometer,
+  // The layout declares an inclinometer but this sample's reading is missing
+  // or unusable (beyond +/- 45 deg, not finite): the machine taken as level,
+  // options.missing_inclinometer_attitude_sigma_deg carried in the covariance.
+  kLevelAssumed,
+};
+// "planar", "inclinometer", "level_assumed".
+const char* AttitudeSourceName(AttitudeSource source);
 
 struct TransducerReport {
   bool used = false;
@@ -101,6 +127,19 @@ struct PoseReport {
   // (the other cables do not fix the pose; options.dual_fault_max_cables).
   int unbounded_fault_pairs = 0;
   bool restarted = false;  // the tracker (re)started at this sample
+
+  // --- Full pose (FORMATS.md, pose3.h) ---
+  AttitudeSource attitude_source = AttitudeSource::kPlanar;
+  // x, y, heading as `pose`; z, roll, pitch the attitude the fit used.
+  Pose3 full_pose;
+  // Covariance of (x, y, z, roll, pitch, heading) (radians for angles): the
+  // (x, y, heading) block is `covariance`; the z, roll, pitch block the
+  // attitude's uncertainty (zero for kPlanar: assumed exact), with the
+  // cross terms its error causes in the fit. Zero when status == kInvalid.
+  Eigen::Matrix<double, 6, 6> full_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // The part of `covariance` the attitude's uncertainty adds (already in
+  // `covariance`, hpl and heading_pl_rad); zero for kPlanar.
+  Eigen::Matrix3d attitude_covariance = Eigen::Matrix3d::Zero();
 };
 
 struct PoseEstimatorOptions {
@@ -260,6 +299,24 @@ struct PoseEstimatorOptions {
   // snapshot's plus the distance between the two poses. Off by default.
   bool report_fused = false;
 
+  // --- Seam (the full pose: FORMATS.md, docs/ESTIMATOR.md "Seam") ---
+  // With an inclinometer the fit uses its roll and pitch (the attachments
+  // tilted, pose3.h) and z from the floor model: the anchors' floor (z = 0,
+  // SCENARIO.md), with this 1-sigma (m). Both uncertainties enter the pose's
+  // covariance and protection levels through the fit's sensitivity to them
+  // (a considered parameter: the four cables do not observe the attitude).
+  // Default: IC 9254's rolls (5 deg slope, up to 50 ft wide) rise and fall
+  // by 50 tan(5 deg) / (2 pi) = 0.70 ft, an RMS of 0.49 ft = 0.15 m.
+  double floor_height_sigma_m = 0.15;
+  // The attitude's 1-sigma (deg) carried when the layout's inclinometer gives
+  // no usable reading (the machine taken as level): IC 9254's 5 deg seam
+  // gradient as a 2-sigma bound.
+  double missing_inclinometer_attitude_sigma_deg = 2.5;
+  // Without an inclinometer the seam is taken as flat (planar, IC 9254);
+  // a value > 0 carries that attitude 1-sigma (deg) and the floor height's in
+  // the covariance and protection levels of a machine taken as level.
+  double level_seam_attitude_sigma_deg = 0.0;
+
   // --- Protection level (protection_level.h) ---
   // Integrity risk budget per sample (probability that the position error
   // exceeds hpl without an alarm), split over the fault-free and the
@@ -297,6 +354,11 @@ class PoseEstimator {
   // gives kInvalid with a message (the state is kept). The reference stays
   // valid until the next call.
   const PoseReport& Update(double t, const Eigen::VectorXd& readings);
+  // The same with the inclinometer's sample (a layout without an
+  // inclinometer refuses a finite one: kInvalid with the reason). The plain
+  // Update is this with both angles missing.
+  const PoseReport& Update(double t, const Eigen::VectorXd& readings,
+                           const AttitudeReading& attitude);
   // Forgets the track and every transducer's history.
   void Reset();
 

@@ -246,6 +246,11 @@ class RobustFitSolver {
 
 }  // namespace internal
 
+void RobustFit::SetAttachments(const Layout& layout) {
+  for (int i = 0; i < n_; ++i) attachment_machine_[i] = layout.AttachmentOf(i);
+  solver_->geometry.Init(layout);
+}
+
 RobustFit::RobustFit(const Layout& layout)
     : n_(layout.num_transducers()), solver_(new internal::RobustFitSolver) {
   for (int i = 0; i < n_; ++i) {

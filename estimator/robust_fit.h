@@ -101,6 +101,12 @@ class RobustFit {
 
   int num_transducers() const { return n_; }
 
+  // Takes the attachments' (machine-frame) coordinates again from `layout`,
+  // which must have the same transducers, anchors and pairing as the one the
+  // fit was built from: e.g. the attachments tilted by a measured attitude
+  // (pose3.h). Allocates nothing.
+  void SetAttachments(const Layout& layout);
+
   // `readings`: one per layout transducer (layout units); `used[i]` != 0
   // selects transducer i (its reading must be finite). Local fit from
   // `initial`.

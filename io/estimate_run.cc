@@ -196,6 +196,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     note(reason + ": written as an invalid row, the run goes on");
     return Status::Ok();
   };
+  AttitudeReading attitude;
   bool sampling_known = false;
   double delay = 0.0, jitter = 0.0;
   auto sampling_value = [&](int column, double fallback, double* value) -> std::string {
@@ -220,7 +221,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
         return s;
       continue;
     }
-    if (!(s = parser.Parse(line, line_number, &t, &values)).ok()) {
+    if (!(s = parser.Parse(line, line_number, &t, &values, &attitude)).ok()) {
       if (!(s = malformed(RowTime(line, t_column), s.message())).ok()) return s;
       continue;
     }
@@ -264,7 +265,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
     if (options.volts && !(s = VoltsToReadings(layout, &values)).ok()) {
       return InvalidArgument(source + ":" + std::to_string(line_number) + ": " + s.message());
     }
-    const PoseReport& report = estimator.Update(t, values);
+    const PoseReport& report = estimator.Update(t, values, attitude);
     row.clear();
     writer.AppendRow(report, &row);
     if (!(s = sink->Write(row)).ok()) return s;

@@ -126,6 +126,16 @@ std::vector<EstimatorOptionField>* MakeFields() {
                  "report the tracker's fused pose instead of the snapshot fit"));
   v->push_back(D("integrity_risk", &O::integrity_risk,
                  "integrity risk per sample of the protection levels, in (0, 0.5)"));
+  v->push_back(D("floor_height_sigma_m", &O::floor_height_sigma_m,
+                 "with an inclinometer: 1-sigma (m) of the floor model's height under the "
+                 "machine, carried in the covariance (>= 0)"));
+  v->push_back(D("missing_inclinometer_attitude_sigma_deg",
+                 &O::missing_inclinometer_attitude_sigma_deg,
+                 "attitude 1-sigma (deg) carried when the inclinometer gives no usable reading "
+                 "(machine taken as level; [0, 45])"));
+  v->push_back(D("level_seam_attitude_sigma_deg", &O::level_seam_attitude_sigma_deg,
+                 "without an inclinometer: attitude 1-sigma (deg) carried for a seam taken as "
+                 "level; 0 = flat, planar as IC 9254 ([0, 45])"));
   v->push_back(D("horizontal_alert_limit_m", &O::horizontal_alert_limit_m,
                  "alarm when the horizontal protection level exceeds this (m; inf: none)"));
   v->push_back(D("heading_alert_limit_deg", &O::heading_alert_limit_deg,

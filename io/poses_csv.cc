@@ -68,6 +68,9 @@ PosesCsvWriter::PosesCsvWriter(const Layout& layout) {
     header_ += c;
   }
   header_ += ",hpl,heading_pl_deg";
+  full_pose_ = layout.inclinometer.has_value();
+  if (full_pose_)
+    header_ += ",z,roll_deg,pitch_deg,sigma_z,sigma_roll_deg,sigma_pitch_deg,attitude";
   for (const Transducer& t : layout.transducers) {
     transducer_ids_.push_back(t.id);
     std::string id;
@@ -102,6 +105,22 @@ void PosesCsvWriter::AppendRow(const PoseReport& report, std::string* out) const
   AppendNumber(report.hpl, kDigits, out);
   out->push_back(',');
   AppendNumber(RadToDeg(report.heading_pl_rad), kDigits, out);
+  if (full_pose_) {
+    const Pose3& p = report.full_pose;
+    const Eigen::Matrix<double, 6, 6>& F = report.full_covariance;
+    const double values[6] = {p.z,
+                              RadToDeg(p.roll_rad),
+                              RadToDeg(p.pitch_rad),
+                              SigmaOf(F(kPoseZ, kPoseZ)),
+                              RadToDeg(SigmaOf(F(kPoseRoll, kPoseRoll))),
+                              RadToDeg(SigmaOf(F(kPosePitch, kPosePitch)))};
+    for (double v : values) {
+      out->push_back(',');
+      AppendNumber(valid ? v : kNan, kDigits, out);
+    }
+    out->push_back(',');
+    out->append(AttitudeSourceName(report.attitude_source));
+  }
   for (size_t i = 0; i < transducer_ids_.size(); ++i) {
     if (i < report.transducers.size()) {
       const TransducerReport& tr = report.transducers[i];
@@ -138,6 +157,10 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
   const int hpl_column = table.Column("hpl");
   const int heading_pl_column = table.Column("heading_pl_deg");
   const int message_column = table.Column("message");
+  const char* const full_names[6] = {"z",       "roll_deg",       "pitch_deg",
+                                     "sigma_z", "sigma_roll_deg", "sigma_pitch_deg"};
+  int full_column[6];
+  for (int k = 0; k < 6; ++k) full_column[k] = table.Column(full_names[k]);
   std::vector<int> res_column, nres_column, why_column;
   for (size_t c = 0; c < table.columns.size(); ++c) {
     const std::string& name = table.columns[c];
@@ -188,6 +211,10 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
     }
     if (!(s = number(row, hpl_column, true, &out.hpl)).ok()) return s;
     if (!(s = number(row, heading_pl_column, true, &out.heading_pl_deg)).ok()) return s;
+    double* const full_numbers[6] = {&out.z,       &out.roll_deg,       &out.pitch_deg,
+                                     &out.sigma_z, &out.sigma_roll_deg, &out.sigma_pitch_deg};
+    for (int k = 0; k < 6; ++k)
+      if (!(s = number(row, full_column[k], true, full_numbers[k])).ok()) return s;
     out.residual.resize(n);
     out.normalized_residual.resize(n);
     out.reason.resize(n);

@@ -3,7 +3,10 @@
 // One row per input row, in input order. The required columns come first,
 //   t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded
 // then the extension columns
-//   hpl, heading_pl_deg, and per transducer res_<id>, nres_<id>, why_<id>,
+//   hpl, heading_pl_deg, (for a layout with an inclinometer) the full pose's
+//   z, roll_deg, pitch_deg, sigma_z, sigma_roll_deg, sigma_pitch_deg and
+//   attitude (its source: pose_estimator.h AttitudeSourceName), and per transducer res_<id>,
+//   nres_<id>, why_<id>,
 // and message (hpl: horizontal protection level, heading_pl_deg: the heading
 // one in degrees; res: residual in layout units; nres:
 // residual divided by its standard deviation; why: the reason the transducer
@@ -51,6 +54,7 @@ class PosesCsvWriter {
  private:
   std::vector<std::string> transducer_ids_;
   std::string header_;
+  bool full_pose_ = false;  // the layout declares an inclinometer: full-pose columns
 };
 
 // One row of a poses file as read back. Sigmas and heading in the file's
@@ -69,6 +73,9 @@ struct PosesCsvRow {
   std::vector<std::string> excluded;  // ids, split on ';'
   double hpl = 0.0;                   // NaN when the column is absent
   double heading_pl_deg = 0.0;        // heading protection level; NaN when absent
+  // The full pose's optional columns (FORMATS.md); NaN when absent.
+  double z = 0.0, roll_deg = 0.0, pitch_deg = 0.0;
+  double sigma_z = 0.0, sigma_roll_deg = 0.0, sigma_pitch_deg = 0.0;
   // Per entry of PosesCsv::transducer_ids; NaN / empty when absent.
   std::vector<double> residual;
   std::vector<double> normalized_residual;

@@ -37,11 +37,31 @@ Status ReadingsParser::Init(const std::string& header_line, const Layout& layout
     }
     column_of_[i] = c->second;
   }
+  roll_column_ = pitch_column_ = -1;
+  for (const char* name : {"roll_deg", "pitch_deg"}) {
+    auto c = col.find(name);
+    if (c == col.end()) continue;
+    if (!layout.inclinometer) {
+      return InvalidArgument(CsvWhere(source, 1, name) +
+                             ": an inclinometer column, but the layout declares no inclinometer "
+                             "(FORMATS.md: \"inclinometer\")");
+    }
+    (name[0] == 'r' ? roll_column_ : pitch_column_) = c->second;
+  }
+  if ((roll_column_ < 0) != (pitch_column_ < 0)) {
+    return InvalidArgument(CsvWhere(source, 1, roll_column_ < 0 ? "roll_deg" : "pitch_deg") +
+                           ": an inclinometer needs both columns roll_deg and pitch_deg");
+  }
   return Status::Ok();
 }
 
 Status ReadingsParser::Parse(const std::string& line, int line_number, double* t,
                              Eigen::VectorXd* readings) {
+  return Parse(line, line_number, t, readings, nullptr);
+}
+
+Status ReadingsParser::Parse(const std::string& line, int line_number, double* t,
+                             Eigen::VectorXd* readings, AttitudeReading* attitude) {
   SplitCsvLine(line, &fields_);
   if (static_cast<int>(fields_.size()) != num_columns_) {
     return InvalidArgument(CsvWhere(source_, line_number, "") + ": " +
@@ -68,6 +88,21 @@ Status ReadingsParser::Parse(const std::string& line, int line_number, double* t
                              ": reading \"" + f + "\" is not a number");
     }
     (*readings)[i] = v;
+  }
+  if (attitude != nullptr) {
+    *attitude = AttitudeReading();
+    if (roll_column_ >= 0) {
+      for (int k = 0; k < 2; ++k) {
+        const int column = k == 0 ? roll_column_ : pitch_column_;
+        const std::string& f = fields_[column];
+        double v = std::nan("");
+        if (!f.empty() && !ParseDouble(f, &v)) {
+          return InvalidArgument(CsvWhere(source_, line_number, header_[column]) +
+                                 ": inclinometer reading \"" + f + "\" is not a number");
+        }
+        (k == 0 ? attitude->roll_deg : attitude->pitch_deg) = v;
+      }
+    }
   }
   have_previous_t_ = true;
   previous_t_ = time;

@@ -13,6 +13,7 @@
 #include "common/csv_table.h"
 #include "common/status.h"
 #include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
 
 namespace wirepose {
 
@@ -23,6 +24,14 @@ class ReadingsParser {
   // Parses one data line. Missing readings come back as NaN. Fails on a wrong
   // field count, a non-numeric field, a non-finite or backwards time.
   Status Parse(const std::string& line, int line_number, double* t, Eigen::VectorXd* readings);
+  // The same, with the inclinometer columns roll_deg, pitch_deg (FORMATS.md)
+  // into *attitude (NaN when absent or empty). Init refuses those columns
+  // when the layout declares no inclinometer, and one without the other.
+  // Values are not range-checked here: the estimator gives a reading beyond
+  // +/- 45 deg a defined status (AttitudeSource::kLevelAssumed, pose_estimator.h).
+  Status Parse(const std::string& line, int line_number, double* t, Eigen::VectorXd* readings,
+               AttitudeReading* attitude);
+  bool has_attitude() const { return roll_column_ >= 0; }
   int num_transducers() const { return static_cast<int>(column_of_.size()); }
 
  private:
@@ -30,6 +39,7 @@ class ReadingsParser {
   int num_columns_ = 0;
   int t_column_ = -1;
   std::vector<int> column_of_;  // per transducer: its column in the file
+  int roll_column_ = -1, pitch_column_ = -1;
   std::vector<std::string> header_;
   std::vector<std::string> fields_;
   bool have_previous_t_ = false;

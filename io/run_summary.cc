@@ -85,6 +85,8 @@ void RunSummary::Transducer(int i, double t, int reason, const std::string& mess
 
 void RunSummary::AddReport(const PoseReport& report) {
   Count(report.t, report.status, report.message);
+  if (report.status != PoseStatus::kInvalid)
+    ++by_attitude_[static_cast<int>(report.attitude_source)];
   const size_t n = std::min(report.transducers.size(), ids_.size());
   int in_fit = 0, verdicts = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -158,6 +160,7 @@ std::string RunSummary::CountsLine() const {
 std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer,
                                            int max_transducers) const {
   std::vector<std::string> lines = {CountsLine()};
+
   for (PoseStatus s : {PoseStatus::kAlarm, PoseStatus::kInvalid}) {
     const int n = count(s);
     if (n == 0) continue;
@@ -244,6 +247,15 @@ std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer,
     lines.push_back(std::to_string(order.size() - detailed) +
                     " more transducers out of the fit for at most " + std::to_string(most) +
                     " rows each (" + std::to_string(rest_rows) + " rows in all): " + names_list);
+  }
+  // Where the attitude came from (rows with a pose, from the estimator), when
+  // it was modelled (PoseReport::attitude_source says "planar" otherwise).
+  const int measured = by_attitude_[static_cast<int>(AttitudeSource::kInclinometer)];
+  const int level = by_attitude_[static_cast<int>(AttitudeSource::kLevelAssumed)];
+  if (measured + level > 0) {
+    lines.push_back("attitude: " + std::to_string(measured) + " rows from the inclinometer, " +
+                    std::to_string(level) +
+                    " taken as level (inclinometer reading missing or beyond +/-45 deg)");
   }
   return lines;
 }

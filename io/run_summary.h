@@ -76,7 +76,8 @@ class RunSummary {
   // last time, first message), then the transducers out of the fit, most rows
   // first: for each of the first `max_transducers`, a line per outage (the
   // longest `max_outages_per_transducer`, in time order; shorter ones
-  // counted), the others together in one line.
+  // counted), the others together in one line; last, for a run whose
+  // attitude was modelled, the rows from the inclinometer and taken as level.
   std::vector<std::string> Lines(int max_outages_per_transducer = 3, int max_transducers = 6) const;
 
  private:
@@ -92,6 +93,7 @@ class RunSummary {
   std::vector<std::string> ids_;
   int rows_ = 0;
   std::array<int, 4> by_status_{};
+  std::array<int, 3> by_attitude_{};  // rows with a pose, by AttitudeSource
   std::array<StatusSpan, 4> spans_;
   int malformed_ = 0;
   std::string first_malformed_;

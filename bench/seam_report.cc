@@ -1,0 +1,270 @@
+// seam_report: the estimator on a seam that is not flat (issue 12;
+// docs/SEAM.md, summarised in docs/ERROR_ANALYSIS.md).
+//
+// The IC 9254 reference maneuvers at 5 Hz on floors of the seam model
+// (simulator/seam.h: the machine rests on the least-squares plane under its
+// 34 ft x 11 ft footprint), for the nominal 4-cable layout (ft) and the 5- and
+// 6-cable layouts (in), data/layouts/ic9254_{nominal,five_in,six_in}.json:
+//   - readings: the 3-D cable model at the true full pose plus white Gaussian
+//     noise of each transducer's sigma (the estimator told the errors are
+//     white, so NEES is meaningful), or the paper's error model through the
+//     simulator (static errors and the 5 Hz hold, the estimator told the hold);
+//   - the estimator: wirepose::PoseEstimator, default options, either planar
+//     (the layout as shipped: no inclinometer) or with an inclinometer
+//     (sigma 0.1 deg, SCENARIO.md; the simulator's inclinometer model, no lag,
+//     no offset) whose readings it is given.
+// Per configuration, over every row of every run: the trusted rows (ok /
+// excluded), RMS and largest position error of the trusted rows, the largest
+// reported 2-sigma position bound (2 sqrt of the largest eigenvalue of the xy
+// covariance), RMS heading error, the mean NEES (x, y, heading with the
+// reported covariance; 3 when consistent) with its Monte Carlo standard error
+// over runs, the trusted rows more than 5 sigma off in x, y or heading (the
+// test suite's rule) and beyond the HPL, and the rows not ok (what the
+// estimator noticed).
+//
+//   build/bin/seam_report                  # writes docs/SEAM.md
+//   build/bin/seam_report --runs=4 --out=-  # a quick look
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/file_util.h"
+#include "common/text_format.h"
+#include "estimator/cable_model.h"
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+#include "simulator/maneuver.h"
+#include "simulator/seam.h"
+#include "simulator/simulator.h"
+
+DEFINE_int32(runs, 20, "seeds per maneuver, layout, seam, estimator and error model");
+DEFINE_string(out, "", "markdown report (default docs/SEAM.md; - for stdout)");
+DEFINE_string(revision, "", "source revision written into the report");
+
+namespace wp = wirepose;
+
+namespace {
+
+struct SeamCase {
+  std::string name;
+  wp::SeamOptions options;  // lengths in ft (converted per layout)
+};
+
+std::vector<SeamCase> Seams() {
+  std::vector<SeamCase> seams;
+  seams.push_back({"flat", {}});
+  wp::SeamOptions o;
+  o.kind = wp::SeamKind::kRolls;
+  o.roll_slope_deg = 5.0;
+  o.roll_direction_deg = 0.0;
+  o.wavelengths = {50.0};
+  seams.push_back({"rolls 5 deg, 50 ft, along the entry", o});
+  o.roll_direction_deg = 90.0;
+  seams.push_back({"rolls 5 deg, 50 ft, across the entry", o});
+  wp::SeamOptions g;
+  g.kind = wp::SeamKind::kGradient;
+  g.slope_deg = 5.0;
+  g.direction_deg = 0.0;
+  seams.push_back({"gradient 5 deg, falling along +x", g});
+  g.direction_deg = 90.0;
+  seams.push_back({"gradient 5 deg, falling towards +y", g});
+  wp::SeamOptions b;
+  b.kind = wp::SeamKind::kGradientRolls;
+  b.slope_deg = 3.0;
+  b.direction_deg = 45.0;
+  b.roll_slope_deg = 5.0;
+  b.roll_direction_deg = 30.0;
+  b.wavelengths = {35.0, 50.0};
+  seams.push_back({"gradient 3 deg at 45 deg + rolls 5 deg, 35 and 50 ft", b});
+  return seams;
+}
+
+wp::SeamOptions InUnits(wp::SeamOptions o, wp::LengthUnit units) {
+  const double k = 0.3048 / wp::MetersPerUnit(units);
+  for (double& w : o.wavelengths) w *= k;
+  return o;
+}
+
+struct Stats {
+  long rows = 0, trusted = 0, not_ok = 0, beyond_5sigma = 0, beyond_hpl = 0;
+  double sum_e2 = 0, max_e = 0, max_bound = 0, sum_h2 = 0;
+  std::vector<double> run_nees;  // mean NEES of each run
+  double max_attitude_deg = 0;   // largest true |roll| or |pitch|
+};
+
+double Rms(double sum, long n) { return n > 0 ? std::sqrt(sum / n) : NAN; }
+
+struct Config {
+  std::string layout_name;
+  wp::Layout layout;
+  bool inclinometer = false;
+  bool paper = false;
+};
+
+// One run: a maneuver on a seam, one seed.
+void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuver_name, int seed,
+         Stats* st) {
+  wp::Maneuver m;
+  wp::Maneuver::Reference(maneuver_name, &m);
+  const wp::Maneuver mu = m.InUnits(c.layout.units);
+  wp::SimulationOptions so;
+  so.errors = c.paper ? wp::SensorErrorModel::Paper() : wp::SensorErrorModel::None();
+  if (!c.paper) so.errors.sampling = wp::SamplingError::kNone;
+  so.seed = static_cast<uint64_t>(seed);
+  so.seam = InUnits(seam, c.layout.units);
+  so.inclinometer.enabled = c.inclinometer;
+  so.inclinometer.sigma_deg = 0.1;
+  wp::SimulationResult run;
+  const wp::Trajectory trajectory = wp::Trajectory::FromManeuver(mu);
+  wp::Status s = wp::Simulate(c.layout, trajectory, trajectory.SampleTimes(5.0), so, &run);
+  CHECK(s.ok()) << s.ToString();
+  wp::Layout layout = c.layout;
+  if (c.inclinometer) layout.inclinometer = wp::Inclinometer{0.1, 0.0, 0.0};
+  wp::PoseEstimatorOptions eo;
+  eo.white_error_fraction = c.paper ? 0.0 : 1.0;
+  eo.reading_delay_s = run.reading_delay_s;
+  eo.reading_time_jitter_s = run.reading_time_jitter_s;
+  wp::PoseEstimator estimator(layout, eo);
+  CHECK(estimator.status().ok()) << estimator.status().ToString();
+  std::mt19937_64 rng(1000003ULL * static_cast<uint64_t>(seed) + 17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  double nees_sum = 0;
+  long nees_n = 0;
+  for (const wp::SimulatedSample& smp : run.samples) {
+    Eigen::VectorXd r = smp.readings;
+    if (!c.paper)
+      for (int i = 0; i < r.size(); ++i) r[i] += layout.transducers[i].sigma * g(rng);
+    wp::AttitudeReading a;
+    if (c.inclinometer) {
+      a.roll_deg = smp.roll_reading_deg;
+      a.pitch_deg = smp.pitch_reading_deg;
+    }
+    const wp::PoseReport& rep = estimator.Update(smp.t, r, a);
+    ++st->rows;
+    st->max_attitude_deg =
+        std::max({st->max_attitude_deg, std::abs(wp::RadToDeg(smp.truth3.roll_rad)),
+                  std::abs(wp::RadToDeg(smp.truth3.pitch_rad))});
+    if (rep.status != wp::PoseStatus::kOk) ++st->not_ok;
+    if (rep.status != wp::PoseStatus::kOk && rep.status != wp::PoseStatus::kExcluded) continue;
+    ++st->trusted;
+    const Eigen::Vector3d e(rep.pose.x - smp.truth.x, rep.pose.y - smp.truth.y,
+                            wp::WrapAngle(rep.pose.heading_rad - smp.truth.heading_rad));
+    const double pos = e.head<2>().norm();
+    st->sum_e2 += pos * pos;
+    st->max_e = std::max(st->max_e, pos);
+    st->sum_h2 += e[2] * e[2];
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(rep.covariance.topLeftCorner<2, 2>());
+    st->max_bound = std::max(st->max_bound, 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()[1])));
+    const Eigen::Vector3d sd = rep.covariance.diagonal().cwiseSqrt();
+    if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) ++st->beyond_5sigma;
+    if (pos > rep.hpl) ++st->beyond_hpl;
+    const double nees = e.dot(rep.covariance.ldlt().solve(e));
+    if (std::isfinite(nees)) {
+      nees_sum += nees;
+      ++nees_n;
+    }
+  }
+  if (nees_n > 0) st->run_nees.push_back(nees_sum / nees_n);
+}
+
+std::string Num(double v, int digits = 3) { return wp::Significant(v, digits); }
+
+std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
+  double nees_mean = 0, nees_sd = 0;
+  const double k = static_cast<double>(st.run_nees.size());
+  for (double v : st.run_nees) nees_mean += v / k;
+  for (double v : st.run_nees) nees_sd += (v - nees_mean) * (v - nees_mean) / std::max(1.0, k - 1);
+  const double nees_se = std::sqrt(nees_sd / std::max(1.0, k));
+  std::ostringstream o;
+  o << "| " << seam << " | " << c.layout_name << " | "
+    << (c.inclinometer ? "inclinometer" : "planar") << " | " << Num(st.max_attitude_deg, 2) << " | "
+    << Num(100.0 * st.trusted / std::max(1L, st.rows), 4) << " | "
+    << Num(Rms(st.sum_e2, st.trusted) * unit_to_ft) << " | " << Num(st.max_e * unit_to_ft) << " | "
+    << Num(st.max_bound * unit_to_ft) << " | " << Num(wp::RadToDeg(Rms(st.sum_h2, st.trusted)))
+    << " | " << Num(nees_mean) << " +/- " << Num(nees_se, 2) << " | " << st.beyond_5sigma << " ("
+    << Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) << " pct) | " << st.beyond_hpl
+    << " | " << Num(100.0 * st.not_ok / std::max(1L, st.rows), 3) << " |\n";
+  return o.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage("the estimator on a seam that is not flat: writes docs/SEAM.md");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  google::InitGoogleLogging(argv[0]);
+  const auto start = std::chrono::steady_clock::now();
+  const std::string root = WIREPOSE_SOURCE_DIR;
+  std::vector<std::pair<std::string, wp::Layout>> layouts;
+  for (const std::string name : {"nominal", "five_in", "six_in"}) {
+    wp::Layout l;
+    const wp::Status s = wp::LoadLayout(root + "/data/layouts/ic9254_" + name + ".json", &l);
+    CHECK(s.ok()) << s.ToString();
+    layouts.push_back({name, l});
+  }
+  const std::vector<SeamCase> seams = Seams();
+  std::ostringstream md;
+  md << "# The seam: the estimator when the floor is not flat\n\n"
+     << "Generated by `build/bin/seam_report";
+  if (FLAGS_runs != 20) md << " --runs=" << FLAGS_runs;
+  md << "` (bench/seam_report.cc";
+  if (!FLAGS_revision.empty()) md << ", revision " << FLAGS_revision;
+  md << "); do not edit by hand. Lengths in ft (the inch layouts converted), angles in deg.\n\n"
+     << "Both reference maneuvers at 5 Hz, " << FLAGS_runs
+     << " seeds each, on each floor of the seam model (simulator/seam.h, docs/SIMULATOR.md); the "
+        "machine's roll and pitch are those of the least-squares plane under its 34 x 11 ft "
+        "footprint, which bridges short rolls (column `att`: the largest true |roll| or |pitch| "
+        "met). `planar`: the layout as shipped, the estimator's flat-seam model; "
+        "`inclinometer`: the layout with an inclinometer of 0.1 deg (SCENARIO.md) whose readings "
+        "the estimator uses (docs/ESTIMATOR.md, \"Seam\"). Columns: trusted = rows ok or "
+        "excluded (pct of all rows); RMS, max = position error of the trusted rows; 2σ max = the "
+        "largest reported 2-sigma position bound; hdg RMS = heading error; NEES = mean of "
+        "(x, y, heading) errors in the reported covariance (3 when consistent) +/- its Monte "
+        "Carlo standard error over runs; >5σ = trusted rows more than 5 sigma off in x, y or "
+        "heading; >HPL = trusted rows beyond the protection level; not ok = rows the estimator "
+        "did not report ok (pct).\n\n";
+  for (int paper = 0; paper < 2; ++paper) {
+    md << (paper ? "## The paper's error model (static errors, 5 Hz hold)\n\n"
+                 : "## White reading noise (each transducer's sigma)\n\n");
+    md << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
+          "NEES | >5σ | >HPL | not ok pct |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const SeamCase& seam : seams) {
+      for (const auto& [name, layout] : layouts) {
+        for (int inc = 0; inc < 2; ++inc) {
+          Config c{name, layout, inc == 1, paper == 1};
+          Stats st;
+          for (const char* m : {"advance", "crosscut"})
+            for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seam.options, m, seed, &st);
+          md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
+        }
+      }
+    }
+    md << "\n";
+  }
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  md << "Run time " << Num(secs, 3) << " s.\n";
+  const std::string out = FLAGS_out.empty() ? root + "/docs/SEAM.md" : FLAGS_out;
+  if (out == "-") {
+    std::cout << md.str();
+    return 0;
+  }
+  const wp::Status s = wp::WriteFileAtomically(out, md.str());
+  if (!s.ok()) {
+    std::cerr << s.ToString() << "\n";
+    return 1;
+  }
+  std::cerr << "wrote " << out << " (" << Num(secs, 3) << " s)\n";
+  return 0;
+}

@@ -1,0 +1,140 @@
+#include "estimator/internal/seam_attitude.h"
+
+#include <cmath>
+
+#include "estimator/cable_model.h"
+#include "estimator/internal/message.h"
+#include "estimator/pose3.h"
+#include "estimator/statistics.h"
+
+namespace wirepose {
+namespace internal {
+
+namespace {
+// Beyond this the reading is not a machine on a seam (issue 12: +/- 45 deg).
+constexpr double kMaxAttitudeDeg = 45.0;
+
+double Square(double v) { return v * v; }
+}  // namespace
+
+SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& options) : base_(base) {
+  has_inclinometer_ = base.inclinometer.has_value();
+  level_var_ = Square(DegToRad(options.level_seam_attitude_sigma_deg));
+  missing_var_ = Square(DegToRad(options.missing_inclinometer_attitude_sigma_deg));
+  floor_var_ = Square(options.floor_height_sigma_m / MetersPerUnit(base.units));
+  if (has_inclinometer_) {
+    roll_offset_ = DegToRad(base.inclinometer->roll_offset_deg);
+    pitch_offset_ = DegToRad(base.inclinometer->pitch_offset_deg);
+    inclinometer_var_ = Square(DegToRad(base.inclinometer->sigma_deg));
+  }
+  modelled_ = has_inclinometer_ || level_var_ > 0;
+  const int n = base.num_transducers();
+  k_md_.assign(n + 1, 0.0);
+  k1_.assign(n + 1, 0.0);
+  for (int k = 1; k <= n; ++k) {
+    k_md_[k] = std::sqrt(-2.0 * std::log(options.integrity_risk / (k + 1.0)));
+    k1_[k] = NormalUpperQuantile(options.integrity_risk / (2.0 * (k + 1.0)));
+  }
+}
+
+double SeamAttitude::FloorZ(double x, double y, double heading_rad) const {
+  const double x0 = has_reference_ ? reference_x_ : 0.0, y0 = has_reference_ ? reference_y_ : 0.0;
+  const double z0 = has_reference_ ? reference_z_ : 0.0;
+  if (roll_ == 0.0 && pitch_ == 0.0) return z0;
+  const Eigen::Vector3d n = Pose3(0, 0, 0, roll_, pitch_, heading_rad).Rotation().col(2);
+  return z0 - (n[0] * (x - x0) + n[1] * (y - y0)) / n[2];
+}
+
+void SeamAttitude::Follow(const Pose2& pose) {
+  if (!modelled_) return;
+  reference_z_ = FloorZ(pose.x, pose.y, pose.heading_rad);
+  reference_x_ = pose.x;
+  reference_y_ = pose.y;
+  has_reference_ = true;
+}
+
+bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Layout* working,
+                          bool* accepted, std::string* note) {
+  *accepted = true;
+  const bool given = !std::isnan(reading.roll_deg) || !std::isnan(reading.pitch_deg);
+  if (!has_inclinometer_ && given) {
+    *accepted = false;
+    note->assign(
+        "attitude readings given but the layout declares no inclinometer (FORMATS.md: "
+        "\"inclinometer\")");
+    return false;
+  }
+  if (!modelled_) return false;  // planar: the working layout is the base
+  double roll = 0.0, pitch = 0.0, var = level_var_;
+  source_ = AttitudeSource::kPlanar;
+  if (has_inclinometer_) {
+    const bool usable = std::isfinite(reading.roll_deg) && std::isfinite(reading.pitch_deg) &&
+                        std::abs(reading.roll_deg) <= kMaxAttitudeDeg &&
+                        std::abs(reading.pitch_deg) <= kMaxAttitudeDeg;
+    if (usable) {
+      source_ = AttitudeSource::kInclinometer;
+      roll = DegToRad(reading.roll_deg) - roll_offset_;
+      pitch = DegToRad(reading.pitch_deg) - pitch_offset_;
+      var = inclinometer_var_;
+    } else {
+      source_ = AttitudeSource::kLevelAssumed;
+      var = missing_var_;
+      const bool missing = std::isnan(reading.roll_deg) || std::isnan(reading.pitch_deg);
+      if (missing) {
+        FormatMessage(note,
+                      "inclinometer reading missing: machine taken as level (%.3g deg carried)",
+                      RadToDeg(std::sqrt(missing_var_)));
+      } else {
+        FormatMessage(
+            note,
+            "inclinometer roll %.4g deg, pitch %.4g deg beyond +/-%.0f deg or not finite: "
+            "machine taken as level (%.3g deg carried)",
+            reading.roll_deg, reading.pitch_deg, kMaxAttitudeDeg,
+            RadToDeg(std::sqrt(missing_var_)));
+      }
+    }
+  }
+  N_.setZero();
+  N_(0, 0) = floor_var_;
+  N_(1, 1) = var;
+  N_(2, 2) = var;
+  roll_ = roll;
+  pitch_ = pitch;
+  const double z = near != nullptr ? FloorZ(near->x, near->y, near->heading_rad)
+                                   : (has_reference_ ? reference_z_ : 0.0);
+  if (applied_ && z == z_ && roll == applied_roll_ && pitch == applied_pitch_) return false;
+  z_ = z;
+  applied_roll_ = roll;
+  applied_pitch_ = pitch;
+  applied_ = true;
+  for (size_t k = 0; k < base_.attachments.size(); ++k) {
+    Eigen::Vector3d b = TiltAttachment(base_.attachments[k].xyz_machine, roll, pitch);
+    if (z != 0.0) b[2] += z;
+    working->attachments[k].xyz_machine = b;
+  }
+  return true;
+}
+
+void SeamAttitude::Covariance(const Pose2& pose, const std::vector<uint8_t>& used,
+                              const Eigen::Matrix3d& P0, Eigen::Matrix3d* P_att,
+                              Eigen::Matrix3d* cross) const {
+  // sum over used of a_i b_i^T / sigma_i = J_pose^T W J_n.
+  Eigen::Matrix3d AtWB = Eigen::Matrix3d::Zero();
+  const Pose3 full(pose.x, pose.y, z_, roll_, pitch_, pose.heading_rad);
+  Eigen::Matrix<double, 1, 6> J;
+  for (int i = 0; i < base_.num_transducers(); ++i) {
+    if (!used[i]) continue;
+    CableDistance3(base_.AnchorOf(i), base_.AttachmentOf(i), full, &J);
+    const Transducer& t = base_.transducers[i];
+    const double w = 1.0 / (t.sigma * t.sigma);  // reading = distance / scale: scale cancels
+    const Eigen::Vector3d a(J[kPoseX], J[kPoseY], J[kPoseHeading]);
+    const Eigen::Vector3d b(J[kPoseZ], J[kPoseRoll], J[kPosePitch]);
+    AtWB += w * a * b.transpose();
+  }
+  const Eigen::Matrix3d G = P0 * AtWB;
+  *P_att = G * N_ * G.transpose();
+  *cross = -G * N_;
+}
+
+}  // namespace internal
+}  // namespace wirepose

@@ -1,0 +1,107 @@
+// Seam attitude stage: the z, roll and pitch the sample's fit uses, and the
+// pose covariance their uncertainty adds (docs/ESTIMATOR.md, "Seam").
+//
+// The full model is the planar one on tilted attachments (pose3.h), so the
+// stage writes b' = Ry(pitch) Rx(roll) b + (0, 0, z) into the estimator's
+// working layout, and every later stage (fit, tests, exclusion, protection
+// levels) runs unchanged on it; a level attitude writes b itself (bit-
+// identical to the planar estimator). The cables do not observe the attitude
+// (four cables: none of it; more: little), so it is a considered parameter:
+// with n = (z, roll, pitch) of covariance N, B = d readings / d n and the fit's
+// P0 and whitened rows A of the cables used,
+//   G = P0 A^T W^(1/2) B,   P_att = G N G^T,   cov(pose error, n error) = -G N,
+// since a fit with n off by dn moves by -G dn.
+//
+// The floor model for z (SCENARIO.md: the anchors stand on the floor, local
+// z = 0 there): the machine moves on its footprint plane, whose normal is
+// R e_z, so from a reference pose its height changes by
+//   dz = -(n_x dx + n_y dy) / n_z,
+// exact on a constant gradient, bounded on rolls (the body bridges them).
+// Before the first reference the floor from the anchors to the machine is
+// taken as that plane through the local origin. Its error is carried as
+// options.floor_height_sigma_m.
+#ifndef WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
+#define WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+
+namespace wirepose {
+namespace internal {
+
+class SeamAttitude {
+ public:
+  // `base`: the layout as given (untilted); both must outlive the stage.
+  SeamAttitude(const Layout& base, const PoseEstimatorOptions& options);
+
+  // Whether any attitude is modelled (an inclinometer declared, or a level
+  // seam with an uncertainty); false: planar, nothing to do.
+  bool modelled() const { return modelled_; }
+
+  // Chooses this sample's attitude from the inclinometer's reading and writes
+  // the tilted attachments into `working` when it changed (returns true
+  // then). A finite reading without a declared inclinometer is refused
+  // (false from `accepted`, *note says why). An unusable reading of a
+  // declared one gives kLevelAssumed and *note says why.
+  // `near` (may be null): the machine's pose near this sample (the track's
+  // prediction, else the last pose), for the floor height under it.
+  bool Select(const AttitudeReading& reading, const Pose2* near, Layout* working, bool* accepted,
+              std::string* note);
+  // The floor model follows the machine: after a sample whose pose is
+  // trusted, the height at that pose becomes the reference the next heights
+  // are carried from. Reset forgets it.
+  void Follow(const Pose2& pose);
+  void Reset() { has_reference_ = false; }
+
+  AttitudeSource source() const { return source_; }
+  double z() const { return z_; }
+  double roll_rad() const { return roll_; }
+  double pitch_rad() const { return pitch_; }
+  // Covariance of (z, roll, pitch) (layout units, radians).
+  const Eigen::Matrix3d& covariance() const { return N_; }
+
+  // The protection-level multipliers for N = num_used cables
+  // (protection_level.h): K_md = sqrt(-2 ln(p / (N + 1))), K1 = Q^-1(p / (2 (N + 1))).
+  double k_md(int num_used) const { return k_md_[Clamp(num_used)]; }
+  double k1(int num_used) const { return k1_[Clamp(num_used)]; }
+
+  // P_att and the 3 x 3 cross covariance -G N (rows x, y, heading; columns
+  // z, roll, pitch) for the fit of `used` at `pose` with covariance P0.
+  void Covariance(const Pose2& pose, const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0,
+                  Eigen::Matrix3d* P_att, Eigen::Matrix3d* cross) const;
+
+ private:
+  int Clamp(int n) const {
+    return n < 1 ? 1
+                 : (n >= static_cast<int>(k_md_.size()) ? static_cast<int>(k_md_.size()) - 1 : n);
+  }
+
+  const Layout& base_;
+  std::vector<double> k_md_, k1_;  // by N
+  bool modelled_ = false;
+  bool has_inclinometer_ = false;
+  double roll_offset_ = 0.0, pitch_offset_ = 0.0;  // radians
+  double inclinometer_var_ = 0.0;                  // rad^2
+  double level_var_ = 0.0;                         // rad^2 (no inclinometer)
+  double missing_var_ = 0.0;                       // rad^2 (inclinometer unusable)
+  double floor_var_ = 0.0;                         // layout units^2
+  AttitudeSource source_ = AttitudeSource::kPlanar;
+  double z_ = 0.0, roll_ = 0.0, pitch_ = 0.0;
+  Eigen::Matrix3d N_ = Eigen::Matrix3d::Zero();
+  bool applied_ = false;  // `working` holds the attitude (z_, applied_roll_, applied_pitch_)
+  double applied_roll_ = 0.0, applied_pitch_ = 0.0;
+  bool has_reference_ = false;
+  double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
+  // z at (x, y) for the current roll and pitch and this heading.
+  double FloorZ(double x, double y, double heading_rad) const;
+};
+
+}  // namespace internal
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_

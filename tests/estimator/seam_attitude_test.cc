@@ -1,0 +1,197 @@
+// The estimator on a seam that is not flat (issue 12): inclinometer inputs,
+// the attitude's considered covariance, and the planar estimator's bias.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "estimator/cable_model.h"
+#include "estimator/pose_estimator.h"
+#include "tests/estimator/test_util.h"
+
+namespace wirepose {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Layout WithInclinometer(double sigma_deg = 0.1) {
+  Layout layout = testing_util::NominalLayout();
+  layout.inclinometer = Inclinometer{sigma_deg, 0.0, 0.0};
+  return layout;
+}
+
+Eigen::VectorXd Readings3(const Layout& layout, const Pose3& pose) {
+  Eigen::VectorXd r;
+  PredictReadings3(layout, pose, &r);
+  return r;
+}
+
+AttitudeReading Attitude(double roll_deg, double pitch_deg) {
+  AttitudeReading a;
+  a.roll_deg = roll_deg;
+  a.pitch_deg = pitch_deg;
+  return a;
+}
+
+// A level machine with an inclinometer that reads 0: the same pose, bit for
+// bit, as the planar estimator (the tilted attachments are b itself), and a
+// covariance grown by the attitude's share only.
+TEST(SeamAttitude, LevelInclinometerGivesThePlanarPose) {
+  const Layout planar = testing_util::NominalLayout();
+  const Layout tilted = WithInclinometer();
+  PoseEstimator a(planar), b(tilted);
+  for (int k = 0; k < 30; ++k) {
+    const Pose2 truth(12 + 0.1 * k, 0.2, DegToRad(0.5 * k));
+    Eigen::VectorXd r;
+    PredictReadings(planar, truth, &r);
+    r[1] += 0.01 * std::sin(k);  // something for the fit to do
+    const PoseReport ra = a.Update(0.2 * k, r);
+    const PoseReport& rb = b.Update(0.2 * k, r, Attitude(0, 0));
+    ASSERT_EQ(ra.status, rb.status);
+    EXPECT_EQ(ra.pose.x, rb.pose.x);
+    EXPECT_EQ(ra.pose.y, rb.pose.y);
+    EXPECT_EQ(ra.pose.heading_rad, rb.pose.heading_rad);
+    EXPECT_EQ(ra.attitude_source, AttitudeSource::kPlanar);
+    EXPECT_EQ(rb.attitude_source, AttitudeSource::kInclinometer);
+    EXPECT_NEAR((rb.covariance - ra.covariance - rb.attitude_covariance).norm(), 0.0,
+                1e-15 * ra.covariance.norm() + 1e-18);
+    EXPECT_GT(rb.hpl, ra.hpl);
+  }
+}
+
+// A constant 5 deg roll (then pitch) on a plane floor: the planar estimator's
+// pose moves by several of its sigmas while it reports ok (issue 12's
+// measurement); with the inclinometer's exact angles the pose is the truth
+// and the floor model's z the machine's.
+TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
+  const Layout planar = testing_util::NominalLayout();
+  const Layout tilted = WithInclinometer();
+  for (int axis = 0; axis < 2; ++axis) {
+    const double roll = axis == 0 ? DegToRad(5) : 0.0, pitch = axis == 1 ? DegToRad(5) : 0.0;
+    PoseEstimator a(planar), b(tilted);
+    double worst_planar = 0, worst_sigmas = 0, worst_tilted = 0;
+    for (int k = 0; k < 40; ++k) {
+      // The machine on a plane floor through the anchors' (the local origin)
+      // with its attitude: z = -(n_x x + n_y y) / n_z, n = R e_z.
+      Pose3 truth(15 + 0.1 * k, -0.5 + 0.02 * k, 0.0, roll, pitch, DegToRad(4.0));
+      const Eigen::Vector3d n = truth.Rotation().col(2);
+      truth.z = -(n[0] * truth.x + n[1] * truth.y) / n[2];
+      const Eigen::VectorXd r = Readings3(planar, truth);
+      const PoseReport& ra = a.Update(0.2 * k, r);
+      const double e = std::hypot(ra.pose.x - truth.x, ra.pose.y - truth.y);
+      worst_planar = std::max(worst_planar, e);
+      worst_sigmas =
+          std::max(worst_sigmas, e / std::sqrt(ra.covariance.topLeftCorner<2, 2>().trace()));
+      EXPECT_EQ(ra.status, PoseStatus::kOk);  // the bias passes every test
+      const PoseReport& rb = b.Update(0.2 * k, r, Attitude(RadToDeg(roll), RadToDeg(pitch)));
+      ASSERT_EQ(rb.status, PoseStatus::kOk) << rb.message;
+      // Before its first pose the floor model has no reference (z = 0).
+      if (k > 0) {
+        worst_tilted = std::max(worst_tilted, std::hypot(rb.pose.x - truth.x, rb.pose.y - truth.y));
+        EXPECT_NEAR(rb.full_pose.z, truth.z, 0.01);  // carried from the first pose
+      }
+      EXPECT_NEAR(rb.full_pose.roll_rad, roll, 1e-15);
+      EXPECT_NEAR(rb.full_pose.pitch_rad, pitch, 1e-15);
+    }
+    EXPECT_GT(worst_planar, 0.1) << "axis " << axis;  // ft: more than the paper's budget allows
+    EXPECT_GT(worst_sigmas, 3.0) << "axis " << axis;
+    EXPECT_LT(worst_tilted, 0.005) << "axis " << axis;  // ft: 20 times better
+  }
+}
+
+// The considered covariance against a Monte Carlo of the errors it models:
+// exact cables, the inclinometer off by N(0, sigma) per axis, the floor by
+// N(0, floor sigma); the scatter of the fitted poses matches P_att.
+TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
+  const Layout tilted = WithInclinometer(0.5);  // large enough to dominate the fit
+  PoseEstimatorOptions options;
+  options.check_rate = false;
+  std::mt19937 rng(17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const double floor_sigma = options.floor_height_sigma_m / 0.3048;
+  const Pose3 truth0(25, 1.0, 0.0, DegToRad(2), DegToRad(-3), DegToRad(20));
+  const int kDraws = 3000;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d predicted = Eigen::Matrix3d::Zero();
+  for (int k = 0; k < kDraws; ++k) {
+    Pose3 truth = truth0;
+    truth.z = floor_sigma * g(rng);
+    const Eigen::VectorXd r = Readings3(tilted, truth);
+    const double roll_deg = RadToDeg(truth.roll_rad) + 0.5 * g(rng);
+    const double pitch_deg = RadToDeg(truth.pitch_rad) + 0.5 * g(rng);
+    PoseEstimator estimator(tilted, options);  // a snapshot each time
+    const PoseReport& rep = estimator.Update(0.0, r, Attitude(roll_deg, pitch_deg));
+    ASSERT_EQ(rep.status, PoseStatus::kOk) << rep.message;
+    const Eigen::Vector3d e(rep.pose.x - truth.x, rep.pose.y - truth.y,
+                            WrapAngle(rep.pose.heading_rad - truth.heading_rad));
+    scatter += e * e.transpose() / kDraws;
+    predicted += rep.attitude_covariance / kDraws;
+  }
+  // Each variance within 3 Monte Carlo standard errors (sqrt(2 / N) relative)
+  // plus the linearisation's few percent.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(scatter(i, i) / predicted(i, i), 1.0, 3 * std::sqrt(2.0 / kDraws) + 0.05)
+        << "axis " << i << " scatter " << scatter(i, i) << " predicted " << predicted(i, i);
+  }
+}
+
+TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
+  const Layout tilted = WithInclinometer();
+  PoseEstimator estimator(tilted);
+  const Pose3 truth(20, 0, 0, DegToRad(3), DegToRad(2), DegToRad(10));
+  const PoseReport& r = estimator.Update(0.0, Readings3(tilted, truth), Attitude(3, 2));
+  ASSERT_EQ(r.status, PoseStatus::kOk);
+  const Eigen::Matrix<double, 6, 6>& F = r.full_covariance;
+  EXPECT_NEAR((F - F.transpose()).norm(), 0.0, 1e-18);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(F);
+  EXPECT_GT(es.eigenvalues().minCoeff(), -1e-15);
+  EXPECT_NEAR(F(kPoseRoll, kPoseRoll), std::pow(DegToRad(0.1), 2), 1e-15);
+  EXPECT_NEAR(F(kPoseZ, kPoseZ), std::pow(0.15 / 0.3048, 2), 1e-12);
+  EXPECT_EQ(F(kPoseX, kPoseX), r.covariance(0, 0));
+  EXPECT_EQ(F(kPoseHeading, kPoseY), r.covariance(2, 1));
+}
+
+TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
+  const Layout planar = testing_util::NominalLayout();
+  const Pose3 truth(20, 0, 0, 0, 0, 0);
+  {
+    PoseEstimator estimator(planar);
+    const PoseReport& r = estimator.Update(0.0, Readings3(planar, truth), Attitude(1, 1));
+    EXPECT_EQ(r.status, PoseStatus::kInvalid);
+    EXPECT_NE(r.message.find("declares no inclinometer"), std::string::npos) << r.message;
+  }
+  const Layout tilted = WithInclinometer();
+  for (const AttitudeReading& bad :
+       {Attitude(50, 0), Attitude(0, -45.5), Attitude(kNaN, 1), Attitude(1, kNaN),
+        Attitude(std::numeric_limits<double>::infinity(), 0)}) {
+    PoseEstimator estimator(tilted);
+    const PoseReport& r = estimator.Update(0.0, Readings3(tilted, truth), bad);
+    EXPECT_EQ(r.status, PoseStatus::kOk) << r.message;
+    EXPECT_EQ(r.attitude_source, AttitudeSource::kLevelAssumed);
+    EXPECT_NE(r.message.find("machine taken as level"), std::string::npos) << r.message;
+    EXPECT_NEAR(std::sqrt(r.full_covariance(kPoseRoll, kPoseRoll)), DegToRad(2.5), 1e-12);
+    // The level assumption's uncertainty is in the covariance.
+    EXPECT_GT(r.attitude_covariance.trace(), 0.0);
+  }
+  // The plain Update of a layout with an inclinometer: missing readings.
+  PoseEstimator estimator(tilted);
+  EXPECT_EQ(estimator.Update(0.0, Readings3(tilted, truth)).attitude_source,
+            AttitudeSource::kLevelAssumed);
+}
+
+TEST(SeamAttitude, OptionsAreChecked) {
+  PoseEstimatorOptions o;
+  o.floor_height_sigma_m = -1;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o = {};
+  o.missing_inclinometer_attitude_sigma_deg = kNaN;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o = {};
+  o.level_seam_attitude_sigma_deg = 50;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+}
+
+}  // namespace
+}  // namespace wirepose
