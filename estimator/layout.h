@@ -5,7 +5,20 @@
 // attachment. Any number of each, any pairing. A layout is read from and
 // written to the JSON format of FORMATS.md (docs/formats.md); ParseLayoutJson
 // validates everything a downstream solver relies on and names the file, the
-// key and the problem when it refuses.
+// key and the problem when it refuses. The reader is strict
+// (common/strict_json.h): a syntax error gives its line and column, an unknown
+// key is refused with its path and the closest known key, keys starting with
+// "x-" are the user's comments.
+//
+// Optional survey priors (FORMATS.md): `xyz_sigma` on anchors and attachments,
+// `zero_length_sigma` and `scale_sigma` on transducers, the 1-sigma
+// uncertainty of the value the file holds (layout units; scale unitless; 0 =
+// known exactly). Geometric calibration uses them as prior residuals; absent
+// means "no prior" (the data alone must determine the value if it is solved).
+// A calibrated layout also carries where it was calibrated
+// (`calibration_region`) and the covariance of what the calibration estimated
+// (`calibration_covariance`): estimator/calibration_uncertainty.h turns both
+// into per-pose information.
 //
 //   wirepose::Layout layout;
 //   wirepose::Status s = wirepose::LoadLayout("data/layouts/ic9254_nominal.json", &layout);
@@ -33,11 +46,15 @@ double MetersPerUnit(LengthUnit unit);
 struct Anchor {
   std::string id;
   Eigen::Vector3d xyz_local = Eigen::Vector3d::Zero();
+  // Survey prior (optional key "xyz_sigma"): 1-sigma of x, y, z (layout units).
+  std::optional<Eigen::Vector3d> xyz_sigma = std::nullopt;
 };
 
 struct Attachment {
   std::string id;
   Eigen::Vector3d xyz_machine = Eigen::Vector3d::Zero();
+  // Survey prior (optional key "xyz_sigma"): 1-sigma of x, y, z (layout units).
+  std::optional<Eigen::Vector3d> xyz_sigma = std::nullopt;
 };
 
 // reading = (volts - offset_v) / slope_v_per_unit.
@@ -59,6 +76,41 @@ struct Transducer {
   // found by geometric calibration.
   double scale = 1.0;
   std::optional<VoltageCalibration> calibration;
+  // Survey priors (optional keys "zero_length_sigma", layout units, and
+  // "scale_sigma", unitless): 1-sigma of zero_length and scale.
+  std::optional<double> zero_length_sigma = std::nullopt;
+  std::optional<double> scale_sigma = std::nullopt;
+};
+
+// Where a calibration's poses were (optional key "calibration_region"): the
+// convex hull of their (x, y), counter-clockwise, and the arc of their
+// headings, from heading_from_deg counter-clockwise to heading_to_deg
+// (heading_to_deg - heading_from_deg in [0, 360]; [-180, 180] = every
+// heading). A pose outside it is an extrapolation of the calibration.
+struct CalibrationRegion {
+  std::vector<Eigen::Vector2d> hull;  // local frame, layout units; >= 1 vertex
+  double heading_from_deg = -180.0;
+  double heading_to_deg = 180.0;
+  int num_poses = 0;  // calibration poses it was built from
+};
+
+// Covariance of the calibrated parameters (optional key
+// "calibration_covariance"). Parameter names address layout numbers:
+//   "anchors[ID].x" (.y, .z), "attachments[ID].x" (.y, .z),
+//   "transducers[ID].zero_length", "transducers[ID].scale", "time_offset_s".
+// Units: layout units for lengths, unitless for scale, seconds for the time
+// offset. Symmetric, positive semi-definite.
+struct CalibrationCovariance {
+  std::vector<std::string> parameters;
+  Eigen::MatrixXd matrix;
+};
+
+// Where a calibration parameter name points (LayoutParameter::kind).
+struct LayoutParameter {
+  enum class Kind { kAnchor, kAttachment, kZeroLength, kScale, kTimeOffset };
+  Kind kind = Kind::kAnchor;
+  int index = -1;  // anchor, attachment or transducer index (-1 for the time offset)
+  int axis = 0;    // 0, 1, 2 = x, y, z for points
 };
 
 struct Layout {
@@ -70,6 +122,8 @@ struct Layout {
   // Extension (optional key "time_offset_s", default 0): readings stamped t
   // were taken at t + time_offset_s on the truth clock (geometric calibration).
   double time_offset_s = 0.0;
+  std::optional<CalibrationRegion> calibration_region;
+  std::optional<CalibrationCovariance> calibration_covariance;
 
   int num_transducers() const { return static_cast<int>(transducers.size()); }
   // Index of the transducer / anchor / attachment with this id, or -1.
@@ -84,6 +138,13 @@ struct Layout {
   }
 };
 
+// The name of one layout number in calibration_covariance (see
+// CalibrationCovariance), and its inverse (false for a name that does not
+// resolve in `layout`).
+std::string LayoutParameterName(const Layout& layout, const LayoutParameter& parameter);
+bool ParseLayoutParameterName(const Layout& layout, const std::string& name,
+                              LayoutParameter* parameter);
+
 // Parses and validates `json_text`; `source` (usually the file name) prefixes
 // every message. On failure *layout is left unspecified.
 Status ParseLayoutJson(const std::string& json_text, const std::string& source, Layout* layout);
@@ -91,10 +152,18 @@ Status LoadLayout(const std::string& path, Layout* layout);
 
 // Checks the rules ParseLayoutJson enforces on a layout built in code: ids
 // unique and resolved, finite numbers, sigma and range > 0, at least three
-// transducers, no two anchors (or two attachments) at the same point.
+// transducers, no two anchors (or two attachments) at the same point; priors
+// finite, >= 0 and plausible in the layout's units (a point's sigma at most the
+// longest range, a zero length's at most its range, a scale's below 0.5); a
+// calibration region with a finite hull and heading arc; a covariance whose
+// names resolve, each once, with a finite, symmetric, positive semi-definite
+// matrix of their size.
 Status ValidateLayout(const Layout& layout, const std::string& source);
 
 // The FORMATS.md JSON text of a layout (extension keys only when not default).
+// Numbers are written with the fewest digits that read back to the same
+// double (common/text_format.h ShortestRoundTrip): parse(LayoutToJson(l))
+// reproduces l exactly.
 std::string LayoutToJson(const Layout& layout);
 // Writes atomically (temporary file, then rename).
 Status SaveLayout(const Layout& layout, const std::string& path);

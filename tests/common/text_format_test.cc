@@ -14,6 +14,12 @@ TEST(TextFormat, ShortestRoundTripIsShortAndExact) {
   EXPECT_EQ(ShortestRoundTrip(62.5), "62.5");
   EXPECT_EQ(ShortestRoundTrip(0.0), "0");
   EXPECT_EQ(ShortestRoundTrip(-4.0), "-4");
+  // Not %g's exponent form where fixed notation is shorter.
+  EXPECT_EQ(ShortestRoundTrip(100.0), "100");
+  EXPECT_EQ(ShortestRoundTrip(-20.0), "-20");
+  EXPECT_EQ(ShortestRoundTrip(1500.0), "1500");
+  EXPECT_EQ(ShortestRoundTrip(1.5e10), "1.5e+10");
+  EXPECT_EQ(ShortestRoundTrip(1e-5), "1e-05");
   EXPECT_EQ(ShortestRoundTrip(1.0812223404039582e-22), "1.0812223404039582e-22");
   EXPECT_EQ(ShortestRoundTrip(NAN), "nan");
   EXPECT_EQ(ShortestRoundTrip(-INFINITY), "-inf");

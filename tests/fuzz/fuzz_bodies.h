@@ -9,10 +9,11 @@
 // the sanitizers' business.
 //
 // FuzzLayout(text): ParseLayoutJson either refuses with a message prefixed by
-//   the source, or gives a layout that ValidateLayout accepts, whose
-//   LayoutToJson text parses back to the same JSON text; the estimator then
-//   runs on it (readings predicted at one pose, then all missing) and reports
-//   a finite pose for every ok / excluded status.
+//   the source ("fuzz.json: ", or "fuzz.json:LINE:COLUMN: " for a syntax
+//   error), or gives a layout that ValidateLayout accepts, whose LayoutToJson
+//   text parses back to the same JSON text; the estimator then runs on it
+//   (readings predicted at one pose, then all missing) and reports a finite
+//   pose for every ok / excluded status.
 // FuzzReadings(text): for the nominal layout (or a 5-transducer layout when
 //   the header names T5), ReadingsParser either refuses a line with a message
 //   naming the source and the line, or gives one reading per transducer, a
@@ -99,7 +100,8 @@ inline std::string FuzzLayout(const std::string& text) {
   Layout layout;
   Status s = ParseLayoutJson(text, "fuzz.json", &layout);
   if (!s.ok()) {
-    if (s.message().compare(0, 11, "fuzz.json: ") != 0) {
+    // "fuzz.json: ..." or, for a syntax error, "fuzz.json:LINE:COLUMN: ...".
+    if (s.message().compare(0, 10, "fuzz.json:") != 0) {
       return "refusal without the source prefix: " + s.message();
     }
     return "";

@@ -80,7 +80,8 @@ TEST(ParserCorpus, LayoutCorpusHoldsTheFuzzProperties) {
     Status s = ParseLayoutJson(text, "corpus.json", &layout);
     if (IsBad(path)) {
       EXPECT_FALSE(s.ok()) << path << " was accepted";
-      EXPECT_EQ(s.message().compare(0, 13, "corpus.json: "), 0) << s.message();
+      // "corpus.json: ..." or "corpus.json:LINE:COLUMN: ..." (syntax errors).
+      EXPECT_EQ(s.message().compare(0, 12, "corpus.json:"), 0) << s.message();
     } else if (!IsOdd(path)) {
       EXPECT_TRUE(s.ok()) << path << ": " << s.message();
     }
@@ -201,8 +202,8 @@ TEST(ParserCorpus, MalformedLayoutsGiveMessagesNamingTheKey) {
     EXPECT_NE(s.message().find(needle), std::string::npos)
         << "message: " << s.message() << "\nexpected to contain: " << needle;
   };
-  expect("", "x.json: not valid JSON");
-  expect("{", "x.json: not valid JSON");
+  expect("", "x.json:1:1: not valid JSON");
+  expect("{", "x.json:1:2: not valid JSON");
   expect("[1]", "x.json: top level must be a JSON object");
   expect(R"({"anchors": []})", "x.json: units: missing");
   expect(R"({"units": "ft", "attachments": [], "transducers": []})", "x.json: anchors: missing");
