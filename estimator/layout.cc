@@ -576,6 +576,34 @@ std::string LayoutParameterName(const Layout& layout, const LayoutParameter& p) 
   return "?";
 }
 
+namespace {
+// The number `p` names in a (const or mutable) layout.
+template <typename L>
+auto LayoutParameterSlot(L* layout, const LayoutParameter& p) -> decltype(&layout->time_offset_s) {
+  switch (p.kind) {
+    case LayoutParameter::Kind::kAnchor:
+      return &layout->anchors[p.index].xyz_local[p.axis];
+    case LayoutParameter::Kind::kAttachment:
+      return &layout->attachments[p.index].xyz_machine[p.axis];
+    case LayoutParameter::Kind::kZeroLength:
+      return &layout->transducers[p.index].zero_length;
+    case LayoutParameter::Kind::kScale:
+      return &layout->transducers[p.index].scale;
+    case LayoutParameter::Kind::kTimeOffset:
+      break;
+  }
+  return &layout->time_offset_s;
+}
+}  // namespace
+
+double GetLayoutParameter(const Layout& layout, const LayoutParameter& parameter) {
+  return *LayoutParameterSlot(&layout, parameter);
+}
+
+void SetLayoutParameter(const LayoutParameter& parameter, double value, Layout* layout) {
+  *LayoutParameterSlot(layout, parameter) = value;
+}
+
 bool ParseLayoutParameterName(const Layout& layout, const std::string& name, LayoutParameter* p) {
   if (name == "time_offset_s") {
     *p = LayoutParameter{LayoutParameter::Kind::kTimeOffset, -1, 0};

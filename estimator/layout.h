@@ -145,6 +145,10 @@ std::string LayoutParameterName(const Layout& layout, const LayoutParameter& par
 bool ParseLayoutParameterName(const Layout& layout, const std::string& name,
                               LayoutParameter* parameter);
 
+// The layout number a parameter names, and setting it.
+double GetLayoutParameter(const Layout& layout, const LayoutParameter& parameter);
+void SetLayoutParameter(const LayoutParameter& parameter, double value, Layout* layout);
+
 // Parses and validates `json_text`; `source` (usually the file name) prefixes
 // every message. On failure *layout is left unspecified.
 Status ParseLayoutJson(const std::string& json_text, const std::string& source, Layout* layout);

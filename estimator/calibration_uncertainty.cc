@@ -1,0 +1,180 @@
+#include "estimator/calibration_uncertainty.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "estimator/cable_model.h"
+#include "estimator/fault_detection.h"
+#include "estimator/protection_level.h"
+
+namespace wirepose {
+namespace {
+
+double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                       const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+}  // namespace
+
+double DistanceOutsideHull(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& p) {
+  const size_t n = hull.size();
+  if (n == 0) return 0.0;
+  if (n == 1) return (p - hull[0]).norm();
+  if (n == 2) return SegmentDistance(p, hull[0], hull[1]);
+  bool inside = true;  // counter-clockwise: left of (or on) every edge
+  double d = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < n; ++k) {
+    const Eigen::Vector2d& a = hull[k];
+    const Eigen::Vector2d& b = hull[(k + 1) % n];
+    const double cross = (b.x() - a.x()) * (p.y() - a.y()) - (b.y() - a.y()) * (p.x() - a.x());
+    if (cross < 0) inside = false;
+    d = std::min(d, SegmentDistance(p, a, b));
+  }
+  return inside ? 0.0 : d;
+}
+
+bool OutsideCalibrationRegion(const CalibrationRegion& region, const Pose2& pose,
+                              double position_tolerance, double heading_tolerance_deg) {
+  if (DistanceOutsideHull(region.hull, pose.Translation()) > position_tolerance) return true;
+  const double arc = region.heading_to_deg - region.heading_from_deg;
+  if (arc >= 360.0) return false;
+  double delta = std::fmod(RadToDeg(pose.heading_rad) - region.heading_from_deg, 360.0);
+  if (delta < 0) delta += 360.0;
+  // Inside the arc [0, arc], or within the tolerance of either end.
+  return !(delta <= arc + heading_tolerance_deg || delta >= 360.0 - heading_tolerance_deg);
+}
+
+void ReadingParameterJacobian(const Layout& layout, const Pose2& pose,
+                              const std::vector<LayoutParameter>& parameters, Eigen::MatrixXd* B) {
+  const int n = layout.num_transducers();
+  const int p = static_cast<int>(parameters.size());
+  B->resize(n, p);
+  B->setZero();
+  const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+  for (int i = 0; i < n; ++i) {
+    const Transducer& t = layout.transducers[i];
+    const Eigen::Vector3d& a = layout.anchors[t.anchor].xyz_local;
+    const Eigen::Vector3d& b = layout.attachments[t.attachment].xyz_machine;
+    const Eigen::Vector3d q(pose.x + c * b.x() - s * b.y(), pose.y + s * b.x() + c * b.y(), b.z());
+    const Eigen::Vector3d delta = q - a;
+    const double d = delta.norm();
+    if (!(d > 0)) continue;
+    const Eigen::Vector3d u = delta / d;
+    // d q / d b = Rz(heading): u^T Rz.
+    const Eigen::Vector3d u_machine(u.x() * c + u.y() * s, -u.x() * s + u.y() * c, u.z());
+    for (int j = 0; j < p; ++j) {
+      const LayoutParameter& q_param = parameters[j];
+      double v = 0.0;
+      switch (q_param.kind) {
+        case LayoutParameter::Kind::kAnchor:
+          if (q_param.index == t.anchor) v = -u[q_param.axis];
+          break;
+        case LayoutParameter::Kind::kAttachment:
+          if (q_param.index == t.attachment) v = u_machine[q_param.axis];
+          break;
+        case LayoutParameter::Kind::kZeroLength:
+          if (q_param.index == i) v = -1.0;
+          break;
+        case LayoutParameter::Kind::kScale:
+          if (q_param.index == i) v = -(d - t.zero_length) / t.scale;
+          break;
+        case LayoutParameter::Kind::kTimeOffset:
+          break;
+      }
+      (*B)(i, j) = v / t.scale;
+    }
+  }
+}
+
+CalibrationProtectionTerms CalibrationProtection(const Eigen::Matrix3d& P_cal, int num_used,
+                                                 double integrity_risk) {
+  CalibrationProtectionTerms terms;
+  if (num_used < 1 || !(integrity_risk > 0 && integrity_risk < 1)) return terms;
+  // protection_level.h: K_md = sqrt(-2 ln(p / (N + 1))), K1 = Q^-1(p / (2 (N + 1))).
+  const double k_md = std::sqrt(-2.0 * std::log(integrity_risk / (num_used + 1.0)));
+  const double k1 = NormalUpperQuantile(integrity_risk / (2.0 * (num_used + 1.0)));
+  terms.position = k_md * MaxPositionSigma(P_cal);
+  terms.heading_rad = k1 * std::sqrt(std::max(0.0, P_cal(2, 2)));
+  return terms;
+}
+
+CalibrationUncertainty::CalibrationUncertainty(const Layout& layout) : layout_(layout) {
+  if (layout.calibration_covariance) {
+    const CalibrationCovariance& c = *layout.calibration_covariance;
+    for (const std::string& name : c.parameters) {
+      LayoutParameter p;
+      // ValidateLayout guarantees the names resolve; one that does not is left out.
+      if (ParseLayoutParameterName(layout, name, &p)) parameters_.push_back(p);
+    }
+    if (parameters_.size() == c.parameters.size() &&
+        c.matrix.rows() == static_cast<Eigen::Index>(parameters_.size())) {
+      covariance_ = c.matrix;
+      num_parameters_ = static_cast<int>(parameters_.size());
+    } else {
+      parameters_.clear();
+    }
+  }
+  has_region_ = layout.calibration_region.has_value();
+  const int n = layout.num_transducers();
+  B_.resize(n, num_parameters_);
+  A_.resize(n, 3);
+  G_.resize(3, num_parameters_);
+  AtB_.resize(3, num_parameters_);
+  GP_.resize(3, num_parameters_);
+}
+
+bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector<uint8_t>& used,
+                                            const Eigen::Vector3d* velocity,
+                                            Eigen::Matrix3d* covariance, Eigen::MatrixXd* gain) {
+  covariance->setZero();
+  if (gain != nullptr) gain->setZero(3, num_parameters_);
+  const int n = layout_.num_transducers();
+  if (static_cast<int>(used.size()) != n) return false;
+  // Whitened A and B of the cables used (unused rows zero).
+  ReadingParameterJacobian(layout_, pose, parameters_, &B_);
+  Eigen::RowVector3d J;
+  for (int i = 0; i < n; ++i) {
+    const Transducer& t = layout_.transducers[i];
+    if (!used[i]) {
+      A_.row(i).setZero();
+      B_.row(i).setZero();
+      continue;
+    }
+    CableDistance(layout_.anchors[t.anchor].xyz_local,
+                  layout_.attachments[t.attachment].xyz_machine, pose, &J);
+    A_.row(i) = J / (t.scale * t.sigma);
+    B_.row(i) /= t.sigma;
+  }
+  const Eigen::Matrix3d N = A_.transpose() * A_;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(N);
+  const double max_eig = es.eigenvalues().maxCoeff();
+  if (!(max_eig > 0) || !(es.eigenvalues().minCoeff() > 1e-12 * max_eig)) return false;
+  const Eigen::Matrix3d N_inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+                                es.eigenvectors().transpose();
+  if (num_parameters_ == 0) return true;
+  AtB_.noalias() = A_.transpose() * B_;
+  G_.noalias() = -N_inv * AtB_;
+  for (int j = 0; j < num_parameters_; ++j)
+    if (parameters_[j].kind == LayoutParameter::Kind::kTimeOffset)
+      G_.col(j) = velocity != nullptr ? *velocity : Eigen::Vector3d::Zero();
+  GP_.noalias() = G_ * covariance_;
+  covariance->noalias() = GP_ * G_.transpose();
+  *covariance = 0.5 * (*covariance + covariance->transpose());
+  if (gain != nullptr) *gain = G_;
+  return true;
+}
+
+bool CalibrationUncertainty::Outside(const Pose2& pose, double position_tolerance,
+                                     double heading_tolerance_deg) const {
+  if (!has_region_) return false;
+  return OutsideCalibrationRegion(*layout_.calibration_region, pose, position_tolerance,
+                                  heading_tolerance_deg);
+}
+
+}  // namespace wirepose
