@@ -11,11 +11,15 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "calibration/calibration_planner.h"
+#include "calibration/internal/calibrator.h"
+#include "calibration/internal/model_selection.h"
 #include "common/csv_table.h"
+#include "common/text_format.h"
 #include "estimator/cable_model.h"
+#include "estimator/robust_fit.h"
 
 namespace wirepose {
+namespace internal {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -24,12 +28,6 @@ inline double ScalarOf(double v) { return v; }
 template <typename T>
 double ScalarOf(const T& v) {
   return v.a;
-}
-
-std::string Fmt(const char* format, double v) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), format, v);
-  return buffer;
 }
 
 // x + B * delta on a fixed linear subspace (B: ambient x tangent, orthonormal
@@ -118,94 +116,67 @@ struct TimedReadingCost {
 using ReadingCostFunction = ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1>;
 using TimedCostFunction = ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1>;
 
-// A group of calibration unknowns: an anchor, an attachment, a zero length, a
-// scale or the time offset. `basis` spans its free directions.
-struct ParamBlock {
-  std::string name;                 // "A1", "T2.zero_length", ...
-  std::vector<std::string> coords;  // ambient coordinate names ("x", "y", "z" or "")
-  std::vector<double> value;
-  std::vector<double> initial;
-  Eigen::MatrixXd basis;  // ambient x tangent
-  bool used = false;      // touched by some reading
-  int first_column = -1;  // into the calibration columns
-  int tangent() const { return static_cast<int>(basis.cols()); }
-};
-
-struct Row {
-  int log_index;
-  double t;
-  double pose[3];
-  Eigen::MatrixXd pose_basis;  // 3 x (0, 2 or 3)
-  int first_column = -1;       // into the pose columns
-};
-
-struct Measurement {
-  int row;
-  int transducer;
-  double reading;
-  bool active = true;
-};
-
-struct Information {
-  Eigen::MatrixXd S;                        // calibration information with the poses eliminated
-  std::vector<std::string> singular_poses;  // rows whose pose is undetermined
-};
-
-class Calibrator {
+// A survey prior on the coordinates of one block: w_k (x_k - surveyed_k) for
+// every coordinate k with a weight w_k = 1 / sigma_k (0 elsewhere).
+class PriorCost : public ceres::CostFunction {
  public:
-  Calibrator(const Layout& layout, const ReadingsLog& log, const TruthLog* truth,
-             const GeometricCalibrationOptions& options)
-      : layout_(layout), log_(log), truth_(truth), options_(options) {}
-
-  GeometricCalibrationResult Run();
-  CalibrationPlan Plan(const CalibrationPlanOptions& plan_options);
+  PriorCost(std::vector<double> surveyed, std::vector<double> weight)
+      : surveyed_(std::move(surveyed)), weight_(std::move(weight)) {
+    set_num_residuals(static_cast<int>(surveyed_.size()));
+    mutable_parameter_block_sizes()->push_back(static_cast<int>(surveyed_.size()));
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const int n = static_cast<int>(surveyed_.size());
+    for (int k = 0; k < n; ++k) residuals[k] = weight_[k] * (parameters[0][k] - surveyed_[k]);
+    if (jacobians != nullptr && jacobians[0] != nullptr) {
+      for (int r = 0; r < n; ++r)
+        for (int c = 0; c < n; ++c) jacobians[0][r * n + c] = r == c ? weight_[r] : 0.0;
+    }
+    return true;
+  }
 
  private:
-  bool Reachable(const Pose2& p) const;
-  // Predicted 1-sigma per calibration column from information S (NaN when
-  // singular), and the smallest normalised eigenvalue.
-  void Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eigen::VectorXd* sd,
-               double* min_eig) const;
-  Status Setup();
-  Status SelectRows();
-  Status InitialSelfCalibrationPoses();
-  void SolvePass(bool robust, ceres::Solver::Summary* summary);
-  double NormalizedResidual(const Measurement& m) const;
-  void CurrentPose(const Row& row, double pose[3]) const;
-  // Jacobian rows of one measurement: calibration tangent columns (dense C)
-  // and pose tangent columns (dense, 3 wide, the row's basis applied).
-  void MeasurementJacobian(int transducer, const double pose[3], double reading, double t,
-                           Eigen::RowVectorXd* j_calib, Eigen::RowVector3d* j_pose,
-                           double* residual) const;
-  Information ComputeInformation() const;
-  // Names of the tangent coordinates of the calibration columns.
-  std::string ColumnName(int column) const;
-  GeometricCalibrationResult Refuse(const Information& info, const std::vector<int>& bad_columns,
-                                    const std::string& why);
-  std::vector<Pose2> SuggestPoses(const Eigen::MatrixXd& S) const;
-  int CountDistinctPoses();
-  double distinct_separation_ = 0.0;
-  Eigen::MatrixXd CandidateInformation(const Pose2& pose) const;
-
-  ParamBlock& AnchorBlock(int a) { return blocks_[anchor_block_[a]]; }
-
-  const Layout& layout_;
-  const ReadingsLog& log_;
-  const TruthLog* truth_;
-  const GeometricCalibrationOptions& options_;
-  bool self_calibration_ = false;
-  bool timed_ = false;
-
-  std::vector<ParamBlock> blocks_;
-  std::vector<int> anchor_block_, attachment_block_, zero_block_, scale_block_;
-  int dt_block_ = -1;
-  int num_calib_columns_ = 0;
-  int num_pose_columns_ = 0;
-  std::vector<Row> rows_;
-  std::vector<Measurement> measurements_;
-  std::string gauge_;
-  GeometricCalibrationResult result_;
+  std::vector<double> surveyed_, weight_;
 };
+
+// Whether ambient coordinate i of a block is moved by its solved directions.
+bool Solved(const ParamBlock& b, int i) { return b.basis.rows() > i && b.basis.row(i).norm() > 0; }
+
+// 1 / sigma for solved coordinates with a prior > 0, else 0.
+std::vector<double> PriorWeights(const ParamBlock& b) {
+  std::vector<double> w(b.value.size(), 0.0);
+  for (int i = 0; i < static_cast<int>(b.value.size()); ++i)
+    if (Solved(b, i) && b.prior_sigma[i] > 0) w[i] = 1.0 / b.prior_sigma[i];
+  return w;
+}
+
+// Convex hull (Andrew's monotone chain), counter-clockwise, no repeated or
+// collinear points.
+std::vector<Eigen::Vector2d> ConvexHull(std::vector<Eigen::Vector2d> p) {
+  std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return p;
+  auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+  };
+  std::vector<Eigen::Vector2d> h(2 * p.size());
+  size_t k = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+}  // namespace
 
 Eigen::MatrixXd SubsetBasis(int ambient, const std::vector<bool>& free) {
   int k = 0;
@@ -217,16 +188,44 @@ Eigen::MatrixXd SubsetBasis(int ambient, const std::vector<bool>& free) {
   return b;
 }
 
+double MinNormalizedEigen(const Eigen::MatrixXd& S, const Eigen::VectorXd& d) {
+  const Eigen::MatrixXd n = d.asDiagonal() * S * d.asDiagonal();
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n, Eigen::EigenvaluesOnly)
+      .eigenvalues()
+      .minCoeff();
+}
+
+Status Calibrator::ApplyHeightFromTruth() {
+  if (!options_.height_from_truth) return Status::Ok();
+  if (truth_ == nullptr)
+    return InvalidArgument("the machine height from the truth needs a truth log (--truth)");
+  if (truth_->z.size() != truth_->t.size())
+    return InvalidArgument(truth_->source + ": no z column (the machine frame's height)");
+  double sum = 0.0;
+  int n = 0;
+  for (int r = 0; r < log_.num_rows(); ++r) {
+    Pose2 p;
+    double z = kNaN;
+    if (InterpolateTruth(*truth_, log_.t[r] + layout_.time_offset_s, &p, &z) && std::isfinite(z)) {
+      sum += z;
+      ++n;
+    }
+  }
+  if (n == 0) return InvalidArgument(truth_->source + ": no truth z at the readings' times");
+  const double height = sum / n;
+  for (Attachment& a : layout_.attachments) a.xyz_machine.z() += height;
+  result_.machine_height = height;
+  return Status::Ok();
+}
+
 Status Calibrator::Setup() {
   const CalibrationParameterSet& solve = options_.solve;
-  if (solve.empty()) return InvalidArgument("nothing to solve for (empty --solve list)");
   self_calibration_ = truth_ == nullptr;
   timed_ = solve.time_offset;
   if (self_calibration_ && solve.time_offset)
     return InvalidArgument(
         "time_offset needs surveyed poses (a truth log): without them every "
-        "row's pose is "
-        "free and absorbs any time shift");
+        "row's pose is free and absorbs any time shift");
   if (log_.num_rows() == 0) return InvalidArgument(log_.source + ": no readings");
   for (const Eigen::VectorXd& r : log_.readings)
     if (r.size() != layout_.num_transducers())
@@ -242,76 +241,104 @@ Status Calibrator::Setup() {
       attachments_used.push_back(t.attachment);
   }
 
-  auto point_block = [&](const std::string& name, const Eigen::Vector3d& xyz, bool xy_free,
-                         bool z_free) {
+  // A block's solved coordinates: requested and not held by a zero prior.
+  auto point_block = [&](LayoutParameter::Kind kind, int index, const std::string& name,
+                         const Eigen::Vector3d& xyz, const std::optional<Eigen::Vector3d>& sigma,
+                         bool xy_free, bool z_free) {
     ParamBlock b;
     b.name = name;
+    b.kind = kind;
+    b.index = index;
     b.coords = {"x", "y", "z"};
     b.value = {xyz.x(), xyz.y(), xyz.z()};
     b.initial = b.value;
-    b.basis = SubsetBasis(3, {xy_free, xy_free, z_free});
+    b.prior_sigma = {-1.0, -1.0, -1.0};
+    if (sigma)
+      for (int k = 0; k < 3; ++k) b.prior_sigma[k] = (*sigma)[k];
+    const bool want[3] = {xy_free, xy_free, z_free};
+    std::vector<bool> free(3);
+    for (int k = 0; k < 3; ++k) free[k] = want[k] && b.prior_sigma[k] != 0.0;
+    b.basis = SubsetBasis(3, free);
+    return b;
+  };
+  auto scalar_block = [&](LayoutParameter::Kind kind, int index, const std::string& name,
+                          const char* coord, double value, std::optional<double> sigma, bool free) {
+    ParamBlock b;
+    b.name = name;
+    b.kind = kind;
+    b.index = index;
+    b.coords = {coord};
+    b.value = b.initial = {value};
+    b.prior_sigma = {sigma ? *sigma : -1.0};
+    b.basis = SubsetBasis(1, {free && b.prior_sigma[0] != 0.0});
     return b;
   };
   anchor_block_.assign(layout_.anchors.size(), -1);
   attachment_block_.assign(layout_.attachments.size(), -1);
   for (size_t a = 0; a < layout_.anchors.size(); ++a) {
     anchor_block_[a] = static_cast<int>(blocks_.size());
-    blocks_.push_back(point_block(layout_.anchors[a].id, layout_.anchors[a].xyz_local,
-                                  solve.anchors, solve.anchors_z));
+    blocks_.push_back(point_block(LayoutParameter::Kind::kAnchor, static_cast<int>(a),
+                                  layout_.anchors[a].id, layout_.anchors[a].xyz_local,
+                                  layout_.anchors[a].xyz_sigma, solve.anchors, solve.anchors_z));
   }
   for (size_t b = 0; b < layout_.attachments.size(); ++b) {
     attachment_block_[b] = static_cast<int>(blocks_.size());
-    blocks_.push_back(point_block(layout_.attachments[b].id, layout_.attachments[b].xyz_machine,
-                                  solve.attachments, solve.attachments_z));
+    blocks_.push_back(point_block(LayoutParameter::Kind::kAttachment, static_cast<int>(b),
+                                  layout_.attachments[b].id, layout_.attachments[b].xyz_machine,
+                                  layout_.attachments[b].xyz_sigma, solve.attachments,
+                                  solve.attachments_z));
   }
-  for (const Transducer& t : layout_.transducers) {
-    ParamBlock z;
-    z.name = t.id;
-    z.coords = {"zero_length"};
-    z.value = z.initial = {t.zero_length};
-    z.basis = SubsetBasis(1, {solve.zero_length});
+  for (int i = 0; i < layout_.num_transducers(); ++i) {
+    const Transducer& t = layout_.transducers[i];
     zero_block_.push_back(static_cast<int>(blocks_.size()));
-    blocks_.push_back(z);
-    ParamBlock s;
-    s.name = t.id;
-    s.coords = {"scale"};
-    s.value = s.initial = {t.scale};
-    s.basis = SubsetBasis(1, {solve.scale});
+    blocks_.push_back(scalar_block(LayoutParameter::Kind::kZeroLength, i, t.id, "zero_length",
+                                   t.zero_length, t.zero_length_sigma, solve.zero_length));
     scale_block_.push_back(static_cast<int>(blocks_.size()));
-    blocks_.push_back(s);
+    blocks_.push_back(scalar_block(LayoutParameter::Kind::kScale, i, t.id, "scale", t.scale,
+                                   t.scale_sigma, solve.scale));
   }
-  {
-    ParamBlock d;
-    d.name = "time_offset_s";
-    d.coords = {""};
-    d.value = d.initial = {layout_.time_offset_s};
-    d.basis = SubsetBasis(1, {solve.time_offset});
-    dt_block_ = static_cast<int>(blocks_.size());
-    blocks_.push_back(d);
-  }
+  dt_block_ = static_cast<int>(blocks_.size());
+  blocks_.push_back(scalar_block(LayoutParameter::Kind::kTimeOffset, -1, "time_offset_s", "",
+                                 layout_.time_offset_s, std::nullopt, solve.time_offset));
 
-  // Gauge. A point on a fixed bearing from the first: basis along the bearing
-  // (and z when free).
+  // Gauge (self-calibration). A point on a fixed bearing from the first:
+  // basis along the bearing (and z when free). Priors on the x, y of two
+  // points fix the frame instead.
   std::vector<std::string> gauge;
+  std::vector<bool> gauge_fixed(blocks_.size(), false);
+  auto has_xy_prior = [&](const ParamBlock& b) {
+    return b.prior_sigma[0] > 0 && b.prior_sigma[1] > 0;
+  };
   auto fix_frame = [&](const std::vector<int>& used, const std::vector<int>& block_of,
                        const char* frame) {
     if (used.empty()) return;
-    ParamBlock& first = blocks_[block_of[used[0]]];
-    const bool z_free = first.basis.cols() == 1 || first.basis.cols() == 3;
+    int with_prior = 0;
+    for (int u : used) with_prior += has_xy_prior(blocks_[block_of[u]]);
+    if (with_prior >= 2) {
+      gauge.push_back(std::string(frame) + " frame: fixed by the survey priors of " +
+                      std::to_string(with_prior) + " points");
+      return;
+    }
+    const int first_index = block_of[used[0]];
+    ParamBlock& first = blocks_[first_index];
+    const bool z_free = Solved(first, 2);
     first.basis = SubsetBasis(3, {false, false, z_free});
+    gauge_fixed[first_index] = true;
     std::string text = first.name + " keeps its initial x, y";
     const Eigen::Vector2d p0(first.value[0], first.value[1]);
     for (size_t k = 1; k < used.size(); ++k) {
-      ParamBlock& second = blocks_[block_of[used[k]]];
+      const int second_index = block_of[used[k]];
+      ParamBlock& second = blocks_[second_index];
       const Eigen::Vector2d d = Eigen::Vector2d(second.value[0], second.value[1]) - p0;
       if (d.norm() < 1e-9) continue;
       const Eigen::Vector2d u = d.normalized();
-      const bool z2 = second.basis.cols() == 1 || second.basis.cols() == 3;
+      const bool z2 = Solved(second, 2);
       Eigen::MatrixXd b = Eigen::MatrixXd::Zero(3, z2 ? 2 : 1);
       b(0, 0) = u.x();
       b(1, 0) = u.y();
       if (z2) b(2, 1) = 1.0;
       second.basis = b;
+      gauge_fixed[second_index] = true;
       text += " and " + second.name + " stays on its initial bearing from it (" +
               Fmt("%.4g", RadToDeg(std::atan2(u.y(), u.x()))) + " deg)";
       break;
@@ -322,30 +349,48 @@ Status Calibrator::Setup() {
   if (self_calibration_ && solve.attachments)
     fix_frame(attachments_used, attachment_block_, "machine");
   if (solve.anchors_z && solve.attachments_z) {
-    ParamBlock& first = blocks_[anchor_block_[anchors_used[0]]];
-    Eigen::MatrixXd b = first.basis;
-    // Drop the z direction.
-    Eigen::MatrixXd nb(3, 0);
-    for (int c = 0; c < b.cols(); ++c)
-      if (b(2, c) == 0.0) {
-        nb.conservativeResize(3, nb.cols() + 1);
-        nb.col(nb.cols() - 1) = b.col(c);
-      }
-    first.basis = nb;
-    gauge.push_back("heights: " + first.name +
-                    " keeps its initial z (only height differences reach a cable)");
+    bool z_prior = false;
+    for (int a : anchors_used) z_prior = z_prior || blocks_[anchor_block_[a]].prior_sigma[2] > 0;
+    if (!z_prior) {
+      ParamBlock& first = blocks_[anchor_block_[anchors_used[0]]];
+      const Eigen::MatrixXd b = first.basis;
+      Eigen::MatrixXd nb(3, 0);  // drop the z direction
+      for (int c = 0; c < b.cols(); ++c)
+        if (b(2, c) == 0.0) {
+          nb.conservativeResize(3, nb.cols() + 1);
+          nb.col(nb.cols() - 1) = b.col(c);
+        }
+      first.basis = nb;
+      gauge.push_back("heights: " + first.name +
+                      " keeps its initial z (only height differences reach a cable)");
+    }
   }
   for (size_t k = 0; k < gauge.size(); ++k) gauge_ += (k ? "; " : "") + gauge[k];
 
-  for (size_t a : anchors_used) blocks_[anchor_block_[a]].used = true;
-  for (size_t b : attachments_used) blocks_[attachment_block_[b]].used = true;
+  for (int a : anchors_used) blocks_[anchor_block_[a]].used = true;
+  for (int b : attachments_used) blocks_[attachment_block_[b]].used = true;
   for (int k : zero_block_) blocks_[k].used = true;
   for (int k : scale_block_) blocks_[k].used = true;
   blocks_[dt_block_].used = timed_;
+
+  // Considered directions: coordinates with a prior > 0 that are not solved
+  // (and not held by the gauge, which defines the frame).
+  for (size_t bi = 0; bi < blocks_.size(); ++bi) {
+    ParamBlock& b = blocks_[bi];
+    std::vector<bool> consider(b.value.size(), false);
+    for (int i = 0; i < static_cast<int>(b.value.size()); ++i)
+      consider[i] = b.used && !gauge_fixed[bi] && !Solved(b, i) && b.prior_sigma[i] > 0;
+    b.consider = SubsetBasis(static_cast<int>(b.value.size()), consider);
+  }
   for (ParamBlock& b : blocks_) {
     if (!b.used) continue;
     b.first_column = num_calib_columns_;
     num_calib_columns_ += b.tangent();
+  }
+  for (ParamBlock& b : blocks_) {
+    if (!b.used) continue;
+    b.first_consider = num_calib_columns_ + num_consider_columns_;
+    num_consider_columns_ += b.considered();
   }
   return Status::Ok();
 }
@@ -388,7 +433,6 @@ Status Calibrator::SelectRows() {
     Row row;
     row.log_index = r;
     row.t = log_.t[r];
-    row.pose[0] = row.pose[1] = row.pose[2] = 0.0;
     row.pose_basis = self_calibration_ ? Eigen::MatrixXd::Identity(3, 3) : Eigen::MatrixXd(3, 0);
     if (!self_calibration_ && !timed_) {
       Pose2 p;
@@ -418,81 +462,31 @@ Status Calibrator::SelectRows() {
     row.first_column = num_pose_columns_;
     num_pose_columns_ += static_cast<int>(row.pose_basis.cols());
   }
+  // RMS speed of the truth at the rows: how a time offset turns into length.
+  if (!self_calibration_ && truth_->num_rows() >= 2) {
+    double sum = 0.0;
+    int n = 0;
+    for (const Row& row : rows_) {
+      const double t = row.t + layout_.time_offset_s;
+      const double h = 0.05;
+      Pose2 a, b;
+      if (InterpolateTruth(*truth_, t - h, &a) && InterpolateTruth(*truth_, t + h, &b)) {
+        sum += (b.Translation() - a.Translation()).squaredNorm() / (4 * h * h);
+        ++n;
+      }
+    }
+    rms_speed_ = n ? std::sqrt(sum / n) : 0.0;
+  }
   result_.rows_in_log = log_.num_rows();
   result_.rows_used = static_cast<int>(rows_.size());
   return Status::Ok();
 }
 
-// Robust Gauss-Newton (Huber IRLS, Levenberg damping) for one row's pose with
-// the initial layout.
-double FitPose(const Layout& layout, const Eigen::VectorXd& readings, double huber, Pose2* pose) {
-  const int m = layout.num_transducers();
-  double lambda = 1e-3;
-  auto cost_of = [&](const Pose2& p, Eigen::VectorXd* e, Eigen::MatrixXd* J) {
-    Eigen::VectorXd d;
-    PredictDistances(layout, p, &d, J);
-    e->resize(m);
-    double cost = 0;
-    for (int i = 0; i < m; ++i) {
-      const Transducer& t = layout.transducers[i];
-      if (!std::isfinite(readings[i])) {
-        (*e)[i] = 0;
-        if (J) J->row(i).setZero();
-        continue;
-      }
-      (*e)[i] = (d[i] - ReadingToDistance(t, readings[i])) / t.sigma;
-      if (J) J->row(i) /= t.sigma;
-      const double a = std::fabs((*e)[i]);
-      cost += a <= huber ? 0.5 * a * a : huber * (a - 0.5 * huber);
-    }
-    return cost;
-  };
-  Eigen::VectorXd e;
-  Eigen::MatrixXd J;
-  double cost = cost_of(*pose, &e, &J);
-  for (int iter = 0; iter < 60; ++iter) {
-    Eigen::VectorXd w(m);
-    for (int i = 0; i < m; ++i) {
-      const double a = std::fabs(e[i]);
-      w[i] = a <= huber ? 1.0 : huber / a;
-    }
-    const Eigen::Matrix3d H = J.transpose() * w.asDiagonal() * J;
-    const Eigen::Vector3d g = J.transpose() * w.asDiagonal() * e;
-    bool improved = false;
-    for (int tries = 0; tries < 12 && !improved; ++tries) {
-      Eigen::Matrix3d A = H;
-      A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
-      const Eigen::Vector3d step = -A.ldlt().solve(g);
-      if (!step.allFinite()) break;
-      Pose2 trial = Pose2::FromVector(pose->ToVector() + step);
-      Eigen::VectorXd e2;
-      Eigen::MatrixXd J2;
-      const double c2 = cost_of(trial, &e2, &J2);
-      if (c2 < cost) {
-        improved = true;
-        const double rel = (cost - c2) / std::max(cost, 1e-30);
-        *pose = trial;
-        cost = c2;
-        e = e2;
-        J = J2;
-        lambda = std::max(lambda / 10, 1e-12);
-        if (rel < 1e-12 || step.norm() < 1e-12) iter = 1000;
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!improved) break;
-  }
-  return cost;
-}
-
 Status Calibrator::InitialSelfCalibrationPoses() {
-  // Candidate starts around the anchors, at the typical cable length.
-  Eigen::Vector2d center = Eigen::Vector2d::Zero();
-  for (const Anchor& a : layout_.anchors) center += a.xyz_local.head<2>();
-  center /= static_cast<double>(layout_.anchors.size());
+  // The first-to-second anchor line's right side is the machine's (IC 9254):
+  // it breaks mirror ties of the global fit.
   const Eigen::Vector2d a0 = layout_.AnchorOf(0).head<2>();
-  Eigen::Vector2d right(0, 0);  // the right of the first-to-second anchor line
+  Eigen::Vector2d right = Eigen::Vector2d::UnitX();
   for (const Anchor& a : layout_.anchors) {
     const Eigen::Vector2d d = a.xyz_local.head<2>() - a0;
     if (d.norm() > 1e-9) {
@@ -500,104 +494,32 @@ Status Calibrator::InitialSelfCalibrationPoses() {
       break;
     }
   }
-  const double huber = options_.huber_sigmas;
-  double typical_cost_per_reading = 0.0;  // median over the rows so far
-  std::vector<double> costs_per_reading;
-  auto multi_start = [&](const Eigen::VectorXd& readings, Pose2* best) {
-    double typical = 0;
-    int n = 0;
-    for (int i = 0; i < readings.size(); ++i)
-      if (std::isfinite(readings[i])) {
-        typical += ReadingToDistance(layout_.transducers[i], readings[i]);
-        ++n;
-      }
-    typical = n ? typical / n : 1.0;
-    struct Candidate {
-      double cost;
-      Pose2 pose;
-    };
-    std::vector<Candidate> found;
-    // A fit this good on the right of the anchor line ends the search early
-    // (per reading: 2 sigma, or twice what the rows so far achieved, since a
-    // wrong initial layout leaves every fit with a bias).
-    const double good = n * std::max(2.0, 2.0 * typical_cost_per_reading);
-    bool done = false;
-    for (double radius : {typical, 0.5 * typical}) {
-      for (int k = 0; k < 8 && !done; ++k) {
-        const double ang = 2 * kPi * k / 8;
-        for (int h = 0; h < 8 && !done; ++h) {
-          Pose2 p(center.x() + radius * std::cos(ang), center.y() + radius * std::sin(ang),
-                  2 * kPi * h / 8 - kPi);
-          const double c = FitPose(layout_, readings, huber, &p);
-          if (!std::isfinite(c)) continue;
-          found.push_back({c, p});
-          if (c < good && right.dot(p.Translation() - a0) > 0) {
-            found = {found.back()};
-            done = true;
-          }
-        }
-      }
-      if (done) break;
+  RobustFit fit(layout_);
+  RobustFit::Options fit_options;
+  fit_options.loss = RobustLoss::kHuber;
+  fit_options.loss_scale_sigmas = options_.huber_sigmas;
+  fit_options.max_iterations = 60;
+  std::vector<uint8_t> used(layout_.num_transducers());
+  // Every row: the global fit (no start needed), and the local fit from the
+  // previous row's pose (or options.initial_pose for the first); the lower
+  // robust cost wins.
+  std::optional<Pose2> start = options_.initial_pose;
+  for (Row& row : rows_) {
+    const Eigen::VectorXd& readings = log_.readings[row.log_index];
+    for (int i = 0; i < readings.size(); ++i) used[i] = std::isfinite(readings[i]);
+    RobustFit::Result r = fit.SolveGlobal(readings, used, fit_options, right);
+    if (start) {
+      const RobustFit::Result local = fit.Solve(readings, used, *start, fit_options);
+      if (local.ok && (!r.ok || local.cost < r.cost)) r = local;
     }
-    if (found.empty()) return kNaN;
-    double best_cost = found[0].cost;
-    for (const Candidate& c : found) best_cost = std::min(best_cost, c.cost);
-    // Ties (mirror images): the one most to the right of the anchor line.
-    const double tie = best_cost + 1e-6 * std::max(1.0, best_cost) + 1e-9;
-    double best_side = -std::numeric_limits<double>::infinity();
-    for (const Candidate& c : found) {
-      if (c.cost > tie) continue;
-      const double side = right.dot(c.pose.Translation() - a0);
-      if (side > best_side) {
-        best_side = side;
-        *best = c.pose;
-      }
-    }
-    best->heading_rad = WrapAngle(best->heading_rad);
-    return best_cost;
-  };
-
-  Pose2 previous;
-  bool have_previous = false;
-  for (size_t r = 0; r < rows_.size(); ++r) {
-    const Eigen::VectorXd& readings = log_.readings[rows_[r].log_index];
-    int n = 0;
-    for (int i = 0; i < readings.size(); ++i) n += std::isfinite(readings[i]);
-    Pose2 pose;
-    double cost;
-    if (!have_previous && options_.initial_pose) {
-      pose = *options_.initial_pose;
-      cost = FitPose(layout_, readings, huber, &pose);
-    } else if (have_previous) {
-      pose = previous;
-      cost = FitPose(layout_, readings, huber, &pose);
-      // A poor fit from the previous pose: search instead, keep the better.
-      if (!(cost < n * std::max(4.5, 4.0 * typical_cost_per_reading))) {
-        Pose2 searched;
-        const double c2 = multi_start(readings, &searched);
-        if (c2 < cost) {
-          pose = searched;
-          cost = c2;
-        }
-      }
-    } else {
-      cost = multi_start(readings, &pose);
-    }
-    if (!std::isfinite(cost))
+    if (!r.ok)
       return Status(
           StatusCode::kNotConverged,
-          log_.source + ": no initial pose fits the readings at t=" + Fmt("%.6g", rows_[r].t));
-    rows_[r].pose[0] = pose.x;
-    rows_[r].pose[1] = pose.y;
-    rows_[r].pose[2] = pose.heading_rad;
-    previous = pose;
-    have_previous = true;
-    costs_per_reading.push_back(cost / std::max(n, 1));
-    if (costs_per_reading.size() % 8 == 1) {
-      std::vector<double> c = costs_per_reading;
-      std::nth_element(c.begin(), c.begin() + c.size() / 2, c.end());
-      typical_cost_per_reading = c[c.size() / 2];
-    }
+          log_.source + ": no initial pose fits the readings at t=" + Significant(row.t, 6));
+    row.pose[0] = r.pose.x;
+    row.pose[1] = r.pose.y;
+    row.pose[2] = r.pose.heading_rad;
+    start = r.pose;
   }
   return Status::Ok();
 }
@@ -630,10 +552,28 @@ double Calibrator::NormalizedResidual(const Measurement& m) const {
          t.sigma;
 }
 
+double Calibrator::PriorChi2(int* num_priors) const {
+  double chi2 = 0.0;
+  *num_priors = 0;
+  for (const ParamBlock& b : blocks_) {
+    if (!b.used) continue;
+    const std::vector<double> w = PriorWeights(b);
+    for (size_t k = 0; k < w.size(); ++k) {
+      if (w[k] == 0.0) continue;
+      const double e = w[k] * (b.value[k] - b.initial[k]);
+      chi2 += e * e;
+      ++*num_priors;
+    }
+  }
+  return chi2;
+}
+
 void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   ceres::Problem::Options problem_options;
   ceres::Problem problem(problem_options);
-  ceres::LossFunction* loss = robust ? new ceres::HuberLoss(options_.huber_sigmas) : nullptr;
+  // The loss sees the weighted residuals: its threshold is in weighted sigmas.
+  ceres::LossFunction* loss =
+      robust ? new ceres::HuberLoss(options_.huber_sigmas * data_weight_) : nullptr;
   bool loss_used = false;
   for (const Measurement& m : measurements_) {
     if (!m.active) continue;
@@ -644,16 +584,25 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
     double* zero = blocks_[zero_block_[m.transducer]].value.data();
     double* scale = blocks_[scale_block_[m.transducer]].value.data();
     if (timed_) {
-      problem.AddResidualBlock(
-          new TimedCostFunction(new TimedReadingCost{truth_, row.t, m.reading, 1.0 / t.sigma}),
-          loss, blocks_[dt_block_].value.data(), anchor, attachment, zero, scale);
+      problem.AddResidualBlock(new TimedCostFunction(new TimedReadingCost{truth_, row.t, m.reading,
+                                                                          data_weight_ / t.sigma}),
+                               loss, blocks_[dt_block_].value.data(), anchor, attachment, zero,
+                               scale);
     } else {
-      problem.AddResidualBlock(new ReadingCostFunction(new ReadingCost{m.reading, 1.0 / t.sigma}),
-                               loss, row.pose, anchor, attachment, zero, scale);
+      problem.AddResidualBlock(
+          new ReadingCostFunction(new ReadingCost{m.reading, data_weight_ / t.sigma}), loss,
+          row.pose, anchor, attachment, zero, scale);
     }
     loss_used = loss_used || loss != nullptr;
   }
   if (loss && !loss_used) delete loss;
+  // Survey priors (no loss: a prior is not an outlier).
+  for (ParamBlock& b : blocks_) {
+    if (!problem.HasParameterBlock(b.value.data())) continue;
+    const std::vector<double> w = PriorWeights(b);
+    if (std::all_of(w.begin(), w.end(), [](double v) { return v == 0.0; })) continue;
+    problem.AddResidualBlock(new PriorCost(b.initial, w), nullptr, b.value.data());
+  }
   for (ParamBlock& b : blocks_) {
     if (!problem.HasParameterBlock(b.value.data())) continue;
     const int ambient = static_cast<int>(b.value.size());
@@ -672,6 +621,8 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
         problem.SetManifold(row.pose, new LinearManifold(row.pose_basis));
     }
   }
+  if (num_calib_columns_ == 0 && num_pose_columns_ == 0 && !timed_) return;  // nothing free
+  solver_called_ = true;
   ceres::Solver::Options solver_options;
   solver_options.max_num_iterations = options_.max_iterations;
   solver_options.linear_solver_type =
@@ -681,6 +632,31 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   solver_options.function_tolerance = 1e-10;
   solver_options.parameter_tolerance = 1e-10;
   ceres::Solve(solver_options, &problem, summary);
+}
+
+void Calibrator::SolveWithOutlierRejection(ceres::Solver::Summary* summary) {
+  for (Measurement& m : measurements_) m.active = true;
+  SolvePass(true, summary);
+  for (int round = 0; round < 3; ++round) {
+    bool changed = false;
+    for (Measurement& m : measurements_) {
+      const bool inlier = std::fabs(NormalizedResidual(m)) <= options_.outlier_sigmas;
+      if (inlier != m.active) changed = true;
+      m.active = inlier;
+    }
+    // A self-calibration row needs three readings for its pose.
+    if (self_calibration_) {
+      std::vector<int> count(rows_.size(), 0);
+      for (const Measurement& m : measurements_) count[m.row] += m.active;
+      for (Measurement& m : measurements_)
+        if (count[m.row] < 3 && m.active) {
+          m.active = false;
+          changed = true;
+        }
+    }
+    if (!changed && round > 0) break;
+    SolvePass(false, summary);
+  }
 }
 
 void Calibrator::MeasurementJacobian(int transducer, const double pose[3], double reading, double t,
@@ -698,19 +674,21 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3], doubl
   double J0[3], J1[3], J2[3], J3[1], J4[1];
   double* jac[5] = {J0, J1, J2, J3, J4};
   if (timed_) {
-    TimedCostFunction cf(new TimedReadingCost{truth_, t, reading, 1.0 / tr.sigma});
+    TimedCostFunction cf(new TimedReadingCost{truth_, t, reading, data_weight_ / tr.sigma});
     cf.Evaluate(params, residual, jac);
   } else {
-    ReadingCostFunction cf(new ReadingCost{reading, 1.0 / tr.sigma});
+    ReadingCostFunction cf(new ReadingCost{reading, data_weight_ / tr.sigma});
     cf.Evaluate(params, residual, jac);
   }
-  j_calib->setZero(num_calib_columns_);
+  j_calib->setZero(num_calib_columns_ + num_consider_columns_);
   for (int k = 0; k < 5; ++k) {
     const ParamBlock* b = parts[k];
-    if (b == nullptr || b->tangent() == 0) continue;
+    if (b == nullptr) continue;
     const int ambient = static_cast<int>(b->value.size());
     Eigen::Map<const Eigen::RowVectorXd> ja(jac[k], ambient);
-    j_calib->segment(b->first_column, b->tangent()) += ja * b->basis;
+    if (b->tangent() > 0) j_calib->segment(b->first_column, b->tangent()) += ja * b->basis;
+    if (b->considered() > 0)
+      j_calib->segment(b->first_consider, b->considered()) += ja * b->consider;
   }
   if (j_pose) {
     if (timed_)
@@ -720,10 +698,24 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3], doubl
   }
 }
 
-Information Calibrator::ComputeInformation() const {
+Eigen::MatrixXd Calibrator::PriorInformation() const {
   const int C = num_calib_columns_;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(C, C);
+  for (const ParamBlock& b : blocks_) {
+    if (!b.used || b.tangent() == 0) continue;
+    const std::vector<double> w = PriorWeights(b);
+    Eigen::VectorXd w2(w.size());
+    for (size_t k = 0; k < w.size(); ++k) w2[k] = w[k] * w[k];
+    P.block(b.first_column, b.first_column, b.tangent(), b.tangent()) +=
+        b.basis.transpose() * w2.asDiagonal() * b.basis;
+  }
+  return P;
+}
+
+Information Calibrator::ComputeInformation() const {
+  const int C = num_calib_columns_ + num_consider_columns_;
   Information info;
-  info.S = Eigen::MatrixXd::Zero(C, C);
+  info.data = Eigen::MatrixXd::Zero(C, C);
   std::vector<Eigen::MatrixXd> Hcp(rows_.size()), Hpp(rows_.size());
   for (size_t r = 0; r < rows_.size(); ++r) {
     const int p = static_cast<int>(rows_[r].pose_basis.cols());
@@ -737,7 +729,7 @@ Information Calibrator::ComputeInformation() const {
     const Row& row = rows_[m.row];
     double residual;
     MeasurementJacobian(m.transducer, row.pose, m.reading, row.t, &jc, &jp, &residual);
-    info.S.noalias() += jc.transpose() * jc;
+    info.data.noalias() += jc.transpose() * jc;
     if (row.pose_basis.cols() > 0) {
       const Eigen::RowVectorXd jpt = jp * row.pose_basis;
       Hcp[m.row].noalias() += jc.transpose() * jpt;
@@ -749,12 +741,16 @@ Information Calibrator::ComputeInformation() const {
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hpp[r]);
     const double max_eig = es.eigenvalues().maxCoeff();
     if (!(es.eigenvalues().minCoeff() > 1e-10 * std::max(max_eig, 1e-300))) {
-      info.singular_poses.push_back("t=" + Fmt("%.6g", rows_[r].t));
+      info.singular_poses.push_back("t=" + Significant(rows_[r].t, 6));
       continue;
     }
-    info.S.noalias() -= Hcp[r] * es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-                        es.eigenvectors().transpose() * Hcp[r].transpose();
+    info.data.noalias() -= Hcp[r] * es.eigenvectors() *
+                           es.eigenvalues().cwiseInverse().asDiagonal() *
+                           es.eigenvectors().transpose() * Hcp[r].transpose();
   }
+  info.with_priors = info.data;
+  info.with_priors.topLeftCorner(num_calib_columns_, num_calib_columns_) += PriorInformation();
+  info.S = info.with_priors.topLeftCorner(num_calib_columns_, num_calib_columns_);
   return info;
 }
 
@@ -775,6 +771,16 @@ std::string Calibrator::ColumnName(int column) const {
   return "?";
 }
 
+double Calibrator::LengthEquivalent(int column) const {
+  for (const ParamBlock& b : blocks_) {
+    if (!b.used || column < b.first_column || column >= b.first_column + b.tangent()) continue;
+    if (b.kind == LayoutParameter::Kind::kScale) return layout_.transducers[b.index].range;
+    if (b.kind == LayoutParameter::Kind::kTimeOffset) return rms_speed_;
+    return 1.0;
+  }
+  return 1.0;
+}
+
 Eigen::MatrixXd Calibrator::CandidateInformation(const Pose2& pose) const {
   const int C = num_calib_columns_;
   Eigen::MatrixXd Hcc = Eigen::MatrixXd::Zero(C, C);
@@ -786,8 +792,9 @@ Eigen::MatrixXd Calibrator::CandidateInformation(const Pose2& pose) const {
   for (int i = 0; i < layout_.num_transducers(); ++i) {
     double residual;
     MeasurementJacobian(i, p, 0.0, 0.0, &jc, &jp, &residual);
-    Hcc += jc.transpose() * jc;
-    Hcp += jc.transpose() * jp;
+    const Eigen::RowVectorXd js = jc.head(C);
+    Hcc += js.transpose() * js;
+    Hcp += js.transpose() * jp;
     Hpp += jp.transpose() * jp;
   }
   if (!self_calibration_) return Hcc;
@@ -798,15 +805,6 @@ Eigen::MatrixXd Calibrator::CandidateInformation(const Pose2& pose) const {
                    es.eigenvectors().transpose() * Hcp.transpose();
 }
 
-// Smallest eigenvalue of the information normalised by `d` (diagonal scaling).
-double MinNormalizedEigen(const Eigen::MatrixXd& S, const Eigen::VectorXd& d) {
-  const Eigen::MatrixXd n = d.asDiagonal() * S * d.asDiagonal();
-  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n, Eigen::EigenvaluesOnly)
-      .eigenvalues()
-      .minCoeff();
-}
-
-// Poses the cables can reach (readings within 0..range).
 bool Calibrator::Reachable(const Pose2& p) const {
   for (int k = 0; k < layout_.num_transducers(); ++k) {
     const Transducer& t = layout_.transducers[k];
@@ -835,123 +833,6 @@ void Calibrator::Predict(const Eigen::MatrixXd& S, const Eigen::VectorXd& d, Eig
                                es.eigenvectors().transpose()) *
                               d.asDiagonal();
   *sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
-}
-
-CalibrationPlan Calibrator::Plan(const CalibrationPlanOptions& po) {
-  CalibrationPlan plan;
-  if (po.solve.time_offset) {
-    plan.status = InvalidArgument(
-        "the planner does not plan time_offset (it needs motion, not poses); "
-        "drop it");
-    return plan;
-  }
-  Status s = Setup();
-  if (!s.ok()) {
-    plan.status = s;
-    return plan;
-  }
-  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || po.max_poses < 1 || !(po.x_max >= po.x_min) ||
-      !(po.y_max >= po.y_min) || !(po.heading_max_rad >= po.heading_min_rad) ||
-      !(po.target_length_std_dev > 0) || !(po.target_scale_std_dev > 0)) {
-    plan.status = InvalidArgument("planner: empty region, grid or target");
-    return plan;
-  }
-  const int C = num_calib_columns_;
-  if (C == 0) {
-    plan.status = InvalidArgument("planner: nothing to solve for after fixing the gauge");
-    return plan;
-  }
-  auto lerp = [](double a, double b, int i, int n) {
-    return n == 1 ? 0.5 * (a + b) : a + (b - a) * i / (n - 1);
-  };
-  std::vector<Pose2> candidates;
-  std::vector<Eigen::MatrixXd> infos;
-  for (int i = 0; i < po.nx; ++i)
-    for (int j = 0; j < po.ny; ++j)
-      for (int h = 0; h < po.nheading; ++h) {
-        const Pose2 p(lerp(po.x_min, po.x_max, i, po.nx), lerp(po.y_min, po.y_max, j, po.ny),
-                      lerp(po.heading_min_rad, po.heading_max_rad, h, po.nheading));
-        if (!Reachable(p)) continue;
-        candidates.push_back(p);
-        infos.push_back(CandidateInformation(p));
-      }
-  if (candidates.empty()) {
-    plan.status = InvalidArgument("planner: no pose of the region is reachable by every cable");
-    return plan;
-  }
-  // Targets per column.
-  Eigen::VectorXd target(C);
-  for (const ParamBlock& b : blocks_) {
-    if (!b.used) continue;
-    for (int c = 0; c < b.tangent(); ++c)
-      target[b.first_column + c] =
-          b.coords[0] == "scale" ? po.target_scale_std_dev : po.target_length_std_dev;
-  }
-  Eigen::VectorXd total = Eigen::VectorXd::Zero(C);
-  for (const Eigen::MatrixXd& h : infos) total += h.diagonal();
-  Eigen::VectorXd d(C);
-  for (int i = 0; i < C; ++i) d[i] = total[i] > 0 ? 1.0 / std::sqrt(total[i]) : 1.0;
-  std::vector<int> dead;
-  for (int i = 0; i < C; ++i)
-    if (!(total[i] > 0)) dead.push_back(i);
-  if (!dead.empty()) {
-    std::string names;
-    for (int c : dead) names += (names.empty() ? "" : ", ") + ColumnName(c);
-    plan.status =
-        Status(StatusCode::kNotIdentifiable, "no pose of the region informs " + names +
-                                                 " (planar readings do not depend on them here)");
-    return plan;
-  }
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(C, C);
-  Eigen::VectorXd sd;
-  double worst = std::numeric_limits<double>::infinity();
-  for (int round = 0; round < po.max_poses; ++round) {
-    int best = -1;
-    bool best_full = false;
-    double best_value = 0;
-    for (size_t k = 0; k < candidates.size(); ++k) {
-      Eigen::VectorXd sdk;
-      double min_eig;
-      Predict(S + infos[k], d, &sdk, &min_eig);
-      const bool full = sdk.allFinite();
-      const double value = full ? (sdk.array() / target.array()).maxCoeff() : -min_eig;
-      if (best < 0 || (full && !best_full) || (full == best_full && value < best_value)) {
-        best = static_cast<int>(k);
-        best_full = full;
-        best_value = value;
-      }
-    }
-    S += infos[best];
-    plan.poses.push_back(candidates[best]);
-    if (best_full) {
-      worst = best_value;
-      if (worst <= 1.0) break;
-    }
-  }
-  double min_eig;
-  Predict(S, d, &sd, &min_eig);
-  for (const ParamBlock& b : blocks_) {
-    if (!b.used) continue;
-    for (int c = 0; c < b.tangent(); ++c) {
-      CalibratedParameter p;
-      p.name = ColumnName(b.first_column + c);
-      int axis = 0;
-      for (int i = 0; i < b.basis.rows(); ++i)
-        if (b.basis(i, c) != 0.0) axis = i;
-      p.initial = p.value = b.value[axis];
-      p.std_dev = sd[b.first_column + c];
-      plan.predicted.push_back(p);
-    }
-  }
-  if (!(worst <= 1.0)) {
-    plan.status = Status(
-        StatusCode::kNotIdentifiable,
-        std::to_string(plan.poses.size()) + " poses do not reach the targets" +
-            (sd.allFinite() ? " (worst predicted std dev " + Fmt("%.3g", worst) + " x its target)"
-                            : std::string(" (still rank-deficient)")) +
-            "; widen the region or raise max_poses");
-  }
-  return plan;
 }
 
 std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
@@ -1040,17 +921,17 @@ GeometricCalibrationResult Calibrator::Refuse(const Information& info,
   r.suggested_poses = SuggestPoses(info.S);
   if (r.suggested_poses.empty()) {
     message +=
-        "; no reachable planar pose adds this information: survey these "
-        "values, fix them "
-        "in the layout, or drop them from --solve";
+        "; no reachable planar pose adds this information: survey these values (priors "
+        "xyz_sigma, zero_length_sigma, scale_sigma), fix them in the layout, or drop them from "
+        "--solve";
   } else {
     message += "; poses that would help (x, y, heading_deg):";
     for (const Pose2& p : r.suggested_poses)
-      message += " (" + Fmt("%.3g", p.x) + ", " + Fmt("%.3g", p.y) + ", " +
-                 Fmt("%.3g", RadToDeg(p.heading_rad)) + ")";
+      message += " (" + Significant(p.x, 3) + ", " + Significant(p.y, 3) + ", " +
+                 Significant(RadToDeg(p.heading_rad), 3) + ")";
     message +=
-        ", and in general poses spread over the workspace with the heading "
-        "varied";
+        ", and in general poses spread over the workspace with the heading varied; or survey "
+        "priors for them";
   }
   r.status = Status(StatusCode::kNotIdentifiable, message);
   return r;
@@ -1082,9 +963,89 @@ int Calibrator::CountDistinctPoses() {
   return static_cast<int>(centers.size());
 }
 
+double Calibrator::CorrelationRows() const {
+  // Per transducer: the residual series over the rows (time order), NaN where
+  // a reading is missing or an outlier; its integrated autocorrelation time
+  // 1 + 2 sum_k rho_k, the sum stopped at the first lag whose rho is within
+  // the noise of an estimate from that many pairs (2 / sqrt(pairs)).
+  const int R = static_cast<int>(rows_.size());
+  const int m = layout_.num_transducers();
+  std::vector<std::vector<double>> e(m, std::vector<double>(R, kNaN));
+  for (const Measurement& ms : measurements_)
+    if (ms.active) e[ms.transducer][ms.row] = NormalizedResidual(ms);
+  std::vector<double> taus;
+  for (int i = 0; i < m; ++i) {
+    double mean = 0.0, var = 0.0;
+    int n = 0;
+    for (double v : e[i])
+      if (std::isfinite(v)) {
+        mean += v;
+        ++n;
+      }
+    if (n < 20) continue;
+    mean /= n;
+    for (double v : e[i])
+      if (std::isfinite(v)) var += (v - mean) * (v - mean);
+    var /= n;
+    if (!(var > 0)) continue;
+    double tau = 1.0;
+    for (int k = 1; k < R / 4; ++k) {
+      double c = 0.0;
+      int pairs = 0;
+      for (int r = 0; r + k < R; ++r) {
+        const double a = e[i][r], b = e[i][r + k];
+        if (std::isfinite(a) && std::isfinite(b)) {
+          c += (a - mean) * (b - mean);
+          ++pairs;
+        }
+      }
+      if (pairs < 10) break;
+      const double rho = c / pairs / var;
+      if (rho < 2.0 / std::sqrt(static_cast<double>(pairs))) break;
+      tau += 2.0 * rho;
+    }
+    taus.push_back(tau);
+  }
+  if (taus.empty()) return 1.0;
+  std::nth_element(taus.begin(), taus.begin() + taus.size() / 2, taus.end());
+  return taus[taus.size() / 2];
+}
+
+CalibrationRegion Calibrator::Region() const {
+  CalibrationRegion region;
+  std::vector<Eigen::Vector2d> points;
+  std::vector<double> headings_deg;
+  for (const Row& row : rows_) {
+    double p[3];
+    CurrentPose(row, p);
+    points.emplace_back(p[0], p[1]);
+    headings_deg.push_back(RadToDeg(WrapAngle(p[2])));
+  }
+  region.hull = ConvexHull(points);
+  region.num_poses = static_cast<int>(rows_.size());
+  // The shortest arc holding every heading: the complement of the largest
+  // gap between neighbours on the circle.
+  std::sort(headings_deg.begin(), headings_deg.end());
+  double largest_gap = 360.0 - (headings_deg.back() - headings_deg.front());
+  size_t after_gap = 0;
+  for (size_t k = 1; k < headings_deg.size(); ++k) {
+    const double gap = headings_deg[k] - headings_deg[k - 1];
+    if (gap > largest_gap) {
+      largest_gap = gap;
+      after_gap = k;
+    }
+  }
+  region.heading_from_deg = headings_deg[after_gap];
+  region.heading_to_deg = region.heading_from_deg + (360.0 - largest_gap);
+  return region;
+}
+
 GeometricCalibrationResult Calibrator::Run() {
   result_.layout = layout_;
-  Status s = Setup();
+  Status s = ApplyHeightFromTruth();
+  if (s.ok()) s = Setup();
+  if (s.ok() && options_.solve.empty() && !allow_no_unknowns_)
+    s = InvalidArgument("nothing to solve for (empty --solve list)");
   if (s.ok()) s = SelectRows();
   if (s.ok() && self_calibration_) s = InitialSelfCalibrationPoses();
   if (!s.ok()) {
@@ -1092,34 +1053,38 @@ GeometricCalibrationResult Calibrator::Run() {
     return result_;
   }
   result_.gauge = gauge_;
-  const int unknowns = num_calib_columns_ + num_pose_columns_;
   auto active_count = [&] {
     int n = 0;
     for (const Measurement& m : measurements_) n += m.active;
     return n;
   };
-  if (num_calib_columns_ == 0) {
-    result_.status = InvalidArgument("nothing left to solve for after fixing the gauge");
+  if (num_calib_columns_ == 0 && !allow_no_unknowns_) {
+    result_.status = InvalidArgument(
+        "nothing left to solve for after fixing the gauge and the numbers whose prior sigma is 0");
     return result_;
   }
+  int num_priors = 0;
+  PriorChi2(&num_priors);
   // Counting rule on distinct poses: rows at the same pose repeat the same
-  // equations, so only distinct poses count.
+  // equations, so only distinct poses count (priors are equations too).
+  const int unknowns = num_calib_columns_ + num_pose_columns_;
   const int distinct = CountDistinctPoses();
   const int rows = static_cast<int>(rows_.size());
-  const int distinct_equations = static_cast<int>(
-      std::llround(static_cast<double>(active_count()) * distinct / std::max(rows, 1)));
+  const int distinct_equations = static_cast<int>(std::llround(static_cast<double>(active_count()) *
+                                                               distinct / std::max(rows, 1))) +
+                                 num_priors;
   const int distinct_unknowns = num_calib_columns_ + (self_calibration_ ? 3 * distinct : 0);
   std::vector<int> all_columns;
   for (int c = 0; c < num_calib_columns_; ++c) all_columns.push_back(c);
   if (distinct < rows && distinct_equations <= distinct_unknowns) {
     return Refuse(ComputeInformation(), all_columns,
                   "the " + std::to_string(rows) + " rows hold only " + std::to_string(distinct) +
-                      " distinct pose(s) (closer than " + Fmt("%.3g", distinct_separation_) + " " +
-                      LengthUnitName(layout_.units) + "), about " +
+                      " distinct pose(s) (closer than " + Significant(distinct_separation_, 3) +
+                      " " + LengthUnitName(layout_.units) + "), about " +
                       std::to_string(distinct_equations) + " independent readings for " +
                       std::to_string(distinct_unknowns) + " unknowns");
   }
-  if (active_count() <= unknowns) {
+  if (active_count() + num_priors <= unknowns) {
     return Refuse(ComputeInformation(), all_columns,
                   std::to_string(active_count()) + " readings for " + std::to_string(unknowns) +
                       " unknowns (" + std::to_string(num_calib_columns_) + " calibration + " +
@@ -1128,102 +1093,172 @@ GeometricCalibrationResult Calibrator::Run() {
                       "K (m - 3) >= 4m - 6, + m with zero lengths)");
   }
 
-  // Robust pass, outlier rejection, plain refits.
+  // Robust pass, outlier rejection, plain refits; with estimate_sigma the
+  // sigmas follow the residuals and the inliers are chosen again.
   ceres::Solver::Summary summary;
-  SolvePass(true, &summary);
-  for (int round = 0; round < 3; ++round) {
-    bool changed = false;
-    for (Measurement& m : measurements_) {
-      const bool inlier = std::fabs(NormalizedResidual(m)) <= options_.outlier_sigmas;
-      if (inlier != m.active) changed = true;
-      m.active = inlier;
+  SolveWithOutlierRejection(&summary);
+  // Time-correlated reading errors carry less information than independent
+  // ones: the readings' weight is divided by the residuals' correlation time
+  // (in rows), so that the survey priors and the covariance are weighed
+  // against what the data really hold.
+  if (options_.correlated_errors && (num_calib_columns_ > 0 || num_pose_columns_ > 0)) {
+    result_.correlation_rows = CorrelationRows();
+    if (result_.correlation_rows > 1.0) {
+      data_weight_ = 1.0 / std::sqrt(result_.correlation_rows);
+      SolveWithOutlierRejection(&summary);
     }
-    // A self-calibration row needs three readings for its pose.
-    if (self_calibration_) {
-      std::vector<int> count(rows_.size(), 0);
-      for (const Measurement& m : measurements_) count[m.row] += m.active;
-      for (Measurement& m : measurements_)
-        if (count[m.row] < 3 && m.active) {
-          m.active = false;
-          changed = true;
-        }
+  }
+  auto fit_statistics = [&](double* chi2_data, int* dof) {
+    int pose_unknowns = 0;
+    std::vector<int> count(rows_.size(), 0);
+    for (const Measurement& m : measurements_) count[m.row] += m.active;
+    for (size_t r = 0; r < rows_.size(); ++r)
+      if (count[r] > 0) pose_unknowns += static_cast<int>(rows_[r].pose_basis.cols());
+    *chi2_data = 0.0;
+    for (const Measurement& m : measurements_)
+      if (m.active) *chi2_data += NormalizedResidual(m) * NormalizedResidual(m);
+    int priors = 0;
+    const double chi2_prior = PriorChi2(&priors);
+    *dof = active_count() + priors - num_calib_columns_ - pose_unknowns;
+    return *dof > 0 ? (*chi2_data + chi2_prior) / *dof : 1.0;
+  };
+  double chi2_data = 0.0;
+  int dof = 0;
+  double vf = fit_statistics(&chi2_data, &dof);
+  if (options_.estimate_sigma) {
+    for (int round = 0; round < 4 && dof > 0; ++round) {
+      const double f = std::sqrt(vf);
+      if (!(std::fabs(f - 1.0) > 0.005)) break;
+      for (Transducer& t : layout_.transducers) t.sigma *= f;
+      result_.sigma_factor *= f;
+      SolveWithOutlierRejection(&summary);
+      vf = fit_statistics(&chi2_data, &dof);
     }
-    if (!changed && round > 0) break;
-    SolvePass(false, &summary);
   }
   int outliers = 0;
   for (const Measurement& m : measurements_) outliers += !m.active;
   result_.outliers = outliers;
   result_.readings_used = active_count();
-  int rows_alive = 0;
-  {
-    std::vector<int> count(rows_.size(), 0);
-    for (const Measurement& m : measurements_) count[m.row] += m.active;
-    for (size_t r = 0; r < rows_.size(); ++r) {
-      if (count[r] > 0)
-        ++rows_alive;
-      else
-        rows_[r].pose_basis.resize(3, 0);  // a dropped row adds no unknowns
-    }
+  for (size_t r = 0; r < rows_.size(); ++r) {
+    bool alive = false;
+    for (const Measurement& m : measurements_)
+      alive = alive || (m.row == static_cast<int>(r) && m.active);
+    if (!alive) rows_[r].pose_basis.resize(3, 0);  // a dropped row adds no unknowns
   }
-  int pose_unknowns = 0;
-  for (const Row& row : rows_) pose_unknowns += static_cast<int>(row.pose_basis.cols());
-  const int dof = result_.readings_used - num_calib_columns_ - pose_unknowns;
-  double chi2 = 0;
-  for (const Measurement& m : measurements_)
-    if (m.active) chi2 += NormalizedResidual(m) * NormalizedResidual(m);
   result_.rms_normalized_residual =
-      result_.readings_used ? std::sqrt(chi2 / result_.readings_used) : 0.0;
-  result_.variance_factor = dof > 0 ? chi2 / dof : 1.0;
+      result_.readings_used ? std::sqrt(chi2_data / result_.readings_used) : 0.0;
+  result_.variance_factor = vf;
+  PriorChi2(&result_.num_priors);
   if (dof <= 0)
     return Refuse(ComputeInformation(), {},
                   "after dropping " + std::to_string(outliers) + " outlier readings, " +
                       std::to_string(result_.readings_used) + " readings remain for " +
-                      std::to_string(num_calib_columns_ + pose_unknowns) + " unknowns");
+                      std::to_string(unknowns) + " unknowns");
 
   // Identifiability: information with the poses eliminated.
   Information info = ComputeInformation();
   const int C = num_calib_columns_;
-  std::vector<int> bad;
-  Eigen::VectorXd diag = info.S.diagonal();
-  const double max_diag = std::max(diag.maxCoeff(), 1e-300);
-  Eigen::VectorXd d(C);
-  for (int i = 0; i < C; ++i) {
-    if (!(diag[i] > 1e-14 * max_diag)) {
-      bad.push_back(i);
-      d[i] = 0.0;
-    } else {
-      d[i] = 1.0 / std::sqrt(diag[i]);
+  Eigen::MatrixXd Hss_inv = Eigen::MatrixXd::Zero(C, C);
+  Eigen::VectorXd d(C);  // normalisation: 1 / sqrt of the information's diagonal
+  if (C > 0) {
+    std::vector<int> bad;
+    Eigen::VectorXd diag = info.S.diagonal();
+    const double max_diag = std::max(diag.maxCoeff(), 1e-300);
+    for (int i = 0; i < C; ++i) {
+      if (!(diag[i] > 1e-14 * max_diag)) {
+        bad.push_back(i);
+        d[i] = 0.0;
+      } else {
+        d[i] = 1.0 / std::sqrt(diag[i]);
+      }
+    }
+    if (!bad.empty()) return Refuse(info, bad, "the readings do not depend on them at these poses");
+    const Eigen::MatrixXd normalized = d.asDiagonal() * info.S * d.asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(normalized);
+    for (int k = 0; k < C; ++k) {
+      if (es.eigenvalues()[k] >= options_.rank_tolerance) continue;
+      for (int i = 0; i < C; ++i)
+        if (std::fabs(es.eigenvectors()(i, k)) > 0.2) bad.push_back(i);
+    }
+    if (!bad.empty() || !info.singular_poses.empty()) {
+      std::sort(bad.begin(), bad.end());
+      return Refuse(info, bad,
+                    "their information is rank-deficient (smallest normalised eigenvalue " +
+                        Significant(es.eigenvalues()[0], 2) +
+                        "): they trade off against each other");
     }
   }
-  if (!bad.empty()) return Refuse(info, bad, "the readings do not depend on them at these poses");
-  const Eigen::MatrixXd normalized = d.asDiagonal() * info.S * d.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(normalized);
-  for (int k = 0; k < C; ++k) {
-    if (es.eigenvalues()[k] >= options_.rank_tolerance) continue;
-    for (int i = 0; i < C; ++i)
-      if (std::fabs(es.eigenvectors()(i, k)) > 0.2) bad.push_back(i);
+  // A survey prior the estimate left by more than outlier_sigmas of its
+  // sigmas: the data contradict the survey (or the prior is in other units).
+  {
+    std::string contradicted;
+    for (const ParamBlock& b : blocks_) {
+      if (!b.used) continue;
+      const std::vector<double> w = PriorWeights(b);
+      for (size_t k = 0; k < w.size(); ++k) {
+        if (w[k] == 0.0) continue;
+        const double z = (b.value[k] - b.initial[k]) * w[k];
+        if (std::fabs(z) <= options_.outlier_sigmas) continue;
+        contradicted += std::string(contradicted.empty() ? "" : ", ") + b.name +
+                        (b.coords[k].empty() ? "" : "." + b.coords[k]) + ": estimate " +
+                        Significant(b.value[k], 6) + " is " + Significant(std::fabs(z), 3) +
+                        " sigma from the surveyed " + Significant(b.initial[k], 6);
+      }
+    }
+    if (!contradicted.empty()) {
+      GeometricCalibrationResult r = result_;
+      r.layout = layout_;
+      r.status = InvalidArgument("the data contradict the survey prior of " + contradicted +
+                                 " (more than " + Significant(options_.outlier_sigmas, 3) +
+                                 " prior sigmas): check the survey and its units, or widen the "
+                                 "prior");
+      return r;
+    }
   }
-  if (!bad.empty() || !info.singular_poses.empty()) {
-    std::sort(bad.begin(), bad.end());
-    return Refuse(info, bad,
-                  "their information is rank-deficient (smallest normalised eigenvalue " +
-                      Fmt("%.2g", es.eigenvalues()[0]) + "): they trade off against each other");
+  // Covariance: the solved columns' (J^T J / s + priors)^-1, s the variance
+  // factor when it is above 1 (the readings are then worse than their sigma
+  // says; the priors keep theirs); then the considered columns' priors
+  // carried through (delta_solved = -H_ss^-1 H_sc delta_considered).
+  result_.covariance_scale = options_.scale_covariance_by_fit ? std::max(1.0, vf) : 1.0;
+  Eigen::MatrixXd data_scaled = info.data / result_.covariance_scale;
+  if (C > 0) {
+    const Eigen::MatrixXd S_cov = data_scaled.topLeftCorner(C, C) + PriorInformation();
+    const Eigen::MatrixXd n_cov = d.asDiagonal() * S_cov * d.asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es_cov(n_cov);
+    Hss_inv = d.asDiagonal() *
+              (es_cov.eigenvectors() * es_cov.eigenvalues().cwiseInverse().asDiagonal() *
+               es_cov.eigenvectors().transpose()) *
+              d.asDiagonal();
   }
-  Eigen::MatrixXd cov = d.asDiagonal() *
-                        (es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-                         es.eigenvectors().transpose()) *
-                        d.asDiagonal();
-  if (options_.scale_covariance_by_fit) cov *= result_.variance_factor;
+  const int K = num_consider_columns_;
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(C + K, C + K);
+  cov.topLeftCorner(C, C) = Hss_inv;
+  if (K > 0) {
+    Eigen::VectorXd prior_var(K);
+    for (const ParamBlock& b : blocks_) {
+      if (!b.used) continue;
+      for (int c = 0; c < b.considered(); ++c) {
+        int axis = 0;
+        for (int i = 0; i < b.consider.rows(); ++i)
+          if (b.consider(i, c) != 0.0) axis = i;
+        prior_var[b.first_consider - C + c] = b.prior_sigma[axis] * b.prior_sigma[axis];
+      }
+    }
+    if (C > 0) {
+      const Eigen::MatrixXd gain = Hss_inv * data_scaled.block(0, C, C, K);  // C x K
+      cov.topLeftCorner(C, C) += gain * prior_var.asDiagonal() * gain.transpose();
+      cov.block(0, C, C, K) = -gain * prior_var.asDiagonal();
+      cov.block(C, 0, K, C) = cov.block(0, C, C, K).transpose();
+    }
+    cov.bottomRightCorner(K, K) = prior_var.asDiagonal();
+  }
 
-  // Bounds on the standard deviations.
-  double max_length_sd = options_.max_length_std_dev;
-  if (max_length_sd <= 0) {
-    std::vector<double> ranges;
-    for (const Transducer& t : layout_.transducers) ranges.push_back(t.range);
-    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
-    max_length_sd = 0.05 * ranges[ranges.size() / 2];
-  }
+  // Limits on the standard deviations, as lengths.
+  std::vector<double> sigmas;
+  for (const Transducer& t : layout_.transducers) sigmas.push_back(t.sigma);
+  std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+  const double sigma_ref = sigmas[sigmas.size() / 2];
+  const double length_limit = options_.max_std_dev_sigmas * sigma_ref;
   std::vector<CalibratedParameter> params;
   std::vector<int> too_loose;
   std::string loose_text;
@@ -1233,33 +1268,35 @@ GeometricCalibrationResult Calibrator::Run() {
     const Eigen::MatrixXd block_cov =
         b.basis * cov.block(b.first_column, b.first_column, b.tangent(), b.tangent()) *
         b.basis.transpose();
-    const bool is_scale = b.coords[0] == "scale";
-    const bool is_time = static_cast<int>(bi) == dt_block_;
-    const double bound = is_scale  ? options_.max_scale_std_dev
-                         : is_time ? options_.max_time_offset_std_dev_s
-                                   : max_length_sd;
+    const double equivalent = LengthEquivalent(b.first_column);
     for (int i = 0; i < static_cast<int>(b.value.size()); ++i) {
-      if (b.basis.row(i).norm() == 0.0) continue;
+      if (!Solved(b, i)) continue;
       CalibratedParameter p;
       p.name = b.coords[i].empty() ? b.name : b.name + "." + b.coords[i];
       p.initial = b.initial[i];
       p.value = b.value[i];
       p.std_dev = std::sqrt(std::max(block_cov(i, i), 0.0));
-      if (!(p.std_dev <= bound)) {
+      p.prior_sigma = b.prior_sigma[i];
+      // A limit in the parameter's own units.
+      p.limit =
+          equivalent > 0 ? length_limit / equivalent : std::numeric_limits<double>::infinity();
+      if (p.prior_sigma > 0) p.limit = std::max(p.limit, p.prior_sigma);
+      if (!(p.std_dev <= p.limit)) {
         for (int c = 0; c < b.tangent(); ++c)
           if (b.basis(i, c) != 0.0) too_loose.push_back(b.first_column + c);
-        loose_text += (loose_text.empty() ? "" : ", ") + p.name + " +- " + Fmt("%.3g", p.std_dev);
+        loose_text += (loose_text.empty() ? "" : ", ") + p.name + " +- " +
+                      Significant(p.std_dev, 3) + " (limit " + Significant(p.limit, 3) + ")";
       }
       params.push_back(p);
     }
   }
   if (!too_loose.empty())
     return Refuse(info, too_loose,
-                  "badly spread poses leave standard deviations above the bounds (" + loose_text +
-                      "; bounds " + Fmt("%.3g", max_length_sd) + " " +
-                      LengthUnitName(layout_.units) + ", scale " +
-                      Fmt("%.3g", options_.max_scale_std_dev) + ", time " +
-                      Fmt("%.3g", options_.max_time_offset_std_dev_s) + " s)");
+                  "standard deviations above their limits: " + loose_text + "; a limit is " +
+                      Significant(options_.max_std_dev_sigmas, 3) + " x the median sigma (" +
+                      Significant(length_limit, 3) + " " + LengthUnitName(layout_.units) +
+                      " as a length: a scale's std dev times its range, the time offset's "
+                      "times the rows' RMS speed) or the parameter's prior if larger");
 
   // Accepted: the calibrated layout.
   GeometricCalibrationResult r = result_;
@@ -1281,6 +1318,42 @@ GeometricCalibrationResult Calibrator::Run() {
     out.transducers[i].scale = blocks_[scale_block_[i]].value[0];
   }
   out.time_offset_s = blocks_[dt_block_].value[0];
+  out.calibration_region = Region();
+  // Covariance in layout numbers: every coordinate a solved or considered
+  // direction moves.
+  {
+    std::vector<LayoutParameter> which;
+    std::vector<Eigen::RowVectorXd> map_rows;  // ambient coordinate <- tangent columns
+    for (const ParamBlock& b : blocks_) {
+      if (!b.used) continue;
+      for (int i = 0; i < static_cast<int>(b.value.size()); ++i) {
+        Eigen::RowVectorXd m = Eigen::RowVectorXd::Zero(C + K);
+        if (b.tangent() > 0) m.segment(b.first_column, b.tangent()) = b.basis.row(i);
+        if (b.considered() > 0) m.segment(b.first_consider, b.considered()) = b.consider.row(i);
+        if (m.norm() == 0.0) continue;
+        which.push_back(LayoutParameter{
+            b.kind, b.index,
+            b.kind == LayoutParameter::Kind::kAnchor || b.kind == LayoutParameter::Kind::kAttachment
+                ? i
+                : 0});
+        map_rows.push_back(m);
+      }
+    }
+    if (!which.empty()) {
+      Eigen::MatrixXd M(static_cast<Eigen::Index>(which.size()), C + K);
+      for (size_t k = 0; k < which.size(); ++k) M.row(static_cast<Eigen::Index>(k)) = map_rows[k];
+      Eigen::MatrixXd P = M * cov * M.transpose();
+      for (Eigen::Index i = 0; i < P.rows(); ++i)
+        for (Eigen::Index j = 0; j < i; ++j) P(j, i) = P(i, j);  // exactly symmetric
+      CalibrationCovariance covariance;
+      for (const LayoutParameter& p : which)
+        covariance.parameters.push_back(LayoutParameterName(out, p));
+      covariance.matrix = P;
+      out.calibration_covariance = covariance;
+    } else {
+      out.calibration_covariance.reset();
+    }
+  }
   if (self_calibration_) {
     for (const Row& row : rows_) {
       r.pose_times.push_back(row.t);
@@ -1289,12 +1362,12 @@ GeometricCalibrationResult Calibrator::Run() {
   }
   Status v = ValidateLayout(out, "calibrated layout");
   if (!v.ok()) r.status = Status(StatusCode::kNotConverged, v.message());
-  if (summary.termination_type == ceres::FAILURE)
+  if (solver_called_ && summary.termination_type == ceres::FAILURE)
     r.status = Status(StatusCode::kNotConverged, "Ceres failed: " + summary.message);
   return r;
 }
 
-}  // namespace
+}  // namespace internal
 
 std::string CalibrationParameterSet::ToString() const {
   std::string s;
@@ -1334,15 +1407,62 @@ Status ParseCalibrationParameterSet(const std::string& list, CalibrationParamete
     else
       return InvalidArgument("--solve: unknown parameter group '" + item +
                              "' (known: anchors, anchors_z, attachments, attachments_z, "
-                             "zero_length, scale, time_offset)");
+                             "zero_length, scale, time_offset; or auto)");
   }
   if (set->empty()) return InvalidArgument("--solve: empty list");
+  return Status::Ok();
+}
+
+std::vector<CalibrationParameterSet> DefaultCalibrationCandidates() {
+  std::vector<CalibrationParameterSet> out;
+  out.push_back(CalibrationParameterSet());  // none
+  for (int mask = 0; mask < 8; ++mask) {
+    CalibrationParameterSet s;
+    s.zero_length = true;
+    s.scale = mask & 1;
+    s.attachments = mask & 2;
+    s.anchors = mask & 4;
+    out.push_back(s);
+  }
+  return out;
+}
+
+Status ParseCalibrationCandidates(const std::string& text,
+                                  std::vector<CalibrationParameterSet>* candidates) {
+  candidates->clear();
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t end = std::min(text.find(';', start), text.size());
+    std::string item = text.substr(start, end - start);
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    if (item == "none") {
+      candidates->push_back(CalibrationParameterSet());
+    } else if (!item.empty()) {
+      CalibrationParameterSet set;
+      Status s = ParseCalibrationParameterSet(item, &set);
+      if (!s.ok()) return s;
+      candidates->push_back(set);
+    }
+    start = end + 1;
+  }
+  if (candidates->empty()) return InvalidArgument("--solve_candidates: no candidate list");
   return Status::Ok();
 }
 
 std::string GeometricCalibrationResult::Report() const {
   std::ostringstream o;
   char line[256];
+  if (!candidates.empty()) {
+    o << "model choice: held-out RMS (sigmas, residuals clipped at the outlier threshold)\n";
+    for (const CandidateScore& c : candidates) {
+      std::snprintf(line, sizeof(line), "  %-42s %10s  %d folds%s%s\n", c.solve.c_str(),
+                    FixedOrNa(c.held_out_rms, 4).c_str(), c.folds_fitted,
+                    c.chosen ? "  <- chosen" : "",
+                    c.note.empty() ? "" : ("  (" + c.note + ")").c_str());
+      o << line;
+    }
+  }
   std::snprintf(line, sizeof(line), "%-26s %14s %14s %12s\n", "parameter", "initial", "estimate",
                 "std_dev");
   o << line;
@@ -1355,6 +1475,18 @@ std::string GeometricCalibrationResult::Report() const {
     << ", outliers dropped " << outliers << ", rms residual "
     << Fmt("%.3f", rms_normalized_residual) << " sigma, variance factor "
     << Fmt("%.3f", variance_factor) << "\n";
+  if (num_priors > 0 || covariance_scale != 1.0)
+    o << "survey priors in the fit " << num_priors << ", covariance scaled by "
+      << Fmt("%.3f", covariance_scale) << " (the variance factor when above 1)\n";
+  if (sigma_factor != 1.0)
+    o << "sigmas from the calibration rows: multiplied by " << Fmt("%.4f", sigma_factor) << "\n";
+  if (correlation_rows > 1.0)
+    o << "reading errors correlated over " << Fmt("%.1f", correlation_rows)
+      << " rows (integrated autocorrelation time): the readings weigh 1/"
+      << Fmt("%.1f", correlation_rows) << " each against the priors and in the covariance\n";
+  if (machine_height != 0.0)
+    o << "machine height from the truth's z: " << Fmt("%.4f", machine_height) << " "
+      << LengthUnitName(layout.units) << " added to every attachment's z\n";
   if (!gauge.empty()) o << "gauge: " << gauge << "\n";
   return o.str();
 }
@@ -1364,9 +1496,15 @@ std::string GeometricCalibrationResult::ToJson() const {
   j["status"] = StatusCodeName(status.code());
   j["message"] = status.message();
   j["parameters"] = nlohmann::json::array();
-  for (const CalibratedParameter& p : parameters)
-    j["parameters"].push_back(
-        {{"name", p.name}, {"initial", p.initial}, {"value", p.value}, {"std_dev", p.std_dev}});
+  for (const CalibratedParameter& p : parameters) {
+    nlohmann::json e = {{"name", p.name},
+                        {"initial", p.initial},
+                        {"value", p.value},
+                        {"std_dev", p.std_dev},
+                        {"limit", p.limit}};
+    if (p.prior_sigma >= 0) e["prior_sigma"] = p.prior_sigma;
+    j["parameters"].push_back(e);
+  }
   j["units"] = LengthUnitName(layout.units);
   j["rows_in_log"] = rows_in_log;
   j["rows_used"] = rows_used;
@@ -1374,31 +1512,26 @@ std::string GeometricCalibrationResult::ToJson() const {
   j["outliers"] = outliers;
   j["rms_normalized_residual"] = rms_normalized_residual;
   j["variance_factor"] = variance_factor;
+  j["covariance_scale"] = covariance_scale;
+  j["num_priors"] = num_priors;
+  j["sigma_factor"] = sigma_factor;
+  j["correlation_rows"] = correlation_rows;
+  j["machine_height"] = machine_height;
   j["gauge"] = gauge;
   j["unidentified"] = unidentified;
   j["suggested_poses"] = nlohmann::json::array();
   for (const Pose2& p : suggested_poses)
     j["suggested_poses"].push_back(
         {{"x", p.x}, {"y", p.y}, {"heading_deg", RadToDeg(p.heading_rad)}});
+  j["candidates"] = nlohmann::json::array();
+  for (const CandidateScore& c : candidates) {
+    nlohmann::json e = {{"solve", c.solve}, {"folds_fitted", c.folds_fitted}, {"chosen", c.chosen}};
+    e["held_out_rms"] =
+        std::isfinite(c.held_out_rms) ? nlohmann::json(c.held_out_rms) : nlohmann::json(nullptr);
+    if (!c.note.empty()) e["note"] = c.note;
+    j["candidates"].push_back(e);
+  }
   return j.dump(2) + "\n";
-}
-
-CalibrationPlan PlanCalibrationPoses(const Layout& layout, const CalibrationPlanOptions& options) {
-  CalibrationPlan plan;
-  plan.status = ValidateLayout(layout, "layout");
-  if (!plan.status.ok()) return plan;
-  // The calibrator's set-up needs a log: one row of zeros (never solved).
-  ReadingsLog log;
-  log.source = "plan";
-  log.t = {0.0};
-  log.readings = {Eigen::VectorXd::Zero(layout.num_transducers())};
-  TruthLog truth;
-  truth.t = {0.0};
-  truth.poses = {Pose2()};
-  GeometricCalibrationOptions go;
-  go.solve = options.solve;
-  Calibrator calibrator(layout, log, options.surveyed_poses ? &truth : nullptr, go);
-  return calibrator.Plan(options);
 }
 
 GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const ReadingsLog& readings,
@@ -1411,7 +1544,9 @@ GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const Readin
     r.status = v;
     return r;
   }
-  Calibrator calibrator(initial, readings, truth, options);
+  if (options.solve_auto)
+    return internal::SelectCalibrationModel(initial, readings, truth, options);
+  internal::Calibrator calibrator(initial, readings, truth, options);
   return calibrator.Run();
 }
 

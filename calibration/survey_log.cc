@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "common/file_util.h"
@@ -55,6 +56,9 @@ Status ParseTruthLog(const std::string& text, const std::string& source, TruthLo
   std::vector<int> cols;
   s = table.RequireColumns({"t", "x", "y", "heading_deg"}, &cols);
   if (!s.ok()) return s;
+  int z_col = -1;
+  for (size_t c = 0; c < table.columns.size(); ++c)
+    if (table.columns[c] == "z") z_col = static_cast<int>(c);
   double previous_heading = 0.0;
   for (int r = 0; r < static_cast<int>(table.rows.size()); ++r) {
     double v[4];
@@ -73,6 +77,15 @@ Status ParseTruthLog(const std::string& text, const std::string& source, TruthLo
     previous_heading = heading;
     log->t.push_back(v[0]);
     log->poses.emplace_back(v[1], v[2], heading);
+    if (z_col >= 0) {
+      double z = 0.0;
+      s = table.GetDouble(r, z_col, &z);
+      if (!s.ok()) return s;
+      if (!std::isfinite(z))
+        return InvalidArgument(source + ":" + std::to_string(table.line_numbers[r]) +
+                               ": z: must be finite");
+      log->z.push_back(z);
+    }
   }
   if (log->t.empty()) return InvalidArgument(source + ": no truth rows");
   return Status::Ok();
@@ -85,10 +98,13 @@ Status LoadTruthLog(const std::string& path, TruthLog* log) {
   return ParseTruthLog(text, path, log);
 }
 
-bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose) {
+bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose, double* z) {
+  if (z != nullptr) *z = std::numeric_limits<double>::quiet_NaN();
   if (truth.t.empty() || !(t >= truth.t.front()) || !(t <= truth.t.back())) return false;
+  const bool has_z = truth.z.size() == truth.t.size();
   if (truth.t.size() == 1) {
     *pose = truth.poses[0];
+    if (z != nullptr && has_z) *z = truth.z[0];
     return true;
   }
   size_t k = std::upper_bound(truth.t.begin(), truth.t.end(), t) - truth.t.begin();
@@ -99,6 +115,7 @@ bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose) {
   const Pose2& b = truth.poses[k];
   *pose = Pose2(a.x + u * (b.x - a.x), a.y + u * (b.y - a.y),
                 a.heading_rad + u * (b.heading_rad - a.heading_rad));
+  if (z != nullptr && has_z) *z = truth.z[k - 1] + u * (truth.z[k] - truth.z[k - 1]);
   return true;
 }
 

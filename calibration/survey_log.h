@@ -4,7 +4,8 @@
 // t,x,y,heading_deg; other columns ignored).
 //
 // Truth poses are interpolated linearly at the readings' times (heading
-// unwrapped first, so interpolation never jumps across +-180 deg); a reading
+// unwrapped first, so interpolation never jumps across +-180 deg). An optional
+// truth column `z` (FORMATS.md: the machine frame's height) is kept. A reading
 // stamped t was taken at t + time_offset_s on the truth clock (layout key
 // `time_offset_s`).
 #ifndef WIREPOSE_CALIBRATION_SURVEY_LOG_H_
@@ -31,6 +32,7 @@ struct TruthLog {
   std::string source;
   std::vector<double> t;     // seconds, strictly increasing
   std::vector<Pose2> poses;  // heading unwrapped (continuous)
+  std::vector<double> z;     // the optional z column (empty when absent)
   int num_rows() const { return static_cast<int>(t.size()); }
 };
 
@@ -43,8 +45,8 @@ Status LoadTruthLog(const std::string& path, TruthLog* log);
 Status ParseTruthLog(const std::string& text, const std::string& source, TruthLog* log);
 
 // Linear interpolation at time t; false when t is outside [t.front(),
-// t.back()].
-bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose);
+// t.back()]. `z` (optional) gets the interpolated z column (NaN without one).
+bool InterpolateTruth(const TruthLog& truth, double t, Pose2* pose, double* z = nullptr);
 
 }  // namespace wirepose
 

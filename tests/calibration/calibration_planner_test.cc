@@ -7,6 +7,7 @@
 
 #include "calibration/geometric_calibration.h"
 #include "estimator/cable_model.h"
+#include "layout_opt/layout_problem.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -91,6 +92,99 @@ TEST(CalibrationPlanner, ReportsUnreachableTargets) {
   EXPECT_EQ(plan.poses.size(), 5u);
   o.solve.time_offset = true;
   EXPECT_FALSE(PlanCalibrationPoses(testing_util::NominalLayout(), o).status.ok());
+}
+
+// Issue 17: the mine engineer's own mine: a 16 ft entry (|y| <= 8), a
+// crosscut to the left at 30 <= x <= 50, a 30 ft machine (body 0..30 x +-5)
+// with its conveyor boom. Every planned pose must fit there (body and boom
+// inside the free space, cables in free space and clear of the body and
+// boom: layout_opt's own tests). The same request without the mine plans
+// poses that do not fit: the check has teeth.
+TEST(CalibrationPlanner, PosesFitTheMine) {
+  LayoutProblem problem;
+  ASSERT_TRUE(LoadLayoutProblem(
+                  testing_util::SourcePath("data/layout_problems/ic9254_reference.json"), &problem)
+                  .ok());
+  problem.free_space.clear();
+  problem.free_space.push_back(Polygon2{{{-20, -8}, {90, -8}, {90, 8}, {-20, 8}}});
+  problem.free_space.push_back(Polygon2{{{30, 8}, {50, 8}, {50, 45}, {30, 45}}});
+  problem.body_machine.min = Eigen::Vector3d(0, -5, 0);
+  problem.body_machine.max = Eigen::Vector3d(30, 5, 3.5);
+  const Layout layout = testing_util::NominalLayout();
+  CalibrationPlanOptions o = Options("anchors,zero_length", true, 0.02);
+  const CalibrationPlan free_plan = PlanCalibrationPoses(layout, o);
+  ASSERT_FALSE(free_plan.poses.empty());
+  int misfits = 0;
+  for (const Pose2& p : free_plan.poses) misfits += !PoseFitsTheMine(problem, layout, p);
+  EXPECT_GT(misfits, 0) << "the unconstrained plan happens to fit: the test proves nothing";
+  o.problem = &problem;
+  const CalibrationPlan plan = PlanCalibrationPoses(layout, o);
+  ASSERT_FALSE(plan.poses.empty()) << plan.status.ToString();
+  EXPECT_LT(plan.candidates_feasible, plan.candidates_considered);
+  for (const Pose2& p : plan.poses) {
+    std::string why;
+    EXPECT_TRUE(PoseFitsTheMine(problem, layout, p, &why))
+        << p.x << ", " << p.y << ", " << RadToDeg(p.heading_rad) << ": " << why;
+  }
+  // A machine turned 90 deg in the 16 ft entry does not fit; in the crosscut's
+  // mouth, heading along the entry, it does.
+  std::string why;
+  EXPECT_FALSE(PoseFitsTheMine(problem, layout, Pose2(15, 0, DegToRad(90)), &why));
+  EXPECT_NE(why.find("body"), std::string::npos) << why;
+  EXPECT_TRUE(PoseFitsTheMine(problem, layout, Pose2(15, 0, 0), &why)) << why;
+  // Units must agree.
+  problem.units = LengthUnit::kMeters;
+  EXPECT_FALSE(PlanCalibrationPoses(layout, o).status.ok());
+}
+
+// Issue 17: the plan alternated poses 100 deg apart. Now repeats are driven
+// together and the distinct poses in an order no segment reversal (2-opt)
+// shortens; the reported drive time is that path's.
+TEST(CalibrationPlanner, PosesFormADrivablePath) {
+  const Layout layout = testing_util::NominalLayout();
+  const CalibrationPlan plan =
+      PlanCalibrationPoses(layout, Options("anchors,zero_length", true, 0.02));
+  ASSERT_TRUE(plan.status.ok()) << plan.status.ToString();
+  auto same = [](const Pose2& a, const Pose2& b) {
+    return a.x == b.x && a.y == b.y && a.heading_rad == b.heading_rad;
+  };
+  std::vector<Pose2> distinct;
+  for (size_t k = 0; k < plan.poses.size(); ++k) {
+    if (k > 0 && same(plan.poses[k], plan.poses[k - 1])) continue;
+    for (const Pose2& d : distinct)
+      EXPECT_FALSE(same(d, plan.poses[k])) << "pose " << k << " revisited";
+    distinct.push_back(plan.poses[k]);
+  }
+  ASSERT_GE(distinct.size(), 3u);
+  auto time = [&](const std::vector<Pose2>& path) {
+    double t = 0;
+    for (size_t k = 1; k < path.size(); ++k)
+      t += DriveTimeS(path[k - 1], path[k], layout.units, 0.164592, 3.23);
+    return t;
+  };
+  EXPECT_NEAR(plan.drive_time_s, time(distinct), 1e-9);
+  for (size_t i = 1; i + 1 < distinct.size(); ++i)
+    for (size_t j = i + 1; j < distinct.size(); ++j) {
+      std::vector<Pose2> trial = distinct;
+      std::reverse(trial.begin() + i, trial.begin() + j + 1);
+      EXPECT_GE(time(trial), time(distinct) - 1e-9) << i << ".." << j;
+    }
+  // The start: the planned pose nearest the anchors (x = 0).
+  for (const Pose2& d : distinct)
+    EXPECT_GE(d.Translation().norm(), distinct[0].Translation().norm() - 1e-9);
+}
+
+TEST(CalibrationPlanner, DriveTimeAtTheMachinesLimits) {
+  // SCENARIO.md: 0.54 ft/s and 3.23 deg/s.
+  EXPECT_NEAR(DriveTimeS(Pose2(0, 0, 0), Pose2(5.4, 0, 0), LengthUnit::kFeet, 0.164592, 3.23), 10.0,
+              1e-9);
+  EXPECT_NEAR(
+      DriveTimeS(Pose2(0, 0, 0), Pose2(1, 0, DegToRad(32.3)), LengthUnit::kFeet, 0.164592, 3.23),
+      10.0, 1e-9);
+  // Across +-180 deg the short way.
+  EXPECT_NEAR(DriveTimeS(Pose2(0, 0, DegToRad(170)), Pose2(0, 0, DegToRad(-170)), LengthUnit::kFeet,
+                         0.164592, 3.23),
+              20.0 / 3.23, 1e-9);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -116,8 +117,12 @@ TEST(GeometricCalibration, SelfCalibrationWithOutliers) {
   const Layout nominal = testing_util::NominalLayout();
   const Layout truth = PerturbedTruth(nominal, true);
   const Survey s = Simulate(truth, 250, 0.01, 11);
-  const GeometricCalibrationResult r =
-      CalibrateGeometry(nominal, s.readings, nullptr, Solve("anchors,attachments,zero_length"));
+  // The estimates' consistency is checked here, not their acceptance: these
+  // std devs (~0.1-0.2 ft, 5-9 reading sigmas) are beyond the default limit
+  // (RefusesStdDevsBeyondTheLimit).
+  GeometricCalibrationOptions o = Solve("anchors,attachments,zero_length");
+  o.max_std_dev_sigmas = std::numeric_limits<double>::infinity();
+  const GeometricCalibrationResult r = CalibrateGeometry(nominal, s.readings, nullptr, o);
   // Gauge: A1 fixed, A2 on its bearing (+y, so only A2.y moves), M9 fixed,
   // M10 on its bearing (M10.y); 4 zero lengths. With one redundant cable per
   // pose the zero lengths are known to ~0.1 ft only.
@@ -154,8 +159,9 @@ TEST(GeometricCalibration, SelfCalibrationOfEightCables) {
   truth.anchors[3].xyz_local += Eigen::Vector3d(-0.35, 0.2, 0);
   for (int i = 0; i < 8; ++i) truth.transducers[i].zero_length = 0.1 * (i % 3) - 0.1;
   const Survey s = Simulate(truth, 150, 0.01, 37);
-  const GeometricCalibrationResult r =
-      CalibrateGeometry(nominal, s.readings, nullptr, Solve("anchors,zero_length"));
+  GeometricCalibrationOptions o = Solve("anchors,zero_length");
+  o.max_std_dev_sigmas = std::numeric_limits<double>::infinity();  // consistency, not acceptance
+  const GeometricCalibrationResult r = CalibrateGeometry(nominal, s.readings, nullptr, o);
   // A2.y, A3.x, A3.y, A4.x, A4.y and 8 zero lengths. An anchor's coordinate
   // along its cables trades off against their zero lengths: ~0.1-0.15 ft.
   ExpectWithin3Sigma(r, truth, 13, 0.25);

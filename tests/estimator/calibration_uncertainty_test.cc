@@ -257,7 +257,9 @@ TEST(CalibrationUncertainty, ProtectionTermsUseTheEstimatorsMultipliers) {
     const CalibrationProtectionTerms t = CalibrationProtection(P, n, 1e-7);
     EXPECT_NEAR(t.position, pl.k_md(n) * 0.02, 1e-12) << n;
     // K1 = Q^-1(1e-7 / (2 (n + 1))) = Q^-1(1e-8) = 5.612 for n = 4 (normal table).
-    if (n == 4) EXPECT_NEAR(t.heading_rad / 3e-3, 5.612, 0.001);
+    if (n == 4) {
+      EXPECT_NEAR(t.heading_rad / 3e-3, 5.612, 0.001);
+    }
   }
 }
 

@@ -1,0 +1,81 @@
+// A survey generator for the calibration tests, independent of the
+// calibration code: poses in a region, readings of a true layout from
+// estimator/cable_model.h, Gaussian errors of each transducer's sigma times a
+// factor, white or AR(1)-correlated from row to row, and an optional truth z
+// column.
+#ifndef WIREPOSE_TESTS_CALIBRATION_SIMULATED_SURVEY_H_
+#define WIREPOSE_TESTS_CALIBRATION_SIMULATED_SURVEY_H_
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "calibration/survey_log.h"
+#include "estimator/cable_model.h"
+#include "estimator/layout.h"
+#include "estimator/pose2.h"
+
+namespace wirepose {
+namespace testing_util {
+
+struct SurveyOptions {
+  int num_poses = 150;
+  // Pose region (SCENARIO.md entry) and heading range (deg).
+  double x_min = 10, x_max = 45, y_min = -6, y_max = 6, h_min_deg = -30, h_max_deg = 90;
+  // Poses along a smooth random walk instead of independent draws (so that
+  // time blocks are places).
+  bool path = false;
+  double noise_factor = 1.0;      // error sigma = factor * the layout's sigma
+  double ar1 = 0.0;               // row-to-row correlation of each cable's error
+  double dt = 0.2;                // s between rows
+  double truth_z = std::nan("");  // a truth z column when finite
+};
+
+struct SimulatedSurvey {
+  ReadingsLog readings;
+  TruthLog truth;
+};
+
+inline SimulatedSurvey SimulateSurvey(const Layout& truth_layout, const SurveyOptions& o,
+                                      unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(o.x_min, o.x_max), uy(o.y_min, o.y_max),
+      uh(o.h_min_deg, o.h_max_deg);
+  std::normal_distribution<double> n01(0, 1);
+  SimulatedSurvey s;
+  s.readings.source = "simulated";
+  s.truth.source = "simulated truth";
+  const int m = truth_layout.num_transducers();
+  Eigen::VectorXd error = Eigen::VectorXd::Zero(m);
+  Pose2 pose(ux(rng), uy(rng), DegToRad(uh(rng)));
+  for (int k = 0; k < o.num_poses; ++k) {
+    if (o.path) {
+      // Bounded random walk: a small step toward a random target.
+      const Pose2 target(ux(rng), uy(rng), DegToRad(uh(rng)));
+      pose = Pose2(pose.x + 0.05 * (target.x - pose.x), pose.y + 0.05 * (target.y - pose.y),
+                   pose.heading_rad + 0.05 * (target.heading_rad - pose.heading_rad));
+    } else if (k > 0) {
+      pose = Pose2(ux(rng), uy(rng), DegToRad(uh(rng)));
+    }
+    Eigen::VectorXd r;
+    PredictReadings(truth_layout, pose, &r);
+    for (int i = 0; i < m; ++i) {
+      const double sigma = o.noise_factor * truth_layout.transducers[i].sigma;
+      error[i] = k == 0 ? sigma * n01(rng)
+                        : o.ar1 * error[i] + std::sqrt(1 - o.ar1 * o.ar1) * sigma * n01(rng);
+      r[i] += error[i];
+    }
+    const double t = o.dt * k;
+    s.readings.t.push_back(t);
+    s.readings.readings.push_back(r);
+    s.truth.t.push_back(t);
+    s.truth.poses.push_back(pose);
+    if (std::isfinite(o.truth_z)) s.truth.z.push_back(o.truth_z);
+  }
+  return s;
+}
+
+}  // namespace testing_util
+}  // namespace wirepose
+
+#endif  // WIREPOSE_TESTS_CALIBRATION_SIMULATED_SURVEY_H_
