@@ -7,9 +7,12 @@
 //       [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,2:T2]]
 // Geometric: estimate anchors, attachments, zero lengths, scales, time offset:
 //   wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]
-//       --solve=anchors,zero_length --out=CALIBRATED.json
-//       [--report_json=R.json]
-//       [--poses_out=P.csv]
+//       --solve=anchors,zero_length|auto --out=CALIBRATED.json
+//       [--report_json=R.json] [--poses_out=P.csv]
+//       [--estimate_sigma] [--height_from_truth]
+// Plan: the poses to drive to, in driving order:
+//   wirepose_calibrate --layout=L.json --solve=LIST --plan_out=POSES.csv
+//       [--plan_problem=PROBLEM.json]
 // Prints a table; writes every output atomically; one error line and a
 // non-zero exit on bad input or when the data cannot identify the request.
 #include <gflags/gflags.h>
@@ -28,8 +31,10 @@
 #include "calibration/geometric_calibration.h"
 #include "calibration/survey_log.h"
 #include "common/file_util.h"
+#include "common/text_format.h"
 #include "estimator/layout.h"
 #include "io/readings_csv.h"
+#include "layout_opt/layout_problem.h"
 
 DEFINE_string(bench, "",
               "bench mode: CSV of "
@@ -44,6 +49,11 @@ DEFINE_string(bench_use_ideal_for, "",
               "bench: transducer ids whose volts come from the ideal_v column "
               "(5 reproduces "
               "appendix B's transducer 5 and general equations)");
+DEFINE_double(bench_accuracy_pct_fs, 0.1,
+              "bench: the transducers' stated accuracy, pct of full scale (the largest bench "
+              "travel); a line that misses its points by more exits non-zero (IC 9254: 0.1)");
+DEFINE_bool(accept_out_of_spec, false,
+            "bench: write the calibration even when a line misses the stated accuracy");
 DEFINE_string(merge_into, "",
               "bench: layout JSON whose transducers get the fitted `calibration` (slope "
               "converted to the layout's units); rewritten in place unless --merged_out");
@@ -59,7 +69,22 @@ DEFINE_string(truth, "",
               "reading times; without it the poses are estimated too (self-calibration)");
 DEFINE_string(solve, "",
               "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
-              "zero_length, scale, time_offset");
+              "zero_length, scale, time_offset; or auto: the candidate list that predicts "
+              "held-out time blocks of the rows best (blocked cross-validation)");
+DEFINE_string(solve_candidates, "",
+              "geometric --solve=auto: the candidate lists, ';' between them, 'none' = the "
+              "layout as it is (default: none and zero_length with every combination of "
+              "scale, attachments, anchors)");
+DEFINE_int32(cv_folds, 5, "geometric --solve=auto: time blocks of the cross-validation");
+DEFINE_int32(cv_max_rows, 1000, "geometric --solve=auto: rows of each block's fit at most");
+DEFINE_double(max_std_dev_sigmas, 3.0,
+              "geometric: refuse a calibration whose std dev (as a length) exceeds this many "
+              "times the layout's median sigma (or the parameter's prior, if larger)");
+DEFINE_bool(estimate_sigma, false,
+            "geometric: set the calibrated layout's sigmas from the calibration rows' residuals");
+DEFINE_bool(height_from_truth, false,
+            "geometric: add the mean of the truth's z column (the machine frame's height) over "
+            "the rows to every attachment's z");
 DEFINE_string(report_json, "", "geometric: write the parameters with standard deviations (JSON)");
 DEFINE_string(poses_out, "", "geometric self-calibration: write the estimated poses (CSV)");
 DEFINE_int32(max_rows, 0,
@@ -87,6 +112,10 @@ DEFINE_string(plan_region, "10,45,-6,6,-30,90",
               "plan: candidate region "
               "x_min,x_max,y_min,y_max,heading_min_deg,heading_max_deg");
 DEFINE_int32(plan_max_poses, 60, "plan: most poses to plan");
+DEFINE_string(plan_problem, "",
+              "plan: layout problem JSON (the mine's free space, the machine's body and "
+              "keep-out boxes, docs/LAYOUT.md): only poses the machine can take there");
+DEFINE_string(plan_start, "", "plan: x,y,heading_deg where the machine starts the path");
 
 namespace {
 
@@ -99,14 +128,27 @@ const char kUsage[] =
     "  geometric: wirepose_calibrate --layout=INITIAL.json --readings=R.csv "
     "[--truth=T.csv]\n"
     "             --solve=anchors,zero_length,... --out=CALIBRATED.json\n"
+    "             (--solve=auto: the list that predicts held-out rows best)\n"
     "  plan:      wirepose_calibrate --layout=L.json --solve=LIST "
     "--plan_out=POSES.csv\n"
-    "             [--plan_self_calibration] [--plan_target_std_dev=0.02] "
-    "[--plan_region=...]";
+    "             [--plan_problem=PROBLEM.json] [--plan_self_calibration] "
+    "[--plan_target_std_dev=0.02] [--plan_region=...]";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_calibrate: " << message << "\n";
   return 1;
+}
+
+// "x,y,heading_deg" into a pose.
+bool ParsePoseFlag(const std::string& text, wirepose::Pose2* pose) {
+  std::vector<std::string> f;
+  wirepose::SplitCsvLine(text, &f);
+  double v[3];
+  if (f.size() != 3) return false;
+  for (int k = 0; k < 3; ++k)
+    if (!wirepose::ParseDouble(f[k], &v[k]) || !std::isfinite(v[k])) return false;
+  *pose = wirepose::Pose2(v[0], v[1], wirepose::DegToRad(v[2]));
+  return true;
 }
 
 int RunBench() {
@@ -138,6 +180,11 @@ int RunBench() {
   wirepose::BenchCalibration cal;
   s = wirepose::FitBenchCalibration(data, &cal);
   if (!s.ok()) return Fail(s.message());
+  s = wirepose::CheckBenchAccuracy(data, cal, FLAGS_bench_accuracy_pct_fs);
+  if (!s.ok()) {
+    if (!FLAGS_accept_out_of_spec) return Fail(s.message() + " (--accept_out_of_spec writes it)");
+    std::cerr << "warning: " << s.message() << "\n";
+  }
 
   // Prepare every output before writing any.
   wirepose::Layout layout;
@@ -191,9 +238,21 @@ int RunPlan() {
   options.target_length_std_dev = FLAGS_plan_target_std_dev;
   options.target_scale_std_dev = FLAGS_plan_target_scale_std_dev;
   options.max_poses = FLAGS_plan_max_poses;
+  if (!FLAGS_plan_start.empty()) {
+    wirepose::Pose2 start;
+    if (!ParsePoseFlag(FLAGS_plan_start, &start))
+      return Fail("--plan_start: expected x,y,heading_deg, got '" + FLAGS_plan_start + "'");
+    options.start = start;
+  }
   wirepose::Layout layout;
   s = wirepose::LoadLayout(FLAGS_layout, &layout);
   if (!s.ok()) return Fail(s.message());
+  wirepose::LayoutProblem problem;
+  if (!FLAGS_plan_problem.empty()) {
+    s = wirepose::LoadLayoutProblem(FLAGS_plan_problem, &problem);
+    if (!s.ok()) return Fail(s.message());
+    options.problem = &problem;
+  }
   const wirepose::CalibrationPlan plan = wirepose::PlanCalibrationPoses(layout, options);
   if (plan.poses.empty()) return Fail(plan.status.ToString());
   std::ostringstream o;
@@ -205,7 +264,10 @@ int RunPlan() {
   if (!plan.status.ok()) return Fail(plan.status.ToString());
   s = wirepose::WriteFileAtomically(FLAGS_plan_out, o.str());
   if (!s.ok()) return Fail(s.message());
-  std::cout << plan.poses.size() << " poses; predicted 1-sigma at the plan:\n";
+  std::cout << plan.poses.size() << " poses (" << plan.candidates_feasible << " of "
+            << plan.candidates_considered << " grid poses feasible), "
+            << wirepose::Fmt("%.0f", plan.drive_time_s)
+            << " s of driving at the machine's limits; predicted 1-sigma at the plan:\n";
   for (const wirepose::CalibratedParameter& p : plan.predicted)
     std::printf("  %-34s %12.4g\n", p.name.c_str(), p.std_dev);
   std::cout << "wrote " << FLAGS_plan_out << "\n";
@@ -214,11 +276,31 @@ int RunPlan() {
 
 int RunGeometric() {
   if (FLAGS_readings.empty()) return Fail("--layout needs --readings=R.csv (see --help)");
-  if (FLAGS_solve.empty()) return Fail("--solve=LIST is required (see --help)");
+  if (FLAGS_solve.empty()) return Fail("--solve=LIST (or --solve=auto) is required (see --help)");
   if (FLAGS_out.empty()) return Fail("--out=CALIBRATED.json is required");
   wirepose::GeometricCalibrationOptions options;
-  wirepose::Status s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
-  if (!s.ok()) return Fail(s.message());
+  wirepose::Status s;
+  if (FLAGS_solve == "auto") {
+    options.solve_auto = true;
+    if (!FLAGS_solve_candidates.empty()) {
+      s = wirepose::ParseCalibrationCandidates(FLAGS_solve_candidates, &options.candidates);
+      if (!s.ok()) return Fail(s.message());
+    }
+  } else {
+    if (!FLAGS_solve_candidates.empty()) return Fail("--solve_candidates needs --solve=auto");
+    s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
+    if (!s.ok()) return Fail(s.message());
+  }
+  if (FLAGS_cv_folds < 2) return Fail("--cv_folds must be at least 2");
+  if (FLAGS_cv_max_rows < 10) return Fail("--cv_max_rows must be at least 10");
+  if (!(FLAGS_max_std_dev_sigmas > 0)) return Fail("--max_std_dev_sigmas must be > 0");
+  options.cv_folds = FLAGS_cv_folds;
+  options.cv_max_rows = FLAGS_cv_max_rows;
+  options.max_std_dev_sigmas = FLAGS_max_std_dev_sigmas;
+  options.estimate_sigma = FLAGS_estimate_sigma;
+  options.height_from_truth = FLAGS_height_from_truth;
+  if (FLAGS_height_from_truth && FLAGS_truth.empty())
+    return Fail("--height_from_truth needs --truth=T.csv with a z column");
   if (FLAGS_max_rows < 0) return Fail("--max_rows must be >= 0");
   if (FLAGS_max_rows > 0) {
     options.max_rows_self_calibration = FLAGS_max_rows;
@@ -231,14 +313,10 @@ int RunGeometric() {
   options.outlier_sigmas = FLAGS_outlier_sigmas;
   options.max_time_offset_s = FLAGS_max_time_offset_s;
   if (!FLAGS_initial_pose.empty()) {
-    std::vector<std::string> f;
-    wirepose::SplitCsvLine(FLAGS_initial_pose, &f);
-    double v[3];
-    if (f.size() != 3 || !wirepose::ParseDouble(f[0], &v[0]) ||
-        !wirepose::ParseDouble(f[1], &v[1]) || !wirepose::ParseDouble(f[2], &v[2]) ||
-        !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+    wirepose::Pose2 start;
+    if (!ParsePoseFlag(FLAGS_initial_pose, &start))
       return Fail("--initial_pose: expected x,y,heading_deg, got '" + FLAGS_initial_pose + "'");
-    options.initial_pose = wirepose::Pose2(v[0], v[1], wirepose::DegToRad(v[2]));
+    options.initial_pose = start;
   }
 
   wirepose::Layout initial;
@@ -252,8 +330,9 @@ int RunGeometric() {
     s = wirepose::LoadTruthLog(FLAGS_truth, &truth);
     if (!s.ok()) return Fail(s.message());
   }
-  LOG(INFO) << "calibrating " << options.solve.ToString() << " from " << readings.num_rows()
-            << " rows" << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses");
+  LOG(INFO) << "calibrating " << (options.solve_auto ? "(--solve=auto)" : options.solve.ToString())
+            << " from " << readings.num_rows() << " rows"
+            << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses");
   const wirepose::GeometricCalibrationResult r = wirepose::CalibrateGeometry(
       initial, readings, FLAGS_truth.empty() ? nullptr : &truth, options);
   if (!FLAGS_report_json.empty()) {
@@ -262,7 +341,11 @@ int RunGeometric() {
     s = wirepose::WriteFileAtomically(FLAGS_report_json, r.ToJson());
     if (!s.ok()) return Fail(s.message());
   }
-  if (!r.status.ok()) return Fail(r.status.ToString());
+  if (!r.status.ok()) {
+    // The candidates' figures help to understand a refused model choice.
+    if (!r.candidates.empty()) std::cerr << r.Report();
+    return Fail(r.status.ToString());
+  }
   std::cout << r.Report();
   if (!FLAGS_poses_out.empty()) {
     if (r.poses.empty()) return Fail("--poses_out: only self-calibration estimates poses");

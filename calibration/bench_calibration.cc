@@ -9,25 +9,13 @@
 
 #include "common/csv_table.h"
 #include "common/file_util.h"
+#include "common/text_format.h"
 
 namespace wirepose {
 namespace {
 
-std::string Fmt(const char* format, double v) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), format, v);
-  return buffer;
-}
-
 // Shortest text that reads back to the same double.
-std::string JsonNumber(double v) {
-  char buffer[64];
-  for (int precision = 6; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, v);
-    if (std::strtod(buffer, nullptr) == v) break;
-  }
-  return buffer;
-}
+std::string JsonNumber(double v) { return ShortestRoundTrip(v); }
 
 std::string JsonString(const std::string& s) {
   std::string out = "\"";
@@ -36,7 +24,10 @@ std::string JsonString(const std::string& s) {
       out += '\\';
       out += c;
     } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += Fmt("\\u%04x", static_cast<unsigned char>(c));
+      char escaped[8];
+      std::snprintf(escaped, sizeof(escaped), "\\u%04x",
+                    static_cast<unsigned>(static_cast<unsigned char>(c)));
+      out += escaped;
     } else {
       out += c;
     }
@@ -274,6 +265,29 @@ Status FitBenchCalibration(const BenchData& data, BenchCalibration* calibration)
   out.pooled.rms_about_pooled = rms_about_pooled(nullptr);
   *calibration = out;
   return Status::Ok();
+}
+
+Status CheckBenchAccuracy(const BenchData& data, const BenchCalibration& calibration,
+                          double accuracy_pct_fs) {
+  if (!(accuracy_pct_fs > 0) || !std::isfinite(accuracy_pct_fs))
+    return InvalidArgument("the stated accuracy must be a percentage of full scale > 0");
+  const std::string u = LengthUnitName(data.units);
+  std::string beyond;
+  for (const BenchLine& l : calibration.transducers) {
+    double full_scale = 0.0;
+    for (const BenchPoint& p : data.points)
+      if (p.transducer == l.id) full_scale = std::max(full_scale, std::fabs(p.travel));
+    const double accuracy = accuracy_pct_fs / 100.0 * full_scale;
+    if (!(l.max_error <= accuracy))
+      beyond += (beyond.empty() ? "" : ", ") + std::string("transducer ") + l.id + " " +
+                Fmt("%.4g", l.max_error) + " " + u + " (stated " + Fmt("%.4g", accuracy) + " " + u +
+                ")";
+  }
+  if (beyond.empty()) return Status::Ok();
+  return InvalidArgument(data.source + ": the fitted lines miss their points by more than the " +
+                         "stated accuracy (" + Fmt("%g", accuracy_pct_fs) +
+                         " pct of full scale, the largest bench travel): " + beyond +
+                         "; check the data (a misprinted travel?)");
 }
 
 std::string BenchCalibrationToJson(const BenchCalibration& calibration) {

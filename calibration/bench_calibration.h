@@ -112,6 +112,14 @@ Status FitBenchLine(const std::vector<double>& travel, const std::vector<double>
 // Every transducer's line and the pooled line.
 Status FitBenchCalibration(const BenchData& data, BenchCalibration* calibration);
 
+// Each transducer's own line must read its bench points within the
+// transducer's stated accuracy, `accuracy_pct_fs` percent of its full scale
+// (taken as its largest bench travel; IC 9254 states 0.1 pct: 0.75 in of a
+// 750 in range). Fails naming every transducer beyond it, with its largest
+// error (appendix A with its misprinted step 3: about 14 in).
+Status CheckBenchAccuracy(const BenchData& data, const BenchCalibration& calibration,
+                          double accuracy_pct_fs);
+
 // {"units": "in", "transducers": [{"id": ..., "offset_v": ...,
 // "slope_v_per_unit": ...,
 //  "sigma": ..., "max_error": ..., "num_points": ..., "rms_about_pooled":

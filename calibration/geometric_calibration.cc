@@ -636,6 +636,9 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
 
 void Calibrator::SolveWithOutlierRejection(ceres::Solver::Summary* summary) {
   for (Measurement& m : measurements_) m.active = true;
+  // Nothing free (the layout as it is, surveyed poses): no fit, and no
+  // reading is judged against a model that was not fitted.
+  if (num_calib_columns_ == 0 && num_pose_columns_ == 0 && !timed_) return;
   SolvePass(true, summary);
   for (int round = 0; round < 3; ++round) {
     bool changed = false;
@@ -866,7 +869,7 @@ std::vector<Pose2> Calibrator::SuggestPoses(const Eigen::MatrixXd& S0) const {
         if (Reachable(p)) candidates.push_back(p);
       }
   std::vector<Pose2> chosen;
-  if (candidates.empty()) return chosen;
+  if (candidates.empty() || S0.rows() == 0) return chosen;
   std::vector<Eigen::MatrixXd> infos;
   for (const Pose2& p : candidates) infos.push_back(CandidateInformation(p));
   Eigen::MatrixXd S = S0;

@@ -170,6 +170,37 @@ TEST(BenchCalibration, PlusMinusIsThreeRmsAboutTheGeneralLine) {
   EXPECT_NEAR(3.0 * cal.pooled.rms_about_pooled, 2.050786, 0.5e-6);
 }
 
+// Issue 17: a bench calibration whose lines miss their points by more than
+// the transducers' stated accuracy (IC 9254: 0.1 pct of the 750 in range,
+// 0.75 in) is an error, naming each such transducer and its largest error:
+// the printed step-3 travel gives ~14.3 in; corrected, every line is within
+// 0.22-0.36 in (transducer 5 from its output: 0.31 in).
+TEST(BenchCalibration, LinesBeyondTheStatedAccuracyAreRefused) {
+  BenchData printed;
+  ASSERT_TRUE(LoadBenchCsv(SourcePath(kAppendixA), BenchOptions(), &printed).ok());
+  BenchCalibration cal;
+  ASSERT_TRUE(FitBenchCalibration(printed, &cal).ok());
+  Status s = CheckBenchAccuracy(printed, cal, 0.1);
+  EXPECT_FALSE(s.ok());
+  for (const char* id : {"transducer 1 14.", "transducer 3 14.", "transducer 5 14."})
+    EXPECT_NE(s.message().find(id), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("(stated 0.75 in)"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find('\n'), std::string::npos);
+  BenchOptions fixed;
+  fixed.step_travel_overrides[3] = 375.0;
+  BenchData corrected;
+  ASSERT_TRUE(LoadBenchCsv(SourcePath(kAppendixA), fixed, &corrected).ok());
+  ASSERT_TRUE(FitBenchCalibration(corrected, &cal).ok());
+  EXPECT_TRUE(CheckBenchAccuracy(corrected, cal, 0.1).ok());
+  // A stated accuracy of 0.04 pct (0.3 in) refuses transducers 3 and 5 only
+  // (0.355 and 0.309 in).
+  s = CheckBenchAccuracy(corrected, cal, 0.04);
+  EXPECT_NE(s.message().find("transducer 3 0.3553"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("transducer 5 0.3092"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find("transducer 1 "), std::string::npos) << s.message();
+  EXPECT_FALSE(CheckBenchAccuracy(corrected, cal, 0.0).ok());
+}
+
 TEST(BenchCalibration, JsonHasTheDocumentedKeys) {
   const BenchCalibration cal = Fit(Step3At375());
   const nlohmann::json j = nlohmann::json::parse(BenchCalibrationToJson(cal));

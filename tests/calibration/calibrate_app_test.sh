@@ -32,10 +32,19 @@ grep -Eq '^pooled +25 +0\.02944 +0\.012959 .* 1\.694514 +2\.050786$' "$TMP/table
 grep -Eq '^4 +5 .* 3\.201727$' "$TMP/table_b.txt" || fail "transducer 4 +-"
 grep -q '"pooled": {"id": "pooled", "offset_v": 0.029' "$TMP/bench.json" || fail "bench JSON pooled"
 
-# The printed data (step 3 at 357) are flagged on stderr.
-"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --out="$TMP/printed.json" \
-  > /dev/null 2> "$TMP/warn.txt" || fail "bench run on the printed data failed"
+# The printed data (step 3 at 357) are flagged on stderr, and their lines miss
+# the points by ~14 in against a stated 0.75 in: refused, nothing written,
+# unless --accept_out_of_spec.
+if "$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --out="$TMP/printed.json" \
+  > /dev/null 2> "$TMP/warn.txt"; then fail "bench beyond the stated accuracy exited 0"; fi
 [ "$(grep -c 'implies travel 37' "$TMP/warn.txt")" = 5 ] || fail "step 3 warnings: $(cat "$TMP/warn.txt")"
+[ "$(grep -c '^wirepose_calibrate: ' "$TMP/warn.txt")" = 1 ] || fail "not one error line: $(cat "$TMP/warn.txt")"
+grep -q 'more than the stated accuracy.*transducer 1 14\.' "$TMP/warn.txt" || fail "accuracy message: $(cat "$TMP/warn.txt")"
+[ ! -e "$TMP/printed.json" ] || fail "output written beyond the stated accuracy"
+"$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --out="$TMP/printed.json" \
+  --accept_out_of_spec > /dev/null 2> "$TMP/warn.txt" || fail "--accept_out_of_spec still refused"
+grep -q '^warning: .*stated accuracy' "$TMP/warn.txt" || fail "no accuracy warning with --accept_out_of_spec"
+[ -s "$TMP/printed.json" ] || fail "--accept_out_of_spec wrote nothing"
 
 # Merge into a copy of the nominal layout (feet): slope 12 x V/in; map 5 -> T2.
 cp "$SRC/data/layouts/ic9254_nominal.json" "$TMP/layout.json"
@@ -71,6 +80,30 @@ awk '/zero_length/ { v = $3; s = $4; if (v < 0) v = -v; if (v > 3 * s || s <= 0 
 grep -q '"units": "ft"' "$TMP/cal.json" || fail "calibrated layout not written"
 grep -q '"status": "ok"' "$TMP/report.json" || fail "report JSON"
 
+# The calibrated layout says where it was calibrated and how well.
+grep -q '"calibration_region": {"poses": ' "$TMP/cal.json" || fail "no calibration_region: $(cat "$TMP/cal.json")"
+grep -q '"transducers\[T1\].zero_length"' "$TMP/cal.json" || fail "no calibration_covariance"
+# --solve=auto: every candidate's held-out figure, one chosen.
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=auto \
+  --out="$TMP/auto.json" > "$TMP/auto.txt" 2> "$TMP/err.txt" || fail "--solve=auto failed: $(cat "$TMP/err.txt")"
+[ "$(grep -c ' 5 folds' "$TMP/auto.txt")" = 9 ] || fail "not 9 candidates: $(cat "$TMP/auto.txt")"
+[ "$(grep -c '<- chosen' "$TMP/auto.txt")" = 1 ] || fail "not one chosen: $(cat "$TMP/auto.txt")"
+grep -Eq '^  none +[0-9]' "$TMP/auto.txt" || fail "no figure for the layout as it is"
+# A prior in other units than the layout's: one line naming the key.
+sed 's/"id": "A1", "xyz": \[0.0, -4.0, 4.0\]/"id": "A1", "xyz": [0.0, -4.0, 4.0], "xyz_sigma": [100, 1, 1]/' \
+  "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/bad_prior.json"
+grep -q xyz_sigma "$TMP/bad_prior.json" || fail "test set-up: no prior inserted"
+if "$APP" --layout="$TMP/bad_prior.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+  --out="$TMP/none.json" 2> "$TMP/err.txt" > /dev/null; then fail "bad prior accepted"; fi
+[ "$(wc -l < "$TMP/err.txt")" = 1 ] || fail "bad prior: not one error line: $(cat "$TMP/err.txt")"
+grep -q 'anchors\[0\].xyz_sigma\[0\]: 100 is larger than the longest range' "$TMP/err.txt" || fail "bad prior message: $(cat "$TMP/err.txt")"
+# A typo in a layout key: refused with a suggestion.
+sed 's/"range": 62.5, "sigma": 0.0208,/"range": 62.5, "sigma": 0.0208, "zero_lenght": 1.5,/' \
+  "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/typo.json"
+if "$APP" --layout="$TMP/typo.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+  --out="$TMP/none.json" 2> "$TMP/err.txt" > /dev/null; then fail "typo accepted"; fi
+grep -q 'transducers\[0\].zero_lenght: unknown key (did you mean "zero_length"?)' "$TMP/err.txt" || fail "typo message: $(cat "$TMP/err.txt")"
+
 # Refusal: every row at the same pose (the first row repeated).
 { head -1 "$TMP/r.csv"; for i in $(seq 0 59); do sed -n 2p "$TMP/r.csv" | sed "s/^[^,]*/$i/"; done; } > "$TMP/same.csv"
 if "$APP" --layout="$TMP/init.json" --readings="$TMP/same.csv" --solve=anchors,attachments \
@@ -85,4 +118,11 @@ grep -q "A2" "$TMP/err.txt" || fail "refusal does not name the parameters"
 [ "$(wc -l < "$TMP/plan.csv")" -ge 3 ] || fail "plan has too few poses"
 awk 'NR > 1 && /zero_length|\.x|\.y/ { if ($2 > 0.02) bad = 1 } END { exit bad }' "$TMP/plan.txt" \
   || fail "plan misses its target: $(cat "$TMP/plan.txt")"
+grep -q 's of driving at the machine' "$TMP/plan.txt" || fail "plan without its drive time"
+# In the reference mine (20 ft entry, 34 ft machine) few poses fit: zero
+# lengths are still planned, from poses that fit.
+"$APP" --layout="$SRC/data/layouts/ic9254_nominal.json" --solve=zero_length \
+  --plan_problem="$SRC/data/layout_problems/ic9254_reference.json" \
+  --plan_out="$TMP/plan_mine.csv" > "$TMP/plan.txt" 2> "$TMP/err.txt" || fail "plan in the mine failed: $(cat "$TMP/err.txt")"
+grep -Eq 'poses \([0-9]+ of 280 grid poses feasible\)' "$TMP/plan.txt" || fail "plan: feasibility not reported: $(cat "$TMP/plan.txt")"
 echo PASS
