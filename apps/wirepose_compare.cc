@@ -10,8 +10,8 @@
 // --out_poses) and an SVG of the trajectory and the errors (--svg), with the
 // mine's free space from a layout problem file (--mine).
 //
-//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json] [--mine=P.json]
-//     [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
+//   wirepose_compare --poses=P.csv --truth=T.csv [--layout=L.json [--consistency]]
+//     [--mine=P.json] [--stamps=S.csv --out_poses=P_stamped.csv] [--svg=run.svg] [--title=...]
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -26,6 +26,7 @@
 #include "io/readings_csv.h"
 #include "layout_opt/layout_problem.h"
 #include "realdata/pose_comparison.h"
+#include "realdata/pose_consistency.h"
 
 DEFINE_string(poses, "", "poses CSV written by wirepose_estimate (FORMATS.md)");
 DEFINE_string(truth, "", "truth CSV (t,x,y,heading_deg), one row per pose row");
@@ -41,6 +42,10 @@ DEFINE_string(mine, "",
               "behind the trajectory (data/layout_problems/ic9254_reference.json is SCENARIO.md's "
               "entry and crosscut); its units must be the layout's");
 DEFINE_double(time_tolerance_s, 1e-4, "largest pose/truth time difference of one epoch (s)");
+DEFINE_bool(consistency, false,
+            "with --layout: also report normalised errors, epochs beyond 5 sigma and beyond "
+            "the protection levels, as reported and with the layout's calibration covariance "
+            "added (realdata/pose_consistency.h), on stderr");
 
 namespace {
 
@@ -69,11 +74,13 @@ int main(int argc, char** argv) {
   options.time_tolerance_s = FLAGS_time_tolerance_s;
   wirepose::Status s;
   wirepose::ComparisonSvgOptions svg_options;
+  wirepose::Layout layout;
   if (!FLAGS_layout.empty()) {
-    wirepose::Layout layout;
     if (!(s = wirepose::LoadLayout(FLAGS_layout, &layout)).ok()) return Fail(s.message());
     options.meters_per_unit = wirepose::MetersPerUnit(layout.units);
     options.unit = wirepose::LengthUnitName(layout.units);
+  } else if (FLAGS_consistency) {
+    return Fail("--consistency needs --layout=L.json");
   }
   if (!FLAGS_mine.empty()) {
     wirepose::LayoutProblem problem;
@@ -115,7 +122,14 @@ int main(int argc, char** argv) {
       (!FLAGS_svg.empty() && !(s = svg.Commit()).ok())) {
     return Fail(s.message());
   }
-  std::cerr << wirepose::ComparisonReport(comparison);
+  std::string consistency;
+  if (FLAGS_consistency) {
+    wirepose::PoseConsistency c;
+    s = wirepose::ComputePoseConsistency(comparison, poses, layout, {}, &c);
+    if (!s.ok()) return Fail(s.message());
+    consistency = wirepose::PoseConsistencyReport(c);
+  }
+  std::cerr << wirepose::ComparisonReport(comparison) << consistency;
   std::cout << wirepose::ComparisonSummaryLine(comparison) << std::endl;
   return 0;
 }

@@ -1547,7 +1547,10 @@ GeometricCalibrationResult CalibrateGeometry(const Layout& initial, const Readin
     r.status = v;
     return r;
   }
-  if (options.solve_auto)
+  // The model choice, and the sigma (from held-out blocks, not in-sample
+  // residuals that time-correlated errors make small) go through the
+  // cross-validation.
+  if (options.solve_auto || options.estimate_sigma)
     return internal::SelectCalibrationModel(initial, readings, truth, options);
   internal::Calibrator calibrator(initial, readings, truth, options);
   return calibrator.Run();

@@ -133,11 +133,11 @@ struct GeometricCalibrationOptions {
   // it is above 1 (never below the a priori model).
   bool scale_covariance_by_fit = true;
   // Set every transducer's sigma in the calibrated layout from the
-  // calibration rows, one common factor: with solve_auto, the RMS of the
-  // chosen list's held-out residuals (each time block predicted by the fit
-  // without it), readings beyond outlier_sigmas left out; otherwise sigma *
-  // sqrt(variance factor of the fit). Inliers are re-selected with the new
-  // sigma until it settles.
+  // calibration rows, one common factor: the RMS of the list's held-out
+  // residuals (each time block predicted by the fit without it, as in the
+  // model choice), readings beyond outlier_sigmas of the new sigma left out.
+  // In-sample residuals would understate it: with errors correlated in time
+  // the fit absorbs part of them.
   bool estimate_sigma = false;
   // Time-correlated reading errors: estimate the residuals' integrated
   // autocorrelation time tau (rows, after a first fit) and weigh every

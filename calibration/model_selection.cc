@@ -138,8 +138,12 @@ GeometricCalibrationResult SelectCalibrationModel(const Layout& initial,
                                                   const GeometricCalibrationOptions& options) {
   GeometricCalibrationResult failed;
   failed.layout = initial;
+  // Without solve_auto (estimate_sigma on a given list): that list alone,
+  // cross-validated for its held-out residuals.
   std::vector<CalibrationParameterSet> candidates =
-      options.candidates.empty() ? DefaultCalibrationCandidates() : options.candidates;
+      !options.solve_auto          ? std::vector<CalibrationParameterSet>{options.solve}
+      : options.candidates.empty() ? DefaultCalibrationCandidates()
+                                   : options.candidates;
   if (truth == nullptr)
     candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                     [](const CalibrationParameterSet& c) { return c.time_offset; }),
@@ -236,12 +240,13 @@ GeometricCalibrationResult SelectCalibrationModel(const Layout& initial,
     any_tried = true;
     if (r.status.ok()) {
       scores[idx].chosen = true;
-      r.candidates = scores;
+      if (options.solve_auto) r.candidates = scores;
       return r;
     }
     scores[idx].note = "refused on all rows: " + Short(r.status);
     last_refusal = r;
   }
+  if (any_tried && !options.solve_auto) return last_refusal;
   if (any_tried) {
     last_refusal.candidates = scores;
     last_refusal.status = Status(last_refusal.status.code(),

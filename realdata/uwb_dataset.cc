@@ -259,7 +259,8 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
   std::vector<int> kept;
   for (int i = 0; i < rows; ++i) {
     Pose2 pose;
-    if (!InterpolateMocap(mocap, uwb.stamp_ns[i] + offset_ns, max_gap_ns, &pose)) {
+    double z = 0.0;
+    if (!InterpolateMocap(mocap, uwb.stamp_ns[i] + offset_ns, max_gap_ns, &pose, &z)) {
       ++run->num_rows_without_truth;
       continue;
     }
@@ -267,6 +268,7 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
     run->t_s.push_back(SecondsBetween(uwb.stamp_ns[i], epoch_ns));
     run->stamps.push_back(uwb.stamps[i]);
     run->truth.push_back(pose);
+    run->truth_z.push_back(z);
   }
   if (kept.empty()) {
     return InvalidArgument(
@@ -310,10 +312,11 @@ std::string UwbReadingsCsv(const Layout& layout, const UwbConversion& run) {
 }
 
 std::string UwbTruthCsv(const UwbConversion& run) {
-  std::string out = "t,x,y,heading_deg,fault\n";
+  std::string out = "t,x,y,heading_deg,fault,z\n";
   for (size_t i = 0; i < run.t_s.size(); ++i) {
     out += Seconds(run.t_s[i]) + "," + Num(run.truth[i].x, 9) + "," + Num(run.truth[i].y, 9) + "," +
-           Num(RadToDeg(run.truth[i].heading_rad), 9) + ",\n";
+           Num(RadToDeg(run.truth[i].heading_rad), 9) + ",," +
+           Num(i < run.truth_z.size() ? run.truth_z[i] : 0.0, 9) + "\n";
   }
   return out;
 }

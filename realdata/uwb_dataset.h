@@ -95,6 +95,7 @@ struct UwbConversion {
   std::vector<std::string> stamps;  // the UWB stamps as printed
   Eigen::MatrixXd readings;         // rows x transducers (m); NaN = dropout
   std::vector<Pose2> truth;         // body pose at each row's time
+  std::vector<double> truth_z;      // body-frame origin's height at each row's time (m)
   int num_uwb_rows = 0;             // rows in the UWB file
   int num_rows_without_truth = 0;   // left out: outside the mocap span or a gap
   int num_dropouts = 0;             // empty range fields in the kept rows
@@ -109,7 +110,8 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
 Status LoadUwbRun(const std::string& uwb_path, const std::string& mocap_path, const Layout& layout,
                   const UwbConversionOptions& options, UwbConversion* run);
 
-// FORMATS.md readings (`t,<transducer ids>`), truth (`t,x,y,heading_deg,fault`)
+// FORMATS.md readings (`t,<transducer ids>`), truth (`t,x,y,heading_deg,fault,z`:
+// z is the body-frame origin's height, FORMATS.md's optional truth column)
 // and the stamps table (`t,stamp`) of a converted run.
 std::string UwbReadingsCsv(const Layout& layout, const UwbConversion& run);
 std::string UwbTruthCsv(const UwbConversion& run);

@@ -234,8 +234,12 @@ void RangeResiduals(const ShortRun& r, const UwbConversion& run, bool mirror_hea
   for (size_t i = 0; i < run.t_s.size(); ++i) {
     Pose2 pose = run.truth[i];
     if (mirror_heading) pose.heading_rad = -pose.heading_rad;
+    // The layout's tags are in the body frame: lift them by the body's
+    // height at this row (the converted truth's z).
+    Layout lifted = r.layout;
+    for (Attachment& a : lifted.attachments) a.xyz_machine.z() += run.truth_z[i];
     Eigen::VectorXd d;
-    PredictDistances(r.layout, pose, &d);
+    PredictDistances(lifted, pose, &d);
     for (int j = 0; j < 24; ++j) {
       if (std::isfinite(run.readings(i, j))) e.push_back(run.readings(i, j) - d[j]);
     }
@@ -325,7 +329,13 @@ TEST(UwbDataset, WritesReadingsTruthAndStampsThatParseBack) {
   ASSERT_TRUE(ParseCsvTable(UwbStampsCsv(run), "s.csv", &stamps).ok());
   ASSERT_EQ(truth.rows.size(), 800u);
   ASSERT_EQ(stamps.rows.size(), 800u);
-  EXPECT_EQ(truth.columns, (std::vector<std::string>{"t", "x", "y", "heading_deg", "fault"}));
+  EXPECT_EQ(truth.columns, (std::vector<std::string>{"t", "x", "y", "heading_deg", "fault", "z"}));
+  // z: the body origin's mocap height at the row (0.953-0.986 m in the fast run).
+  double z = 0;
+  ASSERT_TRUE(truth.GetDouble(0, 5, &z).ok());
+  EXPECT_NEAR(z, run.truth_z[0], 1e-9);  // 9 significant digits
+  EXPECT_GT(z, 0.9);
+  EXPECT_LT(z, 1.0);
   EXPECT_EQ(stamps.rows[229][1], "2022-08-15 9:42:45.050");
   for (int i : {0, 229, 799}) {
     EXPECT_EQ(truth.rows[i][0], table.rows[i][0]);

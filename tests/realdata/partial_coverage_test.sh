@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# scripts/realdata on the partial-coverage split of the shipped fast run
+# (issue 11): calibrate on the rows of the first 30 pct whose truth x > 0.3 m
+# (2118 rows), score the rows of the last 70 pct whose truth x < -0.3 m
+# (3589 rows), every row after the window estimated. Skipped (PASS with a
+# note) when ../shared/datasets/uwb_planar_rbl is not beside the source tree.
+#
+# What it asserts, and where each number comes from:
+#  - the split itself: 2118 calibration rows, 3589 scored epochs (issue 11);
+#  - flagged <= 2 pct (issue 11's target); translation below the 7.55 cm and
+#    flagged below the 6.77 pct the previous pipeline gave on this split
+#    (issue 11's measurement);
+#  - with the calibration's covariance added (what the estimator reports once
+#    it adds it): <= 0.5 pct of the trusted epochs beyond 5 sigma and none
+#    beyond the protection levels (issue 11's targets);
+#  - every candidate unknown list has a held-out figure, one is chosen.
+# The issue's <= 3.0 cm and <= 5.5 deg are not met (docs/REAL_DATA.md: 4.5 cm,
+# 6.6 deg): not asserted.
+# Usage: bash partial_coverage_test.sh <bin_dir> <source_root>
+set -uo pipefail
+BIN="$1"
+SRC="$2"
+DATA="$SRC/../shared/datasets/uwb_planar_rbl"
+if [ ! -f "$DATA/uwb_fast.csv" ]; then
+  echo "PASS (skipped: no $DATA/uwb_fast.csv)"
+  exit 0
+fi
+TMP="$(mktemp -d)"
+trap 'rm -rf "$TMP"' EXIT
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --calibrate_on=xgt:0.3 --evaluate_on=xlt:-0.3 \
+  --out="$TMP/out" "$DATA" fast >"$TMP/stdout" 2>"$TMP/stderr" ||
+  { tail -n 5 "$TMP/stderr" >&2; fail "scripts/realdata exited non-zero"; }
+LAST="$(tail -n 1 "$TMP/stdout")"
+echo "last line: $LAST"
+[[ "$LAST" =~ ^translation_rmse_cm=([0-9.]+)\ heading_rmse_deg=([0-9.]+)\ epochs=([0-9]+)\ flagged_pct=([0-9.]+)$ ]] ||
+  fail "last line: '$LAST'"
+CM="${BASH_REMATCH[1]}"
+EPOCHS="${BASH_REMATCH[3]}"
+FLAGGED="${BASH_REMATCH[4]}"
+grep -q "calibrating on 2118 of the first 4044 (xgt:0.3)" "$TMP/stderr" || fail "not the issue's 2118 calibration rows"
+[ "$EPOCHS" = 3589 ] || fail "epochs=$EPOCHS, want the issue's 3589"
+awk -v f="$FLAGGED" 'BEGIN { exit !(f <= 2.0) }' || fail "flagged $FLAGGED pct > 2"
+awk -v c="$CM" 'BEGIN { exit !(c < 7.55) }' || fail "translation $CM cm, the old pipeline gave 7.55"
+# The model choice: 9 candidates with figures, one chosen.
+[ "$(grep -cE 'realdata:     [a-z_,]+ +[0-9]+\.[0-9]+ +5 folds' "$TMP/stderr")" = 9 ] ||
+  fail "not 9 cross-validated candidates: $(grep folds "$TMP/stderr")"
+[ "$(grep -c '<- chosen' "$TMP/stderr")" = 1 ] || fail "not one list chosen"
+grep -q 'realdata: wirepose_estimate ' "$TMP/stderr" || fail "the estimate command is not printed"
+# Consistency with the calibration's covariance.
+LINE="$(grep 'consistency (with calibration)' "$TMP/stderr")" || fail "no consistency line"
+echo "$LINE"
+[[ "$LINE" =~ beyond\ 5\ sigma\ [0-9]+\ \(([0-9.]+)\ pct\)\;\ beyond\ the\ protection\ level\ ([0-9]+)\ position,\ ([0-9]+)\ heading ]] ||
+  fail "consistency line format: $LINE"
+awk -v p="${BASH_REMATCH[1]}" 'BEGIN { exit !(p <= 0.5) }' || fail "${BASH_REMATCH[1]} pct beyond 5 sigma"
+[ "${BASH_REMATCH[2]}" = 0 ] && [ "${BASH_REMATCH[3]}" = 0 ] || fail "epochs beyond the protection levels: $LINE"
+# The calibrated layout says where it was calibrated: x > 0.3, so every scored
+# epoch (x < -0.3) is outside.
+REGION="$(grep 'trusted epochs outside the calibration region' "$TMP/stderr")" || fail "no region count"
+[[ "$REGION" =~ consistency:\ ([0-9]+)\ of\ ([0-9]+)\ trusted ]] || fail "region line: $REGION"
+[ "${BASH_REMATCH[1]}" = "${BASH_REMATCH[2]}" ] || fail "scored epochs inside the calibration region: $REGION"
+grep -q '"calibration_region"' "$TMP/out/calibrated_fast.json" || fail "no calibration_region in the layout"
+grep -q '"calibration_covariance"' "$TMP/out/calibrated_fast.json" || fail "no calibration_covariance"
+echo PASS
