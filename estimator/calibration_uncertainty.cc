@@ -6,8 +6,8 @@
 #include <limits>
 
 #include "estimator/cable_model.h"
-#include "estimator/fault_detection.h"
 #include "estimator/protection_level.h"
+#include "estimator/statistics.h"
 
 namespace wirepose {
 namespace {

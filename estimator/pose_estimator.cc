@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 
+#include "estimator/calibration_uncertainty.h"
 #include "estimator/internal/alarm_hold.h"
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/consistency_tests.h"
@@ -143,7 +144,8 @@ struct Stages {
         guard(layout, options, thresholds, motion),
         monitor(layout),
         hold(options, thresholds),
-        tracker(TrackerOptionsFor(layout, options, motion)) {
+        tracker(TrackerOptionsFor(layout, options, motion)),
+        calibration(layout) {
     snapshot.Resize(n);
     just_isolated.assign(n, 0);
     min_sigma = layout.transducers[0].sigma;
@@ -164,7 +166,8 @@ struct Stages {
   ExclusionMonitor monitor;
   AlarmHold hold;
   ConstantVelocityTracker tracker;
-  CableFit snapshot;  // the least-squares fit of this sample's candidates
+  CalibrationUncertainty calibration;  // the layout's calibration region and covariance
+  CableFit snapshot;                   // the least-squares fit of this sample's candidates
   std::vector<uint8_t> just_isolated;
   double min_sigma = 0.0;
   double alert_limit = 0.0;  // layout units
@@ -192,6 +195,7 @@ class PoseEstimatorImpl {
                        const std::vector<uint8_t>& used);
   int ReportTransducers(const Eigen::VectorXd& readings, const CableFit& fit,
                         const std::vector<uint8_t>& used, bool* any_left_out);
+  void AddCalibrationUncertainty(double t, const std::vector<uint8_t>& used, int num_used);
   void ApplyAlertLimits();
   const PoseReport& Invalid(double t, const char* what);
 
@@ -248,6 +252,8 @@ void PoseEstimatorImpl::BeginReport() {
   report_.restarted = false;
   report_.alarm_held = false;
   report_.unbounded_fault_pairs = 0;
+  report_.outside_calibration_region = false;
+  report_.calibration_covariance.setZero();
   for (TransducerReport& tr : report_.transducers) {
     tr.used = false;
     tr.residual = kNaN;
@@ -585,8 +591,29 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.covariance = out.covariance;
   report_.hpl = out.hpl;
   report_.heading_pl_rad = out.heading_pl_rad;
+  AddCalibrationUncertainty(t, used, num_used);
   ApplyAlertLimits();
   return report_;
+}
+
+// 11. A calibrated layout's own uncertainty: its covariance through the fit
+// of the cables used (a static error: the fused track does not average it),
+// the protection levels grown by its terms, and the region check.
+void PoseEstimatorImpl::AddCalibrationUncertainty(double t, const std::vector<uint8_t>& used,
+                                                  int num_used) {
+  Stages& s = *s_;
+  report_.outside_calibration_region = s.calibration.Outside(report_.pose);
+  report_.calibration_covariance.setZero();
+  if (!s.calibration.has_covariance()) return;
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  if (s.tracker.Tracking(t)) velocity = s.tracker.state().tail<3>();
+  if (!s.calibration.PoseCovariance(report_.pose, used, &velocity, &report_.calibration_covariance))
+    return;
+  report_.covariance += report_.calibration_covariance;
+  const CalibrationProtectionTerms terms =
+      CalibrationProtection(report_.calibration_covariance, num_used, options_.integrity_risk);
+  report_.hpl += terms.position;
+  report_.heading_pl_rad += terms.heading_rad;
 }
 
 }  // namespace internal

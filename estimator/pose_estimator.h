@@ -18,7 +18,10 @@
 //   4. a constant-velocity Kalman tracker (tracker.h) for the prediction; the
 //      reported pose is the snapshot fit carried to the row time (the
 //      sampling delay), or the fused track (options.report_fused);
-//   5. solution-separation protection level (protection_level.h).
+//   5. solution-separation protection level (protection_level.h);
+//   6. a calibrated layout's uncertainty added to the covariance and the
+//      protection levels, and whether the pose is outside its calibration
+//      region (calibration_uncertainty.h).
 // Update allocates nothing in steady state.
 //
 //   wirepose::PoseEstimator estimator(layout);
@@ -101,6 +104,13 @@ struct PoseReport {
   // (the other cables do not fix the pose; options.dual_fault_max_cables).
   int unbounded_fault_pairs = 0;
   bool restarted = false;  // the tracker (re)started at this sample
+  // The layout's calibration (calibration_region, calibration_covariance;
+  // estimator/calibration_uncertainty.h): whether the pose lies outside the
+  // region its calibration covered, and the part of `covariance` the
+  // calibration's own uncertainty adds (zero without a covariance; already in
+  // `covariance`, hpl and heading_pl_rad).
+  bool outside_calibration_region = false;
+  Eigen::Matrix3d calibration_covariance = Eigen::Matrix3d::Zero();
 };
 
 struct PoseEstimatorOptions {
