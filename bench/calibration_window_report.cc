@@ -13,10 +13,10 @@
 // default options for the error model) runs the whole crosscut with the
 // calibrated layout. Over every trusted sample (ok / excluded) of every seed:
 // the RMS of the normalised errors (error / sigma) in x, y, heading, the
-// samples beyond 5 sigma and beyond the protection levels, with the
-// estimator's covariance alone and with the calibration's added
-// (estimator/calibration_uncertainty.h: what the estimator reports once it
-// adds it). Seeds are fixed: the same command gives the same numbers.
+// samples beyond 5 sigma and beyond the protection levels, as the estimator
+// reports them (the calibration's covariance included,
+// estimator/calibration_uncertainty.h) and without the calibration's share
+// for comparison. Seeds are fixed: the same command gives the same numbers.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -170,8 +170,6 @@ int main(int argc, char** argv) {
                        &run)
               .ok());
     wp::PoseEstimator estimator(FLAGS_estimate_with_truth ? truth : cal.layout, eo);
-    wp::CalibrationUncertainty uncertainty(cal.layout);
-    std::vector<uint8_t> used(cal.layout.num_transducers());
     for (const wp::SimulatedSample& s : run.samples) {
       ++samples_total;
       const wp::PoseReport& r = estimator.Update(s.t, s.readings);
@@ -180,14 +178,14 @@ int main(int argc, char** argv) {
       ++trusted_total;
       const Eigen::Vector3d e(r.pose.x - s.truth.x, r.pose.y - s.truth.y,
                               wp::WrapAngle(r.pose.heading_rad - s.truth.heading_rad));
-      reported.Add(e, r.covariance, r.hpl, r.heading_pl_rad);
-      for (size_t i = 0; i < used.size(); ++i) used[i] = r.transducers[i].used;
-      Eigen::Matrix3d P_cal;
-      if (!uncertainty.PoseCovariance(r.pose, used, nullptr, &P_cal)) P_cal.setZero();
+      // The estimator reports the calibration's share in its covariance and
+      // levels (calibration_uncertainty.h); without it for comparison.
+      const Eigen::Matrix3d& P_cal = r.calibration_covariance;
       const wp::CalibrationProtectionTerms pl =
           wp::CalibrationProtection(P_cal, r.num_used, eo.integrity_risk);
-      with_cal.Add(e, r.covariance + P_cal, r.hpl + pl.position, r.heading_pl_rad + pl.heading_rad);
-      outside += uncertainty.Outside(r.pose);
+      with_cal.Add(e, r.covariance, r.hpl, r.heading_pl_rad);
+      reported.Add(e, r.covariance - P_cal, r.hpl - pl.position, r.heading_pl_rad - pl.heading_rad);
+      outside += r.outside_calibration_region;
     }
   }
   std::printf(
@@ -198,8 +196,8 @@ int main(int argc, char** argv) {
   std::printf(
       "| covariance | trusted samples | e/sigma RMS x | y | heading | beyond 5 sigma pct | "
       "beyond HPL | beyond heading PL |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n");
-  std::printf("%s", reported.Row("estimator's alone").c_str());
-  std::printf("%s", with_cal.Row("plus the calibration's").c_str());
+  std::printf("%s", reported.Row("without the calibration's share").c_str());
+  std::printf("%s", with_cal.Row("as reported (the calibration's share included)").c_str());
   std::printf(
       "\n%d of %d crosscut samples trusted, %d outside the calibration region; calibrations "
       "refused: %d of %d; lists chosen:",

@@ -73,7 +73,7 @@ Status ComputePoseConsistency(const PoseComparison& comparison, const CsvTable& 
   CalibrationUncertainty cal(layout);
   out->has_calibration_covariance = cal.has_covariance();
   if (cal.has_region()) out->outside_region = 0;
-  Accumulator reported, with_cal;
+  Accumulator reported, without_cal;
   std::vector<uint8_t> used(n, 1);
   for (int row = 0; row < comparison.num_epochs(); ++row) {
     const EpochError& e = comparison.epochs[row];
@@ -101,19 +101,23 @@ Status ComputePoseConsistency(const PoseComparison& comparison, const CsvTable& 
     Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
     if (!cal.PoseCovariance(pose, used, nullptr, &P)) P.setZero();
     const CalibrationProtectionTerms t = CalibrationProtection(P, num_used, options.integrity_risk);
-    with_cal.Add(ex, ey, eh, std::sqrt(v[0] * v[0] + P(0, 0)), std::sqrt(v[1] * v[1] + P(1, 1)),
-                 std::sqrt(sh * sh + P(2, 2)), err, hpl + t.position, std::fabs(eh),
-                 hdg_pl + t.heading_rad, options.sigmas);
+    auto without = [](double sigma, double variance) {
+      return std::sqrt(std::max(sigma * sigma - variance, 1e-300));
+    };
+    without_cal.Add(ex, ey, eh, without(v[0], P(0, 0)), without(v[1], P(1, 1)),
+                    without(sh, P(2, 2)), err, hpl - t.position, std::fabs(eh),
+                    hdg_pl - t.heading_rad, options.sigmas);
     if (cal.has_region() && cal.Outside(pose)) ++out->outside_region;
   }
   out->reported = reported.Figures();
-  out->with_calibration = with_cal.Figures();
+  out->without_calibration = without_cal.Figures();
   return Status::Ok();
 }
 
 std::string PoseConsistencyReport(const PoseConsistency& c) {
   std::string r = Line("reported", c.reported, c.trusted);
-  if (c.has_calibration_covariance) r += Line("with calibration", c.with_calibration, c.trusted);
+  if (c.has_calibration_covariance)
+    r += Line("without the calibration's share", c.without_calibration, c.trusted);
   if (c.outside_region >= 0)
     r += "consistency: " + std::to_string(c.outside_region) + " of " + std::to_string(c.trusted) +
          " trusted epochs outside the calibration region\n";

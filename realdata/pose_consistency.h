@@ -10,11 +10,14 @@
 //  - the epochs whose translation error exceeds their horizontal protection
 //    level, or whose heading error exceeds their heading protection level
 //    (the poses CSV's hpl and heading_pl_deg columns).
-// "With calibration": each epoch's covariance gains P_cal of the layout's
-// calibration_covariance for the cables it used (the why_<id> columns; all
-// cables when they are absent), and its protection levels the terms of
-// CalibrationProtection: what the estimator reports once it adds them. Also
-// counted: trusted epochs outside the layout's calibration_region.
+// The estimator includes a calibrated layout's calibration_covariance in its
+// sigmas and protection levels (estimator/calibration_uncertainty.h, the
+// report stage); for comparison the same figures are computed "without the
+// calibration's share": each epoch's P_cal for the cables it used (the
+// why_<id> columns; all cables when absent) taken out of its variances, and
+// CalibrationProtection's terms out of its levels (no time-offset term: the
+// poses file has no velocity). Also counted: trusted epochs outside the
+// layout's calibration_region.
 //
 //   PoseConsistency c;
 //   Status s = ComputePoseConsistency(comparison, poses, layout, {}, &c);
@@ -48,8 +51,8 @@ struct ConsistencyFigures {
 
 struct PoseConsistency {
   int trusted = 0;
-  ConsistencyFigures reported;          // the estimator's own sigmas and PLs
-  ConsistencyFigures with_calibration;  // plus the calibration's effect
+  ConsistencyFigures reported;             // the estimator's sigmas and PLs
+  ConsistencyFigures without_calibration;  // the calibration's share taken out
   bool has_calibration_covariance = false;
   int outside_region = -1;  // trusted epochs outside calibration_region; -1 without one
 };
@@ -60,7 +63,8 @@ Status ComputePoseConsistency(const PoseComparison& comparison, const CsvTable& 
                               const Layout& layout, const PoseConsistencyOptions& options,
                               PoseConsistency* consistency);
 
-// Two lines: "consistency (reported): ..." and "consistency (with calibration): ...".
+// "consistency (reported): ...", with a covariance "consistency (without the
+// calibration's share): ...", with a region the count outside it.
 std::string PoseConsistencyReport(const PoseConsistency& consistency);
 
 }  // namespace wirepose

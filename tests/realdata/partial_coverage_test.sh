@@ -10,9 +10,9 @@
 #  - flagged <= 2 pct (issue 11's target); translation below the 7.55 cm and
 #    flagged below the 6.77 pct the previous pipeline gave on this split
 #    (issue 11's measurement);
-#  - with the calibration's covariance added (what the estimator reports once
-#    it adds it): <= 0.5 pct of the trusted epochs beyond 5 sigma and none
-#    beyond the protection levels (issue 11's targets);
+#  - as the estimator reports them (the calibrated layout's covariance in its
+#    sigmas and protection levels): <= 0.5 pct of the trusted epochs beyond 5
+#    sigma and none beyond the protection levels (issue 11's targets);
 #  - every candidate unknown list has a held-out figure, one is chosen.
 # The issue's <= 3.0 cm and <= 5.5 deg are not met (docs/REAL_DATA.md: 4.5 cm,
 # 6.6 deg): not asserted.
@@ -50,8 +50,8 @@ awk -v c="$CM" 'BEGIN { exit !(c < 7.55) }' || fail "translation $CM cm, the old
   fail "not 9 cross-validated candidates: $(grep folds "$TMP/stderr")"
 [ "$(grep -c '<- chosen' "$TMP/stderr")" = 1 ] || fail "not one list chosen"
 grep -q 'realdata: wirepose_estimate ' "$TMP/stderr" || fail "the estimate command is not printed"
-# Consistency with the calibration's covariance.
-LINE="$(grep 'consistency (with calibration)' "$TMP/stderr")" || fail "no consistency line"
+# Consistency of the reported sigmas and levels.
+LINE="$(grep 'consistency (reported)' "$TMP/stderr")" || fail "no consistency line"
 echo "$LINE"
 [[ "$LINE" =~ beyond\ 5\ sigma\ [0-9]+\ \(([0-9.]+)\ pct\)\;\ beyond\ the\ protection\ level\ ([0-9]+)\ position,\ ([0-9]+)\ heading ]] ||
   fail "consistency line format: $LINE"

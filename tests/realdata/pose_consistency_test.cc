@@ -39,8 +39,8 @@ const char kTruth[] =
     "2,20,0,0\n"
     "3,20,0,0\n";
 
-PoseConsistency Compute(const Layout& layout) {
-  const CsvTable poses = Table(kPoses, "p.csv"), truth = Table(kTruth, "t.csv");
+PoseConsistency Compute(const Layout& layout, const std::string& poses_text = kPoses) {
+  const CsvTable poses = Table(poses_text, "p.csv"), truth = Table(kTruth, "t.csv");
   PoseComparison comparison;
   EXPECT_TRUE(ComparePoses(poses, truth, {}, &comparison).ok());
   PoseConsistency c;
@@ -63,41 +63,51 @@ TEST(PoseConsistency, CountsWhatTheReportedSigmasAndLevelsMiss) {
   EXPECT_EQ(c.reported.beyond_heading_pl, 1);
   EXPECT_FALSE(c.has_calibration_covariance);
   EXPECT_EQ(c.outside_region, -1);
-  // Without a calibration covariance both figures agree.
-  EXPECT_EQ(c.with_calibration.beyond_sigmas, 1);
+  // Without a calibration covariance there is no share to take out.
+  EXPECT_EQ(c.without_calibration.beyond_sigmas, 1);
 }
 
-// With a calibration covariance every sigma grows by P_cal (the cables each
-// epoch used) and every protection level by its terms; a region counts the
+// The estimator's sigmas include the calibration's share (P_cal of the
+// cables each epoch used); the comparison takes it out of every variance and
+// CalibrationProtection's terms out of every level. A region counts the
 // trusted epochs outside it.
-TEST(PoseConsistency, AddsTheCalibrationsUncertainty) {
+TEST(PoseConsistency, TakesTheCalibrationsShareOutForComparison) {
   Layout layout = testing_util::NominalLayout();
   CalibrationCovariance cov;
   cov.parameters = {"transducers[T1].zero_length", "transducers[T2].zero_length",
                     "transducers[T3].zero_length", "transducers[T4].zero_length"};
-  cov.matrix = Eigen::MatrixXd::Identity(4, 4) * 0.03 * 0.03;
+  cov.matrix = Eigen::MatrixXd::Identity(4, 4) * 0.004 * 0.004;
   layout.calibration_covariance = cov;
   CalibrationRegion region;
   region.hull = {{10, -1}, {15, -1}, {15, 1}, {10, 1}};
   layout.calibration_region = region;
-  const PoseConsistency c = Compute(layout);
+  // Levels of 0.3 ft: the estimator's own level plus the calibration's term.
+  std::string poses = kPoses;
+  for (size_t at = poses.find(",0.05,"); at != std::string::npos; at = poses.find(",0.05,"))
+    poses.replace(at, 6, ",0.3,");
+  const PoseConsistency c = Compute(layout, poses);
   EXPECT_TRUE(c.has_calibration_covariance);
   EXPECT_EQ(c.outside_region, 3);
-  // Epoch 1 (all cables): sigma_x^2 = 0.01^2 + P_cal(0, 0).
   CalibrationUncertainty cal(layout);
-  Eigen::Matrix3d P;
-  ASSERT_TRUE(cal.PoseCovariance(Pose2(20.06, 0, 0), std::vector<uint8_t>(4, 1), nullptr, &P));
-  ASSERT_GT(P(0, 0), 0.0);
-  const double z1 = 0.06 / std::sqrt(0.01 * 0.01 + P(0, 0));
-  ASSERT_TRUE(cal.PoseCovariance(Pose2(20.02, 0, 0), {1, 1, 1, 0}, nullptr, &P));
-  const double z0 = 0.02 / std::sqrt(0.01 * 0.01 + P(0, 0));
+  Eigen::Matrix3d P1, P0, P2;
+  ASSERT_TRUE(cal.PoseCovariance(Pose2(20.06, 0, 0), std::vector<uint8_t>(4, 1), nullptr, &P1));
+  ASSERT_TRUE(cal.PoseCovariance(Pose2(20.02, 0, 0), {1, 1, 1, 0}, nullptr, &P0));
   ASSERT_TRUE(
-      cal.PoseCovariance(Pose2(20, 0, DegToRad(1)), std::vector<uint8_t>(4, 1), nullptr, &P));
-  const double z2 = 0.0 / std::sqrt(0.01 * 0.01 + P(0, 0));
-  EXPECT_NEAR(c.with_calibration.rms_x, std::sqrt((z0 * z0 + z1 * z1 + z2 * z2) / 3), 1e-9);
-  EXPECT_LT(c.with_calibration.rms_x, c.reported.rms_x);
-  EXPECT_LE(c.with_calibration.beyond_hpl, c.reported.beyond_hpl);
-  EXPECT_NE(PoseConsistencyReport(c).find("consistency (with calibration): 3 trusted epochs"),
+      cal.PoseCovariance(Pose2(20, 0, DegToRad(1)), std::vector<uint8_t>(4, 1), nullptr, &P2));
+  ASSERT_GT(P1(0, 0), 0.0);
+  ASSERT_LT(P0(0, 0), 1e-4);  // below the reported 0.01^2: the share can be taken out
+  const double z0 = 0.02 / std::sqrt(1e-4 - P0(0, 0)), z1 = 0.06 / std::sqrt(1e-4 - P1(0, 0));
+  EXPECT_NEAR(c.without_calibration.rms_x, std::sqrt((z0 * z0 + z1 * z1) / 3), 1e-9);
+  EXPECT_GT(c.without_calibration.rms_x, c.reported.rms_x);
+  EXPECT_GE(c.without_calibration.beyond_hpl, c.reported.beyond_hpl);
+  const CalibrationProtectionTerms t0 = CalibrationProtection(P0, 3, 1e-7);
+  const CalibrationProtectionTerms t1 = CalibrationProtection(P1, 4, 1e-7);
+  ASSERT_GT(t1.position, 0.0);
+  EXPECT_NEAR(c.reported.max_error_over_hpl, 0.06 / 0.3, 1e-12);
+  EXPECT_NEAR(c.without_calibration.max_error_over_hpl,
+              std::max(0.06 / (0.3 - t1.position), 0.02 / (0.3 - t0.position)), 1e-9);
+  EXPECT_NE(PoseConsistencyReport(c).find("consistency (without the calibration's share): 3 "
+                                          "trusted epochs"),
             std::string::npos)
       << PoseConsistencyReport(c);
 }

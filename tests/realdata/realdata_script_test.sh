@@ -77,7 +77,22 @@ WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --out="
 [ "$(tail -n 1 "$TMP/out3")" = "$LAST" ] || fail "--out run differs: $(tail -n 1 "$TMP/out3")"
 [ -f "$TMP/o/poses_short.csv" ] || fail "--out wrote no poses"
 
-# 4. Bad input: one clear line, non-zero.
+# 4. A layout calibrated elsewhere: every row estimated and scored.
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --calibrated="$DATA/calibrated_short.json" \
+  --out="$TMP/c" "$DATA" short >"$TMP/out5" 2>"$TMP/err5" || fail "--calibrated run failed: $(tail -n 3 "$TMP/err5")"
+[[ "$(tail -n 1 "$TMP/out5")" == *" epochs=800 "* ]] || fail "--calibrated did not score all 800 rows: $(tail -n 1 "$TMP/out5")"
+grep -q "realdata: wirepose_estimate " "$TMP/err5" || fail "--calibrated run does not print its estimate command"
+grep -q "wirepose_calibrate" "$TMP/err5" && fail "--calibrated still calibrated"
+# Calibration rows by a truth condition, scored rows by another.
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --calibrate_on=first30,ygt:-5 \
+  --evaluate_on=xlt:100 --out="$TMP/d" "$DATA" short >"$TMP/out6" 2>"$TMP/err6" || fail "conditions run failed: $(tail -n 3 "$TMP/err6")"
+grep -q "calibrating on 240 of the first 240 (first30,ygt:-5)" "$TMP/err6" || fail "condition rows: $(grep calibrating "$TMP/err6")"
+[ "$(tail -n 1 "$TMP/out6")" = "$LAST" ] || fail "conditions every row meets changed the result: $(tail -n 1 "$TMP/out6")"
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --calibrate_on=zgt:1 --out="$TMP/e" "$DATA" short \
+  >/dev/null 2>"$TMP/err7"; then fail "an unknown condition was accepted"; fi
+grep -q "realdata: --calibrate_on: unknown condition 'zgt:1'" "$TMP/err7" || fail "unclear message: $(cat "$TMP/err7")"
+
+# 5. Bad input: one clear line, non-zero.
 if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" "$DATA" nosuch >/dev/null 2>"$TMP/err4"; then
   fail "a missing run was accepted"
 fi
