@@ -113,7 +113,11 @@ CalibrationPlan PlanCalibrationPoses(const Layout& layout, const CalibrationPlan
         "the planner does not plan time_offset (it needs motion, not poses); drop it");
     return plan;
   }
-  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || po.max_poses < 1 || !(po.x_max >= po.x_min) ||
+  if (po.max_poses < 1) {
+    plan.status = InvalidArgument("planner: max_poses must be >= 1");
+    return plan;
+  }
+  if (po.nx < 1 || po.ny < 1 || po.nheading < 1 || !(po.x_max >= po.x_min) ||
       !(po.y_max >= po.y_min) || !(po.heading_max_rad >= po.heading_min_rad) ||
       !(po.target_length_std_dev > 0) || !(po.target_scale_std_dev > 0) ||
       !(po.max_speed_m_per_s > 0) || !(po.max_yaw_rate_deg_per_s > 0)) {

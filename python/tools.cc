@@ -301,7 +301,7 @@ py::dict CalibrateBench(py::object bench, py::object step_travel, const std::str
 py::dict CalibrateGeometric(const Layout& initial, py::object readings, py::object t,
                             py::object truth, const std::string& solve, int max_rows,
                             double huber_sigmas, double outlier_sigmas, double max_time_offset_s,
-                            py::object initial_pose) {
+                            py::object initial_pose, double max_std_dev_sigmas) {
   // The checks of apps/wirepose_calibrate.cc RunGeometric.
   GeometricCalibrationOptions options;
   ThrowIfError(ParseCalibrationParameterSet(solve, &options.solve));
@@ -313,6 +313,8 @@ py::dict CalibrateGeometric(const Layout& initial, py::object readings, py::obje
   if (!(huber_sigmas > 0)) ThrowValueError("huber_sigmas must be > 0");
   if (!(outlier_sigmas > 0)) ThrowValueError("outlier_sigmas must be > 0");
   if (!(max_time_offset_s >= 0)) ThrowValueError("max_time_offset_s must be >= 0");
+  if (!(max_std_dev_sigmas > 0)) ThrowValueError("max_std_dev_sigmas must be > 0");
+  options.max_std_dev_sigmas = max_std_dev_sigmas;
   options.huber_sigmas = huber_sigmas;
   options.outlier_sigmas = outlier_sigmas;
   options.max_time_offset_s = max_time_offset_s;
@@ -550,7 +552,7 @@ prints), and with merge_into: layout (the merged copy) and merge_report.
         py::kw_only(), py::arg("t") = py::none(), py::arg("truth") = py::none(),
         py::arg("solve") = "zero_length", py::arg("max_rows") = 0, py::arg("huber_sigmas") = 3.0,
         py::arg("outlier_sigmas") = 5.0, py::arg("max_time_offset_s") = 1.0,
-        py::arg("initial_pose") = py::none(),
+        py::arg("initial_pose") = py::none(), py::arg("max_std_dev_sigmas") = 3.0,
         R"doc(
 Geometric calibration, as wirepose_calibrate --layout --readings.
 
@@ -559,7 +561,9 @@ truth CSV path or a dict of arrays t, x, y, heading_deg (None:
 self-calibration, the poses are estimated too). solve: comma list of anchors,
 anchors_z, attachments, attachments_z, zero_length, scale, time_offset.
 initial_pose: (x, y, heading_deg) start of the first row's pose
-(self-calibration).
+(self-calibration). max_std_dev_sigmas: as --max_std_dev_sigmas, a std dev
+above this many times the layout's median sigma (as a length) or above the
+parameter's prior is refused.
 
 Returns a dict: layout (calibrated), parameters (dicts name, initial, value,
 std_dev), gauge, rows_in_log, rows_used, readings_used, outliers,

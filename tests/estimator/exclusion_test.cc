@@ -393,10 +393,17 @@ TEST(Exclusion, PersistentBiasSuspect) {
 }
 
 // UWB layout (8 anchors x 3 tags = 24 ranges, sigma 0.07 m).
+// The UWB layout as these cases were found with: the shipped file's anchors
+// and tags, the tags at the body frame's mean motion-capture height (0.9705 m
+// over the fast run) and every range's sigma 0.07 m. (The shipped file keeps
+// the tags in the body frame and the dataset README's 0.05 m: scripts/realdata
+// takes both from its calibration rows.)
 Layout UwbLayout() {
   Layout uwb;
   const Status st = LoadLayout(testing_util::SourcePath("data/layouts/uwb_planar_rbl.json"), &uwb);
   if (!st.ok()) throw std::runtime_error(st.ToString());
+  for (Attachment& a : uwb.attachments) a.xyz_machine.z() += 0.9705;
+  for (Transducer& t : uwb.transducers) t.sigma = 0.07;
   return uwb;
 }
 

@@ -149,10 +149,16 @@ def crosscut_run(tmp_path, nominal):
 
 def test_calibrate_geometry_with_truth_equals_the_app(tmp_path, crosscut_run):
     r, t, initial = crosscut_run
+    # The crosscut hardly tells an anchor's x from the zero lengths: their std
+    # devs are beyond the default limit (3 reading sigmas), both refuse it...
+    with pytest.raises(RuntimeError, match="not_identifiable.*standard deviations above"):
+        wirepose.calibrate_geometry(initial, str(r), truth=str(t), solve="zero_length,anchors")
+    # ... and with the limit lifted both give the same numbers.
     run_app("wirepose_calibrate", f"--layout={tmp_path / 'init.json'}", f"--readings={r}",
             f"--truth={t}", "--solve=zero_length,anchors", f"--out={tmp_path / 'cal.json'}",
-            f"--report_json={tmp_path / 'rep.json'}")
-    res = wirepose.calibrate_geometry(initial, str(r), truth=str(t), solve="zero_length,anchors")
+            f"--report_json={tmp_path / 'rep.json'}", "--max_std_dev_sigmas=1000")
+    res = wirepose.calibrate_geometry(initial, str(r), truth=str(t), solve="zero_length,anchors",
+                                      max_std_dev_sigmas=1000)
     assert res["layout"].to_json() == (tmp_path / "cal.json").read_text()
     assert res["json"] == (tmp_path / "rep.json").read_text()
     # The zero lengths come back to the truth (0) from 0.3 ft off (within 3 sigma;
@@ -166,7 +172,7 @@ def test_calibrate_geometry_with_truth_equals_the_app(tmp_path, crosscut_run):
     truth = np.genfromtxt(t, delimiter=",", names=True, dtype=None, encoding="utf-8")
     values = np.column_stack([rows[k] for k in initial.transducer_ids])
     res2 = wirepose.calibrate_geometry(
-        initial, values, t=rows["t"], solve="zero_length,anchors",
+        initial, values, t=rows["t"], solve="zero_length,anchors", max_std_dev_sigmas=1000,
         truth={k: truth[k] for k in ("t", "x", "y", "heading_deg")})
     assert res2["layout"].to_json() == res["layout"].to_json()
 
@@ -175,9 +181,9 @@ def test_self_calibration_equals_the_app_and_refusal_raises(tmp_path, crosscut_r
     r, t, initial = crosscut_run
     run_app("wirepose_calibrate", f"--layout={tmp_path / 'init.json'}", f"--readings={r}",
             "--solve=zero_length", "--initial_pose=14,0,0", f"--out={tmp_path / 'cal.json'}",
-            f"--poses_out={tmp_path / 'poses.csv'}")
+            f"--poses_out={tmp_path / 'poses.csv'}", "--max_std_dev_sigmas=1000")
     res = wirepose.calibrate(layout=initial, readings=str(r), solve="zero_length",
-                             initial_pose=(14, 0, 0))
+                             initial_pose=(14, 0, 0), max_std_dev_sigmas=1000)
     assert res["layout"].to_json() == (tmp_path / "cal.json").read_text()
     poses = np.genfromtxt(tmp_path / "poses.csv", delimiter=",", names=True)
     np.testing.assert_allclose(poses["x"], res["poses"][:, 0], rtol=1e-9)
