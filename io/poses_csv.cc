@@ -74,6 +74,8 @@ PosesCsvWriter::PosesCsvWriter(const Layout& layout) {
     AppendText(t.id, &id);
     header_ += ",res_" + id + ",nres_" + id + ",why_" + id;
   }
+  write_outside_region_ = layout.calibration_region.has_value();
+  if (write_outside_region_) header_ += ",outside_calibration_region";
   header_ += ",message\n";
 }
 
@@ -115,6 +117,10 @@ void PosesCsvWriter::AppendRow(const PoseReport& report, std::string* out) const
       out->append(",,,");
     }
   }
+  if (write_outside_region_) {
+    out->push_back(',');
+    if (valid) out->push_back(report.outside_calibration_region ? '1' : '0');
+  }
   out->push_back(',');
   AppendText(report.message, out);
   out->push_back('\n');
@@ -138,6 +144,7 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
   const int hpl_column = table.Column("hpl");
   const int heading_pl_column = table.Column("heading_pl_deg");
   const int message_column = table.Column("message");
+  const int outside_column = table.Column("outside_calibration_region");
   std::vector<int> res_column, nres_column, why_column;
   for (size_t c = 0; c < table.columns.size(); ++c) {
     const std::string& name = table.columns[c];
@@ -195,6 +202,18 @@ Status ParsePosesCsv(const std::string& text, const std::string& source, PosesCs
       if (!(s = number(row, res_column[i], true, &out.residual[i])).ok()) return s;
       if (!(s = number(row, nres_column[i], true, &out.normalized_residual[i])).ok()) return s;
       if (why_column[i] >= 0) out.reason[i] = f[why_column[i]];
+    }
+    if (outside_column >= 0) {
+      const std::string& v = f[outside_column];
+      if (v == "1") {
+        out.outside_calibration_region = 1;
+      } else if (v == "0") {
+        out.outside_calibration_region = 0;
+      } else if (!v.empty()) {
+        return InvalidArgument(source + ":" + std::to_string(out.line_number) +
+                               ": column outside_calibration_region: \"" + v +
+                               "\" is not 0, 1 or empty");
+      }
     }
     if (message_column >= 0) out.message = f[message_column];
     poses->rows.push_back(std::move(out));

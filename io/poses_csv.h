@@ -4,11 +4,13 @@
 //   t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded
 // then the extension columns
 //   hpl, heading_pl_deg, and per transducer res_<id>, nres_<id>, why_<id>,
-// and message (hpl: horizontal protection level, heading_pl_deg: the heading
-// one in degrees; res: residual in layout units; nres:
-// residual divided by its standard deviation; why: the reason the transducer
-// was not used, empty when used; message: the estimator's note for the row).
-// A row with status `invalid` has no pose: x, y, heading and sigmas are nan.
+// then, only for a layout with a calibration_region,
+// outside_calibration_region (1 when the pose lies outside the region its
+// calibration covered, PoseReport::outside_calibration_region; 0 inside;
+// empty on an invalid row), and message (hpl: horizontal protection level, heading_pl_deg: the
+// heading one in degrees; res: residual in layout units; nres: residual divided by its standard
+// deviation; why: the reason the transducer was not used, empty when used; message: the estimator's
+// note for the row). A row with status `invalid` has no pose: x, y, heading and sigmas are nan.
 // Numbers carry 10 significant digits (t: 15), non-finite values are written
 // `nan`, `inf`, `-inf`. Text fields never contain a comma or a line break (the
 // format has no quoting): those are replaced by ';' and ' '.
@@ -50,6 +52,7 @@ class PosesCsvWriter {
 
  private:
   std::vector<std::string> transducer_ids_;
+  bool write_outside_region_ = false;  // the layout has a calibration_region
   std::string header_;
 };
 
@@ -73,6 +76,8 @@ struct PosesCsvRow {
   std::vector<double> residual;
   std::vector<double> normalized_residual;
   std::vector<std::string> reason;
+  // outside_calibration_region: 1 outside, 0 inside, -1 absent or empty.
+  int outside_calibration_region = -1;
   std::string message;
 };
 

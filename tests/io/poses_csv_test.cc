@@ -63,6 +63,56 @@ TEST(PosesCsv, HeaderHasRequiredColumnsFirstThenExtensions) {
             "res_T4,nres_T4,why_T4,message\n");
 }
 
+// A layout with a calibration_region gets one more column before message:
+// whether each pose lies outside that region (issue 11); without one the
+// header stays as above (outputs of uncalibrated layouts unchanged).
+TEST(PosesCsv, OutsideCalibrationRegionColumnOnlyWithARegion) {
+  Layout layout = testing_util::NominalLayout();
+  CalibrationRegion region;
+  region.hull = {Eigen::Vector2d(10, -1), Eigen::Vector2d(20, -1), Eigen::Vector2d(20, 1)};
+  layout.calibration_region = region;
+  PosesCsvWriter writer(layout);
+  EXPECT_EQ(writer.Header(),
+            "t,x,y,heading_deg,sigma_x,sigma_y,sigma_heading_deg,status,excluded,hpl,"
+            "heading_pl_deg,"
+            "res_T1,nres_T1,why_T1,res_T2,nres_T2,why_T2,res_T3,nres_T3,why_T3,"
+            "res_T4,nres_T4,why_T4,outside_calibration_region,message\n");
+  PoseReport outside = SampleReport();
+  outside.outside_calibration_region = true;
+  PoseReport inside = SampleReport();
+  inside.t = 12.6;
+  inside.outside_calibration_region = false;
+  PoseReport invalid = SampleReport();
+  invalid.t = 12.8;
+  invalid.status = PoseStatus::kInvalid;
+  invalid.outside_calibration_region = true;  // no pose: nothing to say
+  std::string text = writer.Header();
+  writer.AppendRow(outside, &text);
+  writer.AppendRow(inside, &text);
+  writer.AppendRow(invalid, &text);
+  PosesCsv poses;
+  Status s = ParsePosesCsv(text, "poses.csv", &poses);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(poses.rows.size(), 3u);
+  EXPECT_EQ(poses.rows[0].outside_calibration_region, 1);
+  EXPECT_EQ(poses.rows[1].outside_calibration_region, 0);
+  EXPECT_EQ(poses.rows[2].outside_calibration_region, -1);
+  EXPECT_EQ(poses.rows[0].message, "T2 isolated");  // the column did not shift message
+  // A file without the column reads as absent.
+  ASSERT_TRUE(
+      ParsePosesCsv(WriteOne(testing_util::NominalLayout(), outside), "p.csv", &poses).ok());
+  EXPECT_EQ(poses.rows[0].outside_calibration_region, -1);
+  // Anything but 0, 1 or empty is refused with its line.
+  const std::string bad = text.substr(0, text.find('\n') + 1) +
+                          "12.4,12.5,-3.25,30,0.01,0.02,0.5,"
+                          "ok,,0.1,2,0,0,,0,0,,0,0,,0,0,,yes,\n";
+  s = ParsePosesCsv(bad, "poses.csv", &poses);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("poses.csv:2: column outside_calibration_region: \"yes\""),
+            std::string::npos)
+      << s.message();
+}
+
 TEST(PosesCsv, RowRoundTripsEveryField) {
   const Layout layout = testing_util::NominalLayout();
   PosesCsv poses;

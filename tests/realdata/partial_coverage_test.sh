@@ -63,5 +63,14 @@ REGION="$(grep 'trusted epochs outside the calibration region' "$TMP/stderr")" |
 [[ "$REGION" =~ consistency:\ ([0-9]+)\ of\ ([0-9]+)\ trusted ]] || fail "region line: $REGION"
 [ "${BASH_REMATCH[1]}" = "${BASH_REMATCH[2]}" ] || fail "scored epochs inside the calibration region: $REGION"
 grep -q '"calibration_region"' "$TMP/out/calibrated_fast.json" || fail "no calibration_region in the layout"
+# The estimator's own per-pose column says the same: every pose it put at
+# x < -0.3 m is outside a region whose hull lies at x > 0.3 m.
+awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) { if ($i == "x") cx = i; if ($i == "status") cs = i;
+                                               if ($i == "outside_calibration_region") co = i }
+                   if (!co) { print "no outside_calibration_region column"; exit 1 }; next }
+         $cs != "invalid" && $cx < -0.3 { n++; if ($co != 1) bad++ }
+         END { if (!co) exit 1; print n " poses at x < -0.3 m, " bad + 0 " of them inside";
+               exit !(n > 1000 && bad == 0) }' "$TMP/out/poses_fast.csv" ||
+  fail "outside_calibration_region column wrong"
 grep -q '"calibration_covariance"' "$TMP/out/calibrated_fast.json" || fail "no calibration_covariance"
 echo PASS
