@@ -127,6 +127,15 @@ nominal_with l_truncated.json '12,$d'
 nominal_with l_coincident.json 's/"xyz": \[0.0, 4.0, 4.0\]/"xyz": [0.0, -4.0, 4.0]/'
 nominal_with l_huge.json 's/"xyz": \[0.0, -4.0, 4.0\]/"xyz": [1e300, -4.0, 4.0]/; s/"xyz": \[0.0, 4.0, 4.0\]/"xyz": [1e300, 4.0, 4.0]/'
 nominal_with l_no_cal.json 's/"calibration": {[^}]*}}/"scale": 1.0}/' 
+# Typo'd keys (issue 17: "zero_lenght" loaded without complaint) and the
+# survey priors' bad values (issue 11); an "x-" key is a comment.
+nominal_with l_typo_zero.json '0,/"zero_length": 0.0/s//"zero_lenght": 0.0/'
+nominal_with l_typo_anchor.json '0,/"xyz": \[0.0, 4.0, 4.0\]/s//"xyz": [0.0, 4.0, 4.0], "xyz_sigam": [0.1, 0.1, 0]/'
+nominal_with l_typo_top.json 's/"units": "ft"/"units": "ft", "anchor": []/'
+nominal_with l_comment.json 's/"units": "ft"/"units": "ft", "x-note": {"surveyed by": "J. Doe", "n": 3}/'
+nominal_with l_prior_neg.json '0,/"zero_length": 0.0/s//"zero_length": 0.0, "zero_length_sigma": -0.1/'
+nominal_with l_prior_nan.json '0,/"zero_length": 0.0/s//"zero_length": 0.0, "scale_sigma": "NaN"/'
+nominal_with l_prior_units.json '0,/"xyz": \[0.0, 4.0, 4.0\]/s//"xyz": [0.0, 4.0, 4.0], "xyz_sigma": [0.1, 500, 0]/'
 echo '[1, 2, 3]' > "$D/l_array.json"
 echo '"just a string"' > "$D/l_string.json"
 echo '{}' > "$D/l_object.json"
@@ -300,6 +309,29 @@ E "layout duplicate anchor" "l_dup_anchor.json.*duplicate" --layout="$D/l_dup_an
 E "layout duplicate transducer" "l_dup_transducer.json.*duplicate" \
   --layout="$D/l_dup_transducer.json" $R $P
 E "layout transducer id t" "l_id_t.json.*reserved" --layout="$D/l_id_t.json" $R $P
+E "layout typo zero_lenght" \
+  'l_typo_zero.json: transducers\[0\]\.zero_lenght: unknown key \(did you mean "zero_length"\?\)' \
+  --layout="$D/l_typo_zero.json" $R $P
+E "layout typo xyz_sigam" \
+  'l_typo_anchor.json: anchors\[1\]\.xyz_sigam: unknown key \(did you mean "xyz_sigma"\?\)' \
+  --layout="$D/l_typo_anchor.json" $R $P
+E "layout typo top-level anchor" \
+  'l_typo_top.json: anchor: unknown key \(did you mean "anchors"\?\)' --layout="$D/l_typo_top.json" $R $P
+ok "estimate: layout with an x- comment" "$EST" --layout="$D/l_comment.json" $R $P
+E "layout prior negative" 'l_prior_neg.json: transducers\[0\]\.zero_length_sigma: .*>= 0' \
+  --layout="$D/l_prior_neg.json" $R $P
+E "layout prior NaN" 'l_prior_nan.json: transducers\[0\]\.scale_sigma: .*number' \
+  --layout="$D/l_prior_nan.json" $R $P
+E "layout prior beyond the units" 'l_prior_units.json: anchors\[1\]\.xyz_sigma' \
+  --layout="$D/l_prior_units.json" $R $P
+# Every app reads a layout through the same strict reader.
+bad "simulate: layout typo zero_lenght" \
+  '^wirepose_simulate: .*l_typo_zero.json: transducers\[0\]\.zero_lenght: unknown key' \
+  "$SIM" --layout="$D/l_typo_zero.json" --readings="$O/r.csv" --truth="$O/t.csv"
+bad "calibrate: layout typo zero_lenght" \
+  '^wirepose_calibrate: .*l_typo_zero.json: transducers\[0\]\.zero_lenght: unknown key' \
+  "$CAL" --layout="$D/l_typo_zero.json" --readings="$D/good.csv" --solve=zero_length \
+  --out="$O/cal.json"
 E "layout id number" "l_id_num.json.*id" --layout="$D/l_id_num.json" $R $P
 E "layout slope 0" "l_slope_zero.json.*slope" --layout="$D/l_slope_zero.json" $R $P
 E "layout coincident anchors" "l_coincident.json.*coincides" --layout="$D/l_coincident.json" $R $P
@@ -594,7 +626,7 @@ C "plan region nan" "--plan_region" $L --solve=anchors --plan_out="$O/p.csv" \
   --plan_region=nan,45,-6,6,-30,90
 C "plan region inverted" "(region|x_min|plan)" $L --solve=anchors --plan_out="$O/p.csv" \
   --plan_region=45,10,-6,6,-30,90
-C "plan max_poses 0" "(max_poses|poses|empty region, grid or target)" $L --solve=anchors --plan_out="$O/p.csv" --plan_max_poses=0
+C "plan max_poses 0" "planner: max_poses must be >= 1" $L --solve=anchors --plan_out="$O/p.csv" --plan_max_poses=0
 C "plan target 0" "(target|std_dev)" $L --solve=anchors --plan_out="$O/p.csv" --plan_target_std_dev=0
 C "plan out in missing directory" "nodir" $L --solve=anchors --plan_out="$O/nodir/p.csv" \
   --plan_max_poses=5
