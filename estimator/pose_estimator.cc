@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 
+#include "estimator/calibration_uncertainty.h"
 #include "estimator/internal/alarm_hold.h"
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/consistency_tests.h"
@@ -167,6 +168,7 @@ struct Stages {
         monitor(layout),
         hold(options, thresholds),
         tracker(TrackerOptionsFor(layout, options, motion)),
+        calibration(layout),
         attitude(base, options) {
     snapshot.Resize(n);
     just_isolated.assign(n, 0);
@@ -188,6 +190,7 @@ struct Stages {
   ExclusionMonitor monitor;
   AlarmHold hold;
   ConstantVelocityTracker tracker;
+  CalibrationUncertainty calibration;  // the layout's calibration region and covariance
   SeamAttitude attitude;
   CableFit snapshot;  // the least-squares fit of this sample's candidates
   std::vector<uint8_t> just_isolated;
@@ -219,6 +222,7 @@ class PoseEstimatorImpl {
                        const std::vector<uint8_t>& used);
   int ReportTransducers(const Eigen::VectorXd& readings, const CableFit& fit,
                         const std::vector<uint8_t>& used, bool* any_left_out);
+  void AddCalibrationUncertainty(double t, const std::vector<uint8_t>& used, int num_used);
   void AddAttitudeUncertainty(const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0);
   void FillFullPose();
   void ApplyAlertLimits();
@@ -283,6 +287,8 @@ void PoseEstimatorImpl::BeginReport() {
   report_.restarted = false;
   report_.alarm_held = false;
   report_.unbounded_fault_pairs = 0;
+  report_.outside_calibration_region = false;
+  report_.calibration_covariance.setZero();
   report_.attitude_covariance.setZero();
   for (TransducerReport& tr : report_.transducers) {
     tr.used = false;
@@ -630,7 +636,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   report_.covariance = out.covariance;
   report_.hpl = out.hpl;
   report_.heading_pl_rad = out.heading_pl_rad;
-  // 11. The attitude's uncertainty (a considered parameter), the full pose.
+  AddCalibrationUncertainty(t, used, num_used);
+  // 12. The attitude's uncertainty (a considered parameter), the full pose.
   if (s.attitude.modelled()) {
     AddAttitudeUncertainty(used, fit.covariance);
     if (trusted) s.attitude.Follow(report_.pose);
@@ -642,6 +649,26 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   FillFullPose();
   ApplyAlertLimits();
   return report_;
+}
+
+// 11. A calibrated layout's own uncertainty: its covariance through the fit
+// of the cables used (a static error: the fused track does not average it),
+// the protection levels grown by its terms, and the region check.
+void PoseEstimatorImpl::AddCalibrationUncertainty(double t, const std::vector<uint8_t>& used,
+                                                  int num_used) {
+  Stages& s = *s_;
+  report_.outside_calibration_region = s.calibration.Outside(report_.pose);
+  report_.calibration_covariance.setZero();
+  if (!s.calibration.has_covariance()) return;
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  if (s.tracker.Tracking(t)) velocity = s.tracker.state().tail<3>();
+  if (!s.calibration.PoseCovariance(report_.pose, used, &velocity, &report_.calibration_covariance))
+    return;
+  report_.covariance += report_.calibration_covariance;
+  const CalibrationProtectionTerms terms =
+      CalibrationProtection(report_.calibration_covariance, num_used, options_.integrity_risk);
+  report_.hpl += terms.position;
+  report_.heading_pl_rad += terms.heading_rad;
 }
 
 // The fit's sensitivity to the attitude it assumed, through the cables used:

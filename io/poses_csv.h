@@ -5,13 +5,15 @@
 // then the extension columns
 //   hpl, heading_pl_deg, (for a layout with an inclinometer) the full pose's
 //   z, roll_deg, pitch_deg, sigma_z, sigma_roll_deg, sigma_pitch_deg and
-//   attitude (its source: pose_estimator.h AttitudeSourceName), and per transducer res_<id>,
-//   nres_<id>, why_<id>,
-// and message (hpl: horizontal protection level, heading_pl_deg: the heading
-// one in degrees; res: residual in layout units; nres:
-// residual divided by its standard deviation; why: the reason the transducer
-// was not used, empty when used; message: the estimator's note for the row).
-// A row with status `invalid` has no pose: x, y, heading and sigmas are nan.
+//   attitude (its source: pose_estimator.h AttitudeSourceName), and per
+//   transducer res_<id>, nres_<id>, why_<id>,
+// then, only for a layout with a calibration_region,
+// outside_calibration_region (1 when the pose lies outside the region its
+// calibration covered, PoseReport::outside_calibration_region; 0 inside;
+// empty on an invalid row), and message (hpl: horizontal protection level, heading_pl_deg: the
+// heading one in degrees; res: residual in layout units; nres: residual divided by its standard
+// deviation; why: the reason the transducer was not used, empty when used; message: the estimator's
+// note for the row). A row with status `invalid` has no pose: x, y, heading and sigmas are nan.
 // Numbers carry 10 significant digits (t: 15), non-finite values are written
 // `nan`, `inf`, `-inf`. Text fields never contain a comma or a line break (the
 // format has no quoting): those are replaced by ';' and ' '.
@@ -53,6 +55,7 @@ class PosesCsvWriter {
 
  private:
   std::vector<std::string> transducer_ids_;
+  bool write_outside_region_ = false;  // the layout has a calibration_region
   std::string header_;
   bool full_pose_ = false;  // the layout declares an inclinometer: full-pose columns
 };
@@ -80,6 +83,8 @@ struct PosesCsvRow {
   std::vector<double> residual;
   std::vector<double> normalized_residual;
   std::vector<std::string> reason;
+  // outside_calibration_region: 1 outside, 0 inside, -1 absent or empty.
+  int outside_calibration_region = -1;
   std::string message;
 };
 
