@@ -63,6 +63,7 @@ add_subdirectory(simulator)
 add_subdirectory(realdata)
 add_subdirectory(calibration)
 add_subdirectory(layout_opt)
+add_subdirectory(field)
 add_subdirectory(apps)
 
 # The Python binding (python/, docs/PYTHON.md). Debian's /usr/bin/python3 is

@@ -4,7 +4,8 @@ foreach(src ${app_sources})
   get_filename_component(app ${src} NAME_WE)
   add_executable(${app} ${src})
   target_link_libraries(${app} PRIVATE wirepose::estimator wirepose::io wirepose::simulator
-                        wirepose::realdata wirepose::calibration wirepose::layout_opt gflags glog::glog)
+                        wirepose::realdata wirepose::calibration wirepose::layout_opt wirepose::field
+                        gflags glog::glog)
   install(TARGETS ${app} EXPORT wireposeTargets
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endforeach()

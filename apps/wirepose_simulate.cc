@@ -20,10 +20,16 @@
 // units. On a seam (simulator/seam.h) the floor gives z, roll and pitch and the
 // truth gains z,roll_deg,pitch_deg; --inclinometer adds roll_deg,pitch_deg
 // readings (simulator/inclinometer.h). docs/SIMULATOR.md has the details.
+//
+// The A/D stand-in (docs/FIELD.md): with --serve_modbus=HOST:PORT the run is
+// served in real time as a Modbus TCP A/D module (raw counts and status
+// registers, field/ad_standin.h) until SIGTERM, with --serve_fault faults;
+// --readings / --truth are then optional (written first when given).
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -33,6 +39,8 @@
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/layout.h"
+#include "field/ad_standin.h"
+#include "field/daemon_config.h"
 #include "simulator/fault_model.h"
 #include "simulator/inclinometer.h"
 #include "simulator/maneuver.h"
@@ -100,6 +108,20 @@ DEFINE_double(inclinometer_lag_s, 0.0,
               "inclinometer: first-order lag time constant, seconds (0: none)");
 DEFINE_double(inclinometer_roll_offset_deg, 0.0, "inclinometer: roll mounting offset, degrees");
 DEFINE_double(inclinometer_pitch_offset_deg, 0.0, "inclinometer: pitch mounting offset, degrees");
+DEFINE_string(serve_modbus, "",
+              "HOST:PORT: serve the run as a Modbus TCP A/D module (the A/D stand-in) instead "
+              "of only writing files");
+DEFINE_string(serve_config, "",
+              "a wireposed config whose input.channels give the register map served (default: "
+              "channel i at input register i, uint16 0-10 V, status register 100 + i)");
+DEFINE_double(serve_epoch, 0,
+              "Unix time of the run's first sample (0: now); a restarted stand-in given the same "
+              "epoch goes on where the machine would be");
+DEFINE_string(serve_fault, "",
+              "A/D faults, comma-separated: burnout|over_range|under_range:T:START_S[:END_S], "
+              "silent:START_S[:END_S], disconnect:START_S[:END_S] (seconds since the epoch)");
+DEFINE_bool(serve_loop, false, "start the run again at its end (else the last sample is held)");
+DEFINE_double(serve_seconds, 0, "stop serving after this many seconds (0: at SIGTERM / SIGINT)");
 
 namespace {
 
@@ -107,7 +129,8 @@ const char kUsage[] =
     "synthetic draw-wire runs with the IC 9254 error model and injected faults.\n"
     "  wirepose_simulate --layout=L.json --maneuver=advance|crosscut|POSES.csv --rate_hz=5\n"
     "      --seed=N --readings=R.csv --truth=T.csv [--volts] [--fault=stuck:T2:10:0]\n"
-    "      [--seam=gradient+rolls --seam_slope_deg=3 --seam_wavelength=30] [--inclinometer]";
+    "      [--seam=gradient+rolls --seam_slope_deg=3 --seam_wavelength=30] [--inclinometer]\n"
+    "  A/D stand-in: add --serve_modbus=127.0.0.1:1502 [--serve_fault=burnout:T2:5:8]";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_simulate: " << message << "\n";
@@ -233,9 +256,12 @@ int main(int argc, char** argv) {
   if (!wirepose::apps::InitApp("wirepose_simulate", kUsage, &argc, &argv, &exit_code))
     return exit_code;
   if (FLAGS_layout.empty()) return Fail("--layout is required (see --help)");
-  if (FLAGS_readings.empty()) return Fail("--readings is required");
-  if (FLAGS_truth.empty()) return Fail("--truth is required");
-  if (FLAGS_readings == FLAGS_truth) return Fail("--readings and --truth name the same file");
+  const bool serve = !FLAGS_serve_modbus.empty();
+  if (!serve && FLAGS_readings.empty()) return Fail("--readings is required");
+  if (!serve && FLAGS_truth.empty()) return Fail("--truth is required");
+  if (FLAGS_readings == FLAGS_truth && !FLAGS_readings.empty()) {
+    return Fail("--readings and --truth name the same file");
+  }
   if (!(FLAGS_rate_hz > 0) || !(FLAGS_rate_hz <= 1e6)) {
     return Fail("--rate_hz must be a number in (0, 1e6]");
   }
@@ -337,8 +363,60 @@ int main(int argc, char** argv) {
     return Fail("the run would have " + std::to_string(num_samples) +
                 " samples (maneuver duration x --rate_hz); at most 1e7 are simulated");
   }
+  // The stand-in's setup is checked before the (possibly long) simulation.
+  wirepose::field::AdStandInOptions serve_options;
+  if (serve) {
+    const std::string& hp = FLAGS_serve_modbus;
+    const size_t colon = hp.rfind(':');
+    char* end = nullptr;
+    const long port = colon == std::string::npos ? 0 : std::strtol(hp.c_str() + colon + 1, &end, 10);
+    if (colon == std::string::npos || colon == 0 || end == nullptr || *end != '\0' || port < 1 ||
+        port > 65535) {
+      return Fail("--serve_modbus=" + hp + ": expected HOST:PORT (e.g. 127.0.0.1:1502)");
+    }
+    serve_options.host = hp.substr(0, colon);
+    serve_options.port = static_cast<int>(port);
+    if (FLAGS_serve_epoch != 0) serve_options.epoch_unix_s = FLAGS_serve_epoch;
+    serve_options.loop = FLAGS_serve_loop;
+    if (!(s = wirepose::field::ParseAdFaults(FLAGS_serve_fault, layout, &serve_options.faults))
+             .ok()) {
+      return Fail("--serve_fault: " + s.message());
+    }
+    if (!FLAGS_serve_config.empty()) {
+      wirepose::field::DaemonConfig config;
+      wirepose::field::ConfigErrors errors;
+      if (!wirepose::field::LoadDaemonConfig(FLAGS_serve_config, &config, &errors)) {
+        return Fail("--serve_config: " + errors.messages.front());
+      }
+      if (config.input.type != wirepose::field::InputType::kModbusTcp) {
+        return Fail("--serve_config: " + FLAGS_serve_config + ": input.type is not modbus_tcp");
+      }
+      for (wirepose::field::ChannelConfig c : config.input.channels) {
+        c.transducer = layout.TransducerIndex(c.transducer_id);
+        if (c.transducer < 0) {
+          return Fail("--serve_config: channel \"" + c.transducer_id +
+                      "\" is not a transducer of --layout");
+        }
+        serve_options.channels.push_back(c);
+      }
+    }
+  }
+
   s = wirepose::Simulate(layout, trajectory, trajectory.SampleTimes(FLAGS_rate_hz), options, &run);
   if (!s.ok()) return Fail(s.message());
+
+  if (serve) {
+    // Files first (each optional), then serve until SIGTERM.
+    for (const auto& out : {std::make_pair(FLAGS_readings, true), std::make_pair(FLAGS_truth, false)}) {
+      if (out.first.empty()) continue;
+      const std::string text = out.second
+                                   ? wirepose::SimulatedReadingsCsv(layout, run, FLAGS_volts)
+                                   : wirepose::SimulatedTruthCsv(run);
+      if (!(s = wirepose::WriteFileAtomically(out.first, text)).ok()) return Fail(s.message());
+    }
+    return wirepose::field::ServeAdStandIn(layout, std::move(run), FLAGS_rate_hz, serve_options,
+                                           FLAGS_serve_seconds, std::cerr);
+  }
 
   // Both files or neither: write both temporaries, then commit.
   wirepose::AtomicOutputFile readings, truth;

@@ -13,6 +13,7 @@ foreach(src ${report_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE wirepose::estimator wirepose::io wirepose::simulator
-                        wirepose::realdata wirepose::calibration wirepose::layout_opt gflags glog::glog)
+                        wirepose::realdata wirepose::calibration wirepose::layout_opt wirepose::field
+                        ${WIREPOSE_MODBUS_LIBRARY} ${WIREPOSE_MOSQUITTO_LIBRARY} gflags glog::glog)
   target_compile_definitions(${name} PRIVATE WIREPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

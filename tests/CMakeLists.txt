@@ -10,8 +10,9 @@ function(wirepose_add_test src)
   set(target ${module}_${name})
   add_executable(${target} ${src})
   target_link_libraries(${target} PRIVATE wirepose::estimator wirepose::io wirepose::simulator
-                        wirepose::realdata wirepose::calibration wirepose::layout_opt GTest::gtest GTest::gtest_main
-                        nlohmann_json::nlohmann_json)
+                        wirepose::realdata wirepose::calibration wirepose::layout_opt wirepose::field
+                        GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+                        ${WIREPOSE_MODBUS_LIBRARY} ${WIREPOSE_MOSQUITTO_LIBRARY})
   target_compile_definitions(${target} PRIVATE
     WIREPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     WIREPOSE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")

@@ -1,0 +1,175 @@
+// DaemonConfig: everything wireposed runs on, read from one JSON file.
+//
+// The keys of FORMATS.md "Field interfaces" are the contract (layout, input,
+// plc, mqtt, log_dir, stale_after_ms); docs/FIELD.md lists the optional keys
+// this daemon adds (reconnect timing, MQTT credentials and TLS, the status
+// page, the estimator options). Every object is checked for unknown keys
+// (common/strict_json.h: path and did-you-mean; "x-" keys are comments), every
+// value for type and range, the channel map against the layout, and relative
+// paths are taken from the config file's directory.
+//
+// ParseDaemonConfig collects every problem it finds, one message each, so a
+// config check names them all at once; the daemon refuses to start on the
+// first.
+//
+//   DaemonConfig config;
+//   ConfigErrors errors;
+//   if (!LoadDaemonConfig("wireposed.json", &config, &errors)) {
+//     for (const std::string& e : errors.messages) std::cerr << e << "\n";
+//   }
+#ifndef WIREPOSE_FIELD_DAEMON_CONFIG_H_
+#define WIREPOSE_FIELD_DAEMON_CONFIG_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+
+namespace wirepose {
+namespace field {
+
+enum class RegisterTable { kInput, kHolding };            // function 04 / 03
+enum class RegisterFormat { kUint16, kInt16, kFloat32 };  // float32: high word first
+enum class ChannelQuantity { kVolts, kLength };
+
+const char* RegisterTableName(RegisterTable t);      // "input", "holding"
+const char* RegisterFormatName(RegisterFormat f);    // "uint16", "int16", "float32"
+const char* ChannelQuantityName(ChannelQuantity q);  // "volts", "length"
+bool ParseRegisterTable(const std::string& name, RegisterTable* t);
+bool ParseRegisterFormat(const std::string& name, RegisterFormat* f);
+bool ParseChannelQuantity(const std::string& name, ChannelQuantity* q);
+// Registers a value of this format occupies (1 or 2).
+int RegisterCount(RegisterFormat f);
+
+// One A/D channel: where a transducer's value sits in the module's registers.
+// value = raw * scale + offset, in volts (then the transducer's calibration
+// gives the reading) or in layout units.
+struct ChannelConfig {
+  std::string transducer_id;
+  int transducer = -1;  // index into the layout's transducers
+  int address = 0;      // key "register": 0-based register address
+  RegisterTable table = RegisterTable::kInput;
+  RegisterFormat format = RegisterFormat::kUint16;
+  double scale = 1.0;
+  double offset = 0.0;
+  ChannelQuantity quantity = ChannelQuantity::kVolts;
+  // Per-channel status register (0 normal, 1 burnout, 2 over-range, 3
+  // under-range, anything else unknown): -1 when the module has none.
+  int status_address = -1;
+  RegisterTable status_table = RegisterTable::kInput;  // key "status_table"; default: `table`
+};
+
+enum class InputType { kModbusTcp, kFile };
+enum class FilePace { kRealtime, kFast };
+
+struct InputConfig {
+  InputType type = InputType::kModbusTcp;
+  // modbus_tcp
+  std::string host = "127.0.0.1";
+  int port = 502;
+  int unit = 1;
+  double poll_hz = 5.0;         // [1, 100]
+  int timeout_ms = 200;         // per request (and per connect); [10, 800]
+  int reconnect_min_ms = 100;   // first retry after a failure; doubles per failure
+  int reconnect_max_ms = 2000;  // up to this
+  // At start the A/D module must answer (else the daemon exits with one line);
+  // true: keep retrying instead (a module that boots after the PC).
+  bool wait_at_start = false;
+  std::vector<ChannelConfig> channels;  // one per layout transducer, layout order
+  // file
+  std::string path;
+  FilePace pace = FilePace::kRealtime;
+  bool file_volts = false;   // key "quantity": "volts" | "length" (default)
+  bool exit_at_end = false;  // stop the daemon (exit 0) when the file ends
+};
+
+struct PlcConfig {
+  bool enabled = false;            // the "plc" key is present
+  std::string host = "127.0.0.1";  // the address the server listens on
+  int port = 502;
+  int unit = 1;         // requests for another unit id get exception 0x0B
+  int max_clients = 8;  // further connections are closed at once
+};
+
+struct MqttTlsConfig {
+  bool enabled = false;  // the "tls" key is present
+  std::string cafile;    // CA certificate(s) (PEM); cafile or capath is required
+  std::string capath;
+  std::string certfile;  // client certificate and key (both or neither)
+  std::string keyfile;
+  std::string version;    // "tlsv1.2", "tlsv1.3" or "" (library default)
+  bool insecure = false;  // skip the server host name check (testing only)
+};
+
+struct MqttConfig {
+  bool enabled = false;  // the "mqtt" key is present
+  std::string host = "127.0.0.1";
+  int port = 1883;
+  std::string topic = "wirepose/machine";
+  int qos = 1;
+  std::string client_id;  // default "wireposed-<hostname>-<pid>"
+  std::string username;
+  std::string password;  // or password_file (first line), kept out of the config
+  int keepalive_s = 10;
+  int reconnect_min_s = 1;
+  int reconnect_max_s = 10;
+  int queue_max = 100;  // poses waiting for the broker; the oldest is dropped
+  MqttTlsConfig tls;
+};
+
+struct StatusPageConfig {
+  bool enabled = false;  // the "status_page" key is present
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  // Machine outline in the machine frame (layout units) for the plan view;
+  // default: the attachments' bounding box, padded.
+  std::vector<Eigen::Vector2d> machine_outline;
+  int alarms_kept = 50;  // the last events the page lists
+};
+
+struct DaemonConfig {
+  std::string source;       // the config file (messages)
+  std::string layout_path;  // resolved
+  std::string layout_text;  // the layout file as read (logged for replay)
+  Layout layout;
+  InputConfig input;
+  PlcConfig plc;
+  MqttConfig mqtt;
+  StatusPageConfig status_page;
+  std::string log_dir;  // resolved; "" = no logs (key absent)
+  int stale_after_ms = 1000;
+  PoseEstimatorOptions estimator;
+  // The estimator keys of the config with the values used, as
+  // wirepose_estimate flags ("--reading_delay_s=0.1"): every key of
+  // EstimatorKeys() is listed, set or default, so a replay does not depend on
+  // defaults.
+  std::vector<std::string> estimator_flags;
+};
+
+// The estimator option keys the config accepts under "estimator": the
+// wirepose_estimate flags of the same names and meaning.
+const std::vector<std::string>& EstimatorKeys();
+
+struct ConfigErrors {
+  std::vector<std::string> messages;  // "wireposed.json: input.poll_hz: must be in [1, 100]"
+  bool empty() const { return messages.empty(); }
+};
+
+// Parses and validates; relative paths resolve against `base_dir`. True when
+// there is no error. Reads the layout file (and the MQTT password_file).
+bool ParseDaemonConfig(const std::string& json_text, const std::string& source,
+                       const std::string& base_dir, DaemonConfig* config, ConfigErrors* errors);
+bool LoadDaemonConfig(const std::string& path, DaemonConfig* config, ConfigErrors* errors);
+
+// Channels for a layout when a stand-in has no config: channel i at input
+// register i (uint16, 0-10 V over 0-65535 counts, status register 100 + i),
+// volts when the transducer has a calibration, else length (0 to 1.1 x range).
+std::vector<ChannelConfig> DefaultChannels(const Layout& layout);
+
+}  // namespace field
+}  // namespace wirepose
+
+#endif  // WIREPOSE_FIELD_DAEMON_CONFIG_H_

@@ -1,0 +1,335 @@
+#include "field/mqtt_publisher.h"
+
+#include <mosquitto.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "estimator/pose2.h"
+#include "field/internal/number_text.h"
+
+namespace wirepose {
+namespace field {
+namespace {
+
+constexpr int kMaxInFlight = 20;
+constexpr int64_t kMs = 1000000;
+
+mosquitto* Mosq(void* p) { return static_cast<mosquitto*>(p); }
+
+void AppendNumber(double v, std::string* out) { internal::AppendShortest(v, out, "null"); }
+
+void AppendString(const std::string& s, std::string* out) { out->append(nlohmann::json(s).dump()); }
+
+void AppendKey(const char* key, std::string* out) {
+  out->push_back('"');
+  out->append(key);
+  out->append("\":");
+}
+
+}  // namespace
+
+std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
+                            const Layout& layout) {
+  const bool valid = report.status != PoseStatus::kInvalid;
+  const double nan = std::nan("");
+  std::string out;
+  out.reserve(1024);
+  out.push_back('{');
+  AppendKey("t", &out);
+  AppendNumber(report.t, &out);
+  out.push_back(',');
+  AppendKey("x", &out);
+  AppendNumber(valid ? report.pose.x : nan, &out);
+  out.push_back(',');
+  AppendKey("y", &out);
+  AppendNumber(valid ? report.pose.y : nan, &out);
+  out.push_back(',');
+  AppendKey("heading_deg", &out);
+  AppendNumber(valid ? RadToDeg(report.pose.heading_rad) : nan, &out);
+  out.push_back(',');
+  AppendKey("status", &out);
+  AppendString(PoseStatusName(report.status), &out);
+  out.push_back(',');
+  AppendKey("excluded", &out);
+  out.push_back('[');
+  bool first = true;
+  for (size_t i = 0; i < report.transducers.size() && i < layout.transducers.size(); ++i) {
+    if (report.transducers[i].used) continue;
+    if (!first) out.push_back(',');
+    first = false;
+    AppendString(layout.transducers[i].id, &out);
+  }
+  out.append("],");
+  AppendKey("hpl", &out);
+  AppendNumber(report.hpl, &out);
+  out.push_back(',');
+  AppendKey("heading_pl_deg", &out);
+  AppendNumber(RadToDeg(report.heading_pl_rad), &out);
+  out.push_back(',');
+  // Row-major 6 x 6 in (x, y, z, roll, pitch, heading): the planar pose's
+  // (x, y, heading) covariance at indices 0, 1, 5; unknown entries 0.
+  AppendKey("covariance", &out);
+  out.push_back('[');
+  const int index[6] = {0, 1, -1, -1, -1, 2};
+  for (int r = 0; r < 6; ++r) {
+    for (int c = 0; c < 6; ++c) {
+      if (r + c > 0) out.push_back(',');
+      const double v =
+          (valid && index[r] >= 0 && index[c] >= 0) ? report.covariance(index[r], index[c]) : 0.0;
+      AppendNumber(v, &out);
+    }
+  }
+  out.append("],");
+  AppendKey("seq", &out);
+  out.append(std::to_string(sample.sequence));
+  out.push_back(',');
+  AppendKey("units", &out);
+  AppendString(LengthUnitName(layout.units), &out);
+  out.push_back(',');
+  AppendKey("sigma_x", &out);
+  AppendNumber(valid ? std::sqrt(report.covariance(0, 0)) : nan, &out);
+  out.push_back(',');
+  AppendKey("sigma_y", &out);
+  AppendNumber(valid ? std::sqrt(report.covariance(1, 1)) : nan, &out);
+  out.push_back(',');
+  AppendKey("sigma_heading_deg", &out);
+  AppendNumber(valid ? RadToDeg(std::sqrt(report.covariance(2, 2))) : nan, &out);
+  out.push_back(',');
+  AppendKey("message", &out);
+  AppendString(report.message, &out);
+  out.push_back(',');
+  AppendKey("transducers", &out);
+  out.push_back('[');
+  for (size_t i = 0; i < layout.transducers.size(); ++i) {
+    if (i > 0) out.push_back(',');
+    const bool have = i < report.transducers.size();
+    const bool used = have && report.transducers[i].used;
+    std::string reason = have ? report.transducers[i].reason : "missing";
+    if (i < sample.health.size() && sample.health[i] != ChannelHealth::kOk) {
+      reason = ChannelHealthName(sample.health[i]);
+    }
+    out.append("{\"id\":");
+    AppendString(layout.transducers[i].id, &out);
+    out.append(used ? ",\"used\":true,\"reason\":" : ",\"used\":false,\"reason\":");
+    AppendString(reason, &out);
+    out.push_back('}');
+  }
+  out.append("]}");
+  return out;
+}
+
+MqttPublisher::MqttPublisher(const MqttConfig& config, int stale_after_ms)
+    : config_(config),
+      stale_after_ms_(stale_after_ms),
+      pose_topic_(config.topic + "/pose"),
+      status_topic_(config.topic + "/status"),
+      input_topic_(config.topic + "/input") {}
+
+MqttPublisher::~MqttPublisher() { Stop(); }
+
+Status MqttPublisher::Start() {
+  static const int init = mosquitto_lib_init();
+  (void)init;
+  const std::string where = "mqtt " + config_.host + ":" + std::to_string(config_.port);
+  std::string id = config_.client_id;
+  if (id.empty()) {
+    char host[64] = "host";
+    gethostname(host, sizeof(host) - 1);
+    id = "wireposed-" + std::string(host) + "-" + std::to_string(getpid());
+  }
+  mosquitto* m = mosquitto_new(id.c_str(), true, this);
+  if (m == nullptr) return IoError(where + ": cannot create the MQTT client");
+  mosq_ = m;
+  mosquitto_connect_callback_set(
+      m, [](mosquitto*, void* self, int rc) { static_cast<MqttPublisher*>(self)->OnConnect(rc); });
+  mosquitto_disconnect_callback_set(m, [](mosquitto*, void* self, int rc) {
+    static_cast<MqttPublisher*>(self)->OnDisconnect(rc);
+  });
+  mosquitto_publish_callback_set(m, [](mosquitto*, void* self, int mid) {
+    static_cast<MqttPublisher*>(self)->OnPublish(mid);
+  });
+  int rc = mosquitto_will_set(m, status_topic_.c_str(), 7, "offline", 1, true);
+  if (rc != MOSQ_ERR_SUCCESS) return IoError(where + ": will: " + mosquitto_strerror(rc));
+  if (!config_.username.empty()) {
+    rc = mosquitto_username_pw_set(m, config_.username.c_str(),
+                                   config_.password.empty() ? nullptr : config_.password.c_str());
+    if (rc != MOSQ_ERR_SUCCESS) return IoError(where + ": username: " + mosquitto_strerror(rc));
+  }
+  if (config_.tls.enabled) {
+    const MqttTlsConfig& t = config_.tls;
+    auto opt = [](const std::string& s) { return s.empty() ? nullptr : s.c_str(); };
+    rc = mosquitto_tls_set(m, opt(t.cafile), opt(t.capath), opt(t.certfile), opt(t.keyfile),
+                           nullptr);
+    if (rc != MOSQ_ERR_SUCCESS) return InvalidArgument(where + ": tls: " + mosquitto_strerror(rc));
+    rc = mosquitto_tls_opts_set(m, 1, opt(t.version), nullptr);
+    if (rc != MOSQ_ERR_SUCCESS)
+      return InvalidArgument(where + ": tls options: " + mosquitto_strerror(rc));
+    if (t.insecure) mosquitto_tls_insecure_set(m, true);
+  }
+  mosquitto_reconnect_delay_set(m, config_.reconnect_min_s, config_.reconnect_max_s, true);
+  mosquitto_max_inflight_messages_set(m, kMaxInFlight);
+  mosquitto_int_option(m, MOSQ_OPT_TCP_NODELAY, 1);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = false;
+  }
+  rc = mosquitto_connect_async(m, config_.host.c_str(), config_.port, config_.keepalive_s);
+  if (rc == MOSQ_ERR_EAI || rc == MOSQ_ERR_INVAL) {
+    return InvalidArgument(where + ": " +
+                           (rc == MOSQ_ERR_EAI ? "cannot resolve the host name"
+                                               : std::string(mosquitto_strerror(rc))));
+  }
+  if (rc != MOSQ_ERR_SUCCESS) {
+    // The broker is not there yet: the loop keeps trying.
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_.last_error = std::string("connect: ") + mosquitto_strerror(rc);
+  }
+  rc = mosquitto_loop_start(m);
+  if (rc != MOSQ_ERR_SUCCESS) return IoError(where + ": loop: " + mosquitto_strerror(rc));
+  loop_started_ = true;
+  sender_ = std::thread([this] { SenderLoop(); });
+  return Status::Ok();
+}
+
+void MqttPublisher::OnConnect(int rc) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (rc != 0) {
+    stats_.last_error =
+        std::string("broker refused the connection: ") + mosquitto_connack_string(rc);
+    return;
+  }
+  connected_ = true;
+  in_flight_ = 0;
+  ++stats_.connects;
+  stats_.last_error.clear();
+  // The retained state first, before any pose.
+  const int64_t now = SessionClock::MonotonicNs();
+  if (!input_state_.empty()) queue_.push_front({input_topic_, input_state_, true, now});
+  queue_.push_front({status_topic_, "online", true, now});
+  cv_.notify_all();
+}
+
+void MqttPublisher::OnDisconnect(int rc) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  connected_ = false;
+  if (rc != 0) stats_.last_error = std::string("connection lost: ") + mosquitto_strerror(rc);
+  cv_.notify_all();
+}
+
+void MqttPublisher::OnPublish(int /*mid*/) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (in_flight_ > 0) --in_flight_;
+  cv_.notify_all();
+}
+
+void MqttPublisher::PublishPose(std::string payload) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stopping_) return;
+  if (static_cast<int>(queue_.size()) >= config_.queue_max) {
+    // The oldest pose goes (retained state messages stay).
+    for (auto it = queue_.begin(); it != queue_.end(); ++it) {
+      if (!it->retain) {
+        queue_.erase(it);
+        ++stats_.dropped;
+        break;
+      }
+    }
+  }
+  queue_.push_back({pose_topic_, std::move(payload), false, SessionClock::MonotonicNs()});
+  cv_.notify_all();
+}
+
+void MqttPublisher::PublishInputState(const std::string& state) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stopping_ || state == input_state_) return;
+  input_state_ = state;
+  queue_.push_back({input_topic_, state, true, SessionClock::MonotonicNs()});
+  cv_.notify_all();
+}
+
+void MqttPublisher::SenderLoop() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    cv_.wait_for(lock, std::chrono::milliseconds(100), [this] {
+      return stopping_ || (connected_ && !queue_.empty() && in_flight_ < kMaxInFlight);
+    });
+    if (stopping_) break;
+    // Poses that waited too long for the broker are no longer news.
+    const int64_t now = SessionClock::MonotonicNs();
+    for (auto it = queue_.begin(); it != queue_.end();) {
+      if (!it->retain && now - it->queued_ns > int64_t{stale_after_ms_} * kMs) {
+        it = queue_.erase(it);
+        ++stats_.dropped;
+      } else {
+        ++it;
+      }
+    }
+    if (!connected_ || queue_.empty() || in_flight_ >= kMaxInFlight) continue;
+    Pending p = std::move(queue_.front());
+    queue_.pop_front();
+    ++in_flight_;
+    lock.unlock();
+    const int rc =
+        mosquitto_publish(Mosq(mosq_), nullptr, p.topic.c_str(), static_cast<int>(p.payload.size()),
+                          p.payload.data(), p.retain ? 1 : config_.qos, p.retain);
+    lock.lock();
+    if (rc == MOSQ_ERR_SUCCESS) {
+      ++stats_.sent;
+    } else {
+      if (in_flight_ > 0) --in_flight_;
+      ++stats_.dropped;
+      stats_.last_error = std::string("publish: ") + mosquitto_strerror(rc);
+    }
+  }
+}
+
+void MqttPublisher::Stop() {
+  if (mosq_ == nullptr) return;
+  bool was_connected;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+    was_connected = connected_;
+  }
+  cv_.notify_all();
+  if (sender_.joinable()) sender_.join();
+  mosquitto* m = Mosq(mosq_);
+  if (loop_started_) {
+    if (was_connected) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++in_flight_;
+      }
+      mosquitto_publish(m, nullptr, status_topic_.c_str(), 7, "offline", 1, true);
+      // Give the broker a moment to take "offline" (the will covers the rest).
+      const int64_t deadline = SessionClock::MonotonicNs() + 300 * kMs;
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait_until(lock,
+                     std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline)),
+                     [this] { return in_flight_ == 0 || !connected_; });
+      lock.unlock();
+      mosquitto_disconnect(m);
+      mosquitto_loop_stop(m, false);
+    } else {
+      // Possibly inside a reconnect attempt: do not wait for it.
+      mosquitto_disconnect(m);
+      mosquitto_loop_stop(m, true);
+    }
+  }
+  mosquitto_destroy(m);
+  mosq_ = nullptr;
+  loop_started_ = false;
+}
+
+MqttStats MqttPublisher::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  MqttStats s = stats_;
+  s.connected = connected_;
+  return s;
+}
+
+}  // namespace field
+}  // namespace wirepose
