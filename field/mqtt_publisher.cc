@@ -1,7 +1,12 @@
 #include "field/mqtt_publisher.h"
 
 #include <mosquitto.h>
+#include <netdb.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -134,6 +139,14 @@ Status MqttPublisher::Start() {
   static const int init = mosquitto_lib_init();
   (void)init;
   const std::string where = "mqtt " + config_.host + ":" + std::to_string(config_.port);
+  // A name that does not resolve will not resolve later either.
+  addrinfo hints;
+  std::memset(&hints, 0, sizeof(hints));
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  const int gai = getaddrinfo(config_.host.c_str(), nullptr, &hints, &found);
+  if (found != nullptr) freeaddrinfo(found);
+  if (gai != 0) return NotFound(where + ": cannot resolve the host name: " + gai_strerror(gai));
   std::string id = config_.client_id;
   if (id.empty()) {
     char host[64] = "host";
@@ -143,8 +156,9 @@ Status MqttPublisher::Start() {
   mosquitto* m = mosquitto_new(id.c_str(), true, this);
   if (m == nullptr) return IoError(where + ": cannot create the MQTT client");
   mosq_ = m;
-  mosquitto_connect_callback_set(
-      m, [](mosquitto*, void* self, int rc) { static_cast<MqttPublisher*>(self)->OnConnect(rc); });
+  mosquitto_connect_callback_set(m, [](mosquitto*, void* self, int rc) {
+    static_cast<MqttPublisher*>(self)->OnConnect(rc);
+  });
   mosquitto_disconnect_callback_set(m, [](mosquitto*, void* self, int rc) {
     static_cast<MqttPublisher*>(self)->OnDisconnect(rc);
   });
@@ -169,28 +183,13 @@ Status MqttPublisher::Start() {
       return InvalidArgument(where + ": tls options: " + mosquitto_strerror(rc));
     if (t.insecure) mosquitto_tls_insecure_set(m, true);
   }
-  mosquitto_reconnect_delay_set(m, config_.reconnect_min_s, config_.reconnect_max_s, true);
   mosquitto_max_inflight_messages_set(m, kMaxInFlight);
   mosquitto_int_option(m, MOSQ_OPT_TCP_NODELAY, 1);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = false;
   }
-  rc = mosquitto_connect_async(m, config_.host.c_str(), config_.port, config_.keepalive_s);
-  if (rc == MOSQ_ERR_EAI || rc == MOSQ_ERR_INVAL) {
-    return InvalidArgument(where + ": " +
-                           (rc == MOSQ_ERR_EAI ? "cannot resolve the host name"
-                                               : std::string(mosquitto_strerror(rc))));
-  }
-  if (rc != MOSQ_ERR_SUCCESS) {
-    // The broker is not there yet: the loop keeps trying.
-    std::lock_guard<std::mutex> lock(mutex_);
-    stats_.last_error = std::string("connect: ") + mosquitto_strerror(rc);
-  }
-  rc = mosquitto_loop_start(m);
-  if (rc != MOSQ_ERR_SUCCESS) return IoError(where + ": loop: " + mosquitto_strerror(rc));
-  loop_started_ = true;
-  sender_ = std::thread([this] { SenderLoop(); });
+  network_ = std::thread([this] { NetworkLoop(); });
   return Status::Ok();
 }
 
@@ -209,20 +208,18 @@ void MqttPublisher::OnConnect(int rc) {
   const int64_t now = SessionClock::MonotonicNs();
   if (!input_state_.empty()) queue_.push_front({input_topic_, input_state_, true, now});
   queue_.push_front({status_topic_, "online", true, now});
-  cv_.notify_all();
 }
 
 void MqttPublisher::OnDisconnect(int rc) {
   std::lock_guard<std::mutex> lock(mutex_);
   connected_ = false;
-  if (rc != 0) stats_.last_error = std::string("connection lost: ") + mosquitto_strerror(rc);
-  cv_.notify_all();
+  if (rc != 0 && stats_.last_error.empty())
+    stats_.last_error = std::string("connection lost: ") + mosquitto_strerror(rc);
 }
 
 void MqttPublisher::OnPublish(int /*mid*/) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (in_flight_ > 0) --in_flight_;
-  cv_.notify_all();
 }
 
 void MqttPublisher::PublishPose(std::string payload) {
@@ -239,7 +236,6 @@ void MqttPublisher::PublishPose(std::string payload) {
     }
   }
   queue_.push_back({pose_topic_, std::move(payload), false, SessionClock::MonotonicNs()});
-  cv_.notify_all();
 }
 
 void MqttPublisher::PublishInputState(const std::string& state) {
@@ -247,35 +243,115 @@ void MqttPublisher::PublishInputState(const std::string& state) {
   if (stopping_ || state == input_state_) return;
   input_state_ = state;
   queue_.push_back({input_topic_, state, true, SessionClock::MonotonicNs()});
-  cv_.notify_all();
 }
 
-void MqttPublisher::SenderLoop() {
-  std::unique_lock<std::mutex> lock(mutex_);
-  while (!stopping_) {
-    cv_.wait_for(lock, std::chrono::milliseconds(100), [this] {
-      return stopping_ || (connected_ && !queue_.empty() && in_flight_ < kMaxInFlight);
-    });
-    if (stopping_) break;
-    // Poses that waited too long for the broker are no longer news.
-    const int64_t now = SessionClock::MonotonicNs();
-    for (auto it = queue_.begin(); it != queue_.end();) {
-      if (!it->retain && now - it->queued_ns > int64_t{stale_after_ms_} * kMs) {
-        it = queue_.erase(it);
-        ++stats_.dropped;
-      } else {
-        ++it;
+// One thread does every libmosquitto call (its callbacks run inside
+// mosquitto_loop, here): connects without blocking (connect_async), runs the
+// network in 10 ms steps, reconnects with backoff, hands queued messages over.
+// libmosquitto's own reconnecting thread is not used: in 2.0 it never
+// connects if the broker is down when it starts (upstream issues 1903, 2576),
+// and stopping it can hang in a blocking connect (2331).
+void MqttPublisher::NetworkLoop() {
+  mosquitto* m = Mosq(mosq_);
+  enum class Net { kIdle, kConnecting, kConnected } net = Net::kIdle;
+  const int64_t min_backoff = int64_t{config_.reconnect_min_s} * 1000 * kMs;
+  const int64_t max_backoff = int64_t{config_.reconnect_max_s} * 1000 * kMs;
+  int64_t backoff = min_backoff;
+  int64_t next_attempt = 0;
+  int64_t connecting_since = 0;
+  auto lost = [&](const std::string& why) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (connected_ || stats_.last_error.empty()) stats_.last_error = why;
+    connected_ = false;
+    net = Net::kIdle;
+    next_attempt = SessionClock::MonotonicNs() + backoff;
+    backoff = std::min(2 * backoff, max_backoff);
+  };
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (stopping_) break;
+      if (net == Net::kIdle) {
+        const int64_t now = SessionClock::MonotonicNs();
+        if (now < next_attempt) {
+          cv_.wait_until(lock, std::chrono::steady_clock::time_point(
+                                   std::chrono::nanoseconds(std::min(next_attempt, now + 100 * kMs))));
+          DropStaleLocked();
+          continue;
+        }
       }
     }
-    if (!connected_ || queue_.empty() || in_flight_ >= kMaxInFlight) continue;
-    Pending p = std::move(queue_.front());
-    queue_.pop_front();
-    ++in_flight_;
-    lock.unlock();
-    const int rc =
-        mosquitto_publish(Mosq(mosq_), nullptr, p.topic.c_str(), static_cast<int>(p.payload.size()),
-                          p.payload.data(), p.retain ? 1 : config_.qos, p.retain);
-    lock.lock();
+    if (net == Net::kIdle) {
+      const int rc =
+          mosquitto_connect_async(m, config_.host.c_str(), config_.port, config_.keepalive_s);
+      if (rc != MOSQ_ERR_SUCCESS) {
+        lost(std::string("connect: ") +
+             (rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc)));
+        continue;
+      }
+      net = Net::kConnecting;
+      connecting_since = SessionClock::MonotonicNs();
+    }
+    const int rc = mosquitto_loop(m, 10, 1);
+    if (rc != MOSQ_ERR_SUCCESS) {
+      lost(std::string("connection: ") +
+           (rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc)));
+      continue;
+    }
+    bool connected;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      connected = connected_;
+    }
+    if (net == Net::kConnecting) {
+      if (connected) {
+        net = Net::kConnected;
+        backoff = min_backoff;
+      } else if (SessionClock::MonotonicNs() - connecting_since >
+                 int64_t{config_.keepalive_s} * 1000 * kMs) {
+        mosquitto_disconnect(m);
+        lost("connect: no answer from the broker within keepalive_s");
+        continue;
+      }
+    } else if (net == Net::kConnected && !connected) {
+      lost("connection lost");
+      continue;
+    }
+    if (net == Net::kConnected) SendQueued();
+    std::lock_guard<std::mutex> lock(mutex_);
+    DropStaleLocked();
+  }
+}
+
+void MqttPublisher::DropStaleLocked() {
+  // Poses that waited too long for the broker are no longer news.
+  const int64_t now = SessionClock::MonotonicNs();
+  for (auto it = queue_.begin(); it != queue_.end();) {
+    if (!it->retain && now - it->queued_ns > int64_t{stale_after_ms_} * kMs) {
+      it = queue_.erase(it);
+      ++stats_.dropped;
+    } else {
+      ++it;
+    }
+  }
+}
+
+void MqttPublisher::SendQueued() {
+  mosquitto* m = Mosq(mosq_);
+  for (int k = 0; k < kMaxInFlight; ++k) {
+    Pending p;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      DropStaleLocked();
+      if (queue_.empty() || in_flight_ >= kMaxInFlight) return;
+      p = std::move(queue_.front());
+      queue_.pop_front();
+      ++in_flight_;
+    }
+    const int rc = mosquitto_publish(m, nullptr, p.topic.c_str(),
+                                     static_cast<int>(p.payload.size()), p.payload.data(),
+                                     p.retain ? 1 : config_.qos, p.retain);
+    std::lock_guard<std::mutex> lock(mutex_);
     if (rc == MOSQ_ERR_SUCCESS) {
       ++stats_.sent;
     } else {
@@ -288,40 +364,39 @@ void MqttPublisher::SenderLoop() {
 
 void MqttPublisher::Stop() {
   if (mosq_ == nullptr) return;
-  bool was_connected;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;
-    was_connected = connected_;
   }
   cv_.notify_all();
-  if (sender_.joinable()) sender_.join();
+  if (network_.joinable()) network_.join();
   mosquitto* m = Mosq(mosq_);
-  if (loop_started_) {
-    if (was_connected) {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        ++in_flight_;
-      }
-      mosquitto_publish(m, nullptr, status_topic_.c_str(), 7, "offline", 1, true);
-      // Give the broker a moment to take "offline" (the will covers the rest).
-      const int64_t deadline = SessionClock::MonotonicNs() + 300 * kMs;
-      std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait_until(lock,
-                     std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline)),
-                     [this] { return in_flight_ == 0 || !connected_; });
-      lock.unlock();
-      mosquitto_disconnect(m);
-      mosquitto_loop_stop(m, false);
-    } else {
-      // Possibly inside a reconnect attempt: do not wait for it.
-      mosquitto_disconnect(m);
-      mosquitto_loop_stop(m, true);
+  bool connected;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    connected = connected_;
+    if (connected) ++in_flight_;
+  }
+  if (connected) {
+    // "offline" (retained) and a clean disconnect, within 300 ms; the will
+    // says the same if the broker does not hear it.
+    mosquitto_publish(m, nullptr, status_topic_.c_str(), 7, "offline", 1, true);
+    const int64_t deadline = SessionClock::MonotonicNs() + 300 * kMs;
+    while (SessionClock::MonotonicNs() < deadline) {
+      if (mosquitto_loop(m, 10, 1) != MOSQ_ERR_SUCCESS) break;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (in_flight_ == 0 || !connected_) break;
     }
+    mosquitto_disconnect(m);
+    for (int i = 0; i < 3 && mosquitto_loop(m, 10, 1) == MOSQ_ERR_SUCCESS; ++i) {
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    connected_ = false;
   }
   mosquitto_destroy(m);
   mosq_ = nullptr;
-  loop_started_ = false;
 }
 
 MqttStats MqttPublisher::stats() const {

@@ -91,13 +91,15 @@ class MqttPublisher {
     bool retain = false;
     int64_t queued_ns = 0;
   };
-  void SenderLoop();
+  void NetworkLoop();
+  void SendQueued();
+  void DropStaleLocked();  // mutex_ held
 
   MqttConfig config_;
   int stale_after_ms_;
   void* mosq_ = nullptr;  // struct mosquitto
   std::string pose_topic_, status_topic_, input_topic_;
-  std::thread sender_;
+  std::thread network_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Pending> queue_;  // guarded by mutex_
@@ -106,7 +108,6 @@ class MqttPublisher {
   bool connected_ = false;     // guarded by mutex_
   int in_flight_ = 0;          // guarded by mutex_
   MqttStats stats_;            // guarded by mutex_
-  bool loop_started_ = false;
 };
 
 }  // namespace field

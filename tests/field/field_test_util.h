@@ -280,9 +280,14 @@ class MqttSubscriber {
     bool retained;
     double wall;  // when it arrived
   };
-  MqttSubscriber(int port, std::string pattern) : port_(port), pattern_(std::move(pattern)) {
+  // `cafile` (optional) turns TLS on; `username` (optional) logs in.
+  MqttSubscriber(int port, std::string pattern, const std::string& cafile = "",
+                 const std::string& username = "", const std::string& password = "")
+      : port_(port), pattern_(std::move(pattern)) {
     mosquitto_lib_init();
     mosq_ = mosquitto_new(nullptr, true, this);
+    if (!cafile.empty()) mosquitto_tls_set(mosq_, cafile.c_str(), nullptr, nullptr, nullptr, nullptr);
+    if (!username.empty()) mosquitto_username_pw_set(mosq_, username.c_str(), password.c_str());
     mosquitto_connect_callback_set(mosq_, [](mosquitto* m, void* self, int rc) {
       if (rc == 0)
         mosquitto_subscribe(m, nullptr, static_cast<MqttSubscriber*>(self)->pattern_.c_str(), 1);
