@@ -17,8 +17,9 @@
 // Start() does every check that can fail before anything runs (listeners
 // bound, logs opened, the input answering): a failure is one Status with one
 // line ("plc: cannot listen on 127.0.0.1:1503: Address already in use") and
-// nothing left running. Stop() ends everything within about a second (the
-// input's request timeout, at most 800 ms, plus the broker's goodbye).
+// nothing left running. Stop() ends everything within a second: a request to
+// the A/D module in progress is aborted (a connect attempt can take its
+// timeout, at most 800 ms), the broker gets at most 300 ms for "offline".
 //
 // RunDaemon is the whole program: Start, then wait for signals (SIGTERM /
 // SIGINT: stop, SIGHUP: reopen the logs), then Stop.

@@ -36,6 +36,7 @@ class ModbusInputStream : public InputStream {
     uint32_t sequence = 0;
     InputSample sample;
     auto fail = [&](const Status& s) -> bool {
+      if (stop_.stopped()) return false;  // the failure is the stop itself
       ++failures;
       const int64_t now = SessionClock::MonotonicNs();
       if (failures == 1) {
@@ -82,6 +83,11 @@ class ModbusInputStream : public InputStream {
       on_sample(sample);
     }
     client_.Close();
+  }
+
+  void Stop() override {
+    stop_.Stop();
+    client_.Abort();
   }
 
  private:

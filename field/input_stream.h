@@ -18,7 +18,8 @@
 // header); Run() loops on the caller's thread until Stop() or the end of the
 // file, calling the sink with every sample and the event sink with every
 // change of state. Stop() may be called from any thread and returns at once;
-// Run() returns within the request timeout.
+// Run() returns at once (a request in progress is aborted), or within the
+// connect timeout (timeout_ms) when a connect is in progress.
 #ifndef WIREPOSE_FIELD_INPUT_STREAM_H_
 #define WIREPOSE_FIELD_INPUT_STREAM_H_
 
@@ -74,7 +75,7 @@ class InputStream {
   virtual ~InputStream() = default;
   virtual Status Open() = 0;
   virtual void Run(SampleSink on_sample, EventSink on_event) = 0;
-  void Stop() { stop_.Stop(); }
+  virtual void Stop() { stop_.Stop(); }
 
  protected:
   StopSignal stop_;

@@ -143,7 +143,16 @@ ModbusAdClient::ModbusAdClient(const InputConfig& config, const Layout& layout)
 
 ModbusAdClient::~ModbusAdClient() { Close(); }
 
+void ModbusAdClient::Abort() {
+  std::lock_guard<std::mutex> lock(fd_mutex_);
+  if (fd_ >= 0) ::shutdown(fd_, SHUT_RDWR);
+}
+
 void ModbusAdClient::Close() {
+  {
+    std::lock_guard<std::mutex> lock(fd_mutex_);
+    fd_ = -1;
+  }
   if (ctx_ != nullptr) {
     modbus_close(Ctx(ctx_));
     modbus_free(Ctx(ctx_));
@@ -170,6 +179,8 @@ Status ModbusAdClient::Connect() {
     return IoError(where_ + ": cannot connect: " + modbus_strerror(e));
   }
   ctx_ = ctx;
+  std::lock_guard<std::mutex> lock(fd_mutex_);
+  fd_ = modbus_get_socket(ctx);
   return Status::Ok();
 }
 

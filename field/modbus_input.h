@@ -17,6 +17,7 @@
 #define WIREPOSE_FIELD_MODBUS_INPUT_H_
 
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,9 @@ class ModbusAdClient {
   Status Connect();
   bool connected() const { return ctx_ != nullptr; }
   void Close();
+  // Any thread: makes a request in progress fail at once (the socket is shut
+  // down), so a stop does not wait for the request timeout.
+  void Abort();
   // One poll. On failure the connection is closed. The sample's readings are
   // stamped with the midpoint of the first request and the last response.
   Status Poll(const SessionClock& clock, InputSample* sample);
@@ -72,6 +76,8 @@ class ModbusAdClient {
   std::vector<uint16_t> input_;    // 65536 registers
   std::vector<uint16_t> holding_;  // 65536 registers
   void* ctx_ = nullptr;            // modbus_t
+  std::mutex fd_mutex_;            // guards fd_ against Abort
+  int fd_ = -1;                    // the connection's socket
   std::string where_;              // "A/D module 127.0.0.1:1502"
 };
 

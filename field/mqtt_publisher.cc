@@ -6,10 +6,9 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstring>
-
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <nlohmann/json.hpp>
 
 #include "estimator/pose2.h"
@@ -156,9 +155,8 @@ Status MqttPublisher::Start() {
   mosquitto* m = mosquitto_new(id.c_str(), true, this);
   if (m == nullptr) return IoError(where + ": cannot create the MQTT client");
   mosq_ = m;
-  mosquitto_connect_callback_set(m, [](mosquitto*, void* self, int rc) {
-    static_cast<MqttPublisher*>(self)->OnConnect(rc);
-  });
+  mosquitto_connect_callback_set(
+      m, [](mosquitto*, void* self, int rc) { static_cast<MqttPublisher*>(self)->OnConnect(rc); });
   mosquitto_disconnect_callback_set(m, [](mosquitto*, void* self, int rc) {
     static_cast<MqttPublisher*>(self)->OnDisconnect(rc);
   });
@@ -274,8 +272,8 @@ void MqttPublisher::NetworkLoop() {
       if (net == Net::kIdle) {
         const int64_t now = SessionClock::MonotonicNs();
         if (now < next_attempt) {
-          cv_.wait_until(lock, std::chrono::steady_clock::time_point(
-                                   std::chrono::nanoseconds(std::min(next_attempt, now + 100 * kMs))));
+          cv_.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(
+                                   std::min(next_attempt, now + 100 * kMs))));
           DropStaleLocked();
           continue;
         }
@@ -348,9 +346,9 @@ void MqttPublisher::SendQueued() {
       queue_.pop_front();
       ++in_flight_;
     }
-    const int rc = mosquitto_publish(m, nullptr, p.topic.c_str(),
-                                     static_cast<int>(p.payload.size()), p.payload.data(),
-                                     p.retain ? 1 : config_.qos, p.retain);
+    const int rc =
+        mosquitto_publish(m, nullptr, p.topic.c_str(), static_cast<int>(p.payload.size()),
+                          p.payload.data(), p.retain ? 1 : config_.qos, p.retain);
     std::lock_guard<std::mutex> lock(mutex_);
     if (rc == MOSQ_ERR_SUCCESS) {
       ++stats_.sent;

@@ -3,6 +3,7 @@
 #include <httplib.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 
 #include "field/internal/status_page_html.h"
@@ -56,6 +57,17 @@ Status StatusPage::Start() {
                    (e != 0 ? std::strerror(e) : "bind failed"));
   }
   thread_ = std::thread([this] { impl_->server.listen_after_bind(); });
+  // A stop() before the thread is in its accept loop would be lost: wait for
+  // it (bounded) so Stop() always ends the thread.
+  for (int i = 0; i < 2000 && !impl_->server.is_running(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  if (!impl_->server.is_running()) {
+    impl_->server.stop();
+    thread_.detach();
+    impl_.release();  // the detached thread may still use it
+    return IoError("status_page: the HTTP server did not start");
+  }
   return Status::Ok();
 }
 

@@ -200,11 +200,13 @@ TEST(WireposedE2E, PlcAndMqttAgreeWithTheTruthBurnoutAndCleanStop) {
   }
   EXPECT_GT(matched, 30);
   // The machine moved during the reads (15-17 s into the crosscut).
-  EXPECT_GT(std::fabs(reads.back().x - reads.front().x) + std::fabs(reads.back().y - reads.front().y),
-            0.3);
+  EXPECT_GT(
+      std::fabs(reads.back().x - reads.front().x) + std::fabs(reads.back().y - reads.front().y),
+      0.3);
   // Heartbeat +1 per pose: 20 Hz.
-  EXPECT_NEAR(static_cast<double>(static_cast<uint16_t>(reads.back().heartbeat - reads.front().heartbeat)),
-              2.0 * kRateHz, 6.0);
+  EXPECT_NEAR(
+      static_cast<double>(static_cast<uint16_t>(reads.back().heartbeat - reads.front().heartbeat)),
+      2.0 * kRateHz, 6.0);
   const auto status = sub.On("test/machine/status");
   ASSERT_FALSE(status.empty());
   EXPECT_EQ(status.back().payload, "online");
@@ -222,8 +224,8 @@ TEST(WireposedE2E, PlcAndMqttAgreeWithTheTruthBurnoutAndCleanStop) {
   // The status page lists it among the alarms.
   // (status_page_test.sh looks at the page itself in a browser.)
   // After the window T2 comes back.
-  ASSERT_TRUE(WaitFor(
-      [&] { return plc.Read(&r) && (r.excluded & 0x2) == 0 && r.status == 0; }, 4000));
+  ASSERT_TRUE(
+      WaitFor([&] { return plc.Read(&r) && (r.excluded & 0x2) == 0 && r.status == 0; }, 4000));
 
   // SIGHUP after logrotate moved the logs: new files, with headers.
   const json session = rig.Session();
@@ -243,8 +245,8 @@ TEST(WireposedE2E, PlcAndMqttAgreeWithTheTruthBurnoutAndCleanStop) {
   ASSERT_TRUE(rig.daemon_.Wait(1000, &wstatus)) << "no exit within 1 s of SIGTERM";
   EXPECT_LT(MonoNow() - t0, 1.0);
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << rig.daemon_.log();
-  ASSERT_TRUE(WaitFor([&] { return sub.On("test/machine/status").back().payload == "offline"; },
-                      2000));
+  ASSERT_TRUE(
+      WaitFor([&] { return sub.On("test/machine/status").back().payload == "offline"; }, 2000));
   // Both segments: raw rows = pose rows, last lines complete; the rotated
   // pair plus the new pair replay (headers of later segments dropped).
   const std::string raw_all = ReadText(raw + ".1");
@@ -260,8 +262,8 @@ TEST(WireposedE2E, PlcAndMqttAgreeWithTheTruthBurnoutAndCleanStop) {
   const std::string joined_raw = raw_all + raw_new.substr(raw_new.find('\n') + 1);
   const std::string joined_poses = poses_all + poses_new.substr(poses_new.find('\n') + 1);
   field_test::WriteText(logs + "/joined_raw.csv", joined_raw);
-  std::string command = "cd " + logs + " && " + BinPath("wirepose_estimate") + " --layout=" +
-                        session["layout"].get<std::string>() +
+  std::string command = "cd " + logs + " && " + BinPath("wirepose_estimate") +
+                        " --layout=" + session["layout"].get<std::string>() +
                         " --readings=joined_raw.csv --poses=replayed.csv";
   for (const json& f : session["estimator_flags"]) command += " " + f.get<std::string>();
   ASSERT_EQ(std::system((command + " 2> replay.log").c_str()), 0) << ReadText(logs + "/replay.log");
@@ -301,20 +303,24 @@ TEST(WireposedE2E, AdDeadIsStaleAtOnceAndRecoversBrokerDeadLeavesPlcAlone) {
   // and scheduling (10 ms).
   EXPECT_LE(stale_after, (kStaleMs + 1000.0 / kRateHz + 10.0) / 1000.0) << stale_after;
   EXPECT_TRUE(std::isnan(r.x));
-  ASSERT_TRUE(WaitFor([&] {
-    const auto m = sub.On("test/machine/input");
-    return !m.empty() && m.back().payload == "stale";
-  }, 2000));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const auto m = sub.On("test/machine/input");
+        return !m.empty() && m.back().payload == "stale";
+      },
+      2000));
 
   // Back (same epoch: the machine is where it would be): recovers, no restart.
   ASSERT_NO_FATAL_FAILURE(rig.StartAd());
   ASSERT_TRUE(WaitFor([&] { return plc.Read(&r) && (r.status == 0 || r.status == 1); }, 3000))
       << "status " << r.status;
   EXPECT_TRUE(rig.daemon_.running());
-  ASSERT_TRUE(WaitFor([&] {
-    const auto m = sub.On("test/machine/input");
-    return !m.empty() && m.back().payload == "ok";
-  }, 2000));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const auto m = sub.On("test/machine/input");
+        return !m.empty() && m.back().payload == "ok";
+      },
+      2000));
 
   // The broker dies: the PLC output does not notice.
   rig.broker_.Kill();
@@ -356,10 +362,12 @@ TEST(WireposedE2E, SigkillLeavesALogThatReplaysToTheSamePoses) {
   SleepMs(2500);
   rig.daemon_.Kill();  // SIGKILL
   // The last will tells the broker's clients.
-  ASSERT_TRUE(WaitFor([&] {
-    const auto m = sub.On("test/machine/status");
-    return !m.empty() && m.back().payload == "offline";
-  }, 3000));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const auto m = sub.On("test/machine/status");
+        return !m.empty() && m.back().payload == "offline";
+      },
+      3000));
   const std::string logs = rig.dir_ / "logs";
   std::string raw = ReadText(logs + "/" + session["raw_log"].get<std::string>());
   std::string poses = ReadText(logs + "/" + session["poses_log"].get<std::string>());
@@ -367,8 +375,8 @@ TEST(WireposedE2E, SigkillLeavesALogThatReplaysToTheSamePoses) {
   raw.resize(raw.rfind('\n') + 1);
   poses.resize(poses.rfind('\n') + 1);
   field_test::WriteText(logs + "/raw_whole.csv", raw);
-  std::string command = "cd " + logs + " && " + BinPath("wirepose_estimate") + " --layout=" +
-                        session["layout"].get<std::string>() +
+  std::string command = "cd " + logs + " && " + BinPath("wirepose_estimate") +
+                        " --layout=" + session["layout"].get<std::string>() +
                         " --readings=raw_whole.csv --poses=replayed.csv";
   for (const json& f : session["estimator_flags"]) command += " " + f.get<std::string>();
   ASSERT_EQ(std::system((command + " 2> replay.log").c_str()), 0) << ReadText(logs + "/replay.log");

@@ -36,16 +36,17 @@ std::string Offline(const DaemonConfig& config, const std::string& readings_path
 // Runs the daemon on `readings_path` until the file ends.
 void RunOnFile(const TempDir& dir, const std::string& readings_path, bool volts,
                DaemonConfig* config, std::string* poses_path, std::string* raw_path) {
-  json c = {{"layout", SourcePath("data/layouts/ic9254_nominal.json")},
-            {"input",
-             {{"type", "file"},
-              {"path", readings_path},
-              {"pace", "fast"},
-              {"quantity", volts ? "volts" : "length"},
-              {"exit_at_end", true}}},
-            {"log_dir", dir / "logs"},
-            {"estimator",
-             {{"reading_delay_s", 0.1}, {"reading_time_jitter_s", 0.0577}, {"recovery_samples", 8}}}};
+  json c = {
+      {"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+      {"input",
+       {{"type", "file"},
+        {"path", readings_path},
+        {"pace", "fast"},
+        {"quantity", volts ? "volts" : "length"},
+        {"exit_at_end", true}}},
+      {"log_dir", dir / "logs"},
+      {"estimator",
+       {{"reading_delay_s", 0.1}, {"reading_time_jitter_s", 0.0577}, {"recovery_samples", 8}}}};
   ConfigErrors errors;
   ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), config, &errors))
       << errors.messages[0];
@@ -107,9 +108,10 @@ TEST(DaemonReplay, MalformedFileStopsWithTheLineAndFails) {
   TempDir dir;
   const std::string readings = dir / "bad.csv";
   field_test::WriteText(readings, "t,T1,T2,T3,T4\n0,10,12,12,10\n0.2,10,x,12,10\n");
-  json c = {{"layout", SourcePath("data/layouts/ic9254_nominal.json")},
-            {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
-            {"log_dir", dir / "logs"}};
+  json c = {
+      {"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+      {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
+      {"log_dir", dir / "logs"}};
   DaemonConfig config;
   ConfigErrors errors;
   ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors));

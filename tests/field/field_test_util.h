@@ -286,7 +286,8 @@ class MqttSubscriber {
       : port_(port), pattern_(std::move(pattern)) {
     mosquitto_lib_init();
     mosq_ = mosquitto_new(nullptr, true, this);
-    if (!cafile.empty()) mosquitto_tls_set(mosq_, cafile.c_str(), nullptr, nullptr, nullptr, nullptr);
+    if (!cafile.empty())
+      mosquitto_tls_set(mosq_, cafile.c_str(), nullptr, nullptr, nullptr, nullptr);
     if (!username.empty()) mosquitto_username_pw_set(mosq_, username.c_str(), password.c_str());
     mosquitto_connect_callback_set(mosq_, [](mosquitto* m, void* self, int rc) {
       if (rc == 0)

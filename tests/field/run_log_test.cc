@@ -36,8 +36,7 @@ InputSample AwkwardSample() {
   s.readings << 0.1 + 0.2, 1.0 / 3.0, std::numeric_limits<double>::quiet_NaN(), 1e-300;
   s.raw.resize(4);
   s.raw << 16624, 65535, 0, -3.5;
-  s.health = {ChannelHealth::kOk, ChannelHealth::kOk, ChannelHealth::kBurnout,
-              ChannelHealth::kOk};
+  s.health = {ChannelHealth::kOk, ChannelHealth::kOk, ChannelHealth::kBurnout, ChannelHealth::kOk};
   s.status_code = {0, 0, 1, 0};
   return s;
 }
