@@ -186,11 +186,16 @@ Status Daemon::Start() {
 }
 
 void Daemon::OnSample(InputSample& sample) {
-  if (logs_) logs_->AppendRaw(sample);
+  // The PLC first: the disk is not on the controller's path (a slow write
+  // delays the logs, not the registers). The raw row does not depend on the
+  // order, so the replay is the same.
   const PoseReport& report = estimator_->Update(sample.t, sample.readings);
   if (plc_) plc_->Publish(PlcPoseFromReport(report, sample.sequence, sample.taken_ns));
   const int64_t latency_ns = SessionClock::MonotonicNs() - sample.received_ns;
-  if (logs_) logs_->AppendPose(report);
+  if (logs_) {
+    logs_->AppendRaw(sample);
+    logs_->AppendPose(report);
+  }
   board_->OnSample(sample, report, latency_ns);
   if (mqtt_) mqtt_->PublishPose(PoseMessageJson(report, sample, config_.layout));
 }

@@ -1,8 +1,8 @@
 // Daemon: wireposed's streams around the estimator.
 //
-//   input stream (input_stream.h) --sample--> raw log --> PoseEstimator::Update
-//       --> PLC registers (plc_server.h) --> pose log --> status board
-//       --> MQTT queue (mqtt_publisher.h)
+//   input stream (input_stream.h) --sample--> PoseEstimator::Update
+//       --> PLC registers (plc_server.h) --> raw log, pose log (run_log.h)
+//       --> status board --> MQTT queue (mqtt_publisher.h)
 //
 // Threads: one input thread runs the input stream and, per sample, the
 // estimator and the hand-over to every output (a mutex-protected latest value

@@ -2,14 +2,16 @@
 
 #include <mosquitto.h>
 #include <netdb.h>
+#include <poll.h>
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
-#include <nlohmann/json.hpp>
 
 #include "estimator/pose2.h"
 #include "field/internal/number_text.h"
@@ -25,7 +27,24 @@ mosquitto* Mosq(void* p) { return static_cast<mosquitto*>(p); }
 
 void AppendNumber(double v, std::string* out) { internal::AppendShortest(v, out, "null"); }
 
-void AppendString(const std::string& s, std::string* out) { out->append(nlohmann::json(s).dump()); }
+// A JSON string: quotes, backslash and control characters escaped.
+void AppendString(const std::string& s, std::string* out) {
+  out->push_back('"');
+  for (const char c : s) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out->push_back('\\');
+      out->push_back(c);
+    } else if (u < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", u);
+      out->append(buf);
+    } else {
+      out->push_back(c);
+    }
+  }
+  out->push_back('"');
+}
 
 void AppendKey(const char* key, std::string* out) {
   out->push_back('"');
@@ -187,6 +206,8 @@ Status MqttPublisher::Start() {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = false;
   }
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) return IoError(where + ": eventfd: " + std::strerror(errno));
   network_ = std::thread([this] { NetworkLoop(); });
   return Status::Ok();
 }
@@ -234,6 +255,14 @@ void MqttPublisher::PublishPose(std::string payload) {
     }
   }
   queue_.push_back({pose_topic_, std::move(payload), false, SessionClock::MonotonicNs()});
+  Wake();
+}
+
+void MqttPublisher::Wake() {
+  const uint64_t one = 1;
+  if (wake_fd_ >= 0 && ::write(wake_fd_, &one, sizeof(one)) < 0) {
+    // The counter is saturated: the network thread is awake anyway.
+  }
 }
 
 void MqttPublisher::PublishInputState(const std::string& state) {
@@ -241,11 +270,39 @@ void MqttPublisher::PublishInputState(const std::string& state) {
   if (stopping_ || state == input_state_) return;
   input_state_ = state;
   queue_.push_back({input_topic_, state, true, SessionClock::MonotonicNs()});
+  Wake();
 }
 
-// One thread does every libmosquitto call (its callbacks run inside
-// mosquitto_loop, here): connects without blocking (connect_async), runs the
-// network in 10 ms steps, reconnects with backoff, hands queued messages over.
+// One network step: waits (at most 100 ms) for the broker's socket or a
+// queued message (the eventfd PublishPose writes), then lets libmosquitto
+// read, write and keep the connection alive. mosquitto_loop would wake on a
+// timer instead: 100 wakeups a second for a 10 ms publishing delay.
+int MqttPublisher::Step(void* mosq) {
+  mosquitto* m = Mosq(mosq);
+  const int sock = mosquitto_socket(m);
+  pollfd fds[2] = {{wake_fd_, POLLIN, 0}, {sock, POLLIN, 0}};
+  if (mosquitto_want_write(m)) fds[1].events |= POLLOUT;
+  const int n = ::poll(fds, sock >= 0 ? 2 : 1, 100);
+  if (n > 0 && (fds[0].revents & POLLIN)) {
+    uint64_t count;
+    if (::read(wake_fd_, &count, sizeof(count)) < 0) {
+      // Nothing to read after all.
+    }
+  }
+  int rc = MOSQ_ERR_SUCCESS;
+  if (sock >= 0 && n > 0 && (fds[1].revents & (POLLIN | POLLHUP | POLLERR))) {
+    rc = mosquitto_loop_read(m, 1);
+  }
+  if (rc == MOSQ_ERR_SUCCESS && sock >= 0 && mosquitto_socket(m) >= 0 && mosquitto_want_write(m)) {
+    rc = mosquitto_loop_write(m, 1);
+  }
+  if (rc == MOSQ_ERR_SUCCESS) rc = mosquitto_loop_misc(m);
+  return rc;
+}
+
+// One thread does every libmosquitto call (its callbacks run inside Step,
+// here): connects without blocking (connect_async), runs the
+// network (Step), reconnects with backoff, hands queued messages over.
 // libmosquitto's own reconnecting thread is not used: in 2.0 it never
 // connects if the broker is down when it starts (upstream issues 1903, 2576),
 // and stopping it can hang in a blocking connect (2331).
@@ -290,7 +347,7 @@ void MqttPublisher::NetworkLoop() {
       net = Net::kConnecting;
       connecting_since = SessionClock::MonotonicNs();
     }
-    const int rc = mosquitto_loop(m, 10, 1);
+    const int rc = Step(m);
     if (rc != MOSQ_ERR_SUCCESS) {
       lost(std::string("connection: ") +
            (rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc)));
@@ -367,6 +424,7 @@ void MqttPublisher::Stop() {
     stopping_ = true;
   }
   cv_.notify_all();
+  Wake();
   if (network_.joinable()) network_.join();
   mosquitto* m = Mosq(mosq_);
   bool connected;
@@ -395,6 +453,8 @@ void MqttPublisher::Stop() {
   }
   mosquitto_destroy(m);
   mosq_ = nullptr;
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+  wake_fd_ = -1;
 }
 
 MqttStats MqttPublisher::stats() const {

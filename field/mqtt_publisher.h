@@ -10,15 +10,19 @@
 //   TOPIC/input   (extension) retained "starting", "ok" or "stale": the
 //                 input's state, published when it changes.
 //
-// A broker that is down or slow never holds the caller: Publish only puts the
-// message into a bounded queue (mqtt.queue_max; when full the oldest is
-// dropped and counted) and returns. A sender thread hands queued messages to
-// libmosquitto while connected, at most 20 unacknowledged at a time;
-// libmosquitto's own thread (mosquitto_loop_start) does the network,
-// keepalive and reconnects (reconnect_min_s doubling up to reconnect_max_s).
-// Poses that waited longer than stale_after_ms for the broker are dropped, not
-// sent late; after a reconnect libmosquitto may resend the few unacknowledged
-// QoS 1/2 messages of before the break (their t and seq tell).
+// A broker that is down or slow never holds the caller: PublishPose only puts
+// the message into a bounded queue (mqtt.queue_max; when full the oldest is
+// dropped and counted) and returns. One network thread of ours makes every
+// libmosquitto call: it connects without blocking (connect_async), waits on
+// the broker's socket and on an eventfd PublishPose signals, lets
+// libmosquitto read, write and keep the connection alive, reconnects after
+// reconnect_min_s doubling up to reconnect_max_s, and hands queued messages
+// over while connected, at most 20 unacknowledged at a time. (libmosquitto
+// 2.0's own thread, mosquitto_loop_start, never connects if the broker is
+// down when it starts: upstream issues 1903, 2576.) Poses that waited longer
+// than stale_after_ms for the broker are dropped, not sent late; after a
+// reconnect libmosquitto may resend the few unacknowledged QoS 1/2 messages
+// of before the break (their t and seq tell).
 #ifndef WIREPOSE_FIELD_MQTT_PUBLISHER_H_
 #define WIREPOSE_FIELD_MQTT_PUBLISHER_H_
 
@@ -92,6 +96,8 @@ class MqttPublisher {
     int64_t queued_ns = 0;
   };
   void NetworkLoop();
+  int Step(void* mosq);
+  void Wake();
   void SendQueued();
   void DropStaleLocked();  // mutex_ held
 
@@ -100,6 +106,7 @@ class MqttPublisher {
   void* mosq_ = nullptr;  // struct mosquitto
   std::string pose_topic_, status_topic_, input_topic_;
   std::thread network_;
+  int wake_fd_ = -1;  // eventfd: a message is queued
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Pending> queue_;  // guarded by mutex_

@@ -96,6 +96,9 @@ TEST(PoseMessageJson, NoPoseAndInfiniteLevelsAreNull) {
   EXPECT_TRUE(m["hpl"].is_null());
   for (const json& v : m["covariance"]) EXPECT_EQ(v.get<double>(), 0.0);
   r = AReport();
+  r.message = "a \"quoted\" word,\tback\\slash\nnew line";
+  m = json::parse(PoseMessageJson(r, ASample(), layout));  // escaped: still JSON
+  EXPECT_EQ(m["message"], r.message);
   r.hpl = std::numeric_limits<double>::infinity();
   m = json::parse(PoseMessageJson(r, ASample(), layout));
   EXPECT_TRUE(m["hpl"].is_null());
