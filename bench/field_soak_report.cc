@@ -39,6 +39,9 @@ DEFINE_int32(sample_every_s, 60, "RSS sample period (s)");
 DEFINE_string(outputs, "plc,mqtt,status_page,log_dir",
               "the daemon's outputs (a subset shows where the CPU goes; the PLC client and the "
               "MQTT subscriber run only with their output)");
+DEFINE_int32(max_read_gap, 16,
+             "the daemon's input.max_read_gap: 16 (the default) reads the shipped map's values "
+             "(0-3) and status registers (100-103) in two requests, 100 in one");
 DEFINE_string(bin_dir, "", "where wireposed and wirepose_simulate are (default: this program's)");
 
 namespace {
@@ -110,6 +113,7 @@ int main(int argc, char** argv) {
   c["input"]["port"] = ad_port;
   c["input"]["poll_hz"] = rate;
   c["input"]["timeout_ms"] = 100;
+  c["input"]["max_read_gap"] = FLAGS_max_read_gap;
   c["plc"]["port"] = plc_port;
   c["mqtt"]["port"] = mqtt_port;
   c["mqtt"]["topic"] = "soak/machine";
@@ -222,7 +226,8 @@ int main(int argc, char** argv) {
                 " s: " + std::to_string(x.second);
   }
   std::printf("| RSS timeline (kB) | %s |\n", timeline.c_str());
-  std::printf("| outputs | %s |\n", FLAGS_outputs.c_str());
+  std::printf("| outputs | %s; input.max_read_gap %d |\n", FLAGS_outputs.c_str(),
+              FLAGS_max_read_gap);
   if (with_mqtt)
     std::printf("| MQTT poses received / samples | %zu / %ld |\n", mqtt1 - mqtt0, samples);
   if (with_plc) {

@@ -178,7 +178,7 @@ Status AdStandIn::Start() {
     }
   }
   epoch_unix_s_ = std::isnan(options_.epoch_unix_s) ? WallNow() : options_.epoch_unix_s;
-  server_ = std::make_unique<internal::ModbusTcpServer>("A/D stand-in");
+  server_ = std::make_unique<internal::ModbusTcpServer>("A/D stand-in", "wp-standin");
   Status s = server_->Listen(options_.host, options_.port, 16);
   if (!s.ok()) {
     server_.reset();

@@ -1,6 +1,7 @@
 #include "field/daemon.h"
 
 #include <netdb.h>
+#include <pthread.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -177,6 +178,7 @@ Status Daemon::Start() {
   });
   input_state_ = "starting";
   input_thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "wp-input");
     input_->Run([this](InputSample& sample) { OnSample(sample); },
                 [this](const InputEvent& event) { OnInputEvent(event); });
     if (config_.input.type == InputType::kFile && config_.input.exit_at_end) finished_ = true;

@@ -403,7 +403,7 @@ void ParseInput(Reader* r, const json* input, const std::string& base_dir, Daemo
   in.type = InputType::kModbusTcp;
   r->Object(*input, "input",
             {"type", "host", "port", "unit", "poll_hz", "timeout_ms", "channels",
-             "reconnect_min_ms", "reconnect_max_ms", "wait_at_start"});
+             "reconnect_min_ms", "reconnect_max_ms", "wait_at_start", "max_read_gap"});
   if (r->String(*input, "input", "host", true, &in.host) && !IsHostName(in.host))
     r->Error("input.host", "\"" + in.host + "\" is not a host name or IPv4 address");
   r->Int(*input, "input", "port", 1, 65535, true, &in.port);
@@ -417,6 +417,7 @@ void ParseInput(Reader* r, const json* input, const std::string& base_dir, Daemo
   if (in.reconnect_max_ms < in.reconnect_min_ms)
     r->Error("input.reconnect_max_ms", "must be >= reconnect_min_ms");
   r->Bool(*input, "input", "wait_at_start", &in.wait_at_start);
+  r->Int(*input, "input", "max_read_gap", 0, 124, false, &in.max_read_gap);
   ParseChannels(r, *input, config);
 }
 

@@ -78,6 +78,10 @@ struct InputConfig {
   // At start the A/D module must answer (else the daemon exits with one line);
   // true: keep retrying instead (a module that boots after the PC).
   bool wait_at_start = false;
+  // Registers a request may read through to join two ranges of one table
+  // (values and status registers) into one request: fewer round trips, but
+  // some modules refuse a request that covers registers they do not have.
+  int max_read_gap = 16;
   std::vector<ChannelConfig> channels;  // one per layout transducer, layout order
   // file
   std::string path;

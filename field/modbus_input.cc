@@ -136,7 +136,7 @@ DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& tra
 ModbusAdClient::ModbusAdClient(const InputConfig& config, const Layout& layout)
     : config_(config),
       layout_(layout),
-      blocks_(PlanReads(config.channels)),
+      blocks_(PlanReads(config.channels, config.max_read_gap)),
       input_(65536, 0),
       holding_(65536, 0),
       where_("A/D module " + config.host + ":" + std::to_string(config.port)) {}

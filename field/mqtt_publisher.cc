@@ -3,6 +3,7 @@
 #include <mosquitto.h>
 #include <netdb.h>
 #include <poll.h>
+#include <pthread.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -208,7 +209,10 @@ Status MqttPublisher::Start() {
   }
   wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) return IoError(where + ": eventfd: " + std::strerror(errno));
-  network_ = std::thread([this] { NetworkLoop(); });
+  network_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "wp-mqtt");
+    NetworkLoop();
+  });
   return Status::Ok();
 }
 

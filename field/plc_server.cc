@@ -14,7 +14,7 @@ PlcServer::PlcServer(const PlcConfig& config, int stale_after_ms)
 PlcServer::~PlcServer() { Stop(); }
 
 Status PlcServer::Start() {
-  server_ = std::make_unique<internal::ModbusTcpServer>("plc");
+  server_ = std::make_unique<internal::ModbusTcpServer>("plc", "wp-plc");
   Status s = server_->Listen(config_.host, config_.port, config_.max_clients);
   if (!s.ok()) {
     server_.reset();

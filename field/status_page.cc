@@ -1,6 +1,7 @@
 #include "field/status_page.h"
 
 #include <httplib.h>
+#include <pthread.h>
 
 #include <cerrno>
 #include <chrono>
@@ -56,7 +57,10 @@ Status StatusPage::Start() {
                    std::to_string(config_.port) + ": " +
                    (e != 0 ? std::strerror(e) : "bind failed"));
   }
-  thread_ = std::thread([this] { impl_->server.listen_after_bind(); });
+  thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "wp-http");
+    impl_->server.listen_after_bind();
+  });
   // A stop() before the thread is in its accept loop would be lost: wait for
   // it (bounded) so Stop() always ends the thread.
   for (int i = 0; i < 2000 && !impl_->server.is_running(); ++i) {

@@ -5,12 +5,12 @@ WIREPOSE_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 WIREPOSE_BUILD="${WIREPOSE_BUILD:-$WIREPOSE_ROOT/build}"
 # Debian packages the build needs (Ceres 2.1, Eigen 3.4, NLopt 2.7 C++ API,
 # gflags, glog, GoogleTest, Google Benchmark, nlohmann JSON, CMake, a compiler),
-# the field daemon's (libmodbus, libmosquitto, cpp-httplib; the mosquitto broker
-# and chromium for its tests), the Python binding's (pybind11, the Debian
+# the field daemon's (libmodbus, libmosquitto, cpp-httplib; the mosquitto broker,
+# chromium and openssl for its tests), the Python binding's (pybind11, the Debian
 # python3 with NumPy and pytest).
 WIREPOSE_PACKAGES=(build-essential cmake libceres-dev libeigen3-dev libnlopt-cxx-dev
   libgflags-dev libgoogle-glog-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
-  libmodbus-dev libmosquitto-dev mosquitto libcpp-httplib-dev
+  libmodbus-dev libmosquitto-dev mosquitto libcpp-httplib-dev openssl
   pybind11-dev python3-dev python3-numpy python3-pytest chromium)
 
 wirepose_install_packages() {

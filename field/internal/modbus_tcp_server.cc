@@ -5,6 +5,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <pthread.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -68,7 +69,10 @@ Status ModbusTcpServer::Listen(const std::string& host, int port, int max_client
 void ModbusTcpServer::Start(Handler handler) {
   handler_ = std::move(handler);
   stop_ = false;
-  thread_ = std::thread([this] { Loop(); });
+  thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), thread_name_.c_str());
+    Loop();
+  });
 }
 
 void ModbusTcpServer::Stop() {

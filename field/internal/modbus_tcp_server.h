@@ -36,7 +36,9 @@ class ModbusTcpServer {
   using Handler = std::function<int(modbus_t* ctx, const uint8_t* request, int length)>;
 
   // `name` prefixes messages ("plc", "A/D stand-in").
-  explicit ModbusTcpServer(std::string name) : name_(std::move(name)) {}
+  // `thread_name` (at most 15 characters) names the server thread (top -H).
+  ModbusTcpServer(std::string name, std::string thread_name)
+      : name_(std::move(name)), thread_name_(std::move(thread_name)) {}
   ~ModbusTcpServer();
   ModbusTcpServer(const ModbusTcpServer&) = delete;
   ModbusTcpServer& operator=(const ModbusTcpServer&) = delete;
@@ -65,6 +67,7 @@ class ModbusTcpServer {
   void CloseClient(size_t i);
 
   std::string name_;
+  std::string thread_name_;
   int listen_fd_ = -1;
   int wake_pipe_[2] = {-1, -1};
   int max_clients_ = 8;

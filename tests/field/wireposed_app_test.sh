@@ -182,5 +182,20 @@ ms=$((($(date +%s%N) - start) / 1000000))
 [ "$rc" -eq 0 ] || fail "SIGTERM while silent: exit $rc"
 [ "$ms" -lt 1000 ] || fail "SIGTERM while silent: took $ms ms"
 
+# The systemd unit: an unprivileged user, the check before the start, reload = SIGHUP.
+UNIT="$SRC/data/systemd/wireposed.service"
+CASES=$((CASES + 1))
+grep -q '^User=wirepose$' "$UNIT" || fail "unit: not run as the unprivileged user wirepose"
+grep -q '^ExecStartPre=.* --check$' "$UNIT" || fail "unit: no config check before the start"
+grep -q '^ExecReload=/bin/kill -HUP \$MAINPID$' "$UNIT" || fail "unit: reload is not SIGHUP"
+if command -v systemd-analyze > /dev/null; then
+  sed "s|/usr/local/bin/wireposed|$D|" "$UNIT" > "$W/wireposed.service"
+  timeout 20 systemd-analyze verify "$W/wireposed.service" > "$W/unit.log" 2>&1 ||
+    fail "systemd-analyze verify: $(cat "$W/unit.log")"
+  grep -q . "$W/unit.log" && fail "systemd-analyze verify warns: $(cat "$W/unit.log")"
+else
+  echo "note: systemd-analyze not installed: the unit's syntax is not verified here" >&2
+fi
+
 echo "wireposed_app_test: $CASES cases, $FAILS failures"
 [ "$FAILS" -eq 0 ]
