@@ -246,6 +246,7 @@ Status Daemon::ReopenLogs() {
 }
 
 void Daemon::Stop() {
+  if (page_) page_->RequestStop();  // its workers drain while the rest stops
   if (input_) input_->Stop();
   if (input_thread_.joinable()) input_thread_.join();
   if (mqtt_) mqtt_->Stop();

@@ -12,8 +12,10 @@
 //                     /status.json four times a second; a stale input turns the
 //                     page's banner to STALE and greys the last pose.
 //   GET /status.json  StatusBoard::Json (status_board.h).
-// Anything else: 404; only GET is served. Two worker threads, one-second
-// socket timeouts: a slow browser cannot hold the daemon.
+// Anything else: 404; only GET is served. Two worker threads, one request per
+// connection, 0.5 s socket timeouts; Stop() returns within about 0.3 s even
+// while a client holds a connection open without asking anything (that worker
+// is left to time out on its own): a slow browser cannot hold the daemon.
 #ifndef WIREPOSE_FIELD_STATUS_PAGE_H_
 #define WIREPOSE_FIELD_STATUS_PAGE_H_
 
@@ -40,13 +42,17 @@ class StatusPage {
 
   // Binds ("status_page: cannot listen on H:P: why") and serves.
   Status Start();
+  // Stops taking requests, without waiting (Stop waits for the workers).
+  void RequestStop();
   void Stop();
 
  private:
   StatusPageConfig config_;
   const StatusBoard* board_;
   struct Impl;
+  struct Gate;
   std::unique_ptr<Impl> impl_;
+  std::shared_ptr<Gate> gate_;
   std::thread thread_;
 };
 

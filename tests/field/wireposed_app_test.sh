@@ -139,7 +139,8 @@ touch "$W/a_file"
 config logs_bad "c['log_dir'] = '$W/a_file/logs'"
 expect_one_line log_dir "log_dir $W/a_file/logs" "$D" --config="$W/logs_bad.json"
 
-# Runs: the daemon against the stand-in, SIGTERM: exit 0 within a second.
+# Runs: the daemon against the stand-in, SIGTERM: exit 0 within a second, even
+# with a client holding a connection to the status page open and silent.
 config run 'pass'
 CASES=$((CASES + 1))
 "$D" --config="$W/run.json" > "$W/run.log" 2>&1 &
@@ -147,6 +148,10 @@ DPID=$!
 PIDS+=($DPID)
 for _ in $(seq 100); do grep -q "input ok" "$W/run.log" && break; sleep 0.05; done
 grep -q "input ok" "$W/run.log" || fail "the daemon did not get input: $(cat "$W/run.log")"
+"$PY" -c 'import socket, sys, time
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])))
+time.sleep(5)' "$HTTP" &
+PIDS+=($!)
 sleep 0.5
 start=$(date +%s%N)
 kill -TERM $DPID
