@@ -292,6 +292,11 @@ int RunDaemon(const DaemonConfig& config, const DaemonLog& log, std::ostream& er
     } else {
       say(0, "running: " + DescribeConfig(config));
       if (daemon.logs() != nullptr) say(0, "session record " + daemon.logs()->session_path());
+      for (const std::string& o : config.estimator_not_in_flags) {
+        say(1, "estimator option " + o +
+                   " has no wirepose_estimate flag: the session's replay command does not "
+                   "reproduce it");
+      }
       for (;;) {
         timespec wait = {0, 50 * 1000 * 1000};
         const int sig = sigtimedwait(&set, nullptr, &wait);

@@ -10,6 +10,7 @@
 #include "common/file_util.h"
 #include "common/strict_json.h"
 #include "common/text_format.h"
+#include "io/estimator_options.h"
 
 namespace wirepose {
 namespace field {
@@ -180,96 +181,84 @@ bool IsHostName(const std::string& host) {
   return host.front() != '-' && host.front() != '.';
 }
 
-// --- Estimator options: the wirepose_estimate flags, by name. ---
-enum class KeyKind { kDouble, kInt, kBool, kLoss };
-struct EstimatorKey {
-  const char* name;
-  KeyKind kind;
-  double PoseEstimatorOptions::*d = nullptr;
-  int PoseEstimatorOptions::*i = nullptr;
-  bool PoseEstimatorOptions::*b = nullptr;
-};
+// --- Estimator options: io/estimator_options.h's table, every field by name. ---
 
-const std::vector<EstimatorKey>& EstimatorKeyTable() {
-  using O = PoseEstimatorOptions;
-  static const std::vector<EstimatorKey>* table = new std::vector<EstimatorKey>{
-      {"loss", KeyKind::kLoss},
-      {"loss_scale", KeyKind::kDouble, &O::loss_scale_sigmas},
-      {"false_alarm_probability", KeyKind::kDouble, &O::false_alarm_probability},
-      {"integrity_risk", KeyKind::kDouble, &O::integrity_risk},
-      {"range_tolerance_sigmas", KeyKind::kDouble, &O::range_tolerance_sigmas},
-      {"check_rate", KeyKind::kBool, nullptr, nullptr, &O::check_rate},
-      {"recovery_samples", KeyKind::kInt, nullptr, &O::recovery_samples},
-      {"max_gap_s", KeyKind::kDouble, &O::max_gap_s},
-      {"max_speed_m_per_s", KeyKind::kDouble, &O::max_speed_m_per_s},
-      {"max_yaw_rate_deg_per_s", KeyKind::kDouble, &O::max_yaw_rate_deg_per_s},
-      {"accel_sigma_m_per_s2", KeyKind::kDouble, &O::accel_sigma_m_per_s2},
-      {"bias_ewma_lambda", KeyKind::kDouble, &O::bias_ewma_lambda},
-      {"angular_accel_sigma_deg_per_s2", KeyKind::kDouble, &O::angular_accel_sigma_deg_per_s2},
-      {"white_error_fraction", KeyKind::kDouble, &O::white_error_fraction},
-      {"alarm_release_max_undetected_sigmas", KeyKind::kDouble,
-       &O::alarm_release_max_undetected_sigmas},
-      {"reading_delay_s", KeyKind::kDouble, &O::reading_delay_s},
-      {"reading_time_jitter_s", KeyKind::kDouble, &O::reading_time_jitter_s},
-      {"horizontal_alert_limit_m", KeyKind::kDouble, &O::horizontal_alert_limit_m},
-      {"heading_alert_limit_deg", KeyKind::kDouble, &O::heading_alert_limit_deg},
-      {"report_fused", KeyKind::kBool, nullptr, nullptr, &O::report_fused},
+// The wirepose_estimate flag of each option it has one for.
+const std::vector<std::pair<const char*, const char*>>& EstimateFlagOfOption() {
+  static const auto* table = new std::vector<std::pair<const char*, const char*>>{
+      {"loss", "loss"},
+      {"loss_scale_sigmas", "loss_scale"},
+      {"false_alarm_probability", "false_alarm_probability"},
+      {"integrity_risk", "integrity_risk"},
+      {"range_tolerance_sigmas", "range_tolerance_sigmas"},
+      {"check_rate", "check_rate"},
+      {"recovery_samples", "recovery_samples"},
+      {"max_gap_s", "max_gap_s"},
+      {"max_speed_m_per_s", "max_speed_m_per_s"},
+      {"max_yaw_rate_deg_per_s", "max_yaw_rate_deg_per_s"},
+      {"accel_sigma_m_per_s2", "accel_sigma_m_per_s2"},
+      {"bias_ewma_lambda", "bias_ewma_lambda"},
+      {"angular_accel_sigma_deg_per_s2", "angular_accel_sigma_deg_per_s2"},
+      {"white_error_fraction", "white_error_fraction"},
+      {"alarm_release_max_undetected_sigmas", "alarm_release_max_undetected_sigmas"},
+      {"reading_delay_s", "reading_delay_s"},
+      {"reading_time_jitter_s", "reading_time_jitter_s"},
+      {"horizontal_alert_limit_m", "horizontal_alert_limit_m"},
+      {"heading_alert_limit_deg", "heading_alert_limit_deg"},
+      {"report_fused", "report_fused"},
   };
   return *table;
 }
 
-// The flag text of a value wirepose_estimate parses back to the same double.
-std::string FlagNumber(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  return NumberText(v);
+bool SameOption(const OptionValue& a, const OptionValue& b) {
+  return OptionValueToString(a) == OptionValueToString(b);
 }
 
 void ParseEstimator(Reader* r, const json* object, DaemonConfig* config) {
   PoseEstimatorOptions& o = config->estimator;
   if (object != nullptr && r->Object(*object, "estimator", EstimatorKeys())) {
-    for (const EstimatorKey& k : EstimatorKeyTable()) {
-      const json* v = r->Find(*object, k.name);
-      if (v == nullptr) continue;
-      const std::string where = JsonKeyPath("estimator", k.name);
-      switch (k.kind) {
-        case KeyKind::kLoss: {
-          std::string name;
-          if (r->String(*object, "estimator", k.name, false, &name, {"none", "huber", "cauchy"})) {
-            ParseRobustLoss(name, &o.loss);
-          }
-          break;
-        }
-        case KeyKind::kDouble:
-          // Alert limits may be "inf" in the flags; in JSON a number (or absent).
-          r->Number(*object, "estimator", k.name, -kInf, kInf, false, &(o.*k.d));
-          break;
-        case KeyKind::kInt:
-          r->Int(*object, "estimator", k.name, 0, 1000000, false, &(o.*k.i));
-          break;
-        case KeyKind::kBool:
-          r->Bool(*object, "estimator", k.name, &(o.*k.b));
-          break;
+    for (auto it = object->begin(); it != object->end(); ++it) {
+      if (IsCommentKey(it.key()) || FindEstimatorOptionField(it.key()) == nullptr) continue;
+      const json& v = it.value();
+      const std::string where = JsonKeyPath("estimator", it.key());
+      OptionValue value;
+      if (v.is_boolean()) {
+        value = OptionValue::Bool(v.get<bool>());
+      } else if (v.is_number()) {
+        value = OptionValue::Number(v.get<double>());
+      } else if (v.is_string()) {
+        value = OptionValue::Text(v.get<std::string>());
+      } else if (v.is_array() && v.size() == 2 && v[0].is_number() && v[1].is_number()) {
+        value = OptionValue::Vector2(v[0].get<double>(), v[1].get<double>());
+      } else {
+        r->Error(where,
+                 "must be a number, true / false, a text or [x, y], not " + Reader::Describe(v));
+        continue;
       }
+      const Status s = SetEstimatorOption(it.key(), value, &o);
+      if (!s.ok()) r->Error(where, s.message());
     }
   }
+  // The record of what ran: every option with its value, and the
+  // wirepose_estimate flags that reproduce them (every flag, set or default,
+  // so a replay does not rely on defaults).
+  config->estimator_options.clear();
   config->estimator_flags.clear();
-  for (const EstimatorKey& k : EstimatorKeyTable()) {
-    std::string value;
-    switch (k.kind) {
-      case KeyKind::kLoss:
-        value = RobustLossName(o.loss);
-        break;
-      case KeyKind::kDouble:
-        value = FlagNumber(o.*k.d);
-        break;
-      case KeyKind::kInt:
-        value = std::to_string(o.*k.i);
-        break;
-      case KeyKind::kBool:
-        value = (o.*k.b) ? "true" : "false";
-        break;
+  config->estimator_not_in_flags.clear();
+  const PoseEstimatorOptions defaults;
+  for (const EstimatorOptionField& f : EstimatorOptionFields()) {
+    const OptionValue value = GetEstimatorOption(f, o);
+    config->estimator_options.emplace_back(f.name, OptionValueToString(value));
+    const char* flag = nullptr;
+    for (const auto& m : EstimateFlagOfOption()) {
+      if (std::string(m.first) == f.name) flag = m.second;
     }
-    config->estimator_flags.push_back(std::string("--") + k.name + "=" + value);
+    if (flag != nullptr) {
+      config->estimator_flags.push_back(std::string("--") + flag + "=" +
+                                        OptionValueToString(value));
+    } else if (!SameOption(value, GetEstimatorOption(f, defaults))) {
+      config->estimator_not_in_flags.push_back(f.name);
+    }
   }
 }
 
@@ -592,7 +581,7 @@ int RegisterCount(RegisterFormat f) { return f == RegisterFormat::kFloat32 ? 2 :
 const std::vector<std::string>& EstimatorKeys() {
   static const std::vector<std::string>* keys = [] {
     auto* k = new std::vector<std::string>;
-    for (const EstimatorKey& e : EstimatorKeyTable()) k->push_back(e.name);
+    for (const EstimatorOptionField& f : EstimatorOptionFields()) k->push_back(f.name);
     return k;
   }();
   return *keys;

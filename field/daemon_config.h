@@ -146,15 +146,20 @@ struct DaemonConfig {
   std::string log_dir;  // resolved; "" = no logs (key absent)
   int stale_after_ms = 1000;
   PoseEstimatorOptions estimator;
-  // The estimator keys of the config with the values used, as
-  // wirepose_estimate flags ("--reading_delay_s=0.1"): every key of
-  // EstimatorKeys() is listed, set or default, so a replay does not depend on
-  // defaults.
+  // Every estimator option with the value used (io/estimator_options.h's
+  // names and text), for the session record.
+  std::vector<std::pair<std::string, std::string>> estimator_options;
+  // The wirepose_estimate flags that reproduce them ("--reading_delay_s=0.1"):
+  // every flag it has, set or default, so a replay does not rely on defaults.
   std::vector<std::string> estimator_flags;
+  // Options set away from their default that wirepose_estimate has no flag
+  // for (its replay would differ); the daemon warns at start.
+  std::vector<std::string> estimator_not_in_flags;
 };
 
-// The estimator option keys the config accepts under "estimator": the
-// wirepose_estimate flags of the same names and meaning.
+// The option keys the config accepts under "estimator": every
+// PoseEstimatorOptions field by its name (io/estimator_options.h), with that
+// table's types and checks ("machine_side_local": [x, y]).
 const std::vector<std::string>& EstimatorKeys();
 
 struct ConfigErrors {

@@ -150,14 +150,22 @@ Status RunLogs::Open(const DaemonConfig& config, double session_start_unix_s) {
   session["raw_log"] = raw_name;
   session["poses_log"] = poses_name;
   session["estimator_flags"] = config.estimator_flags;
+  nlohmann::json options = nlohmann::json::object();
+  for (const auto& o : config.estimator_options) options[o.first] = o.second;
+  session["estimator_options"] = options;
   std::string replay = "wirepose_estimate --layout=" + layout_name + " --readings=" + raw_name +
                        " --poses=replayed-" + stamp + ".csv";
   for (const std::string& f : config.estimator_flags) replay += " " + f;
   session["replay"] = replay;
-  session["replay_note"] =
-      "run in this directory; the poses equal " + poses_name +
-      " bit for bit (a rotated log: concatenate its segments in order, headers after the first "
-      "dropped)";
+  std::string note = "run in this directory; the poses equal " + poses_name +
+                     " bit for bit (a rotated log: concatenate its segments in order, headers "
+                     "after the first dropped)";
+  if (!config.estimator_not_in_flags.empty()) {
+    note = "NOT bit for bit: wirepose_estimate has no flag for the estimator options";
+    for (const std::string& o : config.estimator_not_in_flags) note += " " + o;
+    note += " set in this session (see estimator_options)";
+  }
+  session["replay_note"] = note;
   session_path_ = dir + "/session-" + stamp + ".json";
   if (!(s = WriteFileAtomically(session_path_, session.dump(2) + "\n")).ok()) return s;
   if (!(s = raw_.Open(dir + "/" + raw_name, RawLogHeader(layout_))).ok()) return s;

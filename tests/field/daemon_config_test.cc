@@ -72,10 +72,16 @@ TEST(DaemonConfig, EstimatorFlagsListEveryKeyWithItsValue) {
   DaemonConfig config;
   ConfigErrors errors;
   json c = BaseConfig();
-  c["estimator"] = {
-      {"reading_delay_s", 0.1}, {"loss", "cauchy"}, {"check_rate", false}, {"recovery_samples", 7}};
+  c["estimator"] = {{"reading_delay_s", 0.1},
+                    {"loss", "cauchy"},
+                    {"check_rate", false},
+                    {"recovery_samples", 7},
+                    {"loss_scale_sigmas", 2.5}};
   ASSERT_TRUE(Parse(c, &config, &errors)) << AllErrors(errors);
-  ASSERT_EQ(config.estimator_flags.size(), EstimatorKeys().size());
+  // The 20 options wirepose_estimate has flags for.
+  ASSERT_EQ(config.estimator_flags.size(), 20u);
+  EXPECT_TRUE(config.estimator_not_in_flags.empty());
+  EXPECT_EQ(config.estimator_options.size(), EstimatorKeys().size());
   auto has = [&](const std::string& f) {
     return std::find(config.estimator_flags.begin(), config.estimator_flags.end(), f) !=
            config.estimator_flags.end();
@@ -84,12 +90,24 @@ TEST(DaemonConfig, EstimatorFlagsListEveryKeyWithItsValue) {
   EXPECT_TRUE(has("--loss=cauchy"));
   EXPECT_TRUE(has("--check_rate=false"));
   EXPECT_TRUE(has("--recovery_samples=7"));
+  EXPECT_TRUE(has("--loss_scale=2.5"));  // the flag's name for loss_scale_sigmas
   // Defaults are listed too: a replay does not rely on them.
-  EXPECT_TRUE(has("--loss_scale=3"));
+  EXPECT_TRUE(has("--max_gap_s=1"));
   EXPECT_TRUE(has("--horizontal_alert_limit_m=inf"));
   EXPECT_EQ(config.estimator.loss, RobustLoss::kCauchy);
   EXPECT_FALSE(config.estimator.check_rate);
   EXPECT_EQ(config.estimator.recovery_samples, 7);
+  EXPECT_EQ(config.estimator.loss_scale_sigmas, 2.5);
+
+  // Every field of the options table is a key; one wirepose_estimate cannot
+  // set is named (the replay would differ).
+  c["estimator"] = {{"max_iterations", 30}, {"machine_side_local", {0.0, 1.0}}};
+  ConfigErrors e2;
+  ASSERT_TRUE(Parse(c, &config, &e2)) << AllErrors(e2);
+  EXPECT_EQ(config.estimator.max_iterations, 30);
+  EXPECT_EQ(config.estimator.machine_side_local, Eigen::Vector2d(0.0, 1.0));
+  EXPECT_EQ(config.estimator_not_in_flags,
+            (std::vector<std::string>{"max_iterations", "machine_side_local"}));
 }
 
 TEST(DaemonConfig, FileInput) {
@@ -206,11 +224,17 @@ TEST(DaemonConfig, EveryMalformedKeyIsNamedWithItsPath) {
       {"stale shorter than a poll", [](json* c) { (*c)["stale_after_ms"] = 100; },
        "stale_after_ms: must be longer than one poll period (200 ms)"},
       {"estimator value type", [](json* c) { (*c)["estimator"]["check_rate"] = "no"; },
-       "estimator.check_rate: must be true or false"},
+       "estimator.check_rate: estimator option \"check_rate\": expected true or false"},
       {"estimator loss", [](json* c) { (*c)["estimator"]["loss"] = "huberr"; },
-       "estimator.loss: \"huberr\" is not one of none, huber, cauchy (did you mean \"huber\"?)"},
+       "estimator.loss: estimator option \"loss\": expected none, huber or cauchy"},
+      {"estimator integer", [](json* c) { (*c)["estimator"]["recovery_samples"] = 2.5; },
+       "estimator.recovery_samples: estimator option \"recovery_samples\": expected an integer"},
+      {"estimator object", [](json* c) { (*c)["estimator"]["max_gap_s"] = json::object(); },
+       "estimator.max_gap_s: must be a number, true / false, a text or [x, y]"},
       {"estimator option the estimator refuses",
-       [](json* c) { (*c)["estimator"]["false_alarm_probability"] = 2.0; }, "estimator: "},
+       [](json* c) { (*c)["estimator"]["false_alarm_probability"] = 2.0; },
+       "estimator.false_alarm_probability: estimator option \"false_alarm_probability\" = 2: "
+       "estimator options: false_alarm_probability must be in (0, 0.5)"},
       {"no output",
        [](json* c) {
          c->erase("plc");
