@@ -4,6 +4,7 @@
 // bit for bit, and the offline run on its raw log gives them again.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -104,14 +105,61 @@ TEST(DaemonReplay, VoltsFileThroughTheCalibration) {
   EXPECT_TRUE(Offline(config, raw_path, false) == logged);
 }
 
+TEST(DaemonReplay, RealtimePaceFollowsTheFilesTimes) {
+  TempDir dir;
+  const std::string readings = dir / "paced.csv";
+  // Six rows 0.1 s apart; the readings do not matter here, the pace does.
+  std::string text = "t,T1,T2,T3,T4\n";
+  for (int k = 0; k < 6; ++k) text += std::to_string(100.0 + 0.1 * k) + ",20.4,20.0,20.0,20.4\n";
+  field_test::WriteText(readings, text);
+  json c = {{"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+            {"input",
+             {{"type", "file"}, {"path", readings}, {"pace", "realtime"}, {"exit_at_end", true}}},
+            {"log_dir", dir / "logs"}};
+  DaemonConfig config;
+  ConfigErrors errors;
+  ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors));
+  Daemon daemon(config, [](int, const std::string&) {});
+  const double start = field_test::MonoNow();
+  ASSERT_TRUE(daemon.Start().ok());
+  ASSERT_TRUE(field_test::WaitFor([&] { return daemon.finished(); }, 5000));
+  const double took = field_test::MonoNow() - start;
+  daemon.Stop();
+  EXPECT_GE(took, 0.5);  // the last row 0.5 s after the first
+  EXPECT_LT(took, 1.5);
+  // t_received follows the same pace (session clock), t is the file's.
+  auto split = [](const std::string& line) {
+    std::vector<std::string> f;
+    std::istringstream fields(line);
+    std::string v;
+    while (std::getline(fields, v, ',')) f.push_back(v);
+    return f;
+  };
+  std::istringstream raw(ReadText(daemon.logs()->raw_path()));
+  std::string line;
+  ASSERT_TRUE(std::getline(raw, line));
+  const std::vector<std::string> header = split(line);
+  const size_t at = std::find(header.begin(), header.end(), "t_received") - header.begin();
+  ASSERT_LT(at, header.size()) << line;
+  std::vector<double> received;
+  while (std::getline(raw, line)) {
+    const std::vector<std::string> f = split(line);
+    ASSERT_EQ(f.size(), header.size()) << line;
+    received.push_back(std::stod(f[at]));
+    EXPECT_NEAR(std::stod(f[0]), 100.0 + 0.1 * static_cast<double>(received.size() - 1), 1e-9);
+  }
+  ASSERT_EQ(received.size(), 6u);
+  EXPECT_NEAR(received.back() - received.front(), 0.5, 0.1);
+}
+
 TEST(DaemonReplay, MalformedFileStopsWithTheLineAndFails) {
   TempDir dir;
   const std::string readings = dir / "bad.csv";
   field_test::WriteText(readings, "t,T1,T2,T3,T4\n0,10,12,12,10\n0.2,10,x,12,10\n");
-  json c = {
-      {"layout", SourcePath("data/layouts/ic9254_nominal.json")},
-      {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
-      {"log_dir", dir / "logs"}};
+  json c = {{"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+            {"input",
+             {{"type", "file"}, {"path", readings}, {"pace", "realtime"}, {"exit_at_end", true}}},
+            {"log_dir", dir / "logs"}};
   DaemonConfig config;
   ConfigErrors errors;
   ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors));

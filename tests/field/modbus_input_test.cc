@@ -10,6 +10,7 @@
 
 #include "field/ad_standin.h"
 #include "field/plc_registers.h"
+#include "field/plc_server.h"
 #include "tests/field/field_test_util.h"
 
 namespace wirepose {
@@ -241,6 +242,40 @@ TEST(ModbusAdClient, FaultsBurnoutSilentDisconnect) {
       [&] { return field_test::WallNow() - options.epoch_unix_s > 1.6; }, 3000));
   ASSERT_TRUE(client.Connect().ok());
   EXPECT_TRUE(client.Poll(clock, &sample).ok());
+}
+
+TEST(ModbusAdClient, ExceptionsFromTheModuleAreClearErrors) {
+  // A server that has 25 holding registers and no input registers (the PLC
+  // server) stands in for a module whose register map the config gets wrong.
+  const Layout layout = Nominal();
+  const int port = FreePort();
+  PlcConfig plc;
+  plc.port = port;
+  PlcServer server(plc, 1000);
+  ASSERT_TRUE(server.Start().ok());
+  SessionClock clock;
+  InputSample sample;
+  ModbusAdClient input_table(ClientConfig(layout, port), layout);
+  ASSERT_TRUE(input_table.Connect().ok());
+  Status s = input_table.Poll(clock, &sample);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("reading input registers 0-3: Illegal function"), std::string::npos)
+      << s.message();
+  EXPECT_FALSE(input_table.connected());
+  InputConfig config = ClientConfig(layout, port);
+  for (ChannelConfig& c : config.channels) {
+    c.table = c.status_table = RegisterTable::kHolding;
+    c.address += 40;
+    c.status_address = -1;
+  }
+  ModbusAdClient beyond(config, layout);
+  ASSERT_TRUE(beyond.Connect().ok());
+  s = beyond.Poll(clock, &sample);
+  EXPECT_FALSE(s.ok());
+  EXPECT_EQ(s.message().find('\n'), std::string::npos);
+  EXPECT_NE(s.message().find("reading holding registers 40-43: Illegal data address"),
+            std::string::npos)
+      << s.message();
 }
 
 TEST(ModbusAdClient, NothingListening) {
