@@ -292,6 +292,15 @@ int RunDaemon(const DaemonConfig& config, const DaemonLog& log, std::ostream& er
     } else {
       say(0, "running: " + DescribeConfig(config));
       if (daemon.logs() != nullptr) say(0, "session record " + daemon.logs()->session_path());
+      const FileSampling& sampling = config.input.sampling;
+      if (config.input.type == InputType::kFile && sampling.present) {
+        say(0, "input: " + config.input.path + ": the readings say reading_delay_s=" +
+                   ShortestRoundTrip(sampling.reading_delay_s) +
+                   " reading_time_jitter_s=" + ShortestRoundTrip(sampling.reading_time_jitter_s) +
+                   (sampling.applied ? " (sampled and held): applied to the estimator"
+                                     : ": not applied (the config's estimator section gives the "
+                                       "sampling)"));
+      }
       for (const std::string& o : config.estimator_not_in_flags) {
         say(1, "estimator option " + o +
                    " has no wirepose_estimate flag: the session's replay command does not "

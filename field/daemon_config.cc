@@ -3,10 +3,12 @@
 #include <arpa/inet.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "common/csv_table.h"
 #include "common/file_util.h"
 #include "common/strict_json.h"
 #include "common/text_format.h"
@@ -239,6 +241,18 @@ void ParseEstimator(Reader* r, const json* object, DaemonConfig* config) {
       if (!s.ok()) r->Error(where, s.message());
     }
   }
+  // A file's sampling columns, unless the config gives the sampling (as
+  // wirepose_estimate without --reading_delay_s / --reading_time_jitter_s).
+  FileSampling& sampling = config->input.sampling;
+  sampling.applied = false;
+  if (config->input.type == InputType::kFile && sampling.present &&
+      (object == nullptr || !object->is_object() ||
+       (object->find("reading_delay_s") == object->end() &&
+        object->find("reading_time_jitter_s") == object->end()))) {
+    o.reading_delay_s = sampling.reading_delay_s;
+    o.reading_time_jitter_s = sampling.reading_time_jitter_s;
+    sampling.applied = true;
+  }
   // The record of what ran: every option with its value, and the
   // wirepose_estimate flags that reproduce them (every flag, set or default,
   // so a replay does not rely on defaults).
@@ -378,6 +392,10 @@ void ParseInput(Reader* r, const json* input, const std::string& base_dir, Daemo
     if (r->String(*input, "input", "quantity", false, &s, {"volts", "length"}))
       in.file_volts = s == "volts";
     r->Bool(*input, "input", "exit_at_end", &in.exit_at_end);
+    if (!in.path.empty()) {
+      const Status sampling = ReadFileSampling(in.path, &in.sampling);
+      if (!sampling.ok()) r->Error("input.path", sampling.message());
+    }
     if (in.file_volts) {
       for (const Transducer& t : config->layout.transducers) {
         if (!t.calibration) {
@@ -661,6 +679,46 @@ bool LoadDaemonConfig(const std::string& path, DaemonConfig* config, ConfigError
   const size_t slash = path.find_last_of('/');
   const std::string base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
   return ParseDaemonConfig(text, path, slash == 0 ? "/" : base_dir, config, errors);
+}
+
+Status ReadFileSampling(const std::string& path, FileSampling* sampling) {
+  *sampling = FileSampling();
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return Status::Ok();
+  std::string line;
+  std::vector<std::string> fields;
+  int line_number = 0;
+  std::vector<std::string> header;
+  while (std::getline(file, line)) {
+    ++line_number;
+    if (line_number == 1 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
+    if (IsBlankLine(line)) continue;
+    if (header.empty()) {
+      SplitCsvLine(line, &header);
+      for (int c = 0; c < static_cast<int>(header.size()); ++c) {
+        if (header[c] == "reading_delay_s") sampling->delay_column = c;
+        if (header[c] == "reading_time_jitter_s") sampling->jitter_column = c;
+      }
+      if (sampling->delay_column < 0 && sampling->jitter_column < 0) return Status::Ok();
+      continue;
+    }
+    SplitCsvLine(line, &fields);
+    for (const auto& [column, value] :
+         {std::pair<int, double*>{sampling->delay_column, &sampling->reading_delay_s},
+          std::pair<int, double*>{sampling->jitter_column, &sampling->reading_time_jitter_s}}) {
+      if (column < 0) continue;
+      const std::string f = column < static_cast<int>(fields.size()) ? fields[column] : "";
+      if (!ParseDouble(f, value) || !std::isfinite(*value) || *value < 0) {
+        *sampling = FileSampling();
+        return InvalidArgument(CsvWhere(path, line_number, header[column]) + ": \"" + f +
+                               "\" is not a finite number >= 0 (seconds)");
+      }
+    }
+    sampling->present = true;
+    return Status::Ok();
+  }
+  *sampling = FileSampling();
+  return Status::Ok();
 }
 
 std::vector<ChannelConfig> DefaultChannels(const Layout& layout) {

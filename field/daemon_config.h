@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/status.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
 
@@ -62,6 +63,28 @@ struct ChannelConfig {
   RegisterTable status_table = RegisterTable::kInput;  // key "status_table"; default: `table`
 };
 
+// The sampling columns a readings CSV may carry (docs/formats.md):
+// `reading_delay_s` and `reading_time_jitter_s`, the same on every row
+// (wirepose_simulate writes them for its sample-and-hold). A file input whose
+// config sets neither estimator option has them applied, as
+// wirepose_estimate does without its sampling flags, so the daemon on a file
+// gives what wirepose_estimate gives on it.
+struct FileSampling {
+  bool present = false;   // the header names at least one of them
+  int delay_column = -1;  // 0-based column, -1 when absent
+  int jitter_column = -1;
+  // The first data row's values (0 for an absent column).
+  double reading_delay_s = 0.0;
+  double reading_time_jitter_s = 0.0;
+  bool applied = false;  // set into DaemonConfig::estimator
+};
+
+// Reads the header and the first data row of the readings CSV `path`. A file
+// that cannot be read or has no data row gives `present` false and no error
+// (the input reports it when it opens); a sampling value that is not a finite
+// number >= 0 is an error naming the line and the column.
+Status ReadFileSampling(const std::string& path, FileSampling* sampling);
+
 enum class InputType { kModbusTcp, kFile };
 enum class FilePace { kRealtime, kFast };
 
@@ -88,6 +111,7 @@ struct InputConfig {
   FilePace pace = FilePace::kRealtime;
   bool file_volts = false;   // key "quantity": "volts" | "length" (default)
   bool exit_at_end = false;  // stop the daemon (exit 0) when the file ends
+  FileSampling sampling;     // the file's sampling columns
 };
 
 struct PlcConfig {

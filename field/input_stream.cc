@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "common/csv_table.h"
 #include "field/modbus_input.h"
 #include "io/readings_csv.h"
 
@@ -134,6 +135,13 @@ class FileInputStream : public InputStream {
         on_event({InputEventKind::kError, "input: " + s.message(), 0});
         return;
       }
+      if (config_.sampling.present && !SameSampling(line)) {
+        on_event({InputEventKind::kError,
+                  "input: " + CsvWhere(config_.path, line_number_, "") +
+                      ": sampling columns differ from the first row's: one sampling model per run",
+                  0});
+        return;
+      }
       if (!have_t0) {
         t0 = t;
         have_t0 = true;
@@ -174,9 +182,28 @@ class FileInputStream : public InputStream {
   }
 
  private:
+  // The row's sampling columns hold the first row's values (as
+  // io/estimate_run.h requires: one sampling model per run).
+  bool SameSampling(const std::string& line) {
+    SplitCsvLine(line, &fields_);
+    for (const auto& [column, first] :
+         {std::pair<int, double>{config_.sampling.delay_column, config_.sampling.reading_delay_s},
+          std::pair<int, double>{config_.sampling.jitter_column,
+                                 config_.sampling.reading_time_jitter_s}}) {
+      if (column < 0) continue;
+      double v = 0;
+      if (column >= static_cast<int>(fields_.size()) || !ParseDouble(fields_[column], &v) ||
+          v != first) {
+        return false;
+      }
+    }
+    return true;
+  }
+
   InputConfig config_;
   Layout layout_;
   const SessionClock* clock_;
+  std::vector<std::string> fields_;
   std::ifstream file_;
   ReadingsParser parser_;
   int line_number_ = 0;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -23,31 +24,37 @@ using field_test::SourcePath;
 using field_test::TempDir;
 using json = nlohmann::json;
 
-std::string Offline(const DaemonConfig& config, const std::string& readings_path, bool volts) {
+// RunEstimation with the daemon's estimator options; `sampling_from_readings`
+// as wirepose_estimate without (true) or with (false) its sampling flags.
+std::string Offline(const DaemonConfig& config, const std::string& readings_path, bool volts,
+                    bool sampling_from_readings = true) {
   std::ifstream in(readings_path, std::ios::binary);
   StringSink sink;
   EstimateRunOptions options;
   options.volts = volts;
+  options.sampling_from_readings = sampling_from_readings;
   options.estimator = config.estimator;
   const Status s = RunEstimation(config.layout, in, readings_path, &sink, options);
   EXPECT_TRUE(s.ok()) << s.message();
   return sink.text();
 }
 
+const json kEstimator = {
+    {"reading_delay_s", 0.1}, {"reading_time_jitter_s", 0.0577}, {"recovery_samples", 8}};
+
 // Runs the daemon on `readings_path` until the file ends.
 void RunOnFile(const TempDir& dir, const std::string& readings_path, bool volts,
-               DaemonConfig* config, std::string* poses_path, std::string* raw_path) {
-  json c = {
-      {"layout", SourcePath("data/layouts/ic9254_nominal.json")},
-      {"input",
-       {{"type", "file"},
-        {"path", readings_path},
-        {"pace", "fast"},
-        {"quantity", volts ? "volts" : "length"},
-        {"exit_at_end", true}}},
-      {"log_dir", dir / "logs"},
-      {"estimator",
-       {{"reading_delay_s", 0.1}, {"reading_time_jitter_s", 0.0577}, {"recovery_samples", 8}}}};
+               DaemonConfig* config, std::string* poses_path, std::string* raw_path,
+               const json& estimator = kEstimator) {
+  json c = {{"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+            {"input",
+             {{"type", "file"},
+              {"path", readings_path},
+              {"pace", "fast"},
+              {"quantity", volts ? "volts" : "length"},
+              {"exit_at_end", true}}},
+            {"log_dir", dir / "logs"}};
+  if (!estimator.is_null()) c["estimator"] = estimator;
   ConfigErrors errors;
   ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), config, &errors))
       << errors.messages[0];
@@ -83,7 +90,8 @@ TEST(DaemonReplay, FileInputGivesTheOfflinePosesBitForBit) {
   std::string poses_path, raw_path;
   RunOnFile(dir, readings, false, &config, &poses_path, &raw_path);
   const std::string logged = ReadText(poses_path);
-  const std::string offline = Offline(config, readings, false);
+  // The config gives the sampling: wirepose_estimate with its sampling flags.
+  const std::string offline = Offline(config, readings, false, false);
   EXPECT_GT(std::count(logged.begin(), logged.end(), '\n'), 300);
   EXPECT_TRUE(logged == offline) << "the daemon's poses differ from the offline run";
   // And the offline run on the daemon's raw log gives them again.
@@ -100,9 +108,97 @@ TEST(DaemonReplay, VoltsFileThroughTheCalibration) {
   std::string poses_path, raw_path;
   RunOnFile(dir, readings, true, &config, &poses_path, &raw_path);
   const std::string logged = ReadText(poses_path);
-  EXPECT_TRUE(logged == Offline(config, readings, true));
+  EXPECT_TRUE(logged == Offline(config, readings, true, false));
   // The raw log holds readings in layout units: its replay needs no --volts.
   EXPECT_TRUE(Offline(config, raw_path, false) == logged);
+}
+
+TEST(DaemonReplay, TheFilesSamplingColumnsAreAppliedAsOffline) {
+  // wirepose_simulate's readings say how they were sampled (the paper's 5 Hz
+  // sample-and-hold); with no sampling in the config the daemon applies them
+  // as wirepose_estimate does without its sampling flags.
+  TempDir dir;
+  const std::string readings = dir / "held.csv";
+  Simulated(readings, false, "");
+  const std::string text = ReadText(readings);
+  ASSERT_NE(text.substr(0, text.find('\n')).find(",reading_delay_s,reading_time_jitter_s"),
+            std::string::npos);
+  DaemonConfig config;
+  std::string poses_path, raw_path;
+  RunOnFile(dir, readings, false, &config, &poses_path, &raw_path, json({{"recovery_samples", 8}}));
+  ASSERT_TRUE(config.input.sampling.present);
+  EXPECT_TRUE(config.input.sampling.applied);
+  // The simulator's hold at 5 Hz: delay half a period (docs/SIMULATOR.md).
+  EXPECT_EQ(config.estimator.reading_delay_s, 0.1);
+  EXPECT_GT(config.estimator.reading_time_jitter_s, 0.0);
+  const std::string logged = ReadText(poses_path);
+  EXPECT_TRUE(logged == Offline(config, readings, false));
+  // The columns change the poses: ignoring them would not pass the check above.
+  DaemonConfig ignoring = config;
+  ignoring.estimator = PoseEstimatorOptions();
+  ignoring.estimator.recovery_samples = 8;
+  EXPECT_FALSE(logged == Offline(ignoring, readings, false, false));
+  // The session's options (the applied sampling among them) replay the raw log.
+  EXPECT_TRUE(Offline(config, raw_path, false) == logged);
+  bool recorded = false;
+  for (const auto& [name, value] : config.estimator_options)
+    if (name == "reading_delay_s") recorded = value == "0.1";
+  EXPECT_TRUE(recorded);
+
+  // The config's own sampling wins over the file's.
+  TempDir dir2;
+  DaemonConfig given;
+  RunOnFile(dir2, readings, false, &given, &poses_path, &raw_path,
+            json({{"reading_delay_s", 0.0}, {"recovery_samples", 8}}));
+  EXPECT_FALSE(given.input.sampling.applied);
+  EXPECT_EQ(given.estimator.reading_delay_s, 0.0);
+  EXPECT_TRUE(ReadText(poses_path) == Offline(given, readings, false, false));
+}
+
+TEST(DaemonReplay, SamplingColumnsThatChangeStopTheFile) {
+  TempDir dir;
+  const std::string readings = dir / "changing.csv";
+  field_test::WriteText(readings,
+                        "t,T1,T2,T3,T4,reading_delay_s,reading_time_jitter_s\n"
+                        "0,20.4,20.0,20.0,20.4,0.1,0.05\n"
+                        "0.2,20.4,20.0,20.0,20.4,0.2,0.05\n");
+  json c = {
+      {"layout", SourcePath("data/layouts/ic9254_nominal.json")},
+      {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
+      {"log_dir", dir / "logs"}};
+  DaemonConfig config;
+  ConfigErrors errors;
+  ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors));
+  EXPECT_EQ(config.estimator.reading_delay_s, 0.1);
+  EXPECT_EQ(config.estimator.reading_time_jitter_s, 0.05);
+  std::vector<std::string> log;
+  std::mutex mutex;
+  Daemon daemon(config, [&](int, const std::string& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    log.push_back(m);
+  });
+  ASSERT_TRUE(daemon.Start().ok());
+  ASSERT_TRUE(field_test::WaitFor([&] { return daemon.finished(); }, 5000));
+  daemon.Stop();
+  EXPECT_TRUE(daemon.input_failed());
+  std::string all;
+  for (const std::string& m : log) all += m + "\n";
+  EXPECT_NE(all.find("changing.csv:3: sampling columns differ from the first row's"),
+            std::string::npos)
+      << all;
+  EXPECT_EQ(daemon.logs()->stats().pose_rows, 1u);
+
+  // A sampling value that is not a time is a config error naming the file.
+  field_test::WriteText(readings, "t,T1,T2,T3,T4,reading_delay_s\n\n0,20.4,20.0,20.0,20.4,-1\n");
+  DaemonConfig bad;
+  ConfigErrors bad_errors;
+  EXPECT_FALSE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &bad, &bad_errors));
+  ASSERT_EQ(bad_errors.messages.size(), 1u);
+  EXPECT_NE(bad_errors.messages[0].find(
+                "c.json: input.path: " + readings +
+                ":3: column reading_delay_s: \"-1\" is not a finite number >= 0 (seconds)"),
+            std::string::npos)
+      << bad_errors.messages[0];
 }
 
 TEST(DaemonReplay, RealtimePaceFollowsTheFilesTimes) {
