@@ -103,19 +103,24 @@ TEST(PlcServer, ReadsNeverMixTwoPoses) {
   PlcServer server(ConfigOn(port), 1000);
   ASSERT_TRUE(server.Start().ok());
   std::atomic<bool> stop{false};
+  std::atomic<bool> published{false};
   std::thread publisher([&] {
     uint32_t k = 0;
     while (!stop) {
       ++k;
       server.Publish(PoseAt(static_cast<double>(k), k, SessionClock::MonotonicNs()));
+      published = true;
     }
   });
+  // Every read after the first Publish is a pose (a loaded machine may start
+  // the publisher late: the reads before it would only say "starting").
+  ASSERT_TRUE(field_test::WaitFor([&] { return published.load(); }, 5000));
   PlcClient client(port);
   int reads = 0;
   for (int i = 0; i < 300; ++i) {
     PlcReading r;
     ASSERT_TRUE(client.Read(&r));
-    if (r.status == 5) continue;
+    ASSERT_NE(r.status, 5);
     ++reads;
     // x = k, y = -k, sequence = k of one and the same Publish (k < 2^24 is
     // exact in float32).
@@ -124,7 +129,7 @@ TEST(PlcServer, ReadsNeverMixTwoPoses) {
   }
   stop = true;
   publisher.join();
-  EXPECT_GT(reads, 250);
+  EXPECT_EQ(reads, 300);
 }
 
 TEST(PlcServer, BadClientsAreDroppedAndOthersServed) {
