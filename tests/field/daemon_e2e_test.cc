@@ -323,6 +323,7 @@ TEST(WireposedE2E, AdDeadIsStaleAtOnceAndRecoversBrokerDeadLeavesPlcAlone) {
       2000));
 
   // The broker dies: the PLC output does not notice.
+  const double killed_at = field_test::WallNow();
   rig.broker_.Kill();
   PlcReading first;
   ASSERT_TRUE(plc.Read(&first));
@@ -341,11 +342,17 @@ TEST(WireposedE2E, AdDeadIsStaleAtOnceAndRecoversBrokerDeadLeavesPlcAlone) {
   ASSERT_FALSE(sub.On("test/machine/status").empty());
   EXPECT_EQ(sub.On("test/machine/status").back().payload, "online");
   // Poses that waited for the broker longer than stale_after_ms were not
-  // sent late: every pose after the reconnect is fresh.
+  // sent late: every pose made after the break arrives fresh. (libmosquitto
+  // may resend the few QoS 1 messages unacknowledged at the break, poses of
+  // before it: docs/FIELD.md; those are told by their t and not checked.)
+  int after_break = 0;
   for (const auto& m : sub.On("test/machine/pose")) {
     const double t = json::parse(m.payload)["t"].get<double>();
+    if (t < killed_at) continue;
+    ++after_break;
     EXPECT_LT(m.wall - t, kStaleMs / 1000.0 + 0.2);
   }
+  EXPECT_GT(after_break, 0);
   rig.daemon_.Signal(SIGTERM);
   EXPECT_TRUE(rig.daemon_.Wait(1000));
 }
