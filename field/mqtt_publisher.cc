@@ -94,7 +94,8 @@ std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
   AppendNumber(RadToDeg(report.heading_pl_rad), &out);
   out.push_back(',');
   // Row-major 6 x 6 in (x, y, z, roll, pitch, heading): the planar pose's
-  // (x, y, heading) covariance at indices 0, 1, 5; unknown entries 0.
+  // (x, y, heading) covariance at indices 0, 1, 5; unknown entries 0. With a
+  // modelled attitude (an inclinometer) the full covariance of the report.
   AppendKey("covariance", &out);
   out.push_back('[');
   const int index[6] = {0, 1, -1, -1, -1, 2};
@@ -102,7 +103,10 @@ std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
     for (int c = 0; c < 6; ++c) {
       if (r + c > 0) out.push_back(',');
       const double v =
-          (valid && index[r] >= 0 && index[c] >= 0) ? report.covariance(index[r], index[c]) : 0.0;
+          !valid ? 0.0
+          : report.attitude_source != AttitudeSource::kPlanar
+              ? report.full_covariance(r, c)
+              : (index[r] >= 0 && index[c] >= 0 ? report.covariance(index[r], index[c]) : 0.0);
       AppendNumber(v, &out);
     }
   }
