@@ -484,9 +484,18 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   const std::vector<uint8_t>& candidates = s.health.candidates();
   // 3. Snapshot fit of the candidates.
   Pose2 robust_pose;
-  const CableFitter::SnapshotResult snap =
+  CableFitter::SnapshotResult snap =
       s.fitter.FitSnapshot(readings, candidates, m, prediction.have ? &prediction.pose : nullptr,
                            s.thresholds, &s.snapshot, &robust_pose);
+  // On a seam, the floor height the cables see (seam_attitude.h), then the fit again.
+  if (snap.started && s.snapshot.ok && s.attitude.modelled() &&
+      s.attitude.RefineZ(s.snapshot.pose, s.snapshot.lin.A, s.snapshot.lin.e, s.snapshot.covariance,
+                         candidates, &layout_)) {
+    s.fitter.solver().SetAttachments(layout_);
+    const Pose2 start = s.snapshot.pose;
+    snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
+                                &robust_pose);
+  }
   if (!SnapshotUsable(t, m, snap.started)) return report_;
   // 4. Consistency tests.
   const ConsistencyResult tests =
@@ -640,7 +649,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // 12. The attitude's uncertainty (a considered parameter), the full pose.
   if (s.attitude.modelled()) {
     AddAttitudeUncertainty(used, fit.covariance);
-    if (trusted) s.attitude.Follow(report_.pose);
+    if (trusted) s.attitude.Follow(fit.pose);
   }
   if (!attitude_note_.empty()) {
     if (!report_.message.empty()) report_.message.append("; ");

@@ -22,6 +22,7 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
   level_var_ = Square(DegToRad(options.level_seam_attitude_sigma_deg));
   missing_var_ = Square(DegToRad(options.missing_inclinometer_attitude_sigma_deg));
   floor_var_ = Square(options.floor_height_sigma_m / MetersPerUnit(base.units));
+  walk_per_unit_ = floor_var_ / (50.0 * 0.3048 / MetersPerUnit(base.units));
   if (has_inclinometer_) {
     roll_offset_ = DegToRad(base.inclinometer->roll_offset_deg);
     pitch_offset_ = DegToRad(base.inclinometer->pitch_offset_deg);
@@ -38,16 +39,59 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
 }
 
 double SeamAttitude::FloorZ(double x, double y, double heading_rad) const {
-  const double x0 = has_reference_ ? reference_x_ : 0.0, y0 = has_reference_ ? reference_y_ : 0.0;
-  const double z0 = has_reference_ ? reference_z_ : 0.0;
-  if (roll_ == 0.0 && pitch_ == 0.0) return z0;
+  if (!has_reference_) return 0.0;  // level with the anchors' floor
+  if (roll_ == 0.0 && pitch_ == 0.0) return reference_z_;
   const Eigen::Vector3d n = Pose3(0, 0, 0, roll_, pitch_, heading_rad).Rotation().col(2);
-  return z0 - (n[0] * (x - x0) + n[1] * (y - y0)) / n[2];
+  return reference_z_ - (n[0] * (x - reference_x_) + n[1] * (y - reference_y_)) / n[2];
+}
+
+double SeamAttitude::FloorVar(double x, double y) const {
+  // Before a reference: the rolls' variance, and half a 5 deg gradient's rise
+  // (IC 9254's largest) from the anchors as a 1-sigma.
+  if (!has_reference_) return floor_var_ + Square(0.5 * std::tan(DegToRad(5.0)) * std::hypot(x, y));
+  return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
+}
+
+bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
+                           const Eigen::VectorXd& lin_e, const Eigen::Matrix3d& P,
+                           const std::vector<uint8_t>& used, Layout* working) {
+  if (!modelled_) return false;
+  const Pose3 full(pose.x, pose.y, z_, roll_, pitch_, pose.heading_rad);
+  Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+  double btb = 0.0, bte = 0.0;
+  Eigen::Matrix<double, 1, 6> J;
+  for (int i = 0; i < base_.num_transducers(); ++i) {
+    if (!used[i] || !std::isfinite(lin_e[i])) continue;
+    CableDistance3(base_.AnchorOf(i), base_.AttachmentOf(i), full, &J);
+    const double b = J[kPoseZ] / base_.transducers[i].sigma;
+    Atb += lin_A.row(i).transpose() * b;
+    btb += b * b;
+    bte += b * lin_e[i];
+  }
+  // |b'|^2 = b.b - (A^T b)^T P (A^T b); b'.e = b.e (e is orthogonal to A at the fit).
+  const double info = btb - Atb.dot(P * Atb);
+  const double var = N_(0, 0);
+  if (!(info > 1e-12 * std::max(1.0, btb)) || !std::isfinite(bte) || !(var > 0)) return false;
+  const double gain = var * info / (1.0 + var * info);
+  const double dz = gain * (bte / info);
+  // Not below one sample's information: the cables' errors are static in
+  // IC 9254's budget (white_error_fraction 0), so samples do not average them.
+  N_(0, 0) = std::max(var * (1.0 - gain), std::min(var, 1.0 / info));
+  if (!(std::abs(dz) > 0.1 * std::sqrt(var))) return false;
+  z_ += dz;
+  for (size_t k = 0; k < base_.attachments.size(); ++k) {
+    Eigen::Vector3d b =
+        TiltAttachment(base_.attachments[k].xyz_machine, applied_roll_, applied_pitch_);
+    b[2] += z_;
+    working->attachments[k].xyz_machine = b;
+  }
+  return true;
 }
 
 void SeamAttitude::Follow(const Pose2& pose) {
   if (!modelled_) return;
-  reference_z_ = FloorZ(pose.x, pose.y, pose.heading_rad);
+  reference_z_ = z_;
+  reference_var_ = N_(0, 0);
   reference_x_ = pose.x;
   reference_y_ = pose.y;
   has_reference_ = true;
@@ -95,7 +139,7 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
     }
   }
   N_.setZero();
-  N_(0, 0) = floor_var_;
+  N_(0, 0) = near != nullptr ? FloorVar(near->x, near->y) : FloorVar(reference_x_, reference_y_);
   N_(1, 1) = var;
   N_(2, 2) = var;
   roll_ = roll;

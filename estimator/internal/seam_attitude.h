@@ -18,8 +18,12 @@
 //   dz = -(n_x dx + n_y dy) / n_z,
 // exact on a constant gradient, bounded on rolls (the body bridges them).
 // Before the first reference the floor from the anchors to the machine is
-// taken as that plane through the local origin. Its error is carried as
-// options.floor_height_sigma_m.
+// taken as level (z = 0) with 1-sigma options.floor_height_sigma_m and half
+// the rise of a 5 deg gradient from the anchors (IC 9254). The height
+// is a one-state filter: carried along the footprint plane with a random walk
+// (the rolls' curvature the plane does not follow: floor_height_sigma_m^2
+// per 50 ft moved), and updated by the cables where they see z (five or more
+// cables, or attachments and anchors at different heights).
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
 
@@ -52,9 +56,19 @@ class SeamAttitude {
   // prediction, else the last pose), for the floor height under it.
   bool Select(const AttitudeReading& reading, const Pose2* near, Layout* working, bool* accepted,
               std::string* note);
+  // What the snapshot's cables say of z: with whitened rows A (n x 3,
+  // `lin_A`) and residuals e (`lin_e`) of the cables `used` at the fit of
+  // covariance P, and b their whitened d reading / d z, the part of b the
+  // pose cannot absorb, b' = b - A P A^T b, gives the four-parameter
+  // least-squares step in z, (b'.e) / |b'|^2 with variance 1 / |b'|^2, fused
+  // with the floor model's z (its variance not below 1 / |b'|^2: static
+  // cable errors do not average over samples). When it moves z by more than a tenth of its
+  // sigma, the working layout is re-tilted (returns true: refit).
+  bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
+               const Eigen::Matrix3d& P, const std::vector<uint8_t>& used, Layout* working);
   // The floor model follows the machine: after a sample whose pose is
-  // trusted, the height at that pose becomes the reference the next heights
-  // are carried from. Reset forgets it.
+  // trusted, that sample's z (and its variance) at that pose become the
+  // reference the next heights are carried from. Reset forgets it.
   void Follow(const Pose2& pose);
   void Reset() { has_reference_ = false; }
 
@@ -97,6 +111,10 @@ class SeamAttitude {
   double applied_roll_ = 0.0, applied_pitch_ = 0.0;
   bool has_reference_ = false;
   double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
+  double reference_var_ = 0.0;  // of reference_z_ (layout units^2)
+  double walk_per_unit_ = 0.0;  // floor height variance growth per unit moved
+  // Variance of the floor height at (x, y) carried from the reference.
+  double FloorVar(double x, double y) const;
   // z at (x, y) for the current roll and pitch and this heading.
   double FloorZ(double x, double y, double heading_rad) const;
 };

@@ -73,11 +73,12 @@ TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
     PoseEstimator a(planar), b(tilted);
     double worst_planar = 0, worst_sigmas = 0, worst_tilted = 0;
     for (int k = 0; k < 40; ++k) {
-      // The machine on a plane floor through the anchors' (the local origin)
-      // with its attitude: z = -(n_x x + n_y y) / n_z, n = R e_z.
+      // The machine on a plane floor, level with the anchors' where it starts
+      // (the floor model's start), tilted by its attitude:
+      // z = -(n_x (x - x0) + n_y (y - y0)) / n_z, n = R e_z.
       Pose3 truth(15 + 0.1 * k, -0.5 + 0.02 * k, 0.0, roll, pitch, DegToRad(4.0));
       const Eigen::Vector3d n = truth.Rotation().col(2);
-      truth.z = -(n[0] * truth.x + n[1] * truth.y) / n[2];
+      truth.z = -(n[0] * (truth.x - 15) + n[1] * (truth.y + 0.5)) / n[2];
       const Eigen::VectorXd r = Readings3(planar, truth);
       const PoseReport& ra = a.Update(0.2 * k, r);
       const double e = std::hypot(ra.pose.x - truth.x, ra.pose.y - truth.y);
@@ -148,7 +149,12 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(F);
   EXPECT_GT(es.eigenvalues().minCoeff(), -1e-15);
   EXPECT_NEAR(F(kPoseRoll, kPoseRoll), std::pow(DegToRad(0.1), 2), 1e-15);
-  EXPECT_NEAR(F(kPoseZ, kPoseZ), std::pow(0.15 / 0.3048, 2), 1e-12);
+  // The floor model's prior before a reference (seam_attitude.h): the rolls'
+  // 0.15 m and half a 5 deg gradient's rise over the 20 ft from the anchors;
+  // the cables add what they see of z.
+  const double prior = std::pow(0.15 / 0.3048, 2) + std::pow(0.5 * std::tan(DegToRad(5)) * 20, 2);
+  EXPECT_LE(F(kPoseZ, kPoseZ), prior);
+  EXPECT_GT(F(kPoseZ, kPoseZ), 0.0);
   EXPECT_EQ(F(kPoseX, kPoseX), r.covariance(0, 0));
   EXPECT_EQ(F(kPoseHeading, kPoseY), r.covariance(2, 1));
 }
