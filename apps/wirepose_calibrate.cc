@@ -29,6 +29,7 @@
 #include "calibration/bench_calibration.h"
 #include "calibration/calibration_planner.h"
 #include "calibration/geometric_calibration.h"
+#include "calibration/inclinometer_calibration.h"
 #include "calibration/survey_log.h"
 #include "common/file_util.h"
 #include "common/text_format.h"
@@ -115,6 +116,9 @@ DEFINE_int32(plan_max_poses, 60, "plan: most poses to plan");
 DEFINE_string(plan_problem, "",
               "plan: layout problem JSON (the mine's free space, the machine's body and "
               "keep-out boxes, docs/LAYOUT.md): only poses the machine can take there");
+DEFINE_bool(inclinometer, false,
+            "inclinometer: the mounting offsets from survey rows (--layout, --readings with "
+            "roll_deg,pitch_deg, --truth with roll_deg,pitch_deg, --out)");
 DEFINE_string(plan_start, "", "plan: x,y,heading_deg where the machine starts the path");
 
 namespace {
@@ -132,7 +136,10 @@ const char kUsage[] =
     "  plan:      wirepose_calibrate --layout=L.json --solve=LIST "
     "--plan_out=POSES.csv\n"
     "             [--plan_problem=PROBLEM.json] [--plan_self_calibration] "
-    "[--plan_target_std_dev=0.02] [--plan_region=...]";
+    "[--plan_target_std_dev=0.02] [--plan_region=...]\n"
+    "  inclinometer: wirepose_calibrate --inclinometer --layout=L.json --readings=R.csv "
+    "--truth=SURVEY.csv --out=L2.json\n"
+    "             (the roll and pitch mounting offsets: mean reading - surveyed attitude)";
 
 int Fail(const std::string& message) {
   std::cerr << "wirepose_calibrate: " << message << "\n";
@@ -274,6 +281,37 @@ int RunPlan() {
   return 0;
 }
 
+// The inclinometer's mounting offsets from survey rows into the layout.
+int RunInclinometer() {
+  if (FLAGS_readings.empty() || FLAGS_truth.empty() || FLAGS_out.empty())
+    return Fail("--inclinometer needs --readings=R.csv, --truth=SURVEY.csv and --out=L.json");
+  if (!FLAGS_solve.empty()) return Fail("--inclinometer calibrates the offsets only: no --solve");
+  wirepose::Layout layout;
+  wirepose::Status s = wirepose::LoadLayout(FLAGS_layout, &layout);
+  if (!s.ok()) return Fail(s.message());
+  wirepose::CsvTable readings, truth;
+  if (!(s = wirepose::ReadCsvTable(FLAGS_readings, &readings)).ok()) return Fail(s.message());
+  if (!(s = wirepose::ReadCsvTable(FLAGS_truth, &truth)).ok()) return Fail(s.message());
+  wirepose::InclinometerCalibrationResult r;
+  if (!(s = wirepose::CalibrateInclinometer(readings, truth, &r)).ok()) return Fail(s.message());
+  wirepose::Inclinometer inc = layout.inclinometer.value_or(wirepose::Inclinometer());
+  inc.roll_offset_deg = r.roll_offset_deg;
+  inc.pitch_offset_deg = r.pitch_offset_deg;
+  // The sensor's 1-sigma against the survey, if larger than the declared one.
+  inc.sigma_deg =
+      std::max(inc.sigma_deg, std::max(r.roll_residual_sd_deg, r.pitch_residual_sd_deg));
+  layout.inclinometer = inc;
+  if (!(s = wirepose::ValidateLayout(layout, FLAGS_out)).ok()) return Fail(s.message());
+  std::printf(
+      "inclinometer from %d rows: roll offset %.4f +/- %.4f deg (residual sd %.4f), "
+      "pitch offset %.4f +/- %.4f deg (residual sd %.4f); sigma_deg %.4g\n",
+      r.rows, r.roll_offset_deg, r.roll_offset_std_dev_deg, r.roll_residual_sd_deg,
+      r.pitch_offset_deg, r.pitch_offset_std_dev_deg, r.pitch_residual_sd_deg, inc.sigma_deg);
+  if (!(s = wirepose::SaveLayout(layout, FLAGS_out)).ok()) return Fail(s.message());
+  std::cout << "wrote " << FLAGS_out << "\n";
+  return 0;
+}
+
 int RunGeometric() {
   if (FLAGS_readings.empty()) return Fail("--layout needs --readings=R.csv (see --help)");
   if (FLAGS_solve.empty()) return Fail("--solve=LIST (or --solve=auto) is required (see --help)");
@@ -385,6 +423,10 @@ int main(int argc, char** argv) {
     if (!FLAGS_readings.empty()) return Fail("--plan_out plans a survey: give no --readings");
     if (FLAGS_solve.empty()) return Fail("--plan_out needs --solve=LIST");
     return RunPlan();
+  }
+  if (FLAGS_inclinometer) {
+    if (!geometric) return Fail("--inclinometer needs --layout=L.json");
+    return RunInclinometer();
   }
   if (geometric) return RunGeometric();
   return Fail(
