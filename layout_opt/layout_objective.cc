@@ -9,6 +9,7 @@
 
 #include "estimator/cable_model.h"
 #include "estimator/covariance_model.h"
+#include "estimator/pose3.h"
 
 namespace wirepose {
 
@@ -196,6 +197,40 @@ PoseScore LayoutEvaluator::ScorePose(const Layout& layout, const PoseSample& sam
         pos = std::max(pos, lost.position_bound_2sigma);
         head = std::max(head, lost.heading_bound_2sigma_rad);
       }
+    }
+  }
+  // The seam's attitudes (ObjectiveSpec::seam_attitudes_deg).
+  for (const Eigen::Vector2d& att : ob.seam_attitudes_deg) {
+    const Pose3 full(sample.pose.x, sample.pose.y, 0.0, DegToRad(att[0]), DegToRad(att[1]),
+                     sample.pose.heading_rad);
+    Eigen::VectorXd r3;
+    Eigen::MatrixXd J3;
+    PredictReadings3(layout, full, &r3, &J3);
+    Eigen::MatrixXd A(m, 3);
+    A << J3.col(kPoseX), J3.col(kPoseY), J3.col(kPoseHeading);
+    Eigen::MatrixXd B(m, 3);
+    B << J3.col(kPoseZ), J3.col(kPoseRoll), J3.col(kPosePitch);
+    const PoseCovarianceResult tilted = PoseCovarianceFromJacobian(A, sigma);
+    if (!tilted.ok) {
+      pos = std::max(pos, kSingularScore * ob.target_position);
+      head = std::max(head, kSingularScore * target_heading_rad);
+      continue;
+    }
+    Eigen::VectorXd w(m);
+    for (int i = 0; i < m; ++i) w[i] = 1.0 / (sigma[i] * sigma[i]);
+    // G = P0 A^T W B: the fit's shift per unit error of (z, roll, pitch).
+    const Eigen::Matrix3d G = tilted.covariance * A.transpose() * w.asDiagonal() * B;
+    if (ob.seam_inclinometer_sigma_deg > 0) {
+      const double s2 = std::pow(DegToRad(ob.seam_inclinometer_sigma_deg), 2);
+      const Eigen::Vector3d n(ob.seam_floor_height_sigma * ob.seam_floor_height_sigma, s2, s2);
+      const Eigen::Matrix3d P = tilted.covariance + G * n.asDiagonal() * G.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(P.topLeftCorner<2, 2>());
+      pos = std::max(pos, 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()[1])));
+      head = std::max(head, 2.0 * std::sqrt(std::max(0.0, P(2, 2))));
+    } else {
+      const Eigen::Vector3d bias = G * Eigen::Vector3d(0.0, DegToRad(att[0]), DegToRad(att[1]));
+      pos = std::max(pos, tilted.position_bound_2sigma + bias.head<2>().norm());
+      head = std::max(head, tilted.heading_bound_2sigma_rad + std::abs(bias[2]));
     }
   }
   if (ob.sample_rate_error) {

@@ -389,7 +389,8 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
     if (!o.is_object()) return r.Error("objective", "expected an object");
     s = r.Keys(o, "objective",
                {"target_position", "target_heading_deg", "one_transducer_lost", "sample_rate_error",
-                "sample_rate_hz", "fault_target", "fault_noncentrality"});
+                "sample_rate_hz", "fault_target", "fault_noncentrality", "seam_attitudes_deg",
+                "seam_inclinometer_sigma_deg", "seam_floor_height_sigma"});
     if (!s.ok()) return s;
     ObjectiveSpec& ob = p.objective;
     s = r.OptPositive(o, "objective", "target_position", &ob.target_position);
@@ -399,7 +400,28 @@ static Status ParseLayoutProblemJsonUnchecked(const std::string& json_text,
     if (s.ok()) s = r.OptPositive(o, "objective", "sample_rate_hz", &ob.sample_rate_hz);
     if (s.ok()) s = r.OptPositive(o, "objective", "fault_target", &ob.fault_target, true);
     if (s.ok()) s = r.OptPositive(o, "objective", "fault_noncentrality", &ob.fault_noncentrality);
+    if (s.ok())
+      s = r.OptPositive(o, "objective", "seam_inclinometer_sigma_deg",
+                        &ob.seam_inclinometer_sigma_deg, true);
+    if (s.ok())
+      s = r.OptPositive(o, "objective", "seam_floor_height_sigma", &ob.seam_floor_height_sigma,
+                        true);
     if (!s.ok()) return s;
+    if (auto it = o.find("seam_attitudes_deg"); it != o.end()) {
+      if (!it->is_array())
+        return r.Error("objective.seam_attitudes_deg",
+                       "expected an array of [roll_deg, pitch_deg]");
+      for (size_t k = 0; k < it->size(); ++k) {
+        const std::string key = "objective.seam_attitudes_deg[" + std::to_string(k) + "]";
+        Eigen::VectorXd v;
+        if (!(s = r.Vector((*it)[k], key, 2, &v)).ok()) return s;
+        if (!(std::abs(v[0]) <= 45) || !(std::abs(v[1]) <= 45))
+          return r.Error(key, "roll and pitch must be within +/-45 deg");
+        ob.seam_attitudes_deg.push_back(Eigen::Vector2d(v[0], v[1]));
+      }
+    }
+    if (ob.seam_inclinometer_sigma_deg > 10)
+      return r.Error("objective.seam_inclinometer_sigma_deg", "must be at most 10 (deg)");
     if (ob.one_transducer_lost && p.pairs.size() < 4)
       return r.Error("objective.one_transducer_lost", "needs at least 4 transducers");
     if (ob.fault_target > 0 && p.pairs.size() < 4)

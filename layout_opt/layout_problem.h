@@ -95,6 +95,17 @@ struct ObjectiveSpec {
   // this target (layout units). Needs a redundant transducer.
   double fault_target = 0.0;
   double fault_noncentrality = 4.13;  // delta0 for alpha = 0.001, power 0.80
+  // The seam (issue 12): also score every pose at each of these machine
+  // attitudes [roll_deg, pitch_deg] (e.g. IC 9254's 5 deg both ways). With
+  // seam_inclinometer_sigma_deg > 0 the estimator knows the attitude to that
+  // sigma and the floor height to seam_floor_height_sigma (layout units): the
+  // bounds come from P0 + G N G^T at the tilted attachments (the estimator's
+  // considered covariance, estimator/internal/seam_attitude.h). With 0 the
+  // planar fit is blind to it: the bounds grow by the bias G (0, roll, pitch)
+  // the attitude gives the fit (position |bias_xy|, heading |bias_h|).
+  std::vector<Eigen::Vector2d> seam_attitudes_deg;
+  double seam_inclinometer_sigma_deg = 0.0;
+  double seam_floor_height_sigma = 0.0;
 };
 
 struct ConstraintSpec {

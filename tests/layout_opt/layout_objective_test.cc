@@ -4,10 +4,15 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
+#include <sstream>
 
+#include "estimator/cable_model.h"
 #include "estimator/closed_form.h"
 #include "estimator/covariance_model.h"
+#include "estimator/robust_fit.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -240,6 +245,76 @@ TEST(LayoutObjective, SideConstraintAgreesWithClosedForm) {
   EXPECT_EQ(disagreements, 0);
   EXPECT_GT(holds, 20);  // both outcomes exercised
   EXPECT_LT(holds, 180);
+}
+
+}  // namespace
+}  // namespace wirepose
+
+namespace wirepose {
+namespace {
+
+// Issue 12: the objective over seam attitudes. A level attitude changes
+// nothing; without an inclinometer the bound grows by the bias the attitude
+// gives the planar fit, checked against an actual least-squares fit of the
+// tilted readings (RobustFit, the estimator's solver); with an inclinometer
+// the bound is the considered covariance's, between the flat bound and the
+// blind one.
+TEST(LayoutObjective, SeamAttitudes) {
+  LayoutProblem p = Reference();
+  p.objective.sample_rate_error = false;
+  p.objective.one_transducer_lost = false;
+  const Layout nominal = testing_util::NominalLayout();
+  const PoseSample s = At(30, 1, 10);
+  const double flat = LayoutEvaluator(p).ScorePose(nominal, s).position_bound;
+  p.objective.seam_attitudes_deg = {Eigen::Vector2d(0, 0)};
+  EXPECT_NEAR(LayoutEvaluator(p).ScorePose(nominal, s).position_bound, flat, 1e-12);
+  p.objective.seam_attitudes_deg = {Eigen::Vector2d(0, 5)};
+  const double blind = LayoutEvaluator(p).ScorePose(nominal, s).position_bound;
+  // The planar fit of exact readings on a 5 deg pitch.
+  Eigen::VectorXd r;
+  PredictReadings3(nominal, Pose3(s.pose.x, s.pose.y, 0, 0, DegToRad(5), s.pose.heading_rad), &r);
+  RobustFit fit(nominal);
+  RobustFit::Options o;
+  const RobustFit::Result res =
+      fit.Solve(r, std::vector<uint8_t>(nominal.num_transducers(), 1), s.pose, o);
+  ASSERT_TRUE(res.ok);
+  const double bias = std::hypot(res.pose.x - s.pose.x, res.pose.y - s.pose.y);
+  EXPECT_GT(bias, 0.1);
+  EXPECT_NEAR(blind - flat, bias, 0.1 * bias);  // linearised: within 10 pct
+  p.objective.seam_inclinometer_sigma_deg = 0.1;
+  p.objective.seam_floor_height_sigma = 0.5;
+  const double known = LayoutEvaluator(p).ScorePose(nominal, s).position_bound;
+  EXPECT_GE(known, 0.99 * flat);
+  EXPECT_LT(known, flat + 0.25 * bias);
+}
+
+TEST(LayoutProblem, SeamAttitudesAreReadAndChecked) {
+  auto with = [](const std::string& objective) {
+    std::ifstream in(SourcePath("data/layout_problems/ic9254_reference.json"));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    nlohmann::json j = nlohmann::json::parse(ss.str());
+    j["objective"] = nlohmann::json::parse(objective);
+    return j.dump();
+  };
+  LayoutProblem p;
+  ASSERT_TRUE(ParseLayoutProblemJson(with(R"({"seam_attitudes_deg": [[5, 0], [0, -5]],
+      "seam_inclinometer_sigma_deg": 0.1, "seam_floor_height_sigma": 0.5})"),
+                                     "p.json", SourcePath("data/layout_problems"), &p)
+                  .ok());
+  ASSERT_EQ(p.objective.seam_attitudes_deg.size(), 2u);
+  EXPECT_EQ(p.objective.seam_attitudes_deg[1], Eigen::Vector2d(0, -5));
+  EXPECT_EQ(p.objective.seam_inclinometer_sigma_deg, 0.1);
+  Status s = ParseLayoutProblemJson(with(R"({"seam_attitudes_deg": [[50, 0]]})"), "p.json",
+                                    SourcePath("data/layout_problems"), &p);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("seam_attitudes_deg[0]"), std::string::npos) << s.message();
+  s = ParseLayoutProblemJson(with(R"({"seam_attitudes_deg": [[5]]})"), "p.json",
+                             SourcePath("data/layout_problems"), &p);
+  EXPECT_FALSE(s.ok());
+  s = ParseLayoutProblemJson(with(R"({"seam_inclinometer_sigma_deg": -1})"), "p.json",
+                             SourcePath("data/layout_problems"), &p);
+  EXPECT_FALSE(s.ok());
 }
 
 }  // namespace
