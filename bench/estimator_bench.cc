@@ -2,8 +2,10 @@
 // (fit + covariance + checks + isolation + protection level) for 4, 8 and 24
 // cables (the 24 of the UWB dataset's layout, data/layouts/uwb_planar_rbl.json,
 // clean and with one 10-sigma outlier per sample), beside the IC 9254 closed
-// form alone. Allocations are counted by replacing the global operator new
-// in this binary.
+// form alone; and the nominal 4 cables on a tilted seam (the 3-D model: a
+// layout with an inclinometer, readings of the full pose and the
+// inclinometer's roll and pitch each sample). Allocations are counted by
+// replacing the global operator new in this binary.
 //
 //   build/bin/estimator_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -19,7 +21,9 @@
 #include "estimator/closed_form.h"
 #include "estimator/covariance_model.h"
 #include "estimator/layout.h"
+#include "estimator/pose3.h"
 #include "estimator/pose_estimator.h"
+#include "simulator/seam.h"
 
 namespace {
 std::atomic<long long> g_allocations{0};
@@ -111,13 +115,67 @@ std::vector<Eigen::VectorXd> MakeReadings(const Layout& layout, int samples,
   return out;
 }
 
+// The 3-D seam: a constant gradient through the anchors' floor (so the
+// estimator's floor model for z is exact) steep enough, and falling the
+// right way, for the machine at heading 0 to rest at 2 deg roll and -3 deg
+// pitch (3.6 deg falling towards 213.7 deg). TruePose's heading swings
+// +-15 deg, which turns the slope under the machine, so its roll and pitch
+// change a little at every sample (up to ~1 deg over the swing) and the
+// estimator tilts its attachments anew each time.
+SeamFloor TiltedSeam(const Layout& layout) {
+  // At heading 0 the footprint plane's slopes are the floor's gradient:
+  // pitch = atan(-dh/dx), roll = atan(dh/dy cos(pitch)) (simulator/seam.h).
+  const double pitch = DegToRad(-3.0), roll = DegToRad(2.0);
+  const double dh_dx = -std::tan(pitch), dh_dy = std::tan(roll) / std::cos(pitch);
+  // h = -tan(slope) (x cos(dir) + y sin(dir)).
+  SeamOptions o;
+  o.kind = SeamKind::kGradient;
+  o.slope_deg = RadToDeg(std::atan(std::hypot(dh_dx, dh_dy)));
+  o.direction_deg = RadToDeg(std::atan2(-dh_dy, -dh_dx));
+  SeamFloor floor;
+  const Status s = SeamFloor::Create(o, layout.units, &floor);
+  if (!s.ok()) std::abort();
+  return floor;
+}
+
+// Readings of the full pose on `floor` (PredictReadings3) with the layout's
+// sigmas, and the inclinometer's roll and pitch with its sigma.
+void MakeReadings3(const Layout& layout, const SeamFloor& floor, int samples,
+                   std::vector<Eigen::VectorXd>* readings,
+                   std::vector<AttitudeReading>* attitudes) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 1);
+  readings->assign(samples, Eigen::VectorXd());
+  attitudes->assign(samples, AttitudeReading());
+  const double sigma_deg = layout.inclinometer->sigma_deg;
+  for (int k = 0; k < samples; ++k) {
+    const Pose3 truth = floor.PoseOn(TruePose(0.2 * k));
+    PredictReadings3(layout, truth, &(*readings)[k]);
+    for (int i = 0; i < layout.num_transducers(); ++i)
+      (*readings)[k][i] += layout.transducers[i].sigma * noise(rng);
+    (*attitudes)[k].roll_deg =
+        RadToDeg(truth.roll_rad) + layout.inclinometer->roll_offset_deg + sigma_deg * noise(rng);
+    (*attitudes)[k].pitch_deg =
+        RadToDeg(truth.pitch_rad) + layout.inclinometer->pitch_offset_deg + sigma_deg * noise(rng);
+  }
+}
+
 // `dropped` >= 0: that cable's readings are missing. `outlier_sigmas` > 0:
 // at every sample one cable (cycling through them) reads that many sigmas
 // long, so every sample runs the leave-one-out identification.
+// `seam3`: the layout has an inclinometer; readings and attitudes of the
+// full pose on TiltedSeam (true_pose is then TruePose).
 void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
-               Pose2 (*true_pose)(double) = TruePose, double outlier_sigmas = 0.0) {
+               Pose2 (*true_pose)(double) = TruePose, double outlier_sigmas = 0.0,
+               bool seam3 = false) {
   constexpr int kSamples = 20000;
-  std::vector<Eigen::VectorXd> readings = MakeReadings(layout, kSamples, true_pose);
+  std::vector<Eigen::VectorXd> readings;
+  // All missing (the plain Update) unless seam3.
+  std::vector<AttitudeReading> attitudes(kSamples);
+  if (seam3)
+    MakeReadings3(layout, TiltedSeam(layout), kSamples, &readings, &attitudes);
+  else
+    readings = MakeReadings(layout, kSamples, true_pose);
   if (dropped >= 0)
     for (auto& r : readings) r[dropped] = std::nan("");
   const int n = layout.num_transducers();
@@ -132,7 +190,9 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
   PoseEstimator estimator(layout);
   int k = 0;
   // Warm up (the first samples size buffers and settle the track).
-  for (; k < 50; ++k) estimator.Update(0.2 * k, readings[k]);
+  for (; k < 50; ++k) estimator.Update(0.2 * k, readings[k], attitudes[k]);
+  // Samples whose status is not `expected` or whose attitude source is not
+  // the inclinometer (seam3) / planar.
   long long not_ok = 0, samples = 0;
   // Allocations inside Update only (not the benchmark's own, e.g. while
   // timing is paused for a reset).
@@ -145,10 +205,12 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
       state.ResumeTiming();
     }
     const long long allocations_before = g_allocations.load(std::memory_order_relaxed);
-    const PoseReport& r = estimator.Update(0.2 * k, readings[k]);
+    const PoseReport& r = seam3 ? estimator.Update(0.2 * k, readings[k], attitudes[k])
+                                : estimator.Update(0.2 * k, readings[k]);
     allocations += g_allocations.load(std::memory_order_relaxed) - allocations_before;
     benchmark::DoNotOptimize(r.pose.x);
-    not_ok += r.status != expected;
+    not_ok += r.status != expected || r.attitude_source != (seam3 ? AttitudeSource::kInclinometer
+                                                                  : AttitudeSource::kPlanar);
     ++samples;
     ++k;
   }
@@ -159,6 +221,17 @@ void RunUpdate(benchmark::State& state, const Layout& layout, int dropped,
 
 void BM_UpdateNominal4(benchmark::State& state) { RunUpdate(state, NominalLayout(), -1); }
 void BM_UpdateNominal4OneDropped(benchmark::State& state) { RunUpdate(state, NominalLayout(), 2); }
+Layout NominalLayoutWithInclinometer() {
+  Layout layout = NominalLayout();
+  layout.inclinometer = Inclinometer{0.1, 0.0, 0.0};
+  return layout;
+}
+void BM_UpdateNominal4Seam3(benchmark::State& state) {
+  RunUpdate(state, NominalLayoutWithInclinometer(), -1, TruePose, 0.0, true);
+}
+void BM_UpdateNominal4Seam3OneDropped(benchmark::State& state) {
+  RunUpdate(state, NominalLayoutWithInclinometer(), 2, TruePose, 0.0, true);
+}
 void BM_Update8(benchmark::State& state) { RunUpdate(state, EightCableLayout(), -1); }
 void BM_Update24Uwb(benchmark::State& state) { RunUpdate(state, UwbLayout(), -1, TruePoseUwb); }
 void BM_Update24UwbOutlier(benchmark::State& state) {
@@ -186,6 +259,8 @@ void BM_ClosedFormFourTransducer(benchmark::State& state) {
 
 BENCHMARK(BM_UpdateNominal4)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_UpdateNominal4OneDropped)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UpdateNominal4Seam3)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UpdateNominal4Seam3OneDropped)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24Uwb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24UwbOutlier)->Unit(benchmark::kMicrosecond);
