@@ -120,8 +120,8 @@ std::vector<Eigen::VectorXd> MakeReadings(const Layout& layout, int samples,
 // right way, for the machine at heading 0 to rest at 2 deg roll and -3 deg
 // pitch (3.6 deg falling towards 213.7 deg). TruePose's heading swings
 // +-15 deg, which turns the slope under the machine, so its roll and pitch
-// change a little at every sample (up to ~1 deg over the swing) and the
-// estimator tilts its attachments anew each time.
+// change a little at every sample (roll 1.2 to 2.7 deg, pitch -3.4 to -2.4
+// deg over the run) and the estimator tilts its attachments anew each time.
 SeamFloor TiltedSeam(const Layout& layout) {
   // At heading 0 the footprint plane's slopes are the floor's gradient:
   // pitch = atan(-dh/dx), roll = atan(dh/dy cos(pitch)) (simulator/seam.h).
