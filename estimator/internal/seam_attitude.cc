@@ -72,6 +72,9 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
   const double info = btb - Atb.dot(P * Atb);
   const double var = N_(0, 0);
   if (!(info > 1e-12 * std::max(1.0, btb)) || !std::isfinite(bte) || !(var > 0)) return false;
+  // Only where the cables see z to within about three times the floor model's sigma: a
+  // weak view (the nominal layout's equal heights) would only add its noise.
+  if (var * info < 0.1) return false;
   const double gain = var * info / (1.0 + var * info);
   const double dz = gain * (bte / info);
   // Not below one sample's information: the cables' errors are static in

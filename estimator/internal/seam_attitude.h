@@ -61,7 +61,8 @@ class SeamAttitude {
   // covariance P, and b their whitened d reading / d z, the part of b the
   // pose cannot absorb, b' = b - A P A^T b, gives the four-parameter
   // least-squares step in z, (b'.e) / |b'|^2 with variance 1 / |b'|^2, fused
-  // with the floor model's z (its variance not below 1 / |b'|^2: static
+  // with the floor model's z where the cables see it (within ~3x its sigma:
+  // (|b'|^2 var >= 0.1; else nothing changes), its variance not below 1 / |b'|^2: static
   // cable errors do not average over samples). When it moves z by more than a tenth of its
   // sigma, the working layout is re-tilted (returns true: refit).
   bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
