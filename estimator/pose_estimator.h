@@ -13,7 +13,7 @@
 //   3. a chi-square test on the weighted residuals and a solution-separation
 //      test; on failure, identification by leave-one-out fits, from the
 //      snapshot with >= 5 transducers, with the predicted pose as a prior
-//      otherwise (fault_detection.h); alarm when no single transducer explains
+//      otherwise (internal/consistency_tests.h, internal/exclusion.h); alarm when no single transducer explains
 //      the inconsistency;
 //   4. a constant-velocity Kalman tracker (tracker.h) for the prediction; the
 //      reported pose is the snapshot fit carried to the row time (the
@@ -184,7 +184,7 @@ struct PoseEstimatorOptions {
   double rate_tolerance_sigmas = 5.0;
   bool check_rate = true;
 
-  // --- Consistency and isolation (fault_detection.h) ---
+  // --- Consistency and isolation (internal/consistency_tests.h, internal/exclusion.h) ---
   // Probability of a false alarm per sample for the chi-square test (threshold
   // by redundancy = num_used - 3) and the solution-separation test.
   double false_alarm_probability = 1e-4;

@@ -1,6 +1,6 @@
 // The bodies of the parser fuzzers, shared by the libFuzzer entry points
 // (tests/fuzz/*_fuzz.cc) and the corpus replay test of the normal suite
-// (tests/estimator/parser_corpus_test.cc).
+// (tests/io/parser_corpus_test.cc).
 //
 // Each body feeds one input through a parser and the code behind it and
 // checks properties that must hold for ANY input; it returns "" when they

@@ -140,8 +140,8 @@ TEST(EstimateApp, ParsingAndFormattingAllocateNothingPerRow) {
   // not touch the heap once its buffers have grown: ~13,000 rows of 24
   // transducers per run. (The estimator's own budget is measured in bench/.)
   // Readings with ReadingsRow's default 10 digits, as the simulator writes
-  // them: fields of up to 15 characters. (Longer fields cost ReadingsParser
-  // two allocations each: see the note in the wirepose_estimate report.)
+  // them: fields of up to 15 characters (longer ones allocate nothing either
+  // once the parser's buffers have grown: docs/FUZZING.md).
   const Layout layout = testing_util::NominalLayout();
   const std::string text = ReadingsText(layout, Path(200), false, 10);
   std::istringstream in(text);
