@@ -223,6 +223,7 @@ class PoseEstimatorImpl {
   int ReportTransducers(const Eigen::VectorXd& readings, const CableFit& fit,
                         const std::vector<uint8_t>& used, bool* any_left_out);
   void AddCalibrationUncertainty(double t, const std::vector<uint8_t>& used, int num_used);
+  void AddConsideredProtection(const Eigen::Matrix3d& P, int num_used);
   void AddAttitudeUncertainty(const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0);
   void FillFullPose();
   void ApplyAlertLimits();
@@ -674,10 +675,16 @@ void PoseEstimatorImpl::AddCalibrationUncertainty(double t, const std::vector<ui
   if (!s.calibration.PoseCovariance(report_.pose, used, &velocity, &report_.calibration_covariance))
     return;
   report_.covariance += report_.calibration_covariance;
-  const CalibrationProtectionTerms terms =
-      CalibrationProtection(report_.calibration_covariance, num_used, options_.integrity_risk);
-  report_.hpl += terms.position;
-  report_.heading_pl_rad += terms.heading_rad;
+  AddConsideredProtection(report_.calibration_covariance, num_used);
+}
+
+// A considered parameter's share P of the covariance (a static error) grows
+// the protection levels by K_md(N) sqrt(lambda_max(P_xy)) and K1(N) sqrt(P_hh)
+// (CalibrationProtection's terms, from the protection levels' tables).
+void PoseEstimatorImpl::AddConsideredProtection(const Eigen::Matrix3d& P, int num_used) {
+  if (num_used < 1) return;
+  report_.hpl += s_->protection.k_md(num_used) * MaxPositionSigma(P);
+  report_.heading_pl_rad += s_->protection.k_md1(num_used) * std::sqrt(std::max(0.0, P(2, 2)));
 }
 
 // The fit's sensitivity to the attitude it assumed, through the cables used:
@@ -691,9 +698,7 @@ void PoseEstimatorImpl::AddAttitudeUncertainty(const std::vector<uint8_t>& used,
   s_->attitude.Covariance(report_.pose, used, P0, &P_att, &cross);
   report_.attitude_covariance = P_att;
   report_.covariance += P_att;
-  report_.hpl += s_->attitude.k_md(report_.num_used) * MaxPositionSigma(P_att);
-  report_.heading_pl_rad +=
-      s_->attitude.k1(report_.num_used) * std::sqrt(std::max(0.0, P_att(2, 2)));
+  AddConsideredProtection(P_att, report_.num_used);
   // Cross terms into the full covariance (x, y, z, roll, pitch, heading).
   constexpr int kPlanarIndex[3] = {kPoseX, kPoseY, kPoseHeading};
   constexpr int kAttitudeIndex[3] = {kPoseZ, kPoseRoll, kPosePitch};

@@ -100,6 +100,8 @@ class ProtectionLevel {
 
   double k_fa(int n) const { return k_fa_[n]; }
   double k_md(int n) const { return k_md_[n]; }
+  // The heading's one-dimensional multiplier K1 = Q^-1(p_ir / (2 (N + 1))).
+  double k_md1(int n) const { return k_md1_[n]; }
 
  private:
   double KMd(int n, int hypotheses) const;

@@ -5,7 +5,6 @@
 #include "estimator/cable_model.h"
 #include "estimator/internal/message.h"
 #include "estimator/pose3.h"
-#include "estimator/statistics.h"
 
 namespace wirepose {
 namespace internal {
@@ -29,13 +28,6 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
     inclinometer_var_ = Square(DegToRad(base.inclinometer->sigma_deg));
   }
   modelled_ = has_inclinometer_ || level_var_ > 0;
-  const int n = base.num_transducers();
-  k_md_.assign(n + 1, 0.0);
-  k1_.assign(n + 1, 0.0);
-  for (int k = 1; k <= n; ++k) {
-    k_md_[k] = std::sqrt(-2.0 * std::log(options.integrity_risk / (k + 1.0)));
-    k1_[k] = NormalUpperQuantile(options.integrity_risk / (2.0 * (k + 1.0)));
-  }
 }
 
 double SeamAttitude::FloorZ(double x, double y, double heading_rad) const {
@@ -82,12 +74,7 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
   N_(0, 0) = std::max(var * (1.0 - gain), std::min(var, 1.0 / info));
   if (!(std::abs(dz) > 0.1 * std::sqrt(var))) return false;
   z_ += dz;
-  for (size_t k = 0; k < base_.attachments.size(); ++k) {
-    Eigen::Vector3d b =
-        TiltAttachment(base_.attachments[k].xyz_machine, applied_roll_, applied_pitch_);
-    b[2] += z_;
-    working->attachments[k].xyz_machine = b;
-  }
+  WriteAttachments(working);
   return true;
 }
 
@@ -154,12 +141,17 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   applied_roll_ = roll;
   applied_pitch_ = pitch;
   applied_ = true;
+  WriteAttachments(working);
+  return true;
+}
+
+void SeamAttitude::WriteAttachments(Layout* working) const {
   for (size_t k = 0; k < base_.attachments.size(); ++k) {
-    Eigen::Vector3d b = TiltAttachment(base_.attachments[k].xyz_machine, roll, pitch);
-    if (z != 0.0) b[2] += z;
+    Eigen::Vector3d b =
+        TiltAttachment(base_.attachments[k].xyz_machine, applied_roll_, applied_pitch_);
+    if (z_ != 0.0) b[2] += z_;
     working->attachments[k].xyz_machine = b;
   }
-  return true;
 }
 
 void SeamAttitude::Covariance(const Pose2& pose, const std::vector<uint8_t>& used,

@@ -80,24 +80,13 @@ class SeamAttitude {
   // Covariance of (z, roll, pitch) (layout units, radians).
   const Eigen::Matrix3d& covariance() const { return N_; }
 
-  // The protection-level multipliers for N = num_used cables
-  // (protection_level.h): K_md = sqrt(-2 ln(p / (N + 1))), K1 = Q^-1(p / (2 (N + 1))).
-  double k_md(int num_used) const { return k_md_[Clamp(num_used)]; }
-  double k1(int num_used) const { return k1_[Clamp(num_used)]; }
-
   // P_att and the 3 x 3 cross covariance -G N (rows x, y, heading; columns
   // z, roll, pitch) for the fit of `used` at `pose` with covariance P0.
   void Covariance(const Pose2& pose, const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0,
                   Eigen::Matrix3d* P_att, Eigen::Matrix3d* cross) const;
 
  private:
-  int Clamp(int n) const {
-    return n < 1 ? 1
-                 : (n >= static_cast<int>(k_md_.size()) ? static_cast<int>(k_md_.size()) - 1 : n);
-  }
-
   const Layout& base_;
-  std::vector<double> k_md_, k1_;  // by N
   bool modelled_ = false;
   bool has_inclinometer_ = false;
   double roll_offset_ = 0.0, pitch_offset_ = 0.0;  // radians
@@ -116,6 +105,9 @@ class SeamAttitude {
   double walk_per_unit_ = 0.0;  // floor height variance growth per unit moved
   // Variance of the floor height at (x, y) carried from the reference.
   double FloorVar(double x, double y) const;
+  // b' = Ry Rx b + (0, 0, z) of every attachment into `working` (the applied
+  // attitude and z_).
+  void WriteAttachments(Layout* working) const;
   // z at (x, y) for the current roll and pitch and this heading.
   double FloorZ(double x, double y, double heading_rad) const;
 };
