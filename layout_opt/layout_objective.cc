@@ -200,6 +200,8 @@ PoseScore LayoutEvaluator::ScorePose(const Layout& layout, const PoseSample& sam
     }
   }
   // The seam's attitudes (ObjectiveSpec::seam_attitudes_deg).
+  Eigen::VectorXd w;
+  if (!ob.seam_attitudes_deg.empty()) w = sigma.array().square().inverse().matrix();
   for (const Eigen::Vector2d& att : ob.seam_attitudes_deg) {
     const Pose3 full(sample.pose.x, sample.pose.y, 0.0, DegToRad(att[0]), DegToRad(att[1]),
                      sample.pose.heading_rad);
@@ -216,8 +218,6 @@ PoseScore LayoutEvaluator::ScorePose(const Layout& layout, const PoseSample& sam
       head = std::max(head, kSingularScore * target_heading_rad);
       continue;
     }
-    Eigen::VectorXd w(m);
-    for (int i = 0; i < m; ++i) w[i] = 1.0 / (sigma[i] * sigma[i]);
     // G = P0 A^T W B: the fit's shift per unit error of (z, roll, pitch).
     const Eigen::Matrix3d G = tilted.covariance * A.transpose() * w.asDiagonal() * B;
     if (ob.seam_inclinometer_sigma_deg > 0) {
