@@ -488,7 +488,15 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   CableFitter::SnapshotResult snap =
       s.fitter.FitSnapshot(readings, candidates, m, prediction.have ? &prediction.pose : nullptr,
                            s.thresholds, &s.snapshot, &robust_pose);
-  // On a seam, the floor height the cables see (seam_attitude.h), then the fit again.
+  // On a seam without a prediction, the floor under the fitted pose; then
+  // the floor height the cables see (seam_attitude.h); the fit again if
+  // either moved the attachments.
+  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_)) {
+    s.fitter.solver().SetAttachments(layout_);
+    const Pose2 start = s.snapshot.pose;
+    snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
+                                &robust_pose);
+  }
   if (snap.started && s.snapshot.ok && s.attitude.modelled() &&
       s.attitude.RefineZ(s.snapshot.pose, s.snapshot.lin.A, s.snapshot.lin.e, s.snapshot.covariance,
                          candidates, &layout_)) {

@@ -44,6 +44,17 @@ double SeamAttitude::FloorVar(double x, double y) const {
   return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
 }
 
+bool SeamAttitude::Locate(const Pose2& pose, Layout* working) {
+  if (!modelled_ || located_) return false;
+  located_ = true;
+  N_(0, 0) = FloorVar(pose.x, pose.y);
+  const double z = FloorZ(pose.x, pose.y, pose.heading_rad);
+  if (z == z_) return false;
+  z_ = z;
+  WriteAttachments(working);
+  return true;
+}
+
 bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
                            const Eigen::VectorXd& lin_e, const Eigen::Matrix3d& P,
                            const std::vector<uint8_t>& used, Layout* working) {
@@ -129,6 +140,7 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
     }
   }
   N_.setZero();
+  located_ = near != nullptr;
   N_(0, 0) = near != nullptr ? FloorVar(near->x, near->y) : FloorVar(reference_x_, reference_y_);
   N_(1, 1) = var;
   N_(2, 2) = var;
@@ -159,19 +171,22 @@ void SeamAttitude::Covariance(const Pose2& pose, const std::vector<uint8_t>& use
                               Eigen::Matrix3d* cross) const {
   // sum over used of a_i b_i^T / sigma_i = J_pose^T W J_n.
   Eigen::Matrix3d AtWB = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d AtWc = Eigen::Vector3d::Zero();
   const Pose3 full(pose.x, pose.y, z_, roll_, pitch_, pose.heading_rad);
   Eigen::Matrix<double, 1, 6> J;
   for (int i = 0; i < base_.num_transducers(); ++i) {
     if (!used[i]) continue;
-    CableDistance3(base_.AnchorOf(i), base_.AttachmentOf(i), full, &J);
+    const double length = CableDistance3(base_.AnchorOf(i), base_.AttachmentOf(i), full, &J);
     const Transducer& t = base_.transducers[i];
     const double w = 1.0 / (t.sigma * t.sigma);  // reading = distance / scale: scale cancels
     const Eigen::Vector3d a(J[kPoseX], J[kPoseY], J[kPoseHeading]);
     const Eigen::Vector3d b(J[kPoseZ], J[kPoseRoll], J[kPosePitch]);
     AtWB += w * a * b.transpose();
+    if (length > 0) AtWc += w * a * ((1.0 - J[kPoseZ] * J[kPoseZ]) / length);
   }
   const Eigen::Matrix3d G = P0 * AtWB;
-  *P_att = G * N_ * G.transpose();
+  const Eigen::Vector3d G2 = P0 * AtWc;
+  *P_att = G * N_ * G.transpose() + (0.75 * N_(0, 0) * N_(0, 0)) * G2 * G2.transpose();
   *cross = -G * N_;
 }
 

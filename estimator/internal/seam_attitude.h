@@ -65,6 +65,12 @@ class SeamAttitude {
   // (|b'|^2 var >= 0.1; else nothing changes), its variance not below 1 / |b'|^2: static
   // cable errors do not average over samples). When it moves z by more than a tenth of its
   // sigma, the working layout is re-tilted (returns true: refit).
+  // After the sample's first fit, when Select had no `near` (the first
+  // sample, or after a track restart): the floor height and its variance at
+  // the fitted pose rather than at the reference (the anchors' foot before
+  // any): a machine 14 ft out on a 5 deg gradient is 1.2 ft below it. Returns
+  // true when z moved (the working layout re-tilted: refit).
+  bool Locate(const Pose2& pose, Layout* working);
   bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
                const Eigen::Matrix3d& P, const std::vector<uint8_t>& used, Layout* working);
   // The floor model follows the machine: after a sample whose pose is
@@ -82,6 +88,12 @@ class SeamAttitude {
 
   // P_att and the 3 x 3 cross covariance -G N (rows x, y, heading; columns
   // z, roll, pitch) for the fit of `used` at `pose` with covariance P0.
+  // The cables run nearly level, so a reading's change with z is not linear
+  // over the floor model's sigma (d2 L / dz2 = (1 - u_z^2) / L, while the
+  // slope u_z is small): P_att also carries the second-order term
+  // G2 E[(dz^2 / 2)^2] G2^T = (3/4) var_z^2 G2 G2^T, G2 = P0 A^T W^(1/2) c,
+  // c the whitened second derivatives (uncorrelated with dz: no cross term;
+  // the mean of dz^2 / 2 counted as a variance).
   void Covariance(const Pose2& pose, const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0,
                   Eigen::Matrix3d* P_att, Eigen::Matrix3d* cross) const;
 
@@ -99,6 +111,7 @@ class SeamAttitude {
   Eigen::Matrix3d N_ = Eigen::Matrix3d::Zero();
   bool applied_ = false;  // `working` holds the attitude (z_, applied_roll_, applied_pitch_)
   double applied_roll_ = 0.0, applied_pitch_ = 0.0;
+  bool located_ = true;  // N_ and z_ are at the machine (Select had `near`)
   bool has_reference_ = false;
   double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
   double reference_var_ = 0.0;  // of reference_z_ (layout units^2)

@@ -102,17 +102,24 @@ TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
   }
 }
 
+// The floor model's prior at (x, y) before any reference (seam_attitude.h):
+// the rolls' 0.15 m and half a 5 deg gradient's rise from the anchors.
+double FloorPriorSigmaFt(double x, double y) {
+  return std::hypot(0.15 / 0.3048, 0.5 * std::tan(DegToRad(5)) * std::hypot(x, y));
+}
+
 // The considered covariance against a Monte Carlo of the errors it models:
 // exact cables, the inclinometer off by N(0, sigma) per axis, the floor by
-// N(0, floor sigma); the scatter of the fitted poses matches P_att.
+// the prior the estimator states at the machine; the scatter of the fitted
+// poses matches P_att.
 TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
   const Layout tilted = WithInclinometer(0.5);  // large enough to dominate the fit
   PoseEstimatorOptions options;
   options.check_rate = false;
   std::mt19937 rng(17);
   std::normal_distribution<double> g(0.0, 1.0);
-  const double floor_sigma = options.floor_height_sigma_m / 0.3048;
   const Pose3 truth0(25, 1.0, 0.0, DegToRad(2), DegToRad(-3), DegToRad(20));
+  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y);
   const int kDraws = 3000;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d predicted = Eigen::Matrix3d::Zero();
@@ -138,6 +145,38 @@ TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
   }
 }
 
+// The cables run nearly level, so the readings are not linear in z over the
+// floor model's sigma: with the attitude exact and only z unknown (1.2 ft at
+// 25 ft from the anchors), the fitted x scatters as the first-order term
+// G N G^T alone would not say (it misses the curvature d2 L / dz2 =
+// (1 - u_z^2) / L: it predicts under a fifth of the scatter here); with the second-order term
+// (3/4) var_z^2 G2 G2^T (seam_attitude.h) the prediction covers it (its
+// second moment about zero, the mean included, as the scatter is).
+TEST(SeamAttitude, SecondOrderFloorHeightTermMatchesMonteCarlo) {
+  const Layout tilted = WithInclinometer(1e-4);
+  PoseEstimatorOptions options;
+  options.check_rate = false;
+  std::mt19937 rng(23);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const Pose3 truth0(25, 0.5, 0.0, 0.0, 0.0, DegToRad(5));
+  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y);
+  const int kDraws = 3000;
+  double scatter = 0, predicted = 0;
+  for (int k = 0; k < kDraws; ++k) {
+    Pose3 truth = truth0;
+    truth.z = floor_sigma * g(rng);
+    PoseEstimator estimator(tilted, options);
+    const PoseReport& rep = estimator.Update(0.0, Readings3(tilted, truth), Attitude(0, 0));
+    ASSERT_EQ(rep.status, PoseStatus::kOk) << rep.message;
+    scatter += std::pow(rep.pose.x - truth.x, 2) / kDraws;
+    predicted += rep.attitude_covariance(0, 0) / kDraws;
+  }
+  // x's scatter is a fourth moment of z: its Monte Carlo standard error is
+  // larger than a Gaussian's (sqrt(96 / 2 / N) relative for dz^2 / 2 terms).
+  EXPECT_NEAR(scatter / predicted, 1.0, 3 * std::sqrt(48.0 / kDraws) / 2 + 0.05)
+      << "scatter " << scatter << " predicted " << predicted;
+}
+
 TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   const Layout tilted = WithInclinometer();
   PoseEstimator estimator(tilted);
@@ -153,8 +192,10 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   // 0.15 m and half a 5 deg gradient's rise over the 20 ft from the anchors;
   // the cables add what they see of z.
   const double prior = std::pow(0.15 / 0.3048, 2) + std::pow(0.5 * std::tan(DegToRad(5)) * 20, 2);
-  EXPECT_LE(F(kPoseZ, kPoseZ), prior);
-  EXPECT_GT(F(kPoseZ, kPoseZ), 0.0);
+  EXPECT_LE(F(kPoseZ, kPoseZ), prior * (1 + 1e-12));
+  // The nominal layout's equal heights see little of z: the prior stays
+  // (it was the anchors' foot's 0.15 m alone before the floor was located).
+  EXPECT_GT(F(kPoseZ, kPoseZ), 0.9 * prior);
   EXPECT_EQ(F(kPoseX, kPoseX), r.covariance(0, 0));
   EXPECT_EQ(F(kPoseHeading, kPoseY), r.covariance(2, 1));
 }
