@@ -59,6 +59,9 @@ DEFINE_int32(fault_free_runs, 100, "fault-free runs per layout and maneuver (whi
 DEFINE_int32(lost_runs, 125,
              "three cables left (issue 15): runs per cable and maneuver of the nominal layout "
              "with one cable lost for good at a random onset, paper error model");
+DEFINE_int32(t3_jump_runs, 50,
+             "issue 15's case: seeds of the nominal crosscut with T3 jumping 1.0 ft at 15 s, "
+             "white noise and the paper's error model each");
 DEFINE_uint64(seed, 20261215, "base seed");
 DEFINE_string(out, "", "markdown report (default docs/FAULT_CAMPAIGN.md; - for stdout)");
 DEFINE_string(layouts, "nominal,five_in,six_in", "layouts (data/layouts/ic9254_<name>.json)");
@@ -204,6 +207,7 @@ int main(int argc, char** argv) {
   std::vector<Worst> worst;
   Tally all_faults, all_white, all_paper, all_double, all_free, all_lost;
   std::vector<Group> lost_groups;
+  std::vector<Group> t3_groups;  // issue 15's case
   long total_rows = 0;
   uint64_t seed = FLAGS_seed;
   auto run = [&](const LayoutSetup& setup, const CaseSpec& spec, const std::string& scenario) {
@@ -304,6 +308,30 @@ int main(int argc, char** argv) {
           all_lost.Add(lost);
         }
       }
+      // Issue 15's case: T3 jumps 1.0 ft at 15 s on the crosscut and is
+      // excluded for good; three cables carry the pose.
+      for (int paper = 0; paper < 2; ++paper) {
+        Tally t3;
+        for (int c = 1; c <= FLAGS_t3_jump_runs; ++c) {
+          CaseSpec spec;
+          const std::string text = setup.name + " crosscut jump T3 15 1.0 seed " +
+                                   std::to_string(c) + (paper ? " paper" : "");
+          const wp::Status ps = wp::campaign::ParseCase(text, setup.layout, &spec);
+          const CaseResult r = ps.ok() ? wp::campaign::RunCase(setup, spec, BaseRunOptions())
+                                       : CaseResult{};
+          if (!ps.ok() || !r.error.empty()) {
+            std::cerr << "fault_campaign_report: " << (ps.ok() ? r.error : ps.message()) << "\n";
+            std::exit(1);
+          }
+          total_rows += r.tally.rows;
+          t3.Add(r.tally);
+          if (r.worst_ratio > 1.0 || r.worst_sigma >= 5.0)
+            worst.push_back({r.worst_ratio, r.worst_sigma, spec.ToString(setup.layout), r.worst_row});
+        }
+        t3_groups.push_back({setup.name + ", crosscut, T3 jumps 1.0 ft at 15 s, " +
+                                 (paper ? "paper model" : "white noise"),
+                             t3});
+      }
     }
   }
   std::sort(worst.begin(), worst.end(), [](const Worst& a, const Worst& b) {
@@ -372,6 +400,23 @@ int main(int argc, char** argv) {
   };
   for (const Group& g : lost_groups) lost_row(g.title, g.tally);
   lost_row("all", all_lost);
+  o << "\nIssue 15's case (" << FLAGS_t3_jump_runs
+    << " seeds each; replay one with --replay=\"nominal crosscut jump T3 15 1.0 seed 3\"): "
+       "every row of the run counted; the region = the rows before the jump (four cables) and "
+       "the rows after it in the three cables' Cramer-Rao region (as above). "
+       "bench/three_cable_region.py recomputes the region on its own (no wirepose code).\n\n"
+    << "| case | runs | rows | trusted | trusted pct of rows | rows in the region | region pct "
+       "of rows | trusted there | trusted rows beyond a PL | beyond 5 sigma |\n"
+       "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Group& g : t3_groups) {
+    const Tally& t = g.tally;
+    const long region = (t.rows - t.rows_after) + t.cr_rows;
+    const long region_trusted = (t.trusted - t.trusted_after) + t.cr_trusted;
+    o << "| " << g.title << " | " << t.cases << " | " << t.rows << " | " << t.trusted << " | "
+      << Pct(t.trusted, t.rows) << " | " << region << " | " << Pct(region, t.rows) << " | "
+      << region_trusted << " (" << Pct(region_trusted, region) << " pct) | "
+      << t.beyond_hpl + t.beyond_heading_pl << " | " << t.beyond_5_sigma << " |\n";
+  }
   o << "\n## Worst cases (replay with --replay=\"...\")\n\n";
   for (int i = 0; i < static_cast<int>(worst.size()) && i < FLAGS_worst; ++i) {
     o << "- `" << worst[i].spec << "`: error / PL " << wp::Fmt("%.2f", worst[i].ratio) << ", "
