@@ -542,8 +542,14 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   }
   if (Trusted(report_.status) && !s.guard.Reachable(t, fit, num_used, &report_.message))
     report_.status = PoseStatus::kAlarm;
-  if (Trusted(report_.status) && !s.guard.ThreeCableGeometryGood(fit, num_used, &report_.message))
+  // Three cables on the verified branch whose geometry only misses the
+  // budget: the pose is imprecise, not on another solution; the track coasts
+  // through it (step 9) and keeps the branch for when the geometry returns.
+  bool three_cable_weak = false;
+  if (Trusted(report_.status) && !s.guard.ThreeCableGeometryGood(fit, num_used, &report_.message)) {
     report_.status = PoseStatus::kAlarm;
+    three_cable_weak = prediction.prior;
+  }
   // Through weak geometry the pose must follow the track from before it.
   IntegrityGuard::PassageResult passage;
   if (Trusted(report_.status)) {
@@ -637,10 +643,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     s.tracker.Update(t_m, fit.pose,
                      fit.covariance + prediction.jitter +
                          s.guard.UndetectedShiftCovariance(fit, used, num_used));
-  } else if ((branch_ambiguous && branch.on_track) ||
+  } else if ((branch_ambiguous && branch.on_track) || three_cable_weak ||
              (report_.alarm_held && s.hold.branch_only() && prediction.prior)) {
-    // Where the branches meet the readings cannot correct the track: it
-    // coasts on its model, and decides the branch when they separate.
+    // Where the branches meet (or three cables fix the pose too loosely) the
+    // readings cannot correct the track: it coasts on its model, and decides
+    // the branch when they separate.
     s.tracker.Coast(t_m);
   } else if (report_.status == PoseStatus::kAlarm && m == 3) {
     // No redundancy to judge: follow the cables so an alarm does not hold.

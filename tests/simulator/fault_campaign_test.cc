@@ -116,7 +116,11 @@ TEST(FaultCampaign, RandomSingleFaultsStayWithinTheProtectionLevels) {
 // the pose within the paper's budget (2 sigma <= 0.25 ft and 3 deg at the
 // truth: the Cramer-Rao region) is trusted, none beyond a protection level
 // or 5 sigma. Before the branch rule every row from heading 66.8 deg on was a
-// held alarm (67 pct of the rows usable; now 81 pct).
+// held alarm (67 pct of the rows usable). The region holds 82.5 pct of the
+// rows (bench/three_cable_region.py, an independent computation: 302 of
+// 366); where the geometry only misses the budget the track coasts, so the
+// branch is kept and the rows the fit's bound puts back within it are
+// trusted: 82 pct (it was 80-81 pct with the track restarted there).
 TEST(FaultCampaign, ThreeCablesCarryThePoseWhereTheirGeometryAllows) {
   for (int seed : {3, 4, 5}) {
     const CaseResult r = RunText("nominal crosscut jump T3 15 1.0 seed " + std::to_string(seed));
@@ -125,7 +129,7 @@ TEST(FaultCampaign, ThreeCablesCarryThePoseWhereTheirGeometryAllows) {
     EXPECT_GT(r.tally.cr_rows, 200) << seed;
     EXPECT_EQ(r.tally.beyond_hpl + r.tally.beyond_heading_pl, 0) << seed << ": " << r.worst_row;
     EXPECT_EQ(r.tally.beyond_5_sigma, 0) << seed << ": " << r.worst_row;
-    EXPECT_GE(r.tally.trusted, 0.78 * r.tally.rows) << seed;
+    EXPECT_GE(r.tally.trusted, 0.82 * r.tally.rows) << seed;
   }
 }
 
