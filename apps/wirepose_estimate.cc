@@ -95,6 +95,12 @@ DEFINE_double(horizontal_alert_limit, std::numeric_limits<double>::infinity(),
               "in the poses file) is an alarm; default: --horizontal_alert_limit_m");
 DEFINE_double(heading_alert_limit_deg, std::numeric_limits<double>::infinity(),
               "a pose whose heading protection level exceeds this (deg) is an alarm");
+DEFINE_bool(full_pose_from_cables, false,
+            "fit the full pose (x, y, z, roll, pitch, heading) to the cables alone: six or more "
+            "cables whose geometry determines it (docs/ESTIMATOR.md); adds the full-pose columns");
+DEFINE_double(full_pose_max_angle_sigma_deg, 2.5,
+              "with --full_pose_from_cables: refuse (invalid) a pose whose roll, pitch or heading "
+              "1-sigma exceeds this (deg)");
 DEFINE_bool(report_fused, false,
             "report the tracker's fused pose and covariance instead of the snapshot fit's "
             "(honest for white reading errors only)");
@@ -157,6 +163,8 @@ int main(int argc, char** argv) {
   est.reading_delay_s = FLAGS_reading_delay_s;
   est.reading_time_jitter_s = FLAGS_reading_time_jitter_s;
   est.report_fused = FLAGS_report_fused;
+  est.full_pose_from_cables = FLAGS_full_pose_from_cables;
+  est.full_pose_max_angle_sigma_deg = FLAGS_full_pose_max_angle_sigma_deg;
   est.heading_alert_limit_deg = FLAGS_heading_alert_limit_deg;
   options.strict = FLAGS_strict;
   // Explicit sampling flags win over the readings' own sampling columns.

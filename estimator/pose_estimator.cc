@@ -12,6 +12,7 @@
 #include "estimator/internal/consistency_tests.h"
 #include "estimator/internal/exclusion.h"
 #include "estimator/internal/exclusion_monitor.h"
+#include "estimator/internal/full_pose_stage.h"
 #include "estimator/internal/integrity_guard.h"
 #include "estimator/internal/message.h"
 #include "estimator/internal/row_time_report.h"
@@ -46,6 +47,8 @@ const char* AttitudeSourceName(AttitudeSource source) {
       return "inclinometer";
     case AttitudeSource::kLevelAssumed:
       return "level_assumed";
+    case AttitudeSource::kCables:
+      return "cables";
   }
   return "planar";
 }
@@ -114,6 +117,11 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad(
         "missing_inclinometer_attitude_sigma_deg and level_seam_attitude_sigma_deg must be in [0, "
         "45]");
+  if (!(o.full_pose_max_angle_sigma_deg > 0) || !(o.full_pose_attitude_rate_deg_per_s >= 0) ||
+      !std::isfinite(o.full_pose_attitude_rate_deg_per_s))
+    return bad(
+        "full_pose_max_angle_sigma_deg must be > 0 and full_pose_attitude_rate_deg_per_s finite "
+        "and >= 0");
   return Status::Ok();
 }
 
@@ -176,6 +184,10 @@ struct Stages {
     for (const Transducer& tr : layout.transducers) min_sigma = std::min(min_sigma, tr.sigma);
     alert_limit = options.horizontal_alert_limit_m / MetersPerUnit(layout.units);
     heading_alert_limit_rad = DegToRad(options.heading_alert_limit_deg);
+    if (options.full_pose_from_cables) {
+      full_pose.reset(new FullPoseStage(layout, options, thresholds, protection, motion, &health,
+                                        &tracker, &fitter));
+    }
   }
 
   int n;
@@ -192,6 +204,8 @@ struct Stages {
   ConstantVelocityTracker tracker;
   CalibrationUncertainty calibration;  // the layout's calibration region and covariance
   SeamAttitude attitude;
+  // options.full_pose_from_cables: the six-state path instead of steps 1-12.
+  std::unique_ptr<FullPoseStage> full_pose;
   CableFit snapshot;  // the least-squares fit of this sample's candidates
   std::vector<uint8_t> just_isolated;
   double min_sigma = 0.0;
@@ -239,6 +253,12 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
     : base_layout_(layout), layout_(layout), options_(options) {
   status_ = ValidateLayout(layout_, "layout");
   if (status_.ok()) status_ = ValidateOptions(options_);
+  if (status_.ok() && options_.full_pose_from_cables &&
+      (layout_.inclinometer.has_value() || layout_.calibration_covariance.has_value())) {
+    status_ = InvalidArgument(
+        "estimator options: full_pose_from_cables takes the attitude from the cables alone; the "
+        "layout's inclinometer and calibration covariance are not combined with it");
+  }
   const int n = layout_.num_transducers();
   report_.transducers.resize(n);
   report_.message.reserve(512);
@@ -260,6 +280,7 @@ void PoseEstimatorImpl::Reset() {
   s_->monitor.Clear();
   s_->hold.Reset();
   s_->attitude.Reset();
+  if (s_->full_pose) s_->full_pose->Reset();
   has_last_t_ = false;
 }
 
@@ -467,6 +488,16 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   BeginReport();
   if (!AcceptInput(t, readings)) return report_;
   Stages& s = *s_;
+  if (s.full_pose) {
+    if (!std::isnan(attitude.roll_deg) || !std::isnan(attitude.pitch_deg)) {
+      return Invalid(t,
+                     "attitude readings given but the layout declares no inclinometer "
+                     "(FORMATS.md: \"inclinometer\")");
+    }
+    s.full_pose->Update(t, readings, &report_);
+    ApplyAlertLimits();
+    return report_;
+  }
   // 1. The track's prediction at the readings' sampling time.
   const double t_m = t - options_.reading_delay_s;
   const Prediction prediction = Predict(t_m);
@@ -732,6 +763,11 @@ void PoseEstimatorImpl::AddAttitudeUncertainty(const std::vector<uint8_t>& used,
 void PoseEstimatorImpl::FillFullPose() {
   if (!s_) {
     report_.attitude_source = AttitudeSource::kPlanar;
+    report_.full_pose = Pose3(report_.pose);
+    return;
+  }
+  if (s_->full_pose) {  // the invalid rows of the full-pose path
+    report_.attitude_source = AttitudeSource::kCables;
     report_.full_pose = Pose3(report_.pose);
     return;
   }

@@ -13,8 +13,8 @@
 //   3. a chi-square test on the weighted residuals and a solution-separation
 //      test; on failure, identification by leave-one-out fits, from the
 //      snapshot with >= 5 transducers, with the predicted pose as a prior
-//      otherwise (internal/consistency_tests.h, internal/exclusion.h); alarm when no single transducer explains
-//      the inconsistency;
+//      otherwise (internal/consistency_tests.h, internal/exclusion.h); alarm when no single
+//      transducer explains the inconsistency;
 //   4. a constant-velocity Kalman tracker (tracker.h) for the prediction; the
 //      reported pose is the snapshot fit carried to the row time (the
 //      sampling delay), or the fused track (options.report_fused);
@@ -76,8 +76,11 @@ enum class AttitudeSource {
   // or unusable (beyond +/- 45 deg, not finite): the machine taken as level,
   // options.missing_inclinometer_attitude_sigma_deg carried in the covariance.
   kLevelAssumed,
+  // options.full_pose_from_cables: x, y, z, roll, pitch and heading fitted
+  // to the cables alone (full_pose_fit.h), their 6 x 6 covariance the fit's.
+  kCables,
 };
-// "planar", "inclinometer", "level_assumed".
+// "planar", "inclinometer", "level_assumed", "cables".
 const char* AttitudeSourceName(AttitudeSource source);
 
 struct TransducerReport {
@@ -326,6 +329,30 @@ struct PoseEstimatorOptions {
   // a value > 0 carries that attitude 1-sigma (deg) and the floor height's in
   // the covariance and protection levels of a machine taken as level.
   double level_seam_attitude_sigma_deg = 0.0;
+
+  // --- Full pose from the cables (docs/ESTIMATOR.md "Full pose from the
+  // cables"; internal/full_pose_stage.h) ---
+  // Fit all six states (x, y, z, roll, pitch, heading) to the cables alone,
+  // with their covariance, tests, exclusion and protection levels in six
+  // dimensions (attitude_source kCables). Needs six usable cables and a
+  // geometry that determines the full pose (e.g.
+  // data/layouts/ic9254_eight_3d.json; else kInvalid with the reason). Not
+  // with an inclinometer or a calibration covariance in the layout (the
+  // estimator refuses the combination). Off: the planar / inclinometer paths,
+  // unchanged.
+  bool full_pose_from_cables = false;
+  // Identifiability: a pose whose roll, pitch or heading 1-sigma exceeds this
+  // (deg) is refused as not determined by the geometry (kInvalid, the reason
+  // naming the weak direction); the positions use max_dilution. Default:
+  // IC 9254's 5 deg seam gradient as a 2-sigma bound: a fit that knows the
+  // attitude no better than the seam's own range says nothing about it.
+  double full_pose_max_angle_sigma_deg = 2.5;
+  // 1-sigma rate (deg/s) of the roll and pitch random walk that carries the
+  // attitude between samples (the prediction's attitude part): IC 9254's
+  // rolls turn a 5 deg slope into -5 deg within half of a 20 ft roll, at the
+  // 0.54 ft/s speed limit 10 deg / 10 ft x 0.54 ft/s = 0.54 deg/s. The height
+  // walks at max_speed x tan(5 deg).
+  double full_pose_attitude_rate_deg_per_s = 0.54;
 
   // --- Protection level (protection_level.h) ---
   // Integrity risk budget per sample (probability that the position error

@@ -165,7 +165,7 @@ Status RunEstimation(const Layout& layout, std::istream& readings, const std::st
   const bool sampling_columns = delay_column >= 0 || jitter_column >= 0;
   summary->sampling_columns = sampling_columns;
 
-  PosesCsvWriter writer(layout);
+  PosesCsvWriter writer(layout, options.estimator.full_pose_from_cables);
   if (!(s = sink->Write(writer.Header())).ok()) return s;
   if (options.flush_every_row && !(s = sink->Flush()).ok()) return s;
 

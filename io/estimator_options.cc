@@ -136,6 +136,15 @@ std::vector<EstimatorOptionField>* MakeFields() {
   v->push_back(D("level_seam_attitude_sigma_deg", &O::level_seam_attitude_sigma_deg,
                  "without an inclinometer: attitude 1-sigma (deg) carried for a seam taken as "
                  "level; 0 = flat, planar as IC 9254 ([0, 45])"));
+  v->push_back(B("full_pose_from_cables", &O::full_pose_from_cables,
+                 "fit x, y, z, roll, pitch and heading to the cables alone (six or more cables "
+                 "in a geometry that determines them; no inclinometer)"));
+  v->push_back(D("full_pose_max_angle_sigma_deg", &O::full_pose_max_angle_sigma_deg,
+                 "with full_pose_from_cables: refuse a pose whose roll, pitch or heading 1-sigma "
+                 "exceeds this (deg, > 0): the geometry does not determine it"));
+  v->push_back(D("full_pose_attitude_rate_deg_per_s", &O::full_pose_attitude_rate_deg_per_s,
+                 "with full_pose_from_cables: 1-sigma rate (deg/s, >= 0) of the attitude's random "
+                 "walk between samples"));
   v->push_back(D("horizontal_alert_limit_m", &O::horizontal_alert_limit_m,
                  "alarm when the horizontal protection level exceeds this (m; inf: none)"));
   v->push_back(D("heading_alert_limit_deg", &O::heading_alert_limit_deg,

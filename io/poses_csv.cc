@@ -62,13 +62,15 @@ const std::vector<std::string>& RequiredPosesColumns() {
   return *columns;
 }
 
-PosesCsvWriter::PosesCsvWriter(const Layout& layout) {
+PosesCsvWriter::PosesCsvWriter(const Layout& layout) : PosesCsvWriter(layout, false) {}
+
+PosesCsvWriter::PosesCsvWriter(const Layout& layout, bool full_pose_columns) {
   for (const std::string& c : RequiredPosesColumns()) {
     if (!header_.empty()) header_ += ',';
     header_ += c;
   }
   header_ += ",hpl,heading_pl_deg";
-  full_pose_ = layout.inclinometer.has_value();
+  full_pose_ = layout.inclinometer.has_value() || full_pose_columns;
   if (full_pose_)
     header_ += ",z,roll_deg,pitch_deg,sigma_z,sigma_roll_deg,sigma_pitch_deg,attitude";
   for (const Transducer& t : layout.transducers) {

@@ -46,6 +46,10 @@ const std::vector<std::string>& RequiredPosesColumns();
 class PosesCsvWriter {
  public:
   explicit PosesCsvWriter(const Layout& layout);
+  // full_pose_columns: write the optional full-pose columns (z, roll_deg,
+  // pitch_deg, their sigmas, attitude) even without an inclinometer, as for
+  // PoseEstimatorOptions::full_pose_from_cables.
+  PosesCsvWriter(const Layout& layout, bool full_pose_columns);
 
   // The header line, ending in '\n'.
   const std::string& Header() const { return header_; }
@@ -57,7 +61,7 @@ class PosesCsvWriter {
   std::vector<std::string> transducer_ids_;
   bool write_outside_region_ = false;  // the layout has a calibration_region
   std::string header_;
-  bool full_pose_ = false;  // the layout declares an inclinometer: full-pose columns
+  bool full_pose_ = false;  // an inclinometer or the full pose from cables: full-pose columns
 };
 
 // One row of a poses file as read back. Sigmas and heading in the file's

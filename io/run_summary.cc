@@ -257,6 +257,11 @@ std::vector<std::string> RunSummary::Lines(int max_outages_per_transducer,
                     std::to_string(level) +
                     " taken as level (inclinometer reading missing or beyond +/-45 deg)");
   }
+  const int cables = by_attitude_[static_cast<int>(AttitudeSource::kCables)];
+  if (cables > 0) {
+    lines.push_back("attitude: " + std::to_string(cables) +
+                    " rows with the full pose fitted to the cables alone");
+  }
   return lines;
 }
 

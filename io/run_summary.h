@@ -93,7 +93,7 @@ class RunSummary {
   std::vector<std::string> ids_;
   int rows_ = 0;
   std::array<int, 4> by_status_{};
-  std::array<int, 3> by_attitude_{};  // rows with a pose, by AttitudeSource
+  std::array<int, 4> by_attitude_{};  // rows with a pose, by AttitudeSource
   std::array<StatusSpan, 4> spans_;
   int malformed_ = 0;
   std::string first_malformed_;

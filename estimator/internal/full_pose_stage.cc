@@ -1,0 +1,338 @@
+#include "estimator/internal/full_pose_stage.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "estimator/internal/message.h"
+#include "estimator/internal/row_time_report.h"
+
+namespace wirepose {
+namespace internal {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kPlanarIndex[3] = {kPoseX, kPoseY, kPoseHeading};
+constexpr int kAttitudeIndex[3] = {kPoseZ, kPoseRoll, kPosePitch};
+
+// IC 9254's seam: "gradient does not typically exceed 5 deg over an
+// occasional roll between 20 to 50 ft wide" (SCENARIO.md).
+constexpr double kSeamGradientDeg = 5.0;
+
+Eigen::Matrix3d PlanarBlock(const Matrix6d& P) {
+  Eigen::Matrix3d B;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) B(r, c) = P(kPlanarIndex[r], kPlanarIndex[c]);
+  return B;
+}
+
+double MaxXySigma(const Matrix6d& P) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(P.topLeftCorner<2, 2>(),
+                                                    Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(0.0, es.eigenvalues()[1]));
+}
+
+bool Trusted(PoseStatus s) { return s == PoseStatus::kOk || s == PoseStatus::kExcluded; }
+
+}  // namespace
+
+FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& options,
+                             const Thresholds& thresholds, const ProtectionLevel& protection,
+                             const ReadingCheckLimits& motion, TransducerHealth* health,
+                             ConstantVelocityTracker* tracker, CableFitter* fitter)
+    : layout_(layout),
+      options_(options),
+      thresholds_(thresholds),
+      protection_(protection),
+      motion_(motion),
+      health_(health),
+      tracker_(tracker),
+      fitter_(fitter),
+      n_(layout.num_transducers()) {
+  min_sigma_ = layout.transducers[0].sigma;
+  for (const Transducer& tr : layout.transducers) min_sigma_ = std::min(min_sigma_, tr.sigma);
+  fit_options_.max_iterations = std::max(options.max_iterations, 1) + 10;
+  fit_options_.max_position_sigma = options.max_dilution * min_sigma_;
+  fit_options_.max_angle_sigma_rad = DegToRad(options.full_pose_max_angle_sigma_deg);
+  // The seam's rates at the machine's speed limit: the height changes at
+  // most speed x tan(gradient); the attitude by the option's rate.
+  z_rate_ = motion.max_speed * std::tan(DegToRad(kSeamGradientDeg));
+  angle_rate_ = DegToRad(options.full_pose_attitude_rate_deg_per_s);
+  used_.assign(n_, 0);
+  trial_.assign(n_, 0);
+  just_isolated_.assign(n_, 0);
+  snapshot_.Resize(n_);
+}
+
+void FullPoseStage::Reset() {
+  has_attitude_ = false;
+  has_last_ = false;
+}
+
+FullPoseStage::Prediction6 FullPoseStage::Predict(double t_m) const {
+  Prediction6 p;
+  Pose2 planar;
+  Eigen::Matrix3d Pp;
+  if (!has_attitude_ || !tracker_->Predict(t_m, &planar, &Pp)) return p;
+  p.have = true;
+  p.prior = tracker_->num_updates() >= options_.tracker_warmup_samples;
+  const double dt = std::max(0.0, t_m - attitude_t_);
+  p.pose = Pose3(planar);
+  p.pose.z = attitude_[0];
+  p.pose.roll_rad = attitude_[1];
+  p.pose.pitch_rad = attitude_[2];
+  p.covariance.setZero();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      p.covariance(kPlanarIndex[r], kPlanarIndex[c]) = Pp(r, c);
+      p.covariance(kAttitudeIndex[r], kAttitudeIndex[c]) = attitude_P_(r, c);
+    }
+  }
+  const double walk[3] = {z_rate_ * dt, angle_rate_ * dt, angle_rate_ * dt};
+  for (int k = 0; k < 3; ++k)
+    p.covariance(kAttitudeIndex[k], kAttitudeIndex[k]) += walk[k] * walk[k];
+  return p;
+}
+
+double FullPoseStage::PredictionNis(const Prediction6& p, const Pose3& pose,
+                                    const Matrix6d& P) const {
+  Pose3::Vector6d d = pose.ToVector() - p.pose.ToVector();
+  d[kPoseHeading] = WrapAngle(d[kPoseHeading]);
+  const Matrix6d S = P + p.covariance;
+  return d.dot(S.ldlt().solve(d));
+}
+
+void FullPoseStage::Invalid(const char* what, PoseReport* report) {
+  report->status = PoseStatus::kInvalid;
+  report->covariance.setZero();
+  report->full_covariance.setZero();
+  report->hpl = kNaN;
+  report->heading_pl_rad = kNaN;
+  report->num_used = 0;
+  report->chi2 = kNaN;
+  report->dof = 0;
+  report->chi2_threshold = kNaN;
+  report->undetected_error_sigmas = kNaN;
+  report->attitude_source = AttitudeSource::kCables;
+  report->full_pose = has_last_ ? last_pose_ : Pose3(report->pose);
+  report->message.assign(what);
+  report->excluded_ids.clear();
+  const std::vector<uint8_t>& candidates = health_->candidates();
+  for (int i = 0; i < n_; ++i) {
+    if (candidates.size() == static_cast<size_t>(n_) && candidates[i]) continue;
+    if (!report->excluded_ids.empty()) report->excluded_ids.push_back(';');
+    report->excluded_ids.append(layout_.transducers[i].id);
+  }
+}
+
+bool FullPoseStage::ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const {
+  const int N = fit_.m;
+  const Matrix6d& P0 = fit_.covariance;
+  const double k_md = protection_.k_md(N), k1 = protection_.k_md1(N), k_fa = protection_.k_fa(N);
+  *hpl = k_md * MaxXySigma(P0);
+  *heading_pl = k1 * std::sqrt(std::max(0.0, P0(kPoseHeading, kPoseHeading)));
+  if (N <= 6) {
+    if (!fault_excluded) *hpl = *heading_pl = kInf;
+    return true;
+  }
+  bool flagged = false;
+  for (int i = 0; i < n_; ++i) {
+    if (!used_[i]) continue;
+    const Eigen::Matrix<double, 1, 6> a = fit_.A.row(i);
+    const Matrix6d I_i = fit_.information - a.transpose() * a;
+    Matrix6d P_i;
+    if (!FullPoseIdentifiable(layout_, I_i, FullPoseFitOptions(), &P_i, nullptr)) {
+      *hpl = *heading_pl = kInf;  // a fault on i could not be detected
+      return !flagged;
+    }
+    // Linearised about the fit: the fit without i moves by -P_i a_i e_i.
+    const Pose3::Vector6d delta = -P_i * a.transpose() * fit_.e[i];
+    const Matrix6d dP = P_i - P0;
+    const double ss_xy = MaxXySigma(dP);
+    const double ss_h = std::sqrt(std::max(0.0, dP(kPoseHeading, kPoseHeading)));
+    if (delta.head<2>().norm() > k_fa * ss_xy || std::abs(delta[kPoseHeading]) > k_fa * ss_h)
+      flagged = true;
+    *hpl = std::max(*hpl, k_fa * ss_xy + k_md * MaxXySigma(P_i));
+    *heading_pl = std::max(
+        *heading_pl, k_fa * ss_h + k1 * std::sqrt(std::max(0.0, P_i(kPoseHeading, kPoseHeading))));
+  }
+  return !flagged;
+}
+
+void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport* report) {
+  report->attitude_source = AttitudeSource::kCables;
+  const double t_m = t - options_.reading_delay_s;
+  // 1. Prediction and the health stage.
+  const Prediction6 prediction = Predict(t_m);
+  report->restarted = !prediction.have;
+  const int m = health_->Check(t, readings, &report->transducers);
+  const std::vector<uint8_t>& candidates = health_->candidates();
+  if (m < 6) {
+    Invalid("", report);
+    FormatMessage(&report->message, "only %d usable readings (6 needed for the full pose)", m);
+    return;
+  }
+  // 2. The six-state fit, from the prediction, the last pose or the planar fit.
+  bool fitted = false;
+  for (int attempt = 0; attempt < 2 && !fitted; ++attempt) {
+    Pose3 start;
+    if (attempt == 0 && prediction.have) {
+      start = prediction.pose;
+    } else if (attempt == 0 && has_last_ && t_m - last_t_ <= options_.max_gap_s) {
+      start = last_pose_;
+    } else {
+      Pose2 robust_pose;
+      const CableFitter::SnapshotResult s = fitter_->FitSnapshot(
+          readings, candidates, m, nullptr, thresholds_, &snapshot_, &robust_pose);
+      if (!s.started) break;
+      start = Pose3(snapshot_.ok ? snapshot_.pose : robust_pose);
+      attempt = 1;
+    }
+    FitFullPose(layout_, readings, candidates, start, fit_options_, &fit_);
+    fitted = fit_.converged;
+  }
+  if (!fitted) {
+    Invalid(fit_.reason.empty() ? "the full-pose fit found no start" : fit_.reason.c_str(), report);
+    return;
+  }
+  if (!fit_.identifiable) {
+    Invalid(fit_.reason.c_str(), report);
+    return;
+  }
+  // 3. Consistency: chi-square on m - 6 dof, the prediction on 6.
+  report->message.clear();
+  const double nis_limit = thresholds_.Chi2(6);
+  bool inconsistent = thresholds_.Inconsistent(fit_.chi2, m - 6);
+  if (prediction.prior && PredictionNis(prediction, fit_.pose, fit_.covariance) > nis_limit)
+    inconsistent = true;
+  used_ = candidates;
+  std::fill(just_isolated_.begin(), just_isolated_.end(), 0);
+  PoseStatus status = PoseStatus::kOk;
+  // 4. Exclusion: one cable, when exactly one hypothesis explains it.
+  if (inconsistent) {
+    int hypotheses = 0, isolated = -1;
+    for (int i = 0; i < n_; ++i) {
+      if (!candidates[i]) continue;
+      trial_ = candidates;
+      trial_[i] = 0;
+      FitFullPose(layout_, readings, trial_, fit_.pose, fit_options_, &loo_);
+      if (!loo_.identifiable) continue;
+      const int rest_dof = m - 7;
+      if (rest_dof >= 1 && thresholds_.Inconsistent(loo_.chi2, rest_dof)) continue;
+      if (rest_dof < 1 && !prediction.prior) continue;
+      if (prediction.prior && PredictionNis(prediction, loo_.pose, loo_.covariance) > nis_limit)
+        continue;
+      const Eigen::Matrix<double, 1, 6> a = loo_.A.row(i);
+      const double predictive = loo_.e[i] / std::sqrt(1.0 + a.dot(loo_.covariance * a.transpose()));
+      if (!(std::abs(predictive) > thresholds_.w)) continue;
+      ++hypotheses;
+      isolated = i;
+      std::swap(best_, loo_);
+    }
+    if (hypotheses == 1) {
+      std::swap(fit_, best_);
+      used_[isolated] = 0;
+      just_isolated_[isolated] = 1;
+      health_->Exclude(isolated);
+      status = PoseStatus::kExcluded;
+      report->prior_used = prediction.prior;
+      FormatMessage(&report->message, "isolated %s%s", layout_.transducers[isolated].id.c_str(),
+                    prediction.prior ? " (with the predicted pose)" : "");
+    } else {
+      status = PoseStatus::kAlarm;
+      FormatMessage(&report->message,
+                    hypotheses == 0
+                        ? "the readings disagree (chi2 %.4g on %d dof) and no single cable "
+                          "explains it"
+                        : "the readings disagree (chi2 %.4g on %d dof) and %d cables could "
+                          "explain it",
+                    fit_.chi2, m - 6, hypotheses);
+    }
+  }
+  // Per transducer: used, residual at the fit, standardised / predictive.
+  int num_used = 0;
+  bool any_left_out = false;
+  report->excluded_ids.clear();
+  for (int i = 0; i < n_; ++i) {
+    TransducerReport& tr = report->transducers[i];
+    tr.used = used_[i] != 0;
+    num_used += tr.used;
+    if (!tr.used) {
+      any_left_out = true;
+      if (!report->excluded_ids.empty()) report->excluded_ids.push_back(';');
+      report->excluded_ids.append(layout_.transducers[i].id);
+      if (just_isolated_[i]) tr.reason.assign("isolated");
+    }
+    if (!std::isfinite(readings[i])) continue;
+    tr.residual = readings[i] - fit_.predicted[i];
+    const Eigen::Matrix<double, 1, 6> a = fit_.A.row(i);
+    const double q = a.dot(fit_.covariance * a.transpose());
+    tr.normalized_residual =
+        tr.used ? fit_.e[i] / std::sqrt(std::max(1e-12, 1.0 - q)) : fit_.e[i] / std::sqrt(1.0 + q);
+  }
+  if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
+  // 5. Protection levels.
+  double hpl = kInf, heading_pl = kInf;
+  if (status != PoseStatus::kAlarm && !ProtectionLevels(any_left_out, &hpl, &heading_pl)) {
+    status = PoseStatus::kAlarm;
+    report->message.assign(
+        "solution separation: a cable's fault hypothesis moves the pose "
+        "beyond its threshold");
+  }
+  report->status = status;
+  report->num_used = num_used;
+  report->chi2 = fit_.chi2;
+  report->dof = num_used - 6;
+  report->chi2_threshold = thresholds_.Chi2(num_used - 6);
+  report->undetected_error_sigmas = kNaN;
+  // 6. What this sample leaves for the next.
+  const bool trusted = Trusted(status);
+  const Eigen::Matrix3d P_planar = PlanarBlock(fit_.covariance);
+  if (trusted) {
+    const Pose2 planar = fit_.pose.Planar();
+    tracker_->Update(t_m, planar, P_planar);
+    const Eigen::Vector3d z(fit_.pose.z, fit_.pose.roll_rad, fit_.pose.pitch_rad);
+    Eigen::Matrix3d R;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R(r, c) = fit_.covariance(kAttitudeIndex[r], kAttitudeIndex[c]);
+    if (prediction.have) {
+      Eigen::Matrix3d Pa;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c)
+          Pa(r, c) = prediction.covariance(kAttitudeIndex[r], kAttitudeIndex[c]);
+      const Eigen::Matrix3d K = Pa * (Pa + R).inverse();
+      attitude_ = attitude_ + K * (z - attitude_);
+      attitude_P_ = (Eigen::Matrix3d::Identity() - K) * Pa;
+    } else {
+      attitude_ = z;
+      attitude_P_ = R;
+    }
+    attitude_t_ = t_m;
+    has_attitude_ = true;
+    has_last_ = true;
+    last_t_ = t_m;
+    last_pose_ = fit_.pose;
+  }
+  health_->Finish(t, readings, trusted, used_, just_isolated_, report->transducers, thresholds_.w);
+  // 7. The report at the row time.
+  const RowTimePose out =
+      ReportAtRowTime(options_, motion_, thresholds_.integrity, t, t_m, fit_.pose.Planar(),
+                      P_planar, hpl, heading_pl, trusted, *tracker_);
+  report->pose = out.pose;
+  report->covariance = out.covariance;
+  report->hpl = out.hpl;
+  report->heading_pl_rad = out.heading_pl_rad;
+  report->full_pose = fit_.pose;
+  report->full_pose.x = out.pose.x;
+  report->full_pose.y = out.pose.y;
+  report->full_pose.heading_rad = out.pose.heading_rad;
+  report->full_covariance = fit_.covariance;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      report->full_covariance(kPlanarIndex[r], kPlanarIndex[c]) = out.covariance(r, c);
+}
+
+}  // namespace internal
+}  // namespace wirepose

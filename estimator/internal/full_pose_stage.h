@@ -1,0 +1,117 @@
+// Full-pose stage: the estimator's per-sample path when
+// options.full_pose_from_cables is set (docs/ESTIMATOR.md, "Full pose from
+// the cables"): x, y, z, roll, pitch and heading from the cables alone, no
+// inclinometer, no floor model.
+//
+//   1. reading checks and exclusions (the transducer health stage, shared);
+//   2. the six-state fit (full_pose_fit.h) of the candidates, started from
+//      the prediction, else the last pose, else the planar snapshot fit
+//      (z = roll = pitch = 0); refused (kInvalid, the reason naming the weak
+//      direction) where the geometry does not determine the full pose:
+//      each position 1-sigma within max_dilution x the smallest transducer
+//      sigma (the planar rule), each angle's within
+//      full_pose_max_angle_sigma_deg;
+//   3. consistency: chi-square of the fit on m - 6 dof, and, once the track
+//      has warmed up, the fit against the prediction (chi-square, 6 dof);
+//   4. exclusion of one cable per sample: every leave-one-out fit whose
+//      rest passes its own chi-square (m - 7 dof, when >= 1) and agrees with
+//      the prediction (when warmed up; required when the rest has no
+//      redundancy) and from which the cable left out disagrees (predictive
+//      residual beyond the w threshold) is a hypothesis; exactly one
+//      hypothesis isolates that cable (kExcluded, excluded until readmitted
+//      as in the planar path), none or several is kAlarm;
+//   5. protection levels by solution separation in six dimensions over the
+//      cables used (protection_level.h's formulas and K factors with the
+//      6 x 6 covariances: hpl on the xy block, heading_pl_rad on the
+//      heading); a flagged separation is kAlarm; no redundancy: +inf unless a
+//      fault was already excluded (then K_md sigma_0);
+//   6. the prediction: the planar constant-velocity tracker (tracker.h) on
+//      the fit's (x, y, heading) block, and a random walk on (z, roll,
+//      pitch) whose rates are bounded by the seam (IC 9254: 5 deg over
+//      rolls 20 ft wide, at the machine's speed limit);
+//   7. the report: pose and covariance (x, y, heading) at the row time
+//      (row_time_report.h), full_pose, full_covariance (6 x 6, Pose3's
+//      order), attitude_source kCables.
+// Not in this path (docs/ESTIMATOR.md): the alarm hold, the integrity guard's
+// branch and passage checks, two faults at once, the calibration covariance
+// (the estimator refuses a layout that has one with this option), the
+// windowed and bias tests.
+#ifndef WIREPOSE_ESTIMATOR_INTERNAL_FULL_POSE_STAGE_H_
+#define WIREPOSE_ESTIMATOR_INTERNAL_FULL_POSE_STAGE_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "estimator/full_pose_fit.h"
+#include "estimator/internal/cable_fit.h"
+#include "estimator/internal/thresholds.h"
+#include "estimator/internal/transducer_health.h"
+#include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
+#include "estimator/protection_level.h"
+#include "estimator/reading_checks.h"
+#include "estimator/tracker.h"
+
+namespace wirepose {
+namespace internal {
+
+class FullPoseStage {
+ public:
+  // Every reference must outlive the stage (the estimator's own stages).
+  FullPoseStage(const Layout& layout, const PoseEstimatorOptions& options,
+                const Thresholds& thresholds, const ProtectionLevel& protection,
+                const ReadingCheckLimits& motion, TransducerHealth* health,
+                ConstantVelocityTracker* tracker, CableFitter* fitter);
+
+  // One sample (its input already accepted: size, time); fills every field
+  // of *report that the sample defines (the caller has reset the rest).
+  void Update(double t, const Eigen::VectorXd& readings, PoseReport* report);
+  void Reset();
+
+ private:
+  struct Prediction6 {
+    bool have = false;   // a track at t_m
+    bool prior = false;  // warmed up: usable for tests and isolation
+    Pose3 pose;
+    Matrix6d covariance = Matrix6d::Zero();
+  };
+  Prediction6 Predict(double t_m) const;
+  // Chi-square of `pose` (covariance P) against the prediction (6 dof).
+  double PredictionNis(const Prediction6& p, const Pose3& pose, const Matrix6d& P) const;
+  void Invalid(const char* what, PoseReport* report);
+  // Protection levels of fit_ over used_; false when a separation is flagged.
+  bool ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const;
+
+  const Layout& layout_;
+  const PoseEstimatorOptions& options_;
+  const Thresholds& thresholds_;
+  const ProtectionLevel& protection_;
+  const ReadingCheckLimits& motion_;
+  TransducerHealth* health_;
+  ConstantVelocityTracker* tracker_;
+  CableFitter* fitter_;
+  int n_ = 0;
+  double min_sigma_ = 0.0;
+  FullPoseFitOptions fit_options_;
+  double z_rate_ = 0.0;      // layout units / s (1-sigma of the random walk per s)
+  double angle_rate_ = 0.0;  // rad / s
+  // The attitude (z, roll, pitch) track.
+  bool has_attitude_ = false;
+  double attitude_t_ = 0.0;
+  Eigen::Vector3d attitude_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d attitude_P_ = Eigen::Matrix3d::Zero();
+  bool has_last_ = false;  // the last trusted pose (start without a track)
+  double last_t_ = 0.0;
+  Pose3 last_pose_;
+  // Buffers reused every sample.
+  FullPoseFit fit_, loo_, best_;
+  CableFit snapshot_;
+  std::vector<uint8_t> used_, trial_, just_isolated_;
+};
+
+}  // namespace internal
+}  // namespace wirepose
+
+#endif  // WIREPOSE_ESTIMATOR_INTERNAL_FULL_POSE_STAGE_H_
