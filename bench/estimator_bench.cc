@@ -238,6 +238,70 @@ void BM_Update24UwbOutlier(benchmark::State& state) {
   RunUpdate(state, UwbLayout(), -1, TruePoseUwb, 10.0);
 }
 
+// The full pose from the cables (issue 12 item 3): the ten-cable 3-D layout
+// (data/layouts/ic9254_ten_3d.json, no inclinometer) on the tilted seam,
+// readings PredictReadings3 at the full pose plus the layout sigmas, with
+// options.full_pose_from_cables; `outlier_sigmas` as RunUpdate's (every
+// sample then runs the leave-one-out exclusion; recovery_samples = 1). Its
+// planar reference is
+// RunUpdate on the same layout on a flat floor (BM_Update10Planar).
+Layout TenCable3dLayout() {
+  Layout layout;
+  LoadLayout(std::string(WIREPOSE_SOURCE_DIR) + "/data/layouts/ic9254_ten_3d.json", &layout);
+  return layout;
+}
+
+void RunFullPose(benchmark::State& state, double outlier_sigmas) {
+  constexpr int kSamples = 20000;
+  const Layout layout = TenCable3dLayout();
+  const SeamFloor floor = TiltedSeam(layout);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 1);
+  std::vector<Eigen::VectorXd> readings(kSamples);
+  const int n = layout.num_transducers();
+  for (int k = 0; k < kSamples; ++k) {
+    PredictReadings3(layout, floor.PoseOn(TruePose(0.2 * k)), &readings[k]);
+    for (int i = 0; i < n; ++i) readings[k][i] += layout.transducers[i].sigma * noise(rng);
+    if (outlier_sigmas > 0) {
+      const int i = (7 * k) % n;
+      readings[k][i] += outlier_sigmas * layout.transducers[i].sigma;
+    }
+  }
+  const PoseStatus expected = outlier_sigmas > 0 ? PoseStatus::kExcluded : PoseStatus::kOk;
+  PoseEstimatorOptions options;
+  options.full_pose_from_cables = true;
+  // With a 10-sigma error on another cable at every sample, an isolated
+  // cable must come back after one consistent sample, else the ten cables
+  // run out (the planar 24-cable case has room for the default 10).
+  if (outlier_sigmas > 0) options.recovery_samples = 1;
+  PoseEstimator estimator(layout, options);
+  int k = 0;
+  for (; k < 50; ++k) estimator.Update(0.2 * k, readings[k]);
+  long long not_ok = 0, samples = 0, allocations = 0;
+  for (auto _ : state) {
+    if (k == kSamples) {
+      state.PauseTiming();
+      estimator.Reset();
+      k = 0;
+      state.ResumeTiming();
+    }
+    const long long allocations_before = g_allocations.load(std::memory_order_relaxed);
+    const PoseReport& r = estimator.Update(0.2 * k, readings[k]);
+    allocations += g_allocations.load(std::memory_order_relaxed) - allocations_before;
+    benchmark::DoNotOptimize(r.pose.x);
+    not_ok += r.status != expected || r.attitude_source != AttitudeSource::kCables;
+    ++samples;
+    ++k;
+  }
+  state.counters["allocs_per_update"] =
+      static_cast<double>(allocations) / std::max<long long>(1, samples);
+  state.counters["unexpected_status_pct"] = 100.0 * not_ok / std::max<long long>(1, samples);
+}
+
+void BM_Update10Planar(benchmark::State& state) { RunUpdate(state, TenCable3dLayout(), -1); }
+void BM_Update10FullPose(benchmark::State& state) { RunFullPose(state, 0.0); }
+void BM_Update10FullPoseOutlier(benchmark::State& state) { RunFullPose(state, 10.0); }
+
 void BM_ClosedFormFourTransducer(benchmark::State& state) {
   const Layout layout = NominalLayout();
   ClosedFormTopology topology;
@@ -264,6 +328,9 @@ BENCHMARK(BM_UpdateNominal4Seam3OneDropped)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24Uwb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24UwbOutlier)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update10Planar)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update10FullPose)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update10FullPoseOutlier)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ClosedFormFourTransducer)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -20,7 +20,11 @@
 // reported covariance; 3 when consistent) with its Monte Carlo standard error
 // over runs, the trusted rows more than 5 sigma off in x, y or heading (the
 // test suite's rule) and beyond the HPL, and the rows not ok (what the
-// estimator noticed).
+// estimator noticed). Then the full pose from the cables alone
+// (options.full_pose_from_cables) on the ten-cable 3-D layout and the 5- and
+// 6-cable ones: RMS error over the Cramer-Rao bound per state, the 6-D NEES,
+// protection-level misses, availability, and the delay to exclude a 10-sigma
+// jump on each cable.
 //
 //   build/bin/seam_report                  # writes docs/SEAM.md
 //   build/bin/seam_report --runs=4 --out=-  # a quick look
@@ -41,6 +45,7 @@
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/cable_model.h"
+#include "estimator/full_pose_fit.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
 #include "simulator/maneuver.h"
@@ -195,6 +200,164 @@ void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuv
   if (nees_n > 0) st->run_nees.push_back(nees_sum / nees_n);
 }
 
+// --- The full pose from the cables (options.full_pose_from_cables) ---
+
+struct FullStats {
+  long rows = 0, trusted = 0, not_ok = 0, beyond_5sigma = 0, beyond_hpl = 0, beyond_hdg_pl = 0;
+  Eigen::Matrix<double, 6, 1> sum_e2 = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> sum_crb = Eigen::Matrix<double, 6, 1>::Zero();
+  std::vector<double> run_nees;  // mean 6-D NEES of each run
+  double max_attitude_deg = 0;
+  std::string first_invalid;  // the first invalid row's message
+};
+
+// The readings of one run of a maneuver on a seam: the 3-D cable model at
+// the true full pose plus white noise of each transducer's sigma.
+wp::SimulationResult SimulateWhite(const wp::Layout& layout, const wp::SeamOptions& seam,
+                                   const std::string& maneuver_name, int seed) {
+  wp::Maneuver m;
+  wp::Maneuver::Reference(maneuver_name, &m);
+  const wp::Maneuver mu = m.InUnits(layout.units);
+  wp::SimulationOptions so;
+  so.errors = wp::SensorErrorModel::None();
+  so.errors.sampling = wp::SamplingError::kNone;
+  so.seed = static_cast<uint64_t>(seed);
+  so.seam = InUnits(seam, layout.units);
+  wp::SimulationResult run;
+  const wp::Trajectory trajectory = wp::Trajectory::FromManeuver(mu);
+  const wp::Status s = wp::Simulate(layout, trajectory, trajectory.SampleTimes(5.0), so, &run);
+  CHECK(s.ok()) << s.ToString();
+  std::mt19937_64 rng(1000003ULL * static_cast<uint64_t>(seed) + 17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (wp::SimulatedSample& smp : run.samples)
+    for (int i = 0; i < smp.readings.size(); ++i)
+      smp.readings[i] += layout.transducers[i].sigma * g(rng);
+  return run;
+}
+
+wp::PoseEstimatorOptions FullPoseOptions() {
+  wp::PoseEstimatorOptions eo;
+  eo.full_pose_from_cables = true;
+  eo.white_error_fraction = 1.0;
+  return eo;
+}
+
+Eigen::Matrix<double, 6, 1> FullError(const wp::PoseReport& rep, const wp::Pose3& truth) {
+  Eigen::Matrix<double, 6, 1> e = rep.full_pose.ToVector() - truth.ToVector();
+  e[wp::kPoseHeading] = wp::WrapAngle(e[wp::kPoseHeading]);
+  return e;
+}
+
+void RunFull(const wp::Layout& layout, const wp::SeamOptions& seam,
+             const std::string& maneuver_name, int seed, FullStats* st) {
+  const wp::SimulationResult run = SimulateWhite(layout, seam, maneuver_name, seed);
+  wp::PoseEstimator estimator(layout, FullPoseOptions());
+  CHECK(estimator.status().ok()) << estimator.status().ToString();
+  double nees_sum = 0;
+  long nees_n = 0;
+  std::vector<uint8_t> used(layout.num_transducers());
+  for (const wp::SimulatedSample& smp : run.samples) {
+    const wp::PoseReport& rep = estimator.Update(smp.t, smp.readings);
+    ++st->rows;
+    st->max_attitude_deg =
+        std::max({st->max_attitude_deg, std::abs(wp::RadToDeg(smp.truth3.roll_rad)),
+                  std::abs(wp::RadToDeg(smp.truth3.pitch_rad))});
+    if (rep.status != wp::PoseStatus::kOk) ++st->not_ok;
+    if (rep.status == wp::PoseStatus::kInvalid && st->first_invalid.empty())
+      st->first_invalid = rep.message;
+    if (rep.status != wp::PoseStatus::kOk && rep.status != wp::PoseStatus::kExcluded) continue;
+    ++st->trusted;
+    const Eigen::Matrix<double, 6, 1> e = FullError(rep, smp.truth3);
+    // The Cramer-Rao bound of the cables this row used, at the true pose.
+    for (int i = 0; i < layout.num_transducers(); ++i) used[i] = rep.transducers[i].used;
+    wp::Matrix6d crb;
+    if (wp::FullPoseIdentifiable(layout, wp::FullPoseInformation(layout, smp.truth3, used),
+                                 wp::FullPoseFitOptions(), &crb, nullptr)) {
+      st->sum_crb += crb.diagonal();
+    }
+    st->sum_e2 += e.cwiseAbs2();
+    const Eigen::Matrix<double, 6, 1> sd = rep.full_covariance.diagonal().cwiseSqrt();
+    if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) ++st->beyond_5sigma;
+    if (e.head<2>().norm() > rep.hpl) ++st->beyond_hpl;
+    if (std::abs(e[wp::kPoseHeading]) > rep.heading_pl_rad) ++st->beyond_hdg_pl;
+    const double nees = e.dot(rep.full_covariance.ldlt().solve(e));
+    if (std::isfinite(nees)) {
+      nees_sum += nees;
+      ++nees_n;
+    }
+  }
+  if (nees_n > 0) st->run_nees.push_back(nees_sum / nees_n);
+}
+
+std::string FullRow(const std::string& seam, const std::string& layout_name, const FullStats& st) {
+  double nees_mean = 0, nees_sd = 0;
+  const double k = static_cast<double>(st.run_nees.size());
+  for (double v : st.run_nees) nees_mean += v / k;
+  for (double v : st.run_nees) nees_sd += (v - nees_mean) * (v - nees_mean) / std::max(1.0, k - 1);
+  const double nees_se = std::sqrt(nees_sd / std::max(1.0, k));
+  std::ostringstream o;
+  o << "| " << seam << " | " << layout_name << " | " << Num(st.max_attitude_deg, 2) << " | "
+    << Num(100.0 * st.trusted / std::max(1L, st.rows), 4) << " |";
+  for (int j = 0; j < 6; ++j) {
+    o << " "
+      << (st.trusted > 0 && st.sum_crb[j] > 0 ? Num(std::sqrt(st.sum_e2[j] / st.sum_crb[j]))
+                                              : std::string("-"))
+      << " |";
+  }
+  if (st.trusted > 0) {
+    o << " " << Num(nees_mean) << " +/- " << Num(nees_se, 2) << " | " << st.beyond_5sigma << " ("
+      << Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) << " pct) | " << st.beyond_hpl
+      << " | " << st.beyond_hdg_pl << " |";
+  } else {
+    o << " - | - | - | - |";
+  }
+  o << " " << Num(100.0 * st.not_ok / std::max(1L, st.rows), 3) << " | "
+    << (st.first_invalid.empty() ? std::string("") : "`" + st.first_invalid + "`") << " |\n";
+  return o.str();
+}
+
+// A jump of 10 sigma on one cable from 30 s into the advance (to its end):
+// samples from the jump until the cable is out of the fit; whether a healthy
+// cable was excluded instead; trusted rows after the jump beyond 5 sigma.
+struct JumpStats {
+  int runs = 0, at[3] = {0, 0, 0}, later = 0, never = 0, wrong = 0, beyond_5sigma = 0;
+  int max_delay = 0;
+};
+
+void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, int seed,
+             JumpStats* st) {
+  wp::SimulationResult run = SimulateWhite(layout, seam, "advance", seed);
+  wp::PoseEstimator estimator(layout, FullPoseOptions());
+  constexpr double kJumpT = 30.0;
+  int delay = -1, k = 0;
+  bool wrong = false;
+  for (wp::SimulatedSample& smp : run.samples) {
+    const bool after = smp.t >= kJumpT - 1e-9;
+    if (after) smp.readings[cable] += 10.0 * layout.transducers[cable].sigma;
+    const wp::PoseReport& rep = estimator.Update(smp.t, smp.readings);
+    if (!after) continue;
+    if (delay < 0 && !rep.transducers[cable].used) delay = k;
+    for (int i = 0; i < layout.num_transducers(); ++i)
+      if (i != cable && rep.transducers[i].reason == "isolated") wrong = true;
+    if (rep.status == wp::PoseStatus::kOk || rep.status == wp::PoseStatus::kExcluded) {
+      const Eigen::Matrix<double, 6, 1> e = FullError(rep, smp.truth3);
+      const Eigen::Matrix<double, 6, 1> sd = rep.full_covariance.diagonal().cwiseSqrt();
+      if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) ++st->beyond_5sigma;
+    }
+    ++k;
+  }
+  ++st->runs;
+  if (delay < 0) {
+    ++st->never;
+  } else if (delay < 3) {
+    ++st->at[delay];
+  } else {
+    ++st->later;
+  }
+  st->max_delay = std::max(st->max_delay, delay);
+  st->wrong += wrong;
+}
+
 std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
   double nees_mean = 0, nees_sd = 0;
   const double k = static_cast<double>(st.run_nees.size());
@@ -280,6 +443,61 @@ int main(int argc, char** argv) {
       ++listed;
     }
   if (listed == 0) md << "None.\n";
+  md << "\n";
+  // The full pose from the cables alone (no inclinometer).
+  std::vector<std::pair<std::string, wp::Layout>> full_layouts;
+  for (const std::string name : {"ten_3d", "five_in", "six_in"}) {
+    wp::Layout l;
+    const wp::Status s = wp::LoadLayout(root + "/data/layouts/ic9254_" + name + ".json", &l);
+    CHECK(s.ok()) << s.ToString();
+    full_layouts.push_back({name, l});
+  }
+  md << "## The full pose from the cables alone (no inclinometer)\n\n"
+     << "`full_pose_from_cables` (docs/ESTIMATOR.md, \"Full pose from the cables\"), default "
+        "options otherwise, white reading noise of each transducer's sigma, both maneuvers, "
+     << FLAGS_runs
+     << " seeds each. Layouts: data/layouts/ic9254_ten_3d.json (ten cables, attachments at two "
+        "heights) and the 5- and 6-cable layouts. Columns: trusted = rows ok or excluded (pct, "
+        "the availability); x ... hdg = RMS error / Cramer-Rao bound per state over the trusted "
+        "rows (sqrt of the mean squared error over the mean CRB variance, the CRB from the 6 x 6 "
+        "information of the cables each row used at its true pose, same noise: 1 is efficient); "
+        "NEES = mean of the 6-D errors in the reported 6 x 6 covariance (6 when consistent) +/- "
+        "its Monte Carlo standard error over runs; >5σ = trusted rows more than 5 sigma off in "
+        "any state; >HPL, >hdg PL = trusted rows beyond the horizontal and heading protection "
+        "levels; not ok pct; the first refusal's message.\n\n"
+     << "| seam | layout | att | trusted pct | x | y | z | roll | pitch | hdg | NEES | >5σ | >HPL "
+        "| >hdg PL | not ok pct | first invalid |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+        "--- | --- |\n";
+  for (const SeamCase& seam : seams) {
+    for (const auto& [name, layout] : full_layouts) {
+      FullStats st;
+      for (const char* m : {"advance", "crosscut"})
+        for (int seed = 1; seed <= FLAGS_runs; ++seed) RunFull(layout, seam.options, m, seed, &st);
+      md << FullRow(seam.name, name, st);
+    }
+  }
+  md << "\n### A jump of 10 sigma on one cable (ten_3d, full pose)\n\n"
+     << "The advance on the 5 deg rolls along the entry and on the 5 deg gradient along +x, "
+     << FLAGS_runs
+     << " seeds per cable: a 10-sigma step on the cable from t = 30 s to the end. Columns: "
+        "samples from the step until the cable is out of the fit (0: the step's own sample), "
+        "later or never; wrong = runs in which a healthy cable was isolated after the step; "
+        ">5σ = trusted rows after the step more than 5 sigma off in any state.\n\n"
+     << "| seam | cable | runs | 0 | 1 | 2 | later | never | max delay | wrong | >5σ |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  const wp::Layout& ten = full_layouts[0].second;
+  for (int si : {1, 3}) {
+    for (int cable = 0; cable < ten.num_transducers(); ++cable) {
+      JumpStats js;
+      for (int seed = 1; seed <= FLAGS_runs; ++seed)
+        RunJump(ten, seams[si].options, cable, seed, &js);
+      md << "| " << seams[si].name << " | " << ten.transducers[cable].id << " | " << js.runs
+         << " | " << js.at[0] << " | " << js.at[1] << " | " << js.at[2] << " | " << js.later
+         << " | " << js.never << " | " << js.max_delay << " | " << js.wrong << " | "
+         << js.beyond_5sigma << " |\n";
+    }
+  }
   md << "\n";
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -21,13 +21,49 @@ double LeverArm(const Layout& layout) {
 }
 
 // Whitened rows and residuals of every cable at `pose`; chi2 over `used`.
+// The model of cable_model.h's PredictReadings3 with the rotation and its
+// derivatives computed once per pose instead of once per cable (the fit's
+// hot loop): q = p + R b, d = |q - a|, dd/dpose = u^T [I, dR/droll b,
+// dR/dpitch b, dR/dheading b], u = (q - a) / d (full_pose_fit_test checks it
+// against PredictReadings3).
 double Linearize(const Layout& layout, const Eigen::VectorXd& readings,
                  const std::vector<uint8_t>& used, const Pose3& pose, Eigen::MatrixXd* A,
                  Eigen::VectorXd* e, Eigen::VectorXd* predicted) {
-  PredictReadings3(layout, pose, predicted, A);
-  e->resize(layout.num_transducers());
+  const int n = layout.num_transducers();
+  A->resize(n, 6);
+  predicted->resize(n);
+  const double cr = std::cos(pose.roll_rad), sr = std::sin(pose.roll_rad);
+  const double cp = std::cos(pose.pitch_rad), sp = std::sin(pose.pitch_rad);
+  const double ch = std::cos(pose.heading_rad), sh = std::sin(pose.heading_rad);
+  Eigen::Matrix3d rz, ry, rx, drz, dry, drx;
+  rz << ch, -sh, 0, sh, ch, 0, 0, 0, 1;
+  ry << cp, 0, sp, 0, 1, 0, -sp, 0, cp;
+  rx << 1, 0, 0, 0, cr, -sr, 0, sr, cr;
+  drz << -sh, -ch, 0, ch, -sh, 0, 0, 0, 0;
+  dry << -sp, 0, cp, 0, 0, 0, -cp, 0, -sp;
+  drx << 0, 0, 0, 0, -sr, -cr, 0, cr, -sr;
+  const Eigen::Matrix3d R = rz * ry * rx;
+  const Eigen::Matrix3d R_roll = rz * ry * drx;
+  const Eigen::Matrix3d R_pitch = rz * dry * rx;
+  const Eigen::Matrix3d R_heading = drz * ry * rx;
+  const Eigen::Vector3d p(pose.x, pose.y, pose.z);
+  for (int i = 0; i < n; ++i) {
+    const Transducer& t = layout.transducers[i];
+    const Eigen::Vector3d& b = layout.AttachmentOf(i);
+    const Eigen::Vector3d v = p + R * b - layout.AnchorOf(i);
+    const double d = v.norm();
+    (*predicted)[i] = (d - t.zero_length) / t.scale;
+    if (d > 0) {
+      const Eigen::Vector3d u = v / d;
+      A->row(i) << u[0], u[1], u[2], u.dot(R_roll * b), u.dot(R_pitch * b), u.dot(R_heading * b);
+      A->row(i) /= t.scale;
+    } else {
+      A->row(i).setZero();
+    }
+  }
+  e->resize(n);
   double chi2 = 0.0;
-  for (int i = 0; i < layout.num_transducers(); ++i) {
+  for (int i = 0; i < n; ++i) {
     const double sigma = layout.transducers[i].sigma;
     A->row(i) /= sigma;
     (*e)[i] = std::isfinite(readings[i]) ? (readings[i] - (*predicted)[i]) / sigma
@@ -53,21 +89,26 @@ void Normal(const FullPoseFit& f, const std::vector<uint8_t>& used, Matrix6d* H,
 
 Matrix6d FullPoseInformation(const Layout& layout, const Pose3& pose,
                              const std::vector<uint8_t>& used) {
-  Eigen::VectorXd predicted;
-  Eigen::MatrixXd J;
-  PredictReadings3(layout, pose, &predicted, &J);
-  Matrix6d info = Matrix6d::Zero();
+  FullPoseFit scratch;
+  Matrix6d info;
+  FullPoseInformation(layout, pose, used, &scratch, &info);
+  return info;
+}
+
+void FullPoseInformation(const Layout& layout, const Pose3& pose, const std::vector<uint8_t>& used,
+                         FullPoseFit* scratch, Matrix6d* information) {
+  PredictReadings3(layout, pose, &scratch->trial_predicted, &scratch->trial_A);
+  information->setZero();
   for (int i = 0; i < layout.num_transducers(); ++i) {
     if (!used[i]) continue;
-    const Eigen::Matrix<double, 1, 6> a = J.row(i) / layout.transducers[i].sigma;
-    info.noalias() += a.transpose() * a;
+    const Eigen::Matrix<double, 1, 6> a = scratch->trial_A.row(i) / layout.transducers[i].sigma;
+    information->noalias() += a.transpose() * a;
   }
-  return info;
 }
 
 bool FullPoseIdentifiable(const Layout& layout, const Matrix6d& information,
                           const FullPoseFitOptions& options, Matrix6d* covariance,
-                          std::string* reason) {
+                          std::string* reason, bool* full_rank_out) {
   // States scaled to length: angles times the lever arm, so that the
   // eigenvectors compare displacements of the attachments.
   const double lever = LeverArm(layout);
@@ -75,6 +116,29 @@ bool FullPoseIdentifiable(const Layout& layout, const Matrix6d& information,
   scale << 1, 1, 1, lever, lever, lever;
   const Matrix6d S = scale.cwiseInverse().asDiagonal();
   const Matrix6d scaled = S * information * S;
+  // Fast path (the usual case): an LDLT inverse whose condition bound
+  // tr(I) tr(I^-1) >= lambda_max / lambda_min is below the rank limit and
+  // whose sigmas are within the limits; the eigen decomposition only for a
+  // refusal's reason.
+  if (information.allFinite()) {
+    const Eigen::LDLT<Matrix6d> ldlt(scaled);
+    if (ldlt.info() == Eigen::Success && (ldlt.vectorD().array() > 0).all()) {
+      const Matrix6d P = ldlt.solve(Matrix6d::Identity());
+      if (P.allFinite() && P.trace() * scaled.trace() < 1e12) {
+        const Matrix6d cov = S * P * S;
+        bool within = true;
+        for (int k = 0; k < 6; ++k) {
+          const double limit = k < 3 ? options.max_position_sigma : options.max_angle_sigma_rad;
+          within = within && std::sqrt(std::max(0.0, cov(k, k))) <= limit;
+        }
+        if (within) {
+          if (covariance) *covariance = 0.5 * (cov + cov.transpose());
+          if (full_rank_out) *full_rank_out = true;
+          return true;
+        }
+      }
+    }
+  }
   Eigen::SelfAdjointEigenSolver<Matrix6d> es(scaled);
   const Pose3::Vector6d lambda = es.eigenvalues();
   char buf[256];
@@ -94,6 +158,7 @@ bool FullPoseIdentifiable(const Layout& layout, const Matrix6d& information,
   };
   const bool finite = information.allFinite();
   const bool full_rank = finite && lambda[5] > 0 && lambda[0] > 1e-12 * lambda[5];
+  if (full_rank_out) *full_rank_out = full_rank;
   if (!full_rank) {
     if (covariance) covariance->setZero();
     if (reason) {
@@ -179,6 +244,7 @@ void FitFullPose(const Layout& layout, const Eigen::VectorXd& readings,
     const double trial_chi2 = Linearize(layout, readings, used, trial_pose, &out->trial_A,
                                         &out->trial_e, &out->trial_predicted);
     if (std::isfinite(trial_chi2) && trial_chi2 <= chi2) {
+      const double decrease = chi2 - trial_chi2;
       x = trial;
       chi2 = trial_chi2;
       out->A.swap(out->trial_A);
@@ -186,7 +252,8 @@ void FitFullPose(const Layout& layout, const Eigen::VectorXd& readings,
       out->predicted.swap(out->trial_predicted);
       mu = std::max(1e-9, mu * 0.1);
       const double size = std::max(1.0, x.head<3>().norm());
-      if (dx.head<3>().norm() <= 1e-10 * size && dx.tail<3>().norm() <= 1e-10) {
+      if ((dx.head<3>().norm() <= 1e-10 * size && dx.tail<3>().norm() <= 1e-10) ||
+          decrease <= 1e-12 * (1.0 + chi2)) {
         done = true;
         break;
       }
@@ -200,23 +267,23 @@ void FitFullPose(const Layout& layout, const Eigen::VectorXd& readings,
   }
   out->pose = Pose3::FromVector(x);
   out->chi2 = chi2;
-  if (std::isfinite(chi2)) Normal(*out, used, &out->information, &g);
-  if (!done || !std::isfinite(chi2)) {
+  if (!std::isfinite(chi2)) {
+    out->reason.assign("the full-pose fit did not converge");
+    return;
+  }
+  Normal(*out, used, &out->information, &g);
+  bool full_rank = false;
+  const bool identifiable = FullPoseIdentifiable(layout, out->information, options,
+                                                 &out->covariance, &out->reason, &full_rank);
+  if (!done) {
     // A geometry that does not determine the pose is the likelier cause:
     // say so when the information where the fit stopped shows it.
-    if (!std::isfinite(chi2) ||
-        FullPoseIdentifiable(layout, out->information, options, nullptr, &out->reason)) {
-      out->reason.assign("the full-pose fit did not converge");
-    }
+    if (identifiable) out->reason.assign("the full-pose fit did not converge");
+    out->covariance.setZero();
     return;
   }
-  if (!FullPoseIdentifiable(layout, out->information, FullPoseFitOptions(), &out->covariance,
-                            &out->reason)) {
-    return;
-  }
-  out->converged = true;
-  out->identifiable =
-      FullPoseIdentifiable(layout, out->information, options, &out->covariance, &out->reason);
+  out->converged = full_rank;
+  out->identifiable = identifiable;
 }
 
 }  // namespace wirepose

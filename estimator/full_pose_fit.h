@@ -8,7 +8,7 @@
 // A_i = J_i / sigma_i and residuals e_i = (reading_i - predicted_i) / sigma_i,
 // Levenberg-Marquardt steps (A^T A + mu diag(A^T A)) dx = A^T e until the step
 // is below 1e-10 of the state (relative for the position, radians for
-// the angles). At the solution the
+// the angles) or chi2 decreases by less than 1e-12 (1 + chi2). At the solution the
 // information is I = A^T A over the cables used, the covariance P = I^-1 (the
 // Cramer-Rao bound for white Gaussian reading errors) and chi2 = |e|^2 with
 // m - 6 degrees of freedom.
@@ -80,15 +80,22 @@ void FitFullPose(const Layout& layout, const Eigen::VectorXd& readings,
 // The identifiability test above on an information matrix (e.g. a layout's
 // at a true pose, for a design check): true when within the limits, else
 // false with *reason (may be null). *covariance (may be null) gets I^-1
-// (zero when singular).
+// (zero when singular); *full_rank (may be null) whether the information
+// has full rank (smallest eigenvalue above 1e-12 times the largest, in the
+// scaled states).
 bool FullPoseIdentifiable(const Layout& layout, const Matrix6d& information,
                           const FullPoseFitOptions& options, Matrix6d* covariance,
-                          std::string* reason);
+                          std::string* reason, bool* full_rank = nullptr);
 
 // The information A^T A of the cables with used[i] != 0 at `pose` (the
 // Cramer-Rao bound's inverse for white reading errors of the layout sigmas).
 Matrix6d FullPoseInformation(const Layout& layout, const Pose3& pose,
                              const std::vector<uint8_t>& used);
+// The same into *information, with `scratch`'s trial buffers (no allocation
+// once they have the layout's size).
+struct FullPoseFit;
+void FullPoseInformation(const Layout& layout, const Pose3& pose, const std::vector<uint8_t>& used,
+                         FullPoseFit* scratch, Matrix6d* information);
 
 }  // namespace wirepose
 

@@ -169,7 +169,7 @@ struct Stages {
         thresholds(options, n),
         protection(options.false_alarm_probability, options.integrity_risk, n),
         fitter(layout, options),
-        health(layout, options, motion),
+        health(layout, options, motion, options.full_pose_from_cables ? 6 : 3),
         tests(layout, options, thresholds, protection),
         exclusion(layout, options, thresholds, &fitter),
         guard(layout, options, thresholds, motion),

@@ -28,10 +28,11 @@ Eigen::Matrix3d PlanarBlock(const Matrix6d& P) {
   return B;
 }
 
+// sqrt of the largest eigenvalue of the xy block (closed form of a 2 x 2).
 double MaxXySigma(const Matrix6d& P) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(P.topLeftCorner<2, 2>(),
-                                                    Eigen::EigenvaluesOnly);
-  return std::sqrt(std::max(0.0, es.eigenvalues()[1]));
+  const double a = P(0, 0), b = P(0, 1), d = P(1, 1);
+  const double lambda = 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b);
+  return std::sqrt(std::max(0.0, lambda));
 }
 
 bool Trusted(PoseStatus s) { return s == PoseStatus::kOk || s == PoseStatus::kExcluded; }
@@ -140,16 +141,20 @@ bool FullPoseStage::ProtectionLevels(bool fault_excluded, double* hpl, double* h
   bool flagged = false;
   for (int i = 0; i < n_; ++i) {
     if (!used_[i]) continue;
-    const Eigen::Matrix<double, 1, 6> a = fit_.A.row(i);
-    const Matrix6d I_i = fit_.information - a.transpose() * a;
-    Matrix6d P_i;
-    if (!FullPoseIdentifiable(layout_, I_i, FullPoseFitOptions(), &P_i, nullptr)) {
-      *hpl = *heading_pl = kInf;  // a fault on i could not be detected
+    // Without cable i (Sherman-Morrison): P_i = P0 + P0 a a^T P0 / r_i with
+    // the redundancy number r_i = 1 - a^T P0 a; near 0 the fit without i is
+    // undetermined and a fault on i undetectable.
+    const Pose3::Vector6d a = fit_.A.row(i).transpose();
+    const Pose3::Vector6d Pa = P0 * a;
+    const double r = 1.0 - a.dot(Pa);
+    if (!(r > 1e-9)) {
+      *hpl = *heading_pl = kInf;
       return !flagged;
     }
+    const Matrix6d dP = Pa * Pa.transpose() / r;
+    const Matrix6d P_i = P0 + dP;
     // Linearised about the fit: the fit without i moves by -P_i a_i e_i.
-    const Pose3::Vector6d delta = -P_i * a.transpose() * fit_.e[i];
-    const Matrix6d dP = P_i - P0;
+    const Pose3::Vector6d delta = -(P_i * a) * fit_.e[i];
     const double ss_xy = MaxXySigma(dP);
     const double ss_h = std::sqrt(std::max(0.0, dP(kPoseHeading, kPoseHeading)));
     if (delta.head<2>().norm() > k_fa * ss_xy || std::abs(delta[kPoseHeading]) > k_fa * ss_h)
@@ -199,6 +204,18 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   }
   if (!fit_.identifiable) {
     Invalid(fit_.reason.c_str(), report);
+    return;
+  }
+  // The geometry must also determine the pose at the fitted position with
+  // the machine level: the seam keeps the true attitude within 5 deg of it
+  // (IC 9254), and a fit the geometry determines only at a tilt the seam
+  // does not have is a wrong solution along a direction it does not see
+  // (e.g. a 10 deg roll on ic9254_six_in.json).
+  const Pose3 level(fit_.pose.x, fit_.pose.y, fit_.pose.z, 0.0, 0.0, fit_.pose.heading_rad);
+  FullPoseInformation(layout_, level, candidates, &loo_, &level_information_);
+  if (!FullPoseIdentifiable(layout_, level_information_, fit_options_, nullptr, &loo_.reason)) {
+    loo_.reason.append(" (at the fitted position with the machine level)");
+    Invalid(loo_.reason.c_str(), report);
     return;
   }
   // 3. Consistency: chi-square on m - 6 dof, the prediction on 6.

@@ -10,7 +10,10 @@
 //      direction) where the geometry does not determine the full pose:
 //      each position 1-sigma within max_dilution x the smallest transducer
 //      sigma (the planar rule), each angle's within
-//      full_pose_max_angle_sigma_deg;
+//      full_pose_max_angle_sigma_deg, both at the fitted pose and at the
+//      fitted position with the machine level (the seam's attitude is
+//      within 5 deg of level, IC 9254: a fit determined only at a tilt the
+//      seam does not have is a wrong solution);
 //   3. consistency: chi-square of the fit on m - 6 dof, and, once the track
 //      has warmed up, the fit against the prediction (chi-square, 6 dof);
 //   4. exclusion of one cable per sample: every leave-one-out fit whose
@@ -107,6 +110,7 @@ class FullPoseStage {
   Pose3 last_pose_;
   // Buffers reused every sample.
   FullPoseFit fit_, loo_, best_;
+  Matrix6d level_information_ = Matrix6d::Zero();
   CableFit snapshot_;
   std::vector<uint8_t> used_, trial_, just_isolated_;
 };

@@ -10,8 +10,11 @@ namespace internal {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 TransducerHealth::TransducerHealth(const Layout& layout, const PoseEstimatorOptions& options,
-                                   const ReadingCheckLimits& limits)
-    : layout_(layout), options_(options), n_(layout.num_transducers()) {
+                                   const ReadingCheckLimits& limits, int min_candidates)
+    : layout_(layout),
+      options_(options),
+      n_(layout.num_transducers()),
+      min_candidates_(min_candidates) {
   checker_.reset(new ReadingChecker(layout_, limits));
   last_good_reading_.assign(n_, kNaN);
   last_good_t_.assign(n_, kNaN);
@@ -49,7 +52,7 @@ int TransducerHealth::Check(double t, const Eigen::VectorXd& readings,
     candidates_[i] = passing_[i] && !excluded_[i];
     m += candidates_[i];
   }
-  if (m < 3) {
+  if (m < min_candidates_) {
     // Exclusions must not starve the fit: readmit those with a passing reading.
     for (int i = 0; i < n_; ++i) {
       if (excluded_[i] && check_[i] == ReadingCheck::kPass) {

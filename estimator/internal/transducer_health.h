@@ -9,7 +9,8 @@
 // (not inflated by the others' uncertainty about it: where the others cannot
 // predict it well, a bias could hide in that uncertainty). When exclusions
 // would leave fewer than three candidates, the excluded transducers with a
-// passing reading are readmitted at once (the fit must not starve).
+// passing reading are readmitted at once (the fit must not starve; six for
+// the full pose).
 //
 // The rate check compares each reading with the last reading of that
 // transducer that entered a trusted pose (or passed readmission), within
@@ -31,8 +32,11 @@ namespace internal {
 
 class TransducerHealth {
  public:
+  // `min_candidates`: fewer candidates than this readmit the excluded
+  // transducers with a passing reading (3 for the planar pose, 6 for the
+  // full pose).
   TransducerHealth(const Layout& layout, const PoseEstimatorOptions& options,
-                   const ReadingCheckLimits& limits);
+                   const ReadingCheckLimits& limits, int min_candidates = 3);
 
   // Checks every reading of the sample at t and selects the candidates for
   // the fit; writes each transducer's reason into `reports` ("" when a
@@ -69,6 +73,7 @@ class TransducerHealth {
   const Layout& layout_;
   const PoseEstimatorOptions& options_;
   int n_ = 0;
+  int min_candidates_ = 3;
   std::unique_ptr<ReadingChecker> checker_;
   std::vector<double> last_good_reading_, last_good_t_;
   std::vector<uint8_t> excluded_;

@@ -83,6 +83,27 @@ TEST(FullPoseFit, InformationMatchesNumericJacobian) {
   EXPECT_LT((info - expected).norm(), 1e-6 * expected.norm());
 }
 
+// The fit's own linearisation (rotation once per pose) is the 3-D cable
+// model's: predicted readings and whitened rows against PredictReadings3.
+TEST(FullPoseFit, LinearisationMatchesCableModel) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const std::vector<uint8_t> all(layout.num_transducers(), 1);
+  std::mt19937_64 rng(5);
+  FullPoseFit fit;
+  for (int k = 0; k < 20; ++k) {
+    const Pose3 p = RandomPose(&rng);
+    Eigen::VectorXd r;
+    Eigen::MatrixXd J;
+    PredictReadings3(layout, p, &r, &J);
+    // One iteration from the truth: the step is ~0 and the rows are at p.
+    FullPoseFitOptions one;
+    one.max_iterations = 1;
+    FitFullPose(layout, r, all, p, one, &fit);
+    EXPECT_LT((fit.predicted - r).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((fit.A * 0.0208 - J).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
 // White reading noise of the layout sigmas: the fitted pose's errors have
 // the reported covariance (NEES ~ chi-square with 6 dof, mean 6 and standard
 // error sqrt(12 / N)) and chi2 has mean m - 6 = 4 (variance 8).
