@@ -321,6 +321,7 @@ std::string FullRow(const std::string& seam, const std::string& layout_name, con
 // cable was excluded instead; trusted rows after the jump beyond 5 sigma.
 struct JumpStats {
   int runs = 0, at[3] = {0, 0, 0}, later = 0, never = 0, wrong = 0, beyond_5sigma = 0;
+  int beyond_pl = 0;  // trusted rows after the jump beyond the HPL or the heading PL
   int max_delay = 0;
 };
 
@@ -343,6 +344,8 @@ void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, i
       const Eigen::Matrix<double, 6, 1> e = FullError(rep, smp.truth3);
       const Eigen::Matrix<double, 6, 1> sd = rep.full_covariance.diagonal().cwiseSqrt();
       if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) ++st->beyond_5sigma;
+      if (std::hypot(e[0], e[1]) > rep.hpl || std::abs(e[5]) > rep.heading_pl_rad)
+        ++st->beyond_pl;
     }
     ++k;
   }
@@ -483,9 +486,10 @@ int main(int argc, char** argv) {
      << " seeds per cable: a 10-sigma step on the cable from t = 30 s to the end. Columns: "
         "samples from the step until the cable is out of the fit (0: the step's own sample), "
         "later or never; wrong = runs in which a healthy cable was isolated after the step; "
-        ">5σ = trusted rows after the step more than 5 sigma off in any state.\n\n"
-     << "| seam | cable | runs | 0 | 1 | 2 | later | never | max delay | wrong | >5σ |\n"
-     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+        ">5σ = trusted rows after the step more than 5 sigma off in any state; >PL = trusted rows "
+        "after the step beyond the HPL or the heading PL.\n\n"
+     << "| seam | cable | runs | 0 | 1 | 2 | later | never | max delay | wrong | >5σ | >PL |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   const wp::Layout& ten = full_layouts[0].second;
   for (int si : {1, 3}) {
     for (int cable = 0; cable < ten.num_transducers(); ++cable) {
@@ -495,7 +499,7 @@ int main(int argc, char** argv) {
       md << "| " << seams[si].name << " | " << ten.transducers[cable].id << " | " << js.runs
          << " | " << js.at[0] << " | " << js.at[1] << " | " << js.at[2] << " | " << js.later
          << " | " << js.never << " | " << js.max_delay << " | " << js.wrong << " | "
-         << js.beyond_5sigma << " |\n";
+         << js.beyond_5sigma << " | " << js.beyond_pl << " |\n";
     }
   }
   md << "\n";
