@@ -399,6 +399,9 @@ int main(int argc, char** argv) {
         }
         serve_options.channels.push_back(c);
       }
+      // Inclinometer channels serve the run's roll and pitch readings
+      // (--inclinometer; without it they read status 1, no reading).
+      serve_options.attitude_channels = config.input.attitude_channels;
     }
   }
 

@@ -55,8 +55,11 @@ Status ParseAdFaults(const std::string& text, const Layout& layout, std::vector<
         return InvalidArgument(where + ": expected " + f[0] + ":TRANSDUCER:START_S[:END_S]");
       }
       fault.transducer = layout.TransducerIndex(f[1]);
-      if (fault.transducer < 0) {
-        return InvalidArgument(where + ": \"" + f[1] + "\" is not a transducer of the layout");
+      if (f[1] == "roll_deg" || f[1] == "pitch_deg") {
+        fault.attitude = f[1] == "roll_deg" ? 0 : 1;
+      } else if (fault.transducer < 0) {
+        return InvalidArgument(where + ": \"" + f[1] +
+                               "\" is not a transducer of the layout (nor roll_deg, pitch_deg)");
       }
       next = 2;
     } else if (f[0] == "silent" || f[0] == "disconnect") {
@@ -159,13 +162,24 @@ void AdStandIn::Encode(double tau) {
   for (const ChannelConfig& c : options_.channels) {
     ChannelHealth fault = ChannelHealth::kOk;
     for (const AdFault& f : options_.faults) {
-      if (f.transducer != c.transducer || !f.ActiveAt(tau)) continue;
+      if (f.transducer != c.transducer || f.attitude >= 0 || !f.ActiveAt(tau)) continue;
       if (f.kind == AdFaultKind::kBurnout) fault = ChannelHealth::kBurnout;
       if (f.kind == AdFaultKind::kOverRange) fault = ChannelHealth::kOverRange;
       if (f.kind == AdFaultKind::kUnderRange) fault = ChannelHealth::kUnderRange;
     }
     const double value =
         c.quantity == ChannelQuantity::kVolts ? s.volts[c.transducer] : s.readings[c.transducer];
+    EncodeAdChannel(c, value, fault, m->tab_input_registers, m->tab_registers);
+  }
+  for (const ChannelConfig& c : options_.attitude_channels) {
+    ChannelHealth fault = ChannelHealth::kOk;
+    for (const AdFault& f : options_.faults) {
+      if (f.attitude != c.attitude || f.attitude < 0 || !f.ActiveAt(tau)) continue;
+      if (f.kind == AdFaultKind::kBurnout) fault = ChannelHealth::kBurnout;
+      if (f.kind == AdFaultKind::kOverRange) fault = ChannelHealth::kOverRange;
+      if (f.kind == AdFaultKind::kUnderRange) fault = ChannelHealth::kUnderRange;
+    }
+    const double value = c.attitude == 0 ? s.roll_reading_deg : s.pitch_reading_deg;
     EncodeAdChannel(c, value, fault, m->tab_input_registers, m->tab_registers);
   }
 }
@@ -175,6 +189,11 @@ Status AdStandIn::Start() {
   for (const ChannelConfig& c : options_.channels) {
     if (c.transducer < 0 || c.transducer >= layout_.num_transducers()) {
       return InvalidArgument("A/D stand-in: channel of an unknown transducer");
+    }
+  }
+  for (const ChannelConfig& c : options_.attitude_channels) {
+    if (c.attitude < 0 || c.attitude >= kNumAttitudeAxes) {
+      return InvalidArgument("A/D stand-in: inclinometer channel without an axis");
     }
   }
   epoch_unix_s_ = std::isnan(options_.epoch_unix_s) ? WallNow() : options_.epoch_unix_s;

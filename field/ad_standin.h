@@ -13,8 +13,15 @@
 // clock and the epoch a parameter, a stand-in killed and restarted with the
 // same epoch carries on where the machine would be.
 //
+// Inclinometer channels (AdStandInOptions::attitude_channels, the daemon's
+// "attitude" channels) serve the simulation's roll and pitch readings
+// (SimulatedSample::roll_reading_deg, pitch_reading_deg, degrees; a run
+// without an inclinometer has none: status 1).
+//
 // Faults (tau in seconds since the epoch, active start <= tau < end):
-//   burnout:T2:START[:END]      status register 1, raw 0 (open circuit)
+//   burnout:T2:START[:END]      status register 1, raw 0 (open circuit); the
+//                               channel may be an inclinometer axis
+//                               (burnout:roll_deg:...), as for the next two
 //   over_range:T2:START[:END]   status 2, raw at the format's maximum
 //   under_range:T2:START[:END]  status 3, raw at the format's minimum
 //   silent:START[:END]          the module takes requests and never answers
@@ -50,7 +57,8 @@ enum class AdFaultKind { kBurnout, kOverRange, kUnderRange, kSilent, kDisconnect
 
 struct AdFault {
   AdFaultKind kind = AdFaultKind::kBurnout;
-  int transducer = -1;  // burnout, over_range, under_range
+  int transducer = -1;  // burnout, over_range, under_range: a transducer's channel
+  int attitude = -1;    // ... or an inclinometer axis's (0 roll_deg, 1 pitch_deg)
   double start_s = 0.0;
   double end_s = std::numeric_limits<double>::infinity();
   bool ActiveAt(double tau) const { return tau >= start_s && tau < end_s; }
@@ -63,6 +71,8 @@ struct AdStandInOptions {
   std::string host = "127.0.0.1";
   int port = 1502;
   std::vector<ChannelConfig> channels;  // empty: DefaultChannels(layout)
+  // Inclinometer channels (ChannelConfig::attitude 0 / 1, quantity degrees).
+  std::vector<ChannelConfig> attitude_channels;
   // Unix time of tau = 0; NaN: the moment Start() is called.
   double epoch_unix_s = std::numeric_limits<double>::quiet_NaN();
   bool loop = false;

@@ -91,8 +91,9 @@ std::string DescribeConfig(const DaemonConfig& c) {
   } else {
     d += "modbus_tcp " + c.input.host + ":" + std::to_string(c.input.port) + " unit " +
          std::to_string(c.input.unit) + " at " + Significant(c.input.poll_hz, 6) + " Hz, " +
-         std::to_string(c.input.channels.size()) + " channels, timeout " +
-         std::to_string(c.input.timeout_ms) + " ms";
+         std::to_string(c.input.channels.size()) + " channels" +
+         (c.input.attitude_channels.empty() ? "" : " + inclinometer roll_deg, pitch_deg") +
+         ", timeout " + std::to_string(c.input.timeout_ms) + " ms";
   }
   if (c.plc.enabled)
     d += "; plc on " + c.plc.host + ":" + std::to_string(c.plc.port) + " unit " +
@@ -131,7 +132,8 @@ Status Daemon::Start() {
     if (!(s = logs_->Open(config_, clock_.Now())).ok()) return fail(s);
   }
   if (config_.plc.enabled) {
-    plc_ = std::make_unique<PlcServer>(config_.plc, config_.stale_after_ms);
+    plc_ = std::make_unique<PlcServer>(config_.plc, config_.stale_after_ms,
+                                       PlcRegisterCountFor(config_.layout));
     if (!(s = plc_->Start()).ok()) return fail(s);
   }
   if (config_.status_page.enabled) {
@@ -191,7 +193,8 @@ void Daemon::OnSample(InputSample& sample) {
   // The PLC first: the disk is not on the controller's path (a slow write
   // delays the logs, not the registers). The raw row does not depend on the
   // order, so the replay is the same.
-  const PoseReport& report = estimator_->Update(sample.t, sample.readings);
+  const PoseReport& report =
+      estimator_->Update(sample.t, sample.readings, sample.EstimatorAttitude());
   if (plc_) plc_->Publish(PlcPoseFromReport(report, sample.sequence, sample.taken_ns));
   const int64_t latency_ns = SessionClock::MonotonicNs() - sample.received_ns;
   if (logs_) {
@@ -300,6 +303,13 @@ int RunDaemon(const DaemonConfig& config, const DaemonLog& log, std::ostream& er
                    (sampling.applied ? " (sampled and held): applied to the estimator"
                                      : ": not applied (the config's estimator section gives the "
                                        "sampling)"));
+      }
+      if (config.layout.inclinometer && config.input.type == InputType::kModbusTcp &&
+          config.input.attitude_channels.empty()) {
+        say(1,
+            "the layout declares an inclinometer but input.channels reads none (\"attitude\": "
+            "\"roll_deg\" / \"pitch_deg\"): every pose takes the machine as level "
+            "(level_assumed)");
       }
       for (const std::string& o : config.estimator_not_in_flags) {
         say(1, "estimator option " + o +

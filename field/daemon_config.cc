@@ -289,17 +289,46 @@ void ParseChannels(Reader* r, const json& input, DaemonConfig* config) {
   }
   std::vector<ChannelConfig> by_transducer(layout.num_transducers());
   std::vector<bool> seen(layout.num_transducers(), false);
+  std::vector<ChannelConfig> by_axis(kNumAttitudeAxes);
+  std::vector<bool> axis_seen(kNumAttitudeAxes, false);
+  bool attitude_refused = false;  // one message for a layout without an inclinometer
   for (size_t i = 0; i < channels->size(); ++i) {
     const std::string path = "input.channels[" + std::to_string(i) + "]";
     const json& c = (*channels)[i];
     if (!r->Object(c, path,
-                   {"transducer", "register", "table", "format", "scale", "offset", "quantity",
-                    "status_register", "status_table"})) {
+                   {"transducer", "attitude", "register", "table", "format", "scale", "offset",
+                    "quantity", "status_register", "status_table"})) {
       continue;
     }
     ChannelConfig ch;
     const int before = r->num_errors();
-    if (r->String(c, path, "transducer", true, &ch.transducer_id)) {
+    const bool has_transducer = r->Find(c, "transducer") != nullptr;
+    const bool has_attitude = r->Find(c, "attitude") != nullptr;
+    if (has_transducer && has_attitude) {
+      r->Error(path,
+               "give \"transducer\" (a cable) or \"attitude\" (an inclinometer axis), not both");
+      continue;
+    }
+    if (!has_transducer && !has_attitude) {
+      r->Error(JsonKeyPath(path, "transducer"),
+               "missing (a layout transducer id, or \"attitude\": \"roll_deg\" / \"pitch_deg\" "
+               "for an inclinometer axis)");
+      continue;
+    }
+    std::string axis_name;
+    if (has_attitude &&
+        r->String(c, path, "attitude", true, &axis_name, {"roll_deg", "pitch_deg"})) {
+      ch.attitude = axis_name == "roll_deg" ? 0 : 1;
+      if (!layout.inclinometer) {
+        r->Error(JsonKeyPath(path, "attitude"),
+                 "an inclinometer channel, but the layout declares no inclinometer (add "
+                 "\"inclinometer\": {\"sigma_deg\": ...} to the layout, FORMATS.md)");
+        attitude_refused = true;
+      } else if (axis_seen[ch.attitude]) {
+        r->Error(JsonKeyPath(path, "attitude"), "\"" + axis_name + "\" has a channel already");
+      }
+    }
+    if (has_transducer && r->String(c, path, "transducer", true, &ch.transducer_id)) {
       ch.transducer = layout.TransducerIndex(ch.transducer_id);
       if (ch.transducer < 0 && !layout.transducers.empty()) {
         std::vector<std::string> ids;
@@ -321,8 +350,18 @@ void ParseChannels(Reader* r, const json& input, DaemonConfig* config) {
       ParseRegisterTable(name, &ch.status_table);
     if (r->String(c, path, "format", false, &name, {"uint16", "int16", "float32"}))
       ParseRegisterFormat(name, &ch.format);
-    if (r->String(c, path, "quantity", false, &name, {"volts", "length"}))
+    if (has_attitude) ch.quantity = ChannelQuantity::kDegrees;
+    if (r->String(c, path, "quantity", false, &name, {"volts", "length", "degrees"})) {
       ParseChannelQuantity(name, &ch.quantity);
+      if (has_attitude && ch.quantity != ChannelQuantity::kDegrees) {
+        r->Error(JsonKeyPath(path, "quantity"),
+                 "\"" + name + "\", but an inclinometer axis is read in \"degrees\"");
+      } else if (!has_attitude && ch.quantity == ChannelQuantity::kDegrees) {
+        r->Error(JsonKeyPath(path, "quantity"),
+                 "\"degrees\" is for an inclinometer axis (\"attitude\"); a transducer is "
+                 "\"volts\" or \"length\"");
+      }
+    }
     r->Int(c, path, "register", 0, 65536 - RegisterCount(ch.format), true, &ch.address);
     r->Int(c, path, "status_register", 0, 65535, false, &ch.status_address);
     r->Number(c, path, "scale", -kInf, kInf, false, &ch.scale);
@@ -339,12 +378,24 @@ void ParseChannels(Reader* r, const json& input, DaemonConfig* config) {
       seen[ch.transducer] = true;
       if (r->num_errors() == before) by_transducer[ch.transducer] = ch;
     }
+    if (ch.attitude >= 0 && !axis_seen[ch.attitude]) {
+      axis_seen[ch.attitude] = true;
+      if (r->num_errors() == before) by_axis[ch.attitude] = ch;
+    }
   }
   for (int i = 0; i < layout.num_transducers(); ++i) {
     if (!seen[i]) {
       r->Error("input.channels",
                "no channel for layout transducer \"" + layout.transducers[i].id + "\"");
     }
+  }
+  // An inclinometer is read on both axes or not at all (the estimator needs
+  // roll and pitch together).
+  if (!attitude_refused && axis_seen[0] != axis_seen[1]) {
+    const int have = axis_seen[0] ? 0 : 1;
+    r->Error("input.channels", std::string("an inclinometer channel for ") +
+                                   AttitudeAxisName(have) + " but none for " +
+                                   AttitudeAxisName(1 - have) + " (both axes or none)");
   }
   // Two values in one register (a status register counts too) is a typo.
   std::map<std::pair<int, int>, std::string> used;  // (table, address) -> what
@@ -359,15 +410,19 @@ void ParseChannels(Reader* r, const json& input, DaemonConfig* config) {
       used.emplace(key, what);
     }
   };
-  for (const ChannelConfig& ch : by_transducer) {
-    if (ch.transducer < 0) continue;
+  std::vector<ChannelConfig> all = by_transducer;
+  if (axis_seen[0] && axis_seen[1]) all.insert(all.end(), by_axis.begin(), by_axis.end());
+  for (const ChannelConfig& ch : all) {
+    if (ch.transducer < 0 && ch.attitude < 0) continue;
+    const std::string id = ch.attitude >= 0 ? AttitudeAxisName(ch.attitude) : ch.transducer_id;
     for (int k = 0; k < RegisterCount(ch.format); ++k)
-      claim(ch.table, ch.address + k, "the value of \"" + ch.transducer_id + "\"");
+      claim(ch.table, ch.address + k, "the value of \"" + id + "\"");
     if (ch.status_address >= 0)
-      claim(ch.status_table, ch.status_address,
-            "the status register of \"" + ch.transducer_id + "\"");
+      claim(ch.status_table, ch.status_address, "the status register of \"" + id + "\"");
   }
   config->input.channels = by_transducer;
+  config->input.attitude_channels.clear();
+  if (axis_seen[0] && axis_seen[1]) config->input.attitude_channels = by_axis;
 }
 
 void ParseInput(Reader* r, const json* input, const std::string& base_dir, DaemonConfig* config) {
@@ -563,7 +618,21 @@ const char* RegisterFormatName(RegisterFormat f) {
   return "?";
 }
 const char* ChannelQuantityName(ChannelQuantity q) {
-  return q == ChannelQuantity::kVolts ? "volts" : "length";
+  switch (q) {
+    case ChannelQuantity::kVolts:
+      return "volts";
+    case ChannelQuantity::kLength:
+      return "length";
+    case ChannelQuantity::kDegrees:
+      return "degrees";
+  }
+  return "?";
+}
+const char* AttitudeAxisName(int axis) { return axis == 0 ? "roll_deg" : "pitch_deg"; }
+std::vector<ChannelConfig> AllChannels(const InputConfig& input) {
+  std::vector<ChannelConfig> all = input.channels;
+  all.insert(all.end(), input.attitude_channels.begin(), input.attitude_channels.end());
+  return all;
 }
 bool ParseRegisterTable(const std::string& name, RegisterTable* t) {
   if (name == "input")
@@ -590,6 +659,8 @@ bool ParseChannelQuantity(const std::string& name, ChannelQuantity* q) {
     *q = ChannelQuantity::kVolts;
   else if (name == "length")
     *q = ChannelQuantity::kLength;
+  else if (name == "degrees")
+    *q = ChannelQuantity::kDegrees;
   else
     return false;
   return true;

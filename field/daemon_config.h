@@ -32,26 +32,34 @@
 namespace wirepose {
 namespace field {
 
-enum class RegisterTable { kInput, kHolding };            // function 04 / 03
-enum class RegisterFormat { kUint16, kInt16, kFloat32 };  // float32: high word first
-enum class ChannelQuantity { kVolts, kLength };
+enum class RegisterTable { kInput, kHolding };             // function 04 / 03
+enum class RegisterFormat { kUint16, kInt16, kFloat32 };   // float32: high word first
+enum class ChannelQuantity { kVolts, kLength, kDegrees };  // degrees: inclinometer axes
 
 const char* RegisterTableName(RegisterTable t);      // "input", "holding"
 const char* RegisterFormatName(RegisterFormat f);    // "uint16", "int16", "float32"
-const char* ChannelQuantityName(ChannelQuantity q);  // "volts", "length"
+const char* ChannelQuantityName(ChannelQuantity q);  // "volts", "length", "degrees"
 bool ParseRegisterTable(const std::string& name, RegisterTable* t);
 bool ParseRegisterFormat(const std::string& name, RegisterFormat* f);
 bool ParseChannelQuantity(const std::string& name, ChannelQuantity* q);
 // Registers a value of this format occupies (1 or 2).
 int RegisterCount(RegisterFormat f);
 
-// One A/D channel: where a transducer's value sits in the module's registers.
-// value = raw * scale + offset, in volts (then the transducer's calibration
-// gives the reading) or in layout units.
+// The inclinometer axes a channel may carry (key "attitude"), as the readings
+// CSV names them: 0 "roll_deg", 1 "pitch_deg".
+constexpr int kNumAttitudeAxes = 2;
+const char* AttitudeAxisName(int axis);  // "roll_deg", "pitch_deg"
+
+// One A/D channel: where a transducer's value (or an inclinometer axis's)
+// sits in the module's registers. value = raw * scale + offset, in volts (then
+// the transducer's calibration gives the reading), in layout units, or, for an
+// inclinometer axis, in degrees as the sensor reads them (the layout's
+// inclinometer offsets are removed by the estimator).
 struct ChannelConfig {
-  std::string transducer_id;
-  int transducer = -1;  // index into the layout's transducers
-  int address = 0;      // key "register": 0-based register address
+  std::string transducer_id;  // "" for an inclinometer channel
+  int transducer = -1;        // index into the layout's transducers; -1 for an inclinometer axis
+  int attitude = -1;          // key "attitude": 0 roll_deg, 1 pitch_deg; -1 for a transducer
+  int address = 0;            // key "register": 0-based register address
   RegisterTable table = RegisterTable::kInput;
   RegisterFormat format = RegisterFormat::kUint16;
   double scale = 1.0;
@@ -106,6 +114,9 @@ struct InputConfig {
   // some modules refuse a request that covers registers they do not have.
   int max_read_gap = 16;
   std::vector<ChannelConfig> channels;  // one per layout transducer, layout order
+  // The inclinometer's channels (a layout with an "inclinometer" only): empty,
+  // or both axes, index = axis (roll_deg, pitch_deg).
+  std::vector<ChannelConfig> attitude_channels;
   // file
   std::string path;
   FilePace pace = FilePace::kRealtime;
@@ -190,6 +201,10 @@ struct ConfigErrors {
   std::vector<std::string> messages;  // "wireposed.json: input.poll_hz: must be in [1, 100]"
   bool empty() const { return messages.empty(); }
 };
+
+// Every channel the A/D module is read for: the transducers', then the
+// inclinometer's.
+std::vector<ChannelConfig> AllChannels(const InputConfig& input);
 
 // Parses and validates; relative paths resolve against `base_dir`. True when
 // there is no error. Reads the layout file (and the MQTT password_file).

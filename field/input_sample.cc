@@ -21,8 +21,23 @@ const char* ChannelHealthName(ChannelHealth h) {
       return "bad_value";
     case ChannelHealth::kNoData:
       return "no_data";
+    case ChannelHealth::kBeyondLimit:
+      return "beyond_limit";
   }
   return "?";
+}
+
+std::string InputSample::AttitudeProblem() const {
+  if (!has_attitude) return "";
+  std::string problem;
+  for (int axis = 0; axis < 2; ++axis) {
+    const AttitudeChannelSample& a = attitude[axis];
+    if (a.health == ChannelHealth::kOk) continue;
+    if (!problem.empty()) problem += "; ";
+    problem += std::string(axis == 0 ? "roll_deg " : "pitch_deg ") + ChannelHealthName(a.health);
+    if (a.status_code != 0) problem += " (status register " + std::to_string(a.status_code) + ")";
+  }
+  return problem;
 }
 
 SessionClock::SessionClock() {

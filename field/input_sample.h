@@ -16,7 +16,11 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
+#include <string>
 #include <vector>
+
+#include "estimator/pose_estimator.h"
 
 namespace wirepose {
 namespace field {
@@ -28,11 +32,26 @@ enum class ChannelHealth : uint8_t {
   kUnderRange = 3,  // status register 3
   kBadStatus,       // status register holds an undefined code
   kBadValue,        // the value is not a finite number (float32 NaN / inf)
-  kNoData,          // the field is empty in a replayed file
+  kNoData,          // the field is empty in a replayed file (or no channel is read)
+  // An inclinometer axis reads beyond +/-45 deg (the estimator's limit): the
+  // value is kept, so the estimator's message names it, and the machine is
+  // taken as level.
+  kBeyondLimit,
 };
 // "ok", "burnout", "over_range", "under_range", "bad_status", "bad_value",
-// "no_data".
+// "no_data", "beyond_limit".
 const char* ChannelHealthName(ChannelHealth h);
+
+// One inclinometer axis of a sample (roll_deg or pitch_deg).
+struct AttitudeChannelSample {
+  // Degrees as the sensor reads them; NaN = missing (a status register not 0,
+  // a non-finite value, no data). Beyond +/-45 deg it is kept, with
+  // health kBeyondLimit.
+  double value = std::numeric_limits<double>::quiet_NaN();
+  double raw = std::numeric_limits<double>::quiet_NaN();  // register value / file value
+  ChannelHealth health = ChannelHealth::kNoData;
+  uint16_t status_code = 0;  // the status register (0 if none)
+};
 
 struct InputSample {
   uint32_t sequence = 0;     // 1, 2, ... per sample delivered in this session
@@ -44,6 +63,23 @@ struct InputSample {
   Eigen::VectorXd raw;       // per transducer: the register value as decoded (counts) / file value
   std::vector<ChannelHealth> health;  // per transducer
   std::vector<uint16_t> status_code;  // per transducer: the status register (0 if none)
+  // The layout declares an inclinometer: `attitude` holds this sample's roll
+  // and pitch, read in the same poll (or file row) as the cables; never a
+  // value of an earlier sample.
+  bool has_attitude = false;
+  AttitudeChannelSample attitude[2];  // roll_deg, pitch_deg
+  // What the estimator gets (NaN, NaN without an inclinometer).
+  AttitudeReading EstimatorAttitude() const {
+    AttitudeReading a;
+    if (has_attitude) {
+      a.roll_deg = attitude[0].value;
+      a.pitch_deg = attitude[1].value;
+    }
+    return a;
+  }
+  // "" when both axes are usable; else why not, per axis ("roll_deg burnout
+  // (status register 1)"), joined by "; ". Empty without an inclinometer.
+  std::string AttitudeProblem() const;
 };
 
 // Monotonic time (ns) and the session clock anchored to the wall clock.

@@ -130,7 +130,8 @@ class FileInputStream : public InputStream {
       ++line_number_;
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
       double t = 0;
-      const Status s = parser_.Parse(line, line_number_, &t, &values);
+      AttitudeReading attitude;
+      const Status s = parser_.Parse(line, line_number_, &t, &values, &attitude);
       if (!s.ok()) {
         on_event({InputEventKind::kError, "input: " + s.message(), 0});
         return;
@@ -164,6 +165,20 @@ class FileInputStream : public InputStream {
           sample.readings[i] =
               (values[i] - tr.calibration->offset_v) / tr.calibration->slope_v_per_unit;
         }
+      }
+      // The file's roll_deg, pitch_deg as they are (wirepose_estimate gives
+      // them to the estimator the same way); health for the outputs.
+      sample.has_attitude = layout_.inclinometer.has_value();
+      const double angles[2] = {attitude.roll_deg, attitude.pitch_deg};
+      for (int axis = 0; axis < 2; ++axis) {
+        AttitudeChannelSample& a = sample.attitude[axis];
+        a.value = angles[axis];
+        a.raw = angles[axis];
+        a.status_code = 0;
+        a.health = std::isnan(a.value)                        ? ChannelHealth::kNoData
+                   : !std::isfinite(a.value)                  ? ChannelHealth::kBadValue
+                   : std::fabs(a.value) > kMaxInclinometerDeg ? ChannelHealth::kBeyondLimit
+                                                              : ChannelHealth::kOk;
       }
       const int64_t now = SessionClock::MonotonicNs();
       sample.t = t;

@@ -74,44 +74,73 @@ std::vector<ReadBlock> PlanReads(const std::vector<ChannelConfig>& channels, int
   return blocks;
 }
 
-DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& transducer,
-                             const uint16_t* input_registers, const uint16_t* holding_registers) {
-  DecodedChannel d;
+namespace {
+
+// The channel's register value and its status register's verdict.
+void DecodeRaw(const ChannelConfig& channel, const uint16_t* input_registers,
+               const uint16_t* holding_registers, double* raw, ChannelHealth* health,
+               uint16_t* status_code) {
   const uint16_t* regs =
       (channel.table == RegisterTable::kInput ? input_registers : holding_registers) +
       channel.address;
   switch (channel.format) {
     case RegisterFormat::kUint16:
-      d.raw = regs[0];
+      *raw = regs[0];
       break;
     case RegisterFormat::kInt16:
-      d.raw = static_cast<int16_t>(regs[0]);
+      *raw = static_cast<int16_t>(regs[0]);
       break;
     case RegisterFormat::kFloat32:
-      d.raw = GetFloat32(regs);
+      *raw = GetFloat32(regs);
       break;
   }
+  *health = ChannelHealth::kOk;
+  *status_code = 0;
   if (channel.status_address >= 0) {
     const uint16_t* status_regs =
         channel.status_table == RegisterTable::kInput ? input_registers : holding_registers;
-    d.status_code = status_regs[channel.status_address];
-    switch (d.status_code) {
+    *status_code = status_regs[channel.status_address];
+    switch (*status_code) {
       case 0:
         break;
       case 1:
-        d.health = ChannelHealth::kBurnout;
+        *health = ChannelHealth::kBurnout;
         break;
       case 2:
-        d.health = ChannelHealth::kOverRange;
+        *health = ChannelHealth::kOverRange;
         break;
       case 3:
-        d.health = ChannelHealth::kUnderRange;
+        *health = ChannelHealth::kUnderRange;
         break;
       default:
-        d.health = ChannelHealth::kBadStatus;
+        *health = ChannelHealth::kBadStatus;
         break;
     }
   }
+}
+
+}  // namespace
+
+AttitudeChannelSample DecodeAttitudeChannel(const ChannelConfig& channel,
+                                            const uint16_t* input_registers,
+                                            const uint16_t* holding_registers) {
+  AttitudeChannelSample a;
+  DecodeRaw(channel, input_registers, holding_registers, &a.raw, &a.health, &a.status_code);
+  const double value = a.raw * channel.scale + channel.offset;
+  if (a.health == ChannelHealth::kOk && !std::isfinite(value)) a.health = ChannelHealth::kBadValue;
+  if (a.health != ChannelHealth::kOk) {
+    a.value = kNan;
+    return a;
+  }
+  a.value = value;
+  if (std::fabs(value) > kMaxInclinometerDeg) a.health = ChannelHealth::kBeyondLimit;
+  return a;
+}
+
+DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& transducer,
+                             const uint16_t* input_registers, const uint16_t* holding_registers) {
+  DecodedChannel d;
+  DecodeRaw(channel, input_registers, holding_registers, &d.raw, &d.health, &d.status_code);
   const double value = d.raw * channel.scale + channel.offset;
   if (d.health == ChannelHealth::kOk && !std::isfinite(value)) d.health = ChannelHealth::kBadValue;
   if (d.health != ChannelHealth::kOk) {
@@ -136,7 +165,7 @@ DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& tra
 ModbusAdClient::ModbusAdClient(const InputConfig& config, const Layout& layout)
     : config_(config),
       layout_(layout),
-      blocks_(PlanReads(config.channels, config.max_read_gap)),
+      blocks_(PlanReads(AllChannels(config), config.max_read_gap)),
       input_(65536, 0),
       holding_(65536, 0),
       where_("A/D module " + config.host + ":" + std::to_string(config.port)) {}
@@ -213,6 +242,11 @@ Status ModbusAdClient::Poll(const SessionClock& clock, InputSample* sample) {
     sample->raw[c.transducer] = d.raw;
     sample->health[c.transducer] = d.health;
     sample->status_code[c.transducer] = d.status_code;
+  }
+  sample->has_attitude = layout_.inclinometer.has_value();
+  for (int axis = 0; axis < kNumAttitudeAxes; ++axis) sample->attitude[axis] = {};
+  for (const ChannelConfig& c : config_.attitude_channels) {
+    sample->attitude[c.attitude] = DecodeAttitudeChannel(c, input_.data(), holding_.data());
   }
   sample->taken_ns = start_ns + (end_ns - start_ns) / 2;
   sample->received_ns = end_ns;

@@ -10,6 +10,8 @@
 //            the transducer's calibration, FORMATS.md);
 // a non-zero status register (1 burnout, 2 over-range, 3 under-range, other
 // codes unknown) or a non-finite value makes the reading NaN with that reason.
+// Inclinometer channels (InputConfig::attitude_channels) are read in the same
+// requests and decoded by DecodeAttitudeChannel into the sample's attitude.
 // Every request and the connect are bounded by the configured timeout; any
 // failure closes the connection (the caller reconnects with backoff), so a
 // late answer can never be taken for the next poll's.
@@ -50,6 +52,18 @@ struct DecodedChannel {
 };
 DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& transducer,
                              const uint16_t* input_registers, const uint16_t* holding_registers);
+
+// The largest inclinometer reading the estimator uses (degrees; beyond it the
+// machine is taken as level: pose_estimator.h AttitudeSource::kLevelAssumed).
+constexpr double kMaxInclinometerDeg = 45.0;
+
+// Decodes an inclinometer channel (quantity degrees): value = raw * scale +
+// offset in degrees. A status register not 0 or a non-finite value gives NaN
+// with the reason; a finite value beyond +/-kMaxInclinometerDeg is kept with
+// health kBeyondLimit.
+AttitudeChannelSample DecodeAttitudeChannel(const ChannelConfig& channel,
+                                            const uint16_t* input_registers,
+                                            const uint16_t* holding_registers);
 
 class ModbusAdClient {
  public:

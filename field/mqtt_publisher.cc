@@ -126,6 +126,57 @@ std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
   AppendKey("sigma_heading_deg", &out);
   AppendNumber(valid ? RadToDeg(std::sqrt(report.covariance(2, 2))) : nan, &out);
   out.push_back(',');
+  if (layout.inclinometer) {
+    // The full pose: the attitude the fit used (the covariance above holds
+    // its uncertainty), where it came from and, when the machine was taken
+    // as level, why (the A/D module's verdict per axis).
+    const bool modelled = valid && report.attitude_source != AttitudeSource::kPlanar;
+    const Eigen::Matrix<double, 6, 6>& F = report.full_covariance;
+    AppendKey("z", &out);
+    AppendNumber(modelled ? report.full_pose.z : nan, &out);
+    out.push_back(',');
+    AppendKey("roll_deg", &out);
+    AppendNumber(modelled ? RadToDeg(report.full_pose.roll_rad) : nan, &out);
+    out.push_back(',');
+    AppendKey("pitch_deg", &out);
+    AppendNumber(modelled ? RadToDeg(report.full_pose.pitch_rad) : nan, &out);
+    out.push_back(',');
+    AppendKey("sigma_z", &out);
+    AppendNumber(modelled ? std::sqrt(F(2, 2)) : nan, &out);
+    out.push_back(',');
+    AppendKey("sigma_roll_deg", &out);
+    AppendNumber(modelled ? RadToDeg(std::sqrt(F(3, 3))) : nan, &out);
+    out.push_back(',');
+    AppendKey("sigma_pitch_deg", &out);
+    AppendNumber(modelled ? RadToDeg(std::sqrt(F(4, 4))) : nan, &out);
+    out.push_back(',');
+    AppendKey("attitude", &out);
+    if (modelled) {
+      AppendString(AttitudeSourceName(report.attitude_source), &out);
+    } else {
+      out.append("null");
+    }
+    out.push_back(',');
+    AppendKey("attitude_reason", &out);
+    AppendString(
+        report.attitude_source == AttitudeSource::kLevelAssumed ? sample.AttitudeProblem() : "",
+        &out);
+    out.push_back(',');
+    AppendKey("inclinometer", &out);
+    out.push_back('[');
+    for (int axis = 0; axis < kNumAttitudeAxes; ++axis) {
+      const AttitudeChannelSample& a = sample.attitude[axis];
+      if (axis > 0) out.push_back(',');
+      out.append("{\"axis\":");
+      AppendString(AttitudeAxisName(axis), &out);
+      out.append(",\"reading\":");
+      AppendNumber(a.value, &out);
+      out.append(",\"health\":");
+      AppendString(ChannelHealthName(a.health), &out);
+      out.push_back('}');
+    }
+    out.append("],");
+  }
   AppendKey("message", &out);
   AppendString(report.message, &out);
   out.push_back(',');

@@ -67,6 +67,16 @@ PlcPose PlcPoseFromReport(const PoseReport& report, uint32_t sequence, int64_t t
   for (int i = 0; i < n; ++i) {
     if (!report.transducers[i].used) p.excluded_mask |= uint64_t{1} << i;
   }
+  p.attitude_source = report.attitude_source;
+  if (report.attitude_source != AttitudeSource::kPlanar) {
+    const auto& c = report.full_covariance;  // x, y, z, roll, pitch, heading
+    p.z = report.full_pose.z;
+    p.roll_deg = RadToDeg(report.full_pose.roll_rad);
+    p.pitch_deg = RadToDeg(report.full_pose.pitch_rad);
+    p.sigma_z = SigmaOf(c(2, 2));
+    p.sigma_roll_deg = RadToDeg(SigmaOf(c(3, 3)));
+    p.sigma_pitch_deg = RadToDeg(SigmaOf(c(4, 4)));
+  }
   p.sequence = sequence;
   p.taken_ns = taken_ns;
   return p;
@@ -86,9 +96,13 @@ float GetFloat32(const uint16_t* regs) {
   return v;
 }
 
+int PlcRegisterCountFor(const Layout& layout) {
+  return layout.inclinometer ? kPlcFullPoseRegisterCount : kPlcRegisterCount;
+}
+
 void EncodePlcRegisters(const PlcPose& pose, uint16_t heartbeat, int64_t now_ns, int stale_after_ms,
-                        uint16_t* regs) {
-  std::memset(regs, 0, sizeof(uint16_t) * kPlcRegisterCount);
+                        uint16_t* regs, int count) {
+  std::memset(regs, 0, sizeof(uint16_t) * count);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   PlcStatus status = PlcStatus::kStarting;
   int64_t age_ms = 65535;
@@ -119,10 +133,25 @@ void EncodePlcRegisters(const PlcPose& pose, uint16_t heartbeat, int64_t now_ns,
   regs[22] = static_cast<uint16_t>((mask >> 16) & 0xffff);
   regs[23] = static_cast<uint16_t>((mask >> 32) & 0xffff);
   regs[24] = static_cast<uint16_t>((mask >> 48) & 0xffff);
+  if (count < kPlcFullPoseRegisterCount) return;
+  const bool has_attitude = has_pose && pose.attitude_source != AttitudeSource::kPlanar;
+  const double attitude[6] = {pose.z,       pose.roll_deg,       pose.pitch_deg,
+                              pose.sigma_z, pose.sigma_roll_deg, pose.sigma_pitch_deg};
+  for (int k = 0; k < 6; ++k) {
+    SetFloat32(has_attitude ? static_cast<float>(attitude[k]) : nan, regs + 25 + 2 * k);
+  }
+  regs[37] = !has_attitude ? 0 : pose.attitude_source == AttitudeSource::kInclinometer ? 1 : 2;
 }
 
-PlcReading DecodePlcRegisters(const uint16_t* regs) {
+PlcReading DecodePlcRegisters(const uint16_t* regs, int count) {
   PlcReading r;
+  float* const a[6] = {&r.z,       &r.roll_deg,       &r.pitch_deg,
+                       &r.sigma_z, &r.sigma_roll_deg, &r.sigma_pitch_deg};
+  for (int k = 0; k < 6; ++k) {
+    *a[k] = count >= kPlcFullPoseRegisterCount ? GetFloat32(regs + 25 + 2 * k)
+                                               : std::numeric_limits<float>::quiet_NaN();
+  }
+  r.attitude_source = count >= kPlcFullPoseRegisterCount ? regs[37] : 0;
   float* const f[8] = {&r.x,           &r.y,
                        &r.heading_deg, &r.sigma_x,
                        &r.sigma_y,     &r.sigma_heading_deg,

@@ -11,6 +11,15 @@
 //   20-21 sample sequence number (uint32).
 // Extension (registers 22-24): the excluded mask of transducers 16-31, 32-47,
 // 48-63 (bit i of register 22 = transducer 16 + i).
+// Extension, the full pose (registers 25-37, served only for a layout that
+// declares an inclinometer; a planar daemon serves 0-24 exactly as before):
+//   25-26 z, 27-28 roll_deg, 29-30 pitch_deg, 31-32 sigma_z,
+//   33-34 sigma_roll_deg, 35-36 sigma_pitch_deg (float32: the attitude the
+//   fit used and its 1-sigma, PoseReport::full_pose / full_covariance);
+//   37 attitude source (uint16): 0 none (no pose: status 3, 4, 5),
+//   1 inclinometer, 2 level_assumed (the inclinometer's reading was not
+//   usable: the machine taken as level, its uncertainty carried).
+// With status 3, 4 or 5 the floats 25-36 are NaN and 37 is 0, like the pose.
 //
 // Never an old pose presented as current: EncodePlcRegisters computes the
 // status at the moment of reading. No pose yet: 5 (starting). The last pose
@@ -30,7 +39,10 @@
 namespace wirepose {
 namespace field {
 
-constexpr int kPlcRegisterCount = 25;  // 0-21 of FORMATS.md, 22-24 extension
+constexpr int kPlcRegisterCount = 25;          // 0-21 of FORMATS.md, 22-24 extension
+constexpr int kPlcFullPoseRegisterCount = 38;  // plus 25-37, the full-pose extension
+// The registers a daemon serves: 38 for a layout with an inclinometer, else 25.
+int PlcRegisterCountFor(const Layout& layout);
 
 enum class PlcStatus : uint16_t {
   kOk = 0,
@@ -51,6 +63,11 @@ struct PlcPose {
   double sigma_x = 0, sigma_y = 0, sigma_heading_deg = 0;
   double hpl = 0, heading_pl_deg = 0;
   uint64_t excluded_mask = 0;  // bit i = layout transducer i not used
+  // The full pose (attitude_source != kPlanar): z (layout units), roll, pitch
+  // (degrees) and their 1-sigma.
+  AttitudeSource attitude_source = AttitudeSource::kPlanar;
+  double z = 0, roll_deg = 0, pitch_deg = 0;
+  double sigma_z = 0, sigma_roll_deg = 0, sigma_pitch_deg = 0;
   uint32_t sequence = 0;
   int64_t taken_ns = 0;  // monotonic time the readings were taken
 };
@@ -62,9 +79,10 @@ PlcPose PlcPoseFromReport(const PoseReport& report, uint32_t sequence, int64_t t
 void SetFloat32(float v, uint16_t* regs);
 float GetFloat32(const uint16_t* regs);
 
-// Fills regs[0..kPlcRegisterCount) for a read at monotonic time now_ns.
+// Fills regs[0..count) for a read at monotonic time now_ns; `count` is
+// kPlcRegisterCount or kPlcFullPoseRegisterCount.
 void EncodePlcRegisters(const PlcPose& pose, uint16_t heartbeat, int64_t now_ns, int stale_after_ms,
-                        uint16_t* regs);
+                        uint16_t* regs, int count = kPlcRegisterCount);
 
 // What a controller reads back (tests, benchmarks, commissioning tools).
 struct PlcReading {
@@ -72,8 +90,11 @@ struct PlcReading {
   uint16_t status, excluded, heartbeat, age_ms;
   uint32_t sequence;
   uint64_t excluded_mask;  // registers 17 and 22-24 combined
+  // Registers 25-37 (NaN and 0 when `count` was kPlcRegisterCount).
+  float z, roll_deg, pitch_deg, sigma_z, sigma_roll_deg, sigma_pitch_deg;
+  uint16_t attitude_source;
 };
-PlcReading DecodePlcRegisters(const uint16_t* regs);
+PlcReading DecodePlcRegisters(const uint16_t* regs, int count = kPlcRegisterCount);
 
 }  // namespace field
 }  // namespace wirepose

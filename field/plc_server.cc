@@ -8,8 +8,8 @@
 namespace wirepose {
 namespace field {
 
-PlcServer::PlcServer(const PlcConfig& config, int stale_after_ms)
-    : config_(config), stale_after_ms_(stale_after_ms) {}
+PlcServer::PlcServer(const PlcConfig& config, int stale_after_ms, int register_count)
+    : config_(config), stale_after_ms_(stale_after_ms), register_count_(register_count) {}
 
 PlcServer::~PlcServer() { Stop(); }
 
@@ -20,7 +20,7 @@ Status PlcServer::Start() {
     server_.reset();
     return s;
   }
-  modbus_mapping_t* mapping = modbus_mapping_new(0, 0, kPlcRegisterCount, 0);
+  modbus_mapping_t* mapping = modbus_mapping_new(0, 0, register_count_, 0);
   if (mapping == nullptr) {
     server_.reset();
     return IoError("plc: cannot allocate the register mapping");
@@ -74,7 +74,7 @@ void PlcServer::Snapshot(int64_t now_ns, uint16_t* regs) const {
     pose = pose_;
     heartbeat = heartbeat_;
   }
-  EncodePlcRegisters(pose, heartbeat, now_ns, stale_after_ms_, regs);
+  EncodePlcRegisters(pose, heartbeat, now_ns, stale_after_ms_, regs, register_count_);
 }
 
 PlcStats PlcServer::stats() const {

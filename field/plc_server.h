@@ -38,7 +38,10 @@ struct PlcStats {
 
 class PlcServer {
  public:
-  PlcServer(const PlcConfig& config, int stale_after_ms);
+  // `register_count`: kPlcRegisterCount, or kPlcFullPoseRegisterCount for a
+  // layout with an inclinometer (PlcRegisterCountFor); a read past it gets
+  // exception 02 (illegal data address).
+  PlcServer(const PlcConfig& config, int stale_after_ms, int register_count = kPlcRegisterCount);
   ~PlcServer();
   PlcServer(const PlcServer&) = delete;
   PlcServer& operator=(const PlcServer&) = delete;
@@ -50,13 +53,15 @@ class PlcServer {
 
   // Any thread; never blocks on the network. Increments the heartbeat.
   void Publish(const PlcPose& pose);
-  // The registers a read at monotonic time now_ns would return.
+  // The registers a read at monotonic time now_ns would return
+  // (register_count of them).
   void Snapshot(int64_t now_ns, uint16_t* regs) const;
   PlcStats stats() const;
 
  private:
   PlcConfig config_;
   int stale_after_ms_;
+  int register_count_;
   mutable std::mutex mutex_;
   PlcPose pose_;            // guarded by mutex_
   uint16_t heartbeat_ = 0;  // guarded by mutex_

@@ -100,19 +100,39 @@ void AppendLog::Close() {
 }
 
 std::string RawLogHeader(const Layout& layout) {
+  const bool attitude = layout.inclinometer.has_value();
   std::string h = "t";
   for (const Transducer& t : layout.transducers) h += "," + t.id;
+  if (attitude) h += ",roll_deg,pitch_deg";
   h += ",t_received";
   for (const Transducer& t : layout.transducers) h += ",raw_" + t.id;
+  if (attitude) h += ",raw_roll_deg,raw_pitch_deg";
   for (const Transducer& t : layout.transducers) h += ",ad_" + t.id;
+  if (attitude) h += ",ad_roll_deg,ad_pitch_deg";
   return h + "\n";
 }
 
 void AppendRawLogRow(const InputSample& sample, std::string* out) {
+  // An inclinometer value as the estimator got it: an infinity (a file's
+  // "inf") is written as such, so the replay gives the estimator's message for
+  // it again (a cable reading cannot be infinite here).
+  auto angle = [out](double v) {
+    if (std::isinf(v)) {
+      out->append(v > 0 ? "inf" : "-inf");
+    } else {
+      AppendExact(v, out);
+    }
+  };
   AppendExact(sample.t, out);
   for (int i = 0; i < sample.readings.size(); ++i) {
     out->push_back(',');
     AppendExact(sample.readings[i], out);
+  }
+  if (sample.has_attitude) {
+    for (const AttitudeChannelSample& a : sample.attitude) {
+      out->push_back(',');
+      angle(a.value);
+    }
   }
   out->push_back(',');
   AppendExact(sample.t_received, out);
@@ -120,9 +140,21 @@ void AppendRawLogRow(const InputSample& sample, std::string* out) {
     out->push_back(',');
     AppendExact(sample.raw[i], out);
   }
+  if (sample.has_attitude) {
+    for (const AttitudeChannelSample& a : sample.attitude) {
+      out->push_back(',');
+      angle(a.raw);
+    }
+  }
   for (size_t i = 0; i < sample.health.size(); ++i) {
     out->push_back(',');
     out->append(ChannelHealthName(sample.health[i]));
+  }
+  if (sample.has_attitude) {
+    for (const AttitudeChannelSample& a : sample.attitude) {
+      out->push_back(',');
+      out->append(ChannelHealthName(a.health));
+    }
   }
   out->push_back('\n');
 }

@@ -6,7 +6,11 @@
 //                     t, one column per transducer in layout units, empty =
 //                     missing) plus t_received, raw_<id> (the register value
 //                     or file value before scaling) and ad_<id> (the A/D
-//                     module's verdict: ok, burnout, over_range, ...);
+//                     module's verdict: ok, burnout, over_range, ...); for
+//                     a layout with an inclinometer also roll_deg, pitch_deg
+//                     after the transducers' columns (FORMATS.md readings
+//                     columns: what the estimator got, empty = missing), and
+//                     raw_roll_deg, raw_pitch_deg, ad_roll_deg, ad_pitch_deg;
 //                     numbers with the shortest text that reads back to the
 //                     same double, so the estimator sees the same input again;
 //   poses-STAMP.csv   every pose (io/poses_csv.h), one row per raw row;

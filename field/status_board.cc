@@ -122,6 +122,22 @@ void StatusBoard::OnSample(const InputSample& sample, const PoseReport& report,
       reasons_[i] = reason;
     }
   }
+  // The attitude: taken as level (with the A/D reason) or measured again.
+  if (layout.inclinometer && report.status != PoseStatus::kInvalid) {
+    std::string attitude = AttitudeSourceName(report.attitude_source);
+    if (report.attitude_source == AttitudeSource::kLevelAssumed) {
+      const std::string problem = sample.AttitudeProblem();
+      if (!problem.empty()) attitude += ": " + problem;
+    }
+    if (attitude != attitude_state_) {
+      if (!attitude_state_.empty() || report.attitude_source != AttitudeSource::kInclinometer) {
+        AddEventLocked(sample.t, report.attitude_source == AttitudeSource::kInclinometer
+                                     ? std::string("attitude from the inclinometer again")
+                                     : "attitude " + attitude + " (machine taken as level)");
+      }
+      attitude_state_ = attitude;
+    }
+  }
 }
 
 void StatusBoard::OnInputEvent(const InputEvent& event) {
@@ -190,6 +206,30 @@ json StatusBoard::Json(int64_t now_ns) const {
         {"excluded", excluded},
         {"message", r.message},
         {"seq", sample_.sequence}};
+    if (layout.inclinometer) {
+      const bool modelled = valid && r.attitude_source != AttitudeSource::kPlanar;
+      const auto& F = r.full_covariance;
+      json& p = j["pose"];
+      p["z"] = modelled ? Num(r.full_pose.z) : json(nullptr);
+      p["roll_deg"] = modelled ? Num(RadToDeg(r.full_pose.roll_rad)) : json(nullptr);
+      p["pitch_deg"] = modelled ? Num(RadToDeg(r.full_pose.pitch_rad)) : json(nullptr);
+      p["sigma_z"] = modelled ? Num(std::sqrt(F(2, 2))) : json(nullptr);
+      p["sigma_roll_deg"] = modelled ? Num(RadToDeg(std::sqrt(F(3, 3)))) : json(nullptr);
+      p["sigma_pitch_deg"] = modelled ? Num(RadToDeg(std::sqrt(F(4, 4)))) : json(nullptr);
+      p["attitude"] = modelled ? json(AttitudeSourceName(r.attitude_source)) : json(nullptr);
+      p["attitude_reason"] =
+          r.attitude_source == AttitudeSource::kLevelAssumed ? sample_.AttitudeProblem() : "";
+      json axes = json::array();
+      for (int axis = 0; axis < kNumAttitudeAxes; ++axis) {
+        const AttitudeChannelSample& a = sample_.attitude[axis];
+        axes.push_back({{"axis", AttitudeAxisName(axis)},
+                        {"health", ChannelHealthName(a.health)},
+                        {"status_code", a.status_code},
+                        {"raw", Num(a.raw)},
+                        {"reading", Num(a.value)}});
+      }
+      j["inclinometer"] = axes;
+    }
     json channels = json::array();
     for (int i = 0; i < layout.num_transducers(); ++i) {
       const bool have = i < static_cast<int>(r.transducers.size());

@@ -6,7 +6,9 @@
 // JSON (Json) under the same mutex. The board also keeps:
 //   - the last events ("alarms"): pose status changes with the estimator's
 //     message, a transducer left out or taken back with its reason (the A/D
-//     module's, e.g. "burnout", when it flagged the channel), input lost /
+//     module's, e.g. "burnout", when it flagged the channel), the attitude
+//     taken as level (with the inclinometer axis's A/D verdict) or measured
+//     again (a layout with an inclinometer), input lost /
 //     back / stale, output problems; newest first, status_page.alarms_kept;
 //   - the latency of every sample from the A/D answer to the PLC registers
 //     updated, in a 1 us histogram (0-20 ms, then an overflow count), whose
@@ -86,6 +88,7 @@ class StatusBoard {
   InputSample sample_;
   PoseReport report_;
   std::vector<std::string> reasons_;  // per transducer, the last reason shown ("" = used)
+  std::string attitude_state_;        // the last attitude source shown, with its reason
   PoseStatus last_status_ = PoseStatus::kOk;
   bool have_status_ = false;
   std::deque<std::pair<double, std::string>> events_;

@@ -39,6 +39,9 @@ svg text{font-family:sans-serif}
 <tr><th>sigma heading (deg)</th><td class="num" id="pose-sigma-h">-</td></tr>
 <tr><th>protection level</th><td class="num" id="pose-hpl">-</td></tr>
 <tr><th>heading PL (deg)</th><td class="num" id="pose-hpl-h">-</td></tr>
+<tr><th>z / roll / pitch (deg)</th><td class="num" id="pose-att">-</td></tr>
+<tr><th>sigma z / roll / pitch</th><td class="num" id="pose-att-sigma">-</td></tr>
+<tr><th>attitude</th><td id="pose-att-src" class="l">-</td></tr>
 <tr><th>sample</th><td class="num" id="pose-seq">-</td></tr>
 <tr><th>input</th><td id="input" class="l">-</td></tr>
 <tr><th>latency p50 / p99</th><td class="num" id="latency">-</td></tr>
@@ -111,10 +114,15 @@ setText("pose-status",p?(p.status+(p.current?"":" (stale)")+(p.message?": "+p.me
 setText("pose-x",p?f(p.x,3):"-");setText("pose-y",p?f(p.y,3):"-");setText("pose-heading",p?f(p.heading_deg,2):"-");
 setText("pose-sigma",p?f(p.sigma_x,3)+" / "+f(p.sigma_y,3):"-");setText("pose-sigma-h",p?f(p.sigma_heading_deg,3):"-");
 setText("pose-hpl",p?f(p.hpl,3):"-");setText("pose-hpl-h",p?f(p.heading_pl_deg,2):"-");setText("pose-seq",p?String(p.seq):"-");
+var att=p&&("attitude" in p);
+setText("pose-att",att?f(p.z,3)+" / "+f(p.roll_deg,2)+" / "+f(p.pitch_deg,2):"planar (not modelled)");
+setText("pose-att-sigma",att?f(p.sigma_z,3)+" / "+f(p.sigma_roll_deg,2)+" / "+f(p.sigma_pitch_deg,2):"-");
+setText("pose-att-src",att?(p.attitude===null?"-":p.attitude+(p.attitude_reason?": "+p.attitude_reason:"")):"planar");
 setText("input",s.input.type+" "+s.input.source+": "+st+(s.input.age_ms!==null?" (age "+s.input.age_ms+" ms)":"")+(s.input.failures>0?", "+s.input.failures+" failures: "+s.input.last_error:""));
 setText("latency",f(s.latency_us.p50,0)+" / "+f(s.latency_us.p99,0)+" us");
 var rows=['<tr><th>cable</th><th>A/D</th><th>raw</th><th>reading</th><th>used</th><th>reason</th><th>residual</th></tr>'];
 s.channels.forEach(function(c){rows.push('<tr class="channel"><td class="l">'+esc(c.id)+'</td><td class="l">'+esc(c.health)+'</td><td>'+f(c.raw,0)+'</td><td>'+f(c.reading,4)+'</td><td>'+(c.used?"yes":"no")+'</td><td class="l">'+esc(c.reason||"")+'</td><td>'+f(c.residual,4)+'</td></tr>');});
+(s.inclinometer||[]).forEach(function(a){rows.push('<tr class="inclinometer"><td class="l">'+esc(a.axis)+'</td><td class="l">'+esc(a.health)+'</td><td>'+f(a.raw,0)+'</td><td>'+f(a.reading,2)+'</td><td>'+(p&&p.attitude==="inclinometer"?"yes":"no")+'</td><td class="l"></td><td></td></tr>');});
 document.getElementById("channels").innerHTML=rows.join("");
 document.getElementById("alarms").innerHTML=s.alarms.map(function(a){var d=new Date(a.t*1000);return '<li>'+d.toISOString().substr(11,12)+' '+esc(a.text)+'</li>';}).join("");
 setText("outputs",JSON.stringify(s.outputs,null,1));

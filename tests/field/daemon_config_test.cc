@@ -308,6 +308,126 @@ TEST(DaemonConfig, VoltsNeedACalibration) {
   EXPECT_TRUE(Parse(c, &config, &ok)) << AllErrors(ok);
 }
 
+// The nominal layout with an inclinometer (FORMATS.md "inclinometer"), and the
+// shipped config reading its two axes (int16 hundredths of a degree, status
+// registers 108 and 109).
+json InclinometerConfig(const field_test::TempDir& dir) {
+  json layout = json::parse(field_test::ReadText(SourcePath("data/layouts/ic9254_nominal.json")));
+  layout["inclinometer"] = {{"sigma_deg", 0.1}};
+  field_test::WriteText(dir / "tilt.json", layout.dump());
+  json c = BaseConfig();
+  c["layout"] = dir / "tilt.json";
+  c["input"]["channels"].push_back({{"attitude", "roll_deg"},
+                                    {"register", 8},
+                                    {"table", "input"},
+                                    {"format", "int16"},
+                                    {"scale", 0.01},
+                                    {"offset", 0},
+                                    {"quantity", "degrees"},
+                                    {"status_register", 108}});
+  c["input"]["channels"].push_back(
+      {{"attitude", "pitch_deg"}, {"register", 9}, {"format", "int16"}, {"scale", 0.01}});
+  return c;
+}
+
+TEST(DaemonConfig, InclinometerChannels) {
+  field_test::TempDir dir;
+  const json c = InclinometerConfig(dir);
+  DaemonConfig config;
+  ConfigErrors errors;
+  ASSERT_TRUE(Parse(c, &config, &errors)) << AllErrors(errors);
+  ASSERT_EQ(config.input.channels.size(), 4u);  // the transducers', as before
+  ASSERT_EQ(config.input.attitude_channels.size(), 2u);
+  const ChannelConfig& roll = config.input.attitude_channels[0];
+  const ChannelConfig& pitch = config.input.attitude_channels[1];
+  EXPECT_EQ(roll.attitude, 0);
+  EXPECT_EQ(roll.transducer, -1);
+  EXPECT_EQ(roll.address, 8);
+  EXPECT_EQ(roll.format, RegisterFormat::kInt16);
+  EXPECT_EQ(roll.scale, 0.01);
+  EXPECT_EQ(roll.quantity, ChannelQuantity::kDegrees);
+  EXPECT_EQ(roll.status_address, 108);
+  EXPECT_EQ(pitch.attitude, 1);
+  EXPECT_EQ(pitch.address, 9);
+  EXPECT_EQ(pitch.quantity, ChannelQuantity::kDegrees);  // the default for an axis
+  EXPECT_EQ(pitch.status_address, -1);
+  EXPECT_EQ(AllChannels(config.input).size(), 6u);
+  // A layout with an inclinometer and no attitude channel is allowed (the
+  // daemon warns: every pose level_assumed).
+  json none = c;
+  none["input"]["channels"].erase(5);
+  none["input"]["channels"].erase(4);
+  ConfigErrors e2;
+  ASSERT_TRUE(Parse(none, &config, &e2)) << AllErrors(e2);
+  EXPECT_TRUE(config.input.attitude_channels.empty());
+}
+
+TEST(DaemonConfig, InclinometerChannelRefusals) {
+  field_test::TempDir dir;
+  const json base = InclinometerConfig(dir);
+  const std::vector<BadCase> cases = {
+      {"no inclinometer in the layout",
+       [](json* c) { (*c)["layout"] = SourcePath("data/layouts/ic9254_nominal.json"); },
+       "c.json: input.channels[4].attitude: an inclinometer channel, but the layout declares no "
+       "inclinometer"},
+      {"axis twice", [](json* c) { (*c)["input"]["channels"][5]["attitude"] = "roll_deg"; },
+       "input.channels[5].attitude: \"roll_deg\" has a channel already"},
+      {"one axis only", [](json* c) { (*c)["input"]["channels"].erase(5); },
+       "input.channels: an inclinometer channel for roll_deg but none for pitch_deg (both axes "
+       "or none)"},
+      {"only pitch", [](json* c) { (*c)["input"]["channels"].erase(4); },
+       "input.channels: an inclinometer channel for pitch_deg but none for roll_deg"},
+      {"quantity volts", [](json* c) { (*c)["input"]["channels"][4]["quantity"] = "volts"; },
+       "input.channels[4].quantity: \"volts\", but an inclinometer axis is read in \"degrees\""},
+      {"quantity typo", [](json* c) { (*c)["input"]["channels"][4]["quantity"] = "degree"; },
+       "input.channels[4].quantity: \"degree\" is not one of volts, length, degrees (did you mean "
+       "\"degrees\"?)"},
+      {"degrees on a cable", [](json* c) { (*c)["input"]["channels"][0]["quantity"] = "degrees"; },
+       "input.channels[0].quantity: \"degrees\" is for an inclinometer axis"},
+      {"axis name typo", [](json* c) { (*c)["input"]["channels"][4]["attitude"] = "rol_deg"; },
+       "input.channels[4].attitude: \"rol_deg\" is not one of roll_deg, pitch_deg (did you mean "
+       "\"roll_deg\"?)"},
+      {"key typo", [](json* c) { (*c)["input"]["channels"][4]["atitude"] = "x"; },
+       "input.channels[4].atitude: unknown key (did you mean \"attitude\"?)"},
+      {"transducer and attitude",
+       [](json* c) { (*c)["input"]["channels"][4]["transducer"] = "T1"; },
+       "input.channels[4]: give \"transducer\" (a cable) or \"attitude\" (an inclinometer axis), "
+       "not both"},
+      {"register of a cable", [](json* c) { (*c)["input"]["channels"][5]["register"] = 2; },
+       "input.channels: input register 2 is used twice: the value of \"T3\" and the value of "
+       "\"pitch_deg\""},
+      {"status register of a cable",
+       [](json* c) { (*c)["input"]["channels"][4]["status_register"] = 101; },
+       "input register 101 is used twice: the status register of \"T2\" and the status register "
+       "of \"roll_deg\""},
+      {"no register", [](json* c) { (*c)["input"]["channels"][4].erase("register"); },
+       "input.channels[4].register: missing (an integer)"},
+      {"zero scale", [](json* c) { (*c)["input"]["channels"][5]["scale"] = 0; },
+       "input.channels[5].scale: must not be 0"},
+  };
+  for (const BadCase& bad : cases) {
+    json c = base;
+    bad.mutate(&c);
+    DaemonConfig config;
+    ConfigErrors errors;
+    EXPECT_FALSE(Parse(c, &config, &errors)) << bad.name;
+    EXPECT_NE(AllErrors(errors).find(bad.expected), std::string::npos)
+        << bad.name << ": expected \"" << bad.expected << "\" in\n"
+        << AllErrors(errors);
+    // Every message names the config and a path.
+    for (const std::string& m : errors.messages) EXPECT_EQ(m.rfind("c.json: ", 0), 0u) << m;
+  }
+  // Without a layout inclinometer, two axes give one message per channel, and
+  // no "both axes" message on top.
+  json c = base;
+  c["layout"] = SourcePath("data/layouts/ic9254_nominal.json");
+  c["input"]["channels"].erase(5);
+  DaemonConfig config;
+  ConfigErrors errors;
+  EXPECT_FALSE(Parse(c, &config, &errors));
+  EXPECT_EQ(errors.messages.size(), 1u) << AllErrors(errors);
+}
+
 }  // namespace
 }  // namespace field
 }  // namespace wirepose

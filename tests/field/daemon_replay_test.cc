@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "common/csv_table.h"
 #include "field/daemon.h"
 #include "io/estimate_run.h"
 #include "simulator/simulator.h"
@@ -274,6 +275,110 @@ TEST(DaemonReplay, MalformedFileStopsWithTheLineAndFails) {
   EXPECT_NE(all.find("bad.csv:3"), std::string::npos) << all;
   // The good row was logged and estimated.
   EXPECT_EQ(daemon.logs()->stats().pose_rows, 1u);
+}
+
+// A tilted machine replayed from a file with inclinometer columns: the daemon
+// gives the offline poses (full-pose columns included) bit for bit, and its
+// raw log, which carries roll_deg and pitch_deg, replays to them again. Rows
+// with an unusable attitude (empty, beyond 45 deg, infinite) are level_assumed
+// both ways.
+TEST(DaemonReplay, InclinometerFileAndItsRawLogReplayBitForBit) {
+  TempDir dir;
+  json layout_json = json::parse(ReadText(SourcePath("data/layouts/ic9254_nominal.json")));
+  layout_json["inclinometer"] = {{"sigma_deg", 0.1}, {"roll_offset_deg", 0.3}};
+  const std::string layout_path = dir / "tilt.json";
+  field_test::WriteText(layout_path, layout_json.dump());
+  Layout layout;
+  ASSERT_TRUE(LoadLayout(layout_path, &layout).ok());
+  Maneuver m;
+  ASSERT_TRUE(Maneuver::Reference("crosscut", &m));
+  SimulationOptions options;
+  options.seed = 6;
+  options.seam.kind = SeamKind::kGradient;
+  options.seam.slope_deg = 5.0;
+  options.seam.direction_deg = 20.0;
+  options.inclinometer.enabled = true;
+  options.inclinometer.roll_offset_deg = 0.3;
+  SimulationResult run;
+  const Trajectory traj = Trajectory::FromManeuver(m);
+  ASSERT_TRUE(Simulate(layout, traj, traj.SampleTimes(5.0), options, &run).ok());
+  // Unusable attitudes on three rows (data rows 40, 41, 42).
+  std::istringstream in(SimulatedReadingsCsv(layout, run, false));
+  std::string line, text;
+  std::getline(in, line);
+  ASSERT_NE(line.find(",roll_deg,pitch_deg"), std::string::npos) << line;
+  text = line + "\n";
+  for (int row = 0; std::getline(in, line); ++row) {
+    std::vector<std::string> f;
+    std::istringstream fields(line);
+    std::string v;
+    while (std::getline(fields, v, ',')) f.push_back(v);
+    if (row == 40) f[5] = "";     // roll missing
+    if (row == 41) f[6] = "50";   // pitch beyond 45 deg
+    if (row == 42) f[5] = "inf";  // not finite
+    std::string joined;
+    for (size_t k = 0; k < f.size(); ++k) joined += (k ? "," : "") + f[k];
+    // A trailing empty field is dropped by getline: keep the column count.
+    text += joined + (line.back() == ',' ? "," : "") + "\n";
+  }
+  const std::string readings = dir / "tilted.csv";
+  field_test::WriteText(readings, text);
+
+  json c = {
+      {"layout", layout_path},
+      {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
+      {"log_dir", dir / "logs"},
+      {"estimator", {{"recovery_samples", 8}}}};
+  DaemonConfig config;
+  ConfigErrors errors;
+  ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors))
+      << errors.messages[0];
+  Daemon daemon(config, [](int, const std::string&) {});
+  ASSERT_TRUE(daemon.Start().ok());
+  ASSERT_TRUE(field_test::WaitFor([&] { return daemon.finished(); }, 20000));
+  daemon.Stop();
+  ASSERT_FALSE(daemon.input_failed());
+  const std::string logged = ReadText(daemon.logs()->poses_path());
+  const std::string raw = ReadText(daemon.logs()->raw_path());
+  EXPECT_GT(std::count(logged.begin(), logged.end(), '\n'), 300);
+  // The full-pose columns, and the raw log's inclinometer columns.
+  EXPECT_NE(logged.substr(0, logged.find('\n')).find(",z,roll_deg,pitch_deg,"), std::string::npos);
+  const std::string raw_header = raw.substr(0, raw.find('\n'));
+  EXPECT_EQ(raw_header,
+            "t,T1,T2,T3,T4,roll_deg,pitch_deg,t_received,raw_T1,raw_T2,raw_T3,raw_T4,"
+            "raw_roll_deg,raw_pitch_deg,ad_T1,ad_T2,ad_T3,ad_T4,ad_roll_deg,ad_pitch_deg");
+  EXPECT_TRUE(logged == Offline(config, readings, false))
+      << "the daemon's poses differ from the offline run";
+  EXPECT_TRUE(Offline(config, daemon.logs()->raw_path(), false) == logged)
+      << "the raw log does not replay to the logged poses";
+  // The attitude was measured (and not level) on most rows, taken as level
+  // on the three bad ones.
+  CsvTable table;
+  ASSERT_TRUE(ParseCsvTable(logged, "poses", &table).ok());
+  const int attitude = table.Column("attitude"), roll = table.Column("roll_deg"),
+            pitch = table.Column("pitch_deg"), message = table.Column("message");
+  ASSERT_GE(attitude, 0);
+  int inclinometer = 0, tilted = 0;
+  const int n = static_cast<int>(table.rows.size());
+  for (int r = 0; r < n; ++r) {
+    if (table.rows[r][attitude] != "inclinometer") continue;
+    ++inclinometer;
+    double a = 0, b = 0;
+    ASSERT_TRUE(table.GetDouble(r, roll, &a).ok());
+    ASSERT_TRUE(table.GetDouble(r, pitch, &b).ok());
+    if (std::fabs(a) + std::fabs(b) > 1.0) ++tilted;
+  }
+  EXPECT_EQ(inclinometer, n - 3);
+  EXPECT_GT(tilted, n / 2);
+  for (int row : {40, 41, 42}) {
+    EXPECT_EQ(table.rows[row][attitude], "level_assumed") << row;
+    EXPECT_NE(table.rows[row][message].find("machine taken as level"), std::string::npos)
+        << table.rows[row][message];
+  }
+  // The raw log says why, per axis.
+  EXPECT_NE(raw.find(",no_data,ok\n"), std::string::npos);       // row 40: roll empty
+  EXPECT_NE(raw.find(",ok,beyond_limit\n"), std::string::npos);  // row 41
+  EXPECT_NE(raw.find(",bad_value,ok\n"), std::string::npos);     // row 42
 }
 
 }  // namespace

@@ -289,6 +289,23 @@ class PlcClient {
     *reading = field::DecodePlcRegisters(regs);
     return true;
   }
+  // Reads `count` registers from 0 (kPlcFullPoseRegisterCount for the
+  // full-pose extension) into *reading and, if given, raw; false when the
+  // server does not answer or refuses the range (the connection is kept).
+  bool ReadCount(int count, field::PlcReading* reading, uint16_t* raw = nullptr) {
+    if (ctx_ == nullptr) {
+      field::PlcReading ignored;
+      if (!Read(&ignored)) return false;
+    }
+    uint16_t regs[field::kPlcFullPoseRegisterCount + 1] = {};
+    if (count > field::kPlcFullPoseRegisterCount + 1 ||
+        modbus_read_registers(ctx_, 0, count, regs) != count) {
+      return false;
+    }
+    if (raw != nullptr) std::copy(regs, regs + count, raw);
+    *reading = field::DecodePlcRegisters(regs, count);
+    return true;
+  }
   modbus_t* ctx() { return ctx_; }
 
  private:

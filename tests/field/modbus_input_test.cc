@@ -323,6 +323,138 @@ TEST(EncodeAdChannel, ClampsWithStatusAndInvertsDecode) {
   EXPECT_EQ(in[100], 1);
 }
 
+// --- Inclinometer channels (docs/FIELD.md "Input") ---
+
+ChannelConfig AttitudeChannel(int axis, int address, int status_address) {
+  ChannelConfig c;
+  c.attitude = axis;
+  c.address = address;
+  c.format = RegisterFormat::kInt16;
+  c.scale = 0.01;
+  c.quantity = ChannelQuantity::kDegrees;
+  c.status_address = status_address;
+  return c;
+}
+
+TEST(DecodeAttitudeChannel, ScaleStatusNonFiniteAndTheLimit) {
+  std::vector<uint16_t> in(65536, 0), hold(65536, 0);
+  ChannelConfig c = AttitudeChannel(0, 8, 108);
+  in[8] = static_cast<uint16_t>(static_cast<int16_t>(-512));
+  AttitudeChannelSample a = DecodeAttitudeChannel(c, in.data(), hold.data());
+  EXPECT_EQ(a.health, ChannelHealth::kOk);
+  EXPECT_EQ(a.raw, -512.0);
+  EXPECT_EQ(a.value, -512.0 * 0.01);
+  // Offset applies as for a cable.
+  c.offset = 1.5;
+  EXPECT_EQ(DecodeAttitudeChannel(c, in.data(), hold.data()).value, -512.0 * 0.01 + 1.5);
+  c.offset = 0;
+  // A status register not 0: missing, with the reason.
+  for (const auto& code : {std::make_pair<uint16_t, ChannelHealth>(1, ChannelHealth::kBurnout),
+                           std::make_pair<uint16_t, ChannelHealth>(2, ChannelHealth::kOverRange),
+                           std::make_pair<uint16_t, ChannelHealth>(9, ChannelHealth::kBadStatus)}) {
+    in[108] = code.first;
+    a = DecodeAttitudeChannel(c, in.data(), hold.data());
+    EXPECT_EQ(a.health, code.second);
+    EXPECT_EQ(a.status_code, code.first);
+    EXPECT_TRUE(std::isnan(a.value));
+  }
+  in[108] = 0;
+  // Beyond +/-45 deg: kept (the estimator names it), flagged.
+  in[8] = static_cast<uint16_t>(static_cast<int16_t>(4501));
+  a = DecodeAttitudeChannel(c, in.data(), hold.data());
+  EXPECT_EQ(a.health, ChannelHealth::kBeyondLimit);
+  EXPECT_EQ(a.value, 4501 * 0.01);
+  in[8] = static_cast<uint16_t>(static_cast<int16_t>(-4500));  // the limit itself is usable
+  EXPECT_EQ(DecodeAttitudeChannel(c, in.data(), hold.data()).health, ChannelHealth::kOk);
+  // A float32 NaN: bad_value, missing.
+  c.format = RegisterFormat::kFloat32;
+  c.scale = 1.0;
+  SetFloat32(std::numeric_limits<float>::quiet_NaN(), hold.data() + 20);
+  c.table = RegisterTable::kHolding;
+  c.address = 20;
+  c.status_address = -1;
+  a = DecodeAttitudeChannel(c, in.data(), hold.data());
+  EXPECT_EQ(a.health, ChannelHealth::kBadValue);
+  EXPECT_TRUE(std::isnan(a.value));
+  // The sample's view: what the estimator gets, and why not.
+  InputSample sample;
+  EXPECT_TRUE(std::isnan(sample.EstimatorAttitude().roll_deg));  // no inclinometer
+  EXPECT_EQ(sample.AttitudeProblem(), "");
+  sample.has_attitude = true;
+  sample.attitude[0] = {2.0, 200.0, ChannelHealth::kOk, 0};
+  sample.attitude[1] = {std::nan(""), 0.0, ChannelHealth::kBurnout, 1};
+  EXPECT_EQ(sample.EstimatorAttitude().roll_deg, 2.0);
+  EXPECT_TRUE(std::isnan(sample.EstimatorAttitude().pitch_deg));
+  EXPECT_EQ(sample.AttitudeProblem(), "pitch_deg burnout (status register 1)");
+}
+
+// A machine standing still on a 5 deg gradient, heading 30 deg (rolled and
+// pitched), exact readings, an inclinometer without noise.
+struct TiltedStandStill {
+  Layout layout = Nominal();
+  SimulationResult run;
+  TiltedStandStill() {
+    layout.inclinometer = Inclinometer();
+    Trajectory traj;
+    EXPECT_TRUE(Trajectory::FromSamples(
+                    {0.0, 100.0}, {Pose2(20, 1, DegToRad(30)), Pose2(20, 1, DegToRad(30))}, &traj)
+                    .ok());
+    SimulationOptions options;
+    options.errors = SensorErrorModel::None();
+    options.seam.kind = SeamKind::kGradient;
+    options.seam.slope_deg = 5.0;
+    options.inclinometer.enabled = true;
+    options.inclinometer.sigma_deg = 0.0;
+    EXPECT_TRUE(Simulate(layout, traj, traj.SampleTimes(10.0), options, &run).ok());
+  }
+};
+
+TEST(ModbusAdClient, InclinometerThroughTheStandIn) {
+  TiltedStandStill s;
+  const SimulatedSample& served = s.run.samples[0];
+  // Both angles are clearly not level (5 deg gradient at 30 deg heading).
+  ASSERT_GT(std::fabs(served.roll_reading_deg), 1.0);
+  ASSERT_GT(std::fabs(served.pitch_reading_deg), 1.0);
+  EXPECT_NEAR(served.roll_reading_deg, RadToDeg(served.truth3.roll_rad), 1e-9);
+  const int port = FreePort();
+  AdStandInOptions options;
+  options.port = port;
+  options.epoch_unix_s = field_test::WallNow();
+  options.attitude_channels = {AttitudeChannel(0, 8, 108), AttitudeChannel(1, 9, 109)};
+  // The pitch axis reads open circuit from 0.6 s on.
+  ASSERT_TRUE(ParseAdFaults("burnout:pitch_deg:0.6", s.layout, &options.faults).ok());
+  EXPECT_EQ(options.faults[0].attitude, 1);
+  AdStandIn standin(s.layout, s.run, 10.0, options);
+  ASSERT_TRUE(standin.Start().ok());
+  InputConfig config = ClientConfig(s.layout, port);
+  config.attitude_channels = options.attitude_channels;
+  ModbusAdClient client(config, s.layout);
+  ASSERT_TRUE(client.Connect().ok());
+  SessionClock clock;
+  InputSample sample;
+  ASSERT_TRUE(client.Poll(clock, &sample).ok());
+  ASSERT_TRUE(sample.has_attitude);
+  for (int axis = 0; axis < 2; ++axis) {
+    const double want = axis == 0 ? served.roll_reading_deg : served.pitch_reading_deg;
+    EXPECT_EQ(sample.attitude[axis].health, ChannelHealth::kOk);
+    // int16 hundredths: rounding is at most half of 0.01 deg.
+    EXPECT_NEAR(sample.attitude[axis].value, want, 0.005 + 1e-12) << axis;
+    EXPECT_EQ(sample.attitude[axis].value, std::round(want / 0.01) * 0.01) << axis;
+  }
+  ASSERT_TRUE(field_test::WaitFor(
+      [&] { return field_test::WallNow() > options.epoch_unix_s + 0.7; }, 2000));
+  ASSERT_TRUE(client.Poll(clock, &sample).ok());
+  EXPECT_EQ(sample.attitude[0].health, ChannelHealth::kOk);
+  EXPECT_EQ(sample.attitude[1].health, ChannelHealth::kBurnout);
+  EXPECT_EQ(sample.attitude[1].status_code, 1);
+  EXPECT_TRUE(std::isnan(sample.attitude[1].value));
+  EXPECT_TRUE(std::isnan(sample.EstimatorAttitude().pitch_deg));
+  // Bad fault items name the axis list.
+  std::vector<AdFault> faults;
+  EXPECT_NE(ParseAdFaults("burnout:yaw_deg:1", s.layout, &faults).message().find("roll_deg"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace field
 }  // namespace wirepose

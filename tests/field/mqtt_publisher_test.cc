@@ -6,11 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
 
 #include "estimator/pose2.h"
+#include "estimator/pose3.h"
 #include "tests/field/field_test_util.h"
 
 namespace wirepose {
@@ -231,6 +233,85 @@ TEST(MqttPublisher, UnresolvableHostIsAnError) {
   const Status s = pub.Start();
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("cannot resolve"), std::string::npos) << s.message();
+}
+
+TEST(PoseMessageJson, PlanarLayoutHasNoAttitudeKeys) {
+  const json m = json::parse(PoseMessageJson(AReport(), ASample(), Nominal()));
+  for (const char* key :
+       {"z", "roll_deg", "pitch_deg", "sigma_z", "attitude", "attitude_reason", "inclinometer"}) {
+    EXPECT_FALSE(m.contains(key)) << key;
+  }
+}
+
+// A real estimator report on a tilted machine: the message's attitude is the
+// report's, and its 6 x 6 covariance is the report's full covariance, whose
+// (x, y, heading) block is the planar covariance the sigmas come from.
+TEST(PoseMessageJson, FullPoseFromTheEstimator) {
+  Layout layout = Nominal();
+  layout.inclinometer = Inclinometer();  // sigma 0.1 deg
+  const Pose3 truth(20.0, 1.0, 0.0, DegToRad(3.0), DegToRad(-4.0), DegToRad(30.0));
+  Eigen::VectorXd readings(4);
+  for (int i = 0; i < 4; ++i) {
+    const Transducer& t = layout.transducers[i];
+    const Eigen::Vector3d b = layout.attachments[t.attachment].xyz_machine;
+    const Eigen::Vector3d a = layout.anchors[t.anchor].xyz_local;
+    const Eigen::Vector3d p =
+        Eigen::Vector3d(truth.x, truth.y, truth.z) +
+        Eigen::AngleAxisd(truth.heading_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+            TiltAttachment(b, truth.roll_rad, truth.pitch_rad);
+    readings[i] = (p - a).norm() - t.zero_length;
+  }
+  PoseEstimator estimator(layout);
+  ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+  InputSample sample;
+  sample.sequence = 1;
+  sample.health.assign(4, ChannelHealth::kOk);
+  sample.has_attitude = true;
+  sample.attitude[0] = {3.0, 300.0, ChannelHealth::kOk, 0};
+  sample.attitude[1] = {-4.0, -400.0, ChannelHealth::kOk, 0};
+  const PoseReport& report = estimator.Update(1.0, readings, sample.EstimatorAttitude());
+  ASSERT_NE(report.status, PoseStatus::kInvalid) << report.message;
+  ASSERT_EQ(report.attitude_source, AttitudeSource::kInclinometer);
+  const json m = json::parse(PoseMessageJson(report, sample, layout));
+  EXPECT_EQ(m["attitude"], "inclinometer");
+  EXPECT_EQ(m["attitude_reason"], "");
+  EXPECT_NEAR(m["roll_deg"].get<double>(), 3.0, 1e-9);
+  EXPECT_NEAR(m["pitch_deg"].get<double>(), -4.0, 1e-9);
+  EXPECT_EQ(m["z"].get<double>(), report.full_pose.z);
+  // The tilt is modelled: the position is the truth's (exact readings).
+  EXPECT_NEAR(m["x"].get<double>(), truth.x, 1e-6);
+  EXPECT_NEAR(m["y"].get<double>(), truth.y, 1e-6);
+  const json& c = m["covariance"];
+  ASSERT_EQ(c.size(), 36u);
+  const int planar[3] = {0, 1, 5};
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_EQ(c[6 * planar[r] + planar[k]].get<double>(), report.covariance(r, k)) << r << k;
+  for (int r = 0; r < 6; ++r)
+    for (int k = 0; k < 6; ++k)
+      EXPECT_EQ(c[6 * r + k].get<double>(), report.full_covariance(r, k)) << r << k;
+  EXPECT_NEAR(m["sigma_roll_deg"].get<double>(), RadToDeg(std::sqrt(c[21].get<double>())), 1e-12);
+  EXPECT_NEAR(m["sigma_pitch_deg"].get<double>(), RadToDeg(std::sqrt(c[28].get<double>())), 1e-12);
+  EXPECT_NEAR(m["sigma_z"].get<double>(), std::sqrt(c[14].get<double>()), 1e-12);
+  // The roll and pitch sigmas are the inclinometer's (no cable observes them).
+  EXPECT_NEAR(m["sigma_roll_deg"].get<double>(), 0.1, 1e-9);
+  EXPECT_NEAR(m["sigma_pitch_deg"].get<double>(), 0.1, 1e-9);
+  EXPECT_GT(m["sigma_z"].get<double>(), 0.0);
+  EXPECT_EQ(m["inclinometer"][0], json({{"axis", "roll_deg"}, {"reading", 3.0}, {"health", "ok"}}));
+
+  // The roll axis open circuit: level assumed, 2.5 deg carried, the reason.
+  sample.attitude[0] = {std::nan(""), 0.0, ChannelHealth::kBurnout, 1};
+  const PoseReport& level = estimator.Update(1.2, readings, sample.EstimatorAttitude());
+  ASSERT_EQ(level.attitude_source, AttitudeSource::kLevelAssumed) << level.message;
+  const json l = json::parse(PoseMessageJson(level, sample, layout));
+  EXPECT_EQ(l["attitude"], "level_assumed");
+  EXPECT_EQ(l["attitude_reason"], "roll_deg burnout (status register 1)");
+  EXPECT_NE(l["message"].get<std::string>().find("machine taken as level"), std::string::npos)
+      << l["message"];
+  EXPECT_EQ(l["roll_deg"], 0.0);
+  EXPECT_NEAR(l["sigma_roll_deg"].get<double>(), 2.5, 1e-9);
+  EXPECT_TRUE(l["inclinometer"][0]["reading"].is_null());
+  EXPECT_EQ(l["inclinometer"][0]["health"], "burnout");
 }
 
 }  // namespace

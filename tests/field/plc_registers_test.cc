@@ -156,6 +156,100 @@ TEST(PlcRegisters, FromReport) {
   EXPECT_EQ(p.taken_ns, 99);
 }
 
+// --- The full-pose extension (registers 25-37, a layout with an inclinometer) ---
+
+PlcPose ATiltedPose() {
+  PlcPose p = APose();
+  p.status = PoseStatus::kOk;
+  p.attitude_source = AttitudeSource::kInclinometer;
+  p.z = -2.5;
+  p.roll_deg = 1.0;
+  p.pitch_deg = 12.375;
+  p.sigma_z = 0.25;
+  p.sigma_roll_deg = 0.5;
+  p.sigma_pitch_deg = 2.0;
+  return p;
+}
+
+TEST(PlcRegisters, FullPoseExtension) {
+  uint16_t full[kPlcFullPoseRegisterCount];
+  const PlcPose p = ATiltedPose();
+  EncodePlcRegisters(p, 7, p.taken_ns + 150 * kMs, 1000, full, kPlcFullPoseRegisterCount);
+  EXPECT_EQ(full[25], 0xC020);  // z = -2.5
+  EXPECT_EQ(full[26], 0x0000);
+  EXPECT_EQ(full[27], 0x3F80);  // roll 1.0
+  EXPECT_EQ(full[29], 0x4146);  // pitch 12.375
+  EXPECT_EQ(full[31], 0x3E80);  // sigma_z 0.25
+  EXPECT_EQ(full[33], 0x3F00);  // sigma_roll 0.5
+  EXPECT_EQ(full[35], 0x4000);  // sigma_pitch 2.0
+  EXPECT_EQ(full[37], 1);       // inclinometer
+  // Registers 0-24 are those of the planar map, register for register.
+  uint16_t planar[kPlcRegisterCount];
+  EncodePlcRegisters(p, 7, p.taken_ns + 150 * kMs, 1000, planar);
+  for (int k = 0; k < kPlcRegisterCount; ++k) EXPECT_EQ(full[k], planar[k]) << k;
+  const PlcReading d = DecodePlcRegisters(full, kPlcFullPoseRegisterCount);
+  EXPECT_EQ(d.z, -2.5f);
+  EXPECT_EQ(d.roll_deg, 1.0f);
+  EXPECT_EQ(d.pitch_deg, 12.375f);
+  EXPECT_EQ(d.sigma_pitch_deg, 2.0f);
+  EXPECT_EQ(d.attitude_source, 1);
+  // The 25-register decode knows nothing of the attitude.
+  EXPECT_TRUE(std::isnan(DecodePlcRegisters(full).roll_deg));
+  // Level assumed: the level attitude with its carried sigma, source 2.
+  PlcPose level = p;
+  level.attitude_source = AttitudeSource::kLevelAssumed;
+  level.roll_deg = level.pitch_deg = 0.0;
+  level.sigma_roll_deg = level.sigma_pitch_deg = 2.5;
+  EncodePlcRegisters(level, 7, p.taken_ns, 1000, full, kPlcFullPoseRegisterCount);
+  EXPECT_EQ(full[37], 2);
+  EXPECT_EQ(GetFloat32(full + 27), 0.0f);
+  EXPECT_EQ(GetFloat32(full + 33), 2.5f);
+  // Stale, invalid, starting: no attitude either (NaN, source 0).
+  for (const std::pair<PlcPose, int64_t>& c :
+       {std::make_pair(p, p.taken_ns + 1001 * kMs), std::make_pair(PlcPose(), int64_t{0})}) {
+    EncodePlcRegisters(c.first, 7, c.second, 1000, full, kPlcFullPoseRegisterCount);
+    for (int k = 0; k < 6; ++k) EXPECT_TRUE(std::isnan(GetFloat32(full + 25 + 2 * k))) << k;
+    EXPECT_EQ(full[37], 0);
+  }
+  PlcPose invalid = p;
+  invalid.status = PoseStatus::kInvalid;
+  EncodePlcRegisters(invalid, 7, p.taken_ns, 1000, full, kPlcFullPoseRegisterCount);
+  EXPECT_TRUE(std::isnan(GetFloat32(full + 27)));
+  EXPECT_EQ(full[37], 0);
+}
+
+TEST(PlcRegisters, FullPoseFromReport) {
+  PoseReport report;
+  report.status = PoseStatus::kOk;
+  report.transducers.resize(4);
+  report.attitude_source = AttitudeSource::kInclinometer;
+  report.full_pose.z = -0.75;
+  report.full_pose.roll_rad = M_PI / 36;    // 5 deg
+  report.full_pose.pitch_rad = -M_PI / 90;  // -2 deg
+  report.full_covariance(2, 2) = 0.01;
+  report.full_covariance(3, 3) = std::pow(0.1 * M_PI / 180.0, 2);
+  report.full_covariance(4, 4) = std::pow(0.2 * M_PI / 180.0, 2);
+  PlcPose p = PlcPoseFromReport(report, 1, 0);
+  EXPECT_EQ(p.attitude_source, AttitudeSource::kInclinometer);
+  EXPECT_EQ(p.z, -0.75);
+  EXPECT_DOUBLE_EQ(p.roll_deg, 5.0);
+  EXPECT_DOUBLE_EQ(p.pitch_deg, -2.0);
+  EXPECT_DOUBLE_EQ(p.sigma_z, 0.1);
+  EXPECT_DOUBLE_EQ(p.sigma_roll_deg, 0.1);
+  EXPECT_DOUBLE_EQ(p.sigma_pitch_deg, 0.2);
+  // Planar: no attitude is claimed.
+  report.attitude_source = AttitudeSource::kPlanar;
+  p = PlcPoseFromReport(report, 1, 0);
+  uint16_t full[kPlcFullPoseRegisterCount];
+  EncodePlcRegisters(p, 0, 0, 1000, full, kPlcFullPoseRegisterCount);
+  EXPECT_TRUE(std::isnan(GetFloat32(full + 27)));
+  EXPECT_EQ(full[37], 0);
+  Layout layout;
+  EXPECT_EQ(PlcRegisterCountFor(layout), kPlcRegisterCount);
+  layout.inclinometer = Inclinometer();
+  EXPECT_EQ(PlcRegisterCountFor(layout), kPlcFullPoseRegisterCount);
+}
+
 }  // namespace
 }  // namespace field
 }  // namespace wirepose

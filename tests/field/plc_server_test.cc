@@ -175,6 +175,44 @@ TEST(PlcServer, PortInUseIsOneClearError) {
             "plc: cannot listen on 127.0.0.1:" + std::to_string(port) + ": Address already in use");
 }
 
+TEST(PlcServer, FullPoseExtensionOnlyWithAnInclinometer) {
+  PlcPose pose = PoseAt(12.5, 1, SessionClock::MonotonicNs());
+  pose.attitude_source = AttitudeSource::kInclinometer;
+  pose.roll_deg = 1.0;
+  pose.pitch_deg = -2.5;
+  // Planar layout: 25 registers, as before; a read of 26 is refused.
+  {
+    const int port = FreePort();
+    PlcServer server(ConfigOn(port), 1000);
+    ASSERT_TRUE(server.Start().ok());
+    server.Publish(pose);
+    PlcClient client(port);
+    PlcReading r;
+    uint16_t raw[kPlcFullPoseRegisterCount];
+    ASSERT_TRUE(client.ReadCount(kPlcRegisterCount, &r, raw));
+    EXPECT_EQ(r.x, 12.5f);
+    EXPECT_FALSE(client.ReadCount(kPlcRegisterCount + 1, &r));
+    EXPECT_EQ(errno, EMBXILADD) << modbus_strerror(errno);
+  }
+  // With the extension: 38 registers; 0-24 as the planar map, the attitude
+  // after them; a read of 39 is refused.
+  const int port = FreePort();
+  PlcServer server(ConfigOn(port), 1000, kPlcFullPoseRegisterCount);
+  ASSERT_TRUE(server.Start().ok());
+  server.Publish(pose);
+  PlcClient client(port);
+  PlcReading r;
+  uint16_t raw[kPlcFullPoseRegisterCount];
+  ASSERT_TRUE(client.ReadCount(kPlcFullPoseRegisterCount, &r, raw));
+  EXPECT_EQ(r.x, 12.5f);
+  EXPECT_EQ(r.status, 0);
+  EXPECT_EQ(r.roll_deg, 1.0f);
+  EXPECT_EQ(r.pitch_deg, -2.5f);
+  EXPECT_EQ(r.attitude_source, 1);
+  EXPECT_FALSE(client.ReadCount(kPlcFullPoseRegisterCount + 1, &r));
+  EXPECT_EQ(errno, EMBXILADD) << modbus_strerror(errno);
+}
+
 }  // namespace
 }  // namespace field
 }  // namespace wirepose
