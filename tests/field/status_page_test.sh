@@ -92,6 +92,9 @@ for k in 1 2; do
   grep -q 'id="ellipse"' "$f" || fail "dump $k: no error ellipse"
   grep -q 'id="hpl"' "$f" || fail "dump $k: no protection level circle"
   [ "$(grep -o 'class="channel"' "$f" | wc -l)" -eq 4 ] || fail "dump $k: not 4 channel rows"
+  # A planar layout claims no attitude.
+  [ "$(text_of "$f" pose-att)" = "planar (not modelled)" ] || fail "dump $k: #pose-att is \"$(text_of "$f" pose-att)\""
+  [ "$(grep -c 'class="inclinometer"' "$f")" -eq 0 ] || fail "dump $k: inclinometer rows on a planar layout"
 done
 p1="$(text_of "$W/dom1.html" pose-x),$(text_of "$W/dom1.html" pose-y),$(text_of "$W/dom1.html" pose-heading)"
 p2="$(text_of "$W/dom2.html" pose-x),$(text_of "$W/dom2.html" pose-y),$(text_of "$W/dom2.html" pose-heading)"
