@@ -13,6 +13,9 @@
 //               with "quantity": "volts") with the file's t as sample time:
 //               at the recorded pace (row k is delivered at start + t_k - t_0)
 //               or as fast as the consumer takes them.
+// With a layout that declares an inclinometer every sample also carries the
+// roll and pitch of the same poll (the config's "attitude" channels) or file
+// row (its roll_deg, pitch_deg columns): InputSample::attitude.
 //
 // Open() is the start check (connect and one poll; open the file and read its
 // header); Run() loops on the caller's thread until Stop() or the end of the
