@@ -128,12 +128,12 @@ Status Daemon::Start() {
     return s;
   };
   if (!config_.log_dir.empty()) {
-    logs_ = std::make_unique<RunLogs>(config_.layout);
+    logs_ = std::make_unique<RunLogs>(config_.layout, config_.estimator.full_pose_from_cables);
     if (!(s = logs_->Open(config_, clock_.Now())).ok()) return fail(s);
   }
   if (config_.plc.enabled) {
     plc_ = std::make_unique<PlcServer>(config_.plc, config_.stale_after_ms,
-                                       PlcRegisterCountFor(config_.layout));
+                                       PlcRegisterCountFor(FullPoseOutputs(config_)));
     if (!(s = plc_->Start()).ok()) return fail(s);
   }
   if (config_.status_page.enabled) {
@@ -202,7 +202,9 @@ void Daemon::OnSample(InputSample& sample) {
     logs_->AppendPose(report);
   }
   board_->OnSample(sample, report, latency_ns);
-  if (mqtt_) mqtt_->PublishPose(PoseMessageJson(report, sample, config_.layout));
+  if (mqtt_) {
+    mqtt_->PublishPose(PoseMessageJson(report, sample, config_.layout, FullPoseOutputs(config_)));
+  }
 }
 
 void Daemon::OnInputEvent(const InputEvent& event) {

@@ -208,6 +208,8 @@ const std::vector<std::pair<const char*, const char*>>& EstimateFlagOfOption() {
       {"horizontal_alert_limit_m", "horizontal_alert_limit_m"},
       {"heading_alert_limit_deg", "heading_alert_limit_deg"},
       {"report_fused", "report_fused"},
+      {"full_pose_from_cables", "full_pose_from_cables"},
+      {"full_pose_max_angle_sigma_deg", "full_pose_max_angle_sigma_deg"},
   };
   return *table;
 }
@@ -629,6 +631,9 @@ const char* ChannelQuantityName(ChannelQuantity q) {
   return "?";
 }
 const char* AttitudeAxisName(int axis) { return axis == 0 ? "roll_deg" : "pitch_deg"; }
+bool FullPoseOutputs(const DaemonConfig& config) {
+  return config.layout.inclinometer.has_value() || config.estimator.full_pose_from_cables;
+}
 std::vector<ChannelConfig> AllChannels(const InputConfig& input) {
   std::vector<ChannelConfig> all = input.channels;
   all.insert(all.end(), input.attitude_channels.begin(), input.attitude_channels.end());

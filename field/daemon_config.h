@@ -202,6 +202,11 @@ struct ConfigErrors {
   bool empty() const { return messages.empty(); }
 };
 
+// The outputs carry the full pose (z, roll, pitch, their sigmas, the attitude
+// source): the layout declares an inclinometer, or the estimator fits the full
+// pose to the cables (PoseEstimatorOptions::full_pose_from_cables).
+bool FullPoseOutputs(const DaemonConfig& config);
+
 // Every channel the A/D module is read for: the transducers', then the
 // inclinometer's.
 std::vector<ChannelConfig> AllChannels(const InputConfig& input);

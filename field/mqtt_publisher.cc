@@ -57,6 +57,11 @@ void AppendKey(const char* key, std::string* out) {
 
 std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
                             const Layout& layout) {
+  return PoseMessageJson(report, sample, layout, layout.inclinometer.has_value());
+}
+
+std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
+                            const Layout& layout, bool full_pose) {
   const bool valid = report.status != PoseStatus::kInvalid;
   const double nan = std::nan("");
   std::string out;
@@ -126,7 +131,7 @@ std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
   AppendKey("sigma_heading_deg", &out);
   AppendNumber(valid ? RadToDeg(std::sqrt(report.covariance(2, 2))) : nan, &out);
   out.push_back(',');
-  if (layout.inclinometer) {
+  if (full_pose) {
     // The full pose: the attitude the fit used (the covariance above holds
     // its uncertainty), where it came from and, when the machine was taken
     // as level, why (the A/D module's verdict per axis).
@@ -162,6 +167,8 @@ std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
         report.attitude_source == AttitudeSource::kLevelAssumed ? sample.AttitudeProblem() : "",
         &out);
     out.push_back(',');
+  }
+  if (full_pose && layout.inclinometer) {
     AppendKey("inclinometer", &out);
     out.push_back('[');
     for (int axis = 0; axis < kNumAttitudeAxes; ++axis) {

@@ -52,13 +52,18 @@ namespace field {
 // when it flagged the channel: "burnout", else the estimator's). Numbers
 // print with the shortest text that reads back exactly; what is not a number
 // (no pose: status invalid; an infinite protection level) is null.
-// For a layout with an inclinometer also (extension, the full pose): z,
+// With `full_pose` (FullPoseOutputs: a layout with an inclinometer, or the
+// estimator's full_pose_from_cables) also (extension, the full pose): z,
 // roll_deg, pitch_deg, sigma_z, sigma_roll_deg, sigma_pitch_deg (the attitude
-// the fit used; null without a pose), attitude ("inclinometer" or
-// "level_assumed"; null without a pose), attitude_reason ("" unless
-// level_assumed; then the A/D verdict per axis, "roll_deg burnout (status
-// register 1)") and inclinometer ([{"axis", "reading", "health"}] for
-// roll_deg and pitch_deg, the values the estimator got).
+// the fit used; null without a pose), attitude ("inclinometer",
+// "level_assumed" or "cables"; null without a pose), attitude_reason (""
+// unless level_assumed; then the A/D verdict per axis, "roll_deg burnout
+// (status register 1)") and, for a layout with an inclinometer, inclinometer
+// ([{"axis", "reading", "health"}] for roll_deg and pitch_deg, the values the
+// estimator got). The three-argument form takes `full_pose` from the layout's
+// inclinometer.
+std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
+                            const Layout& layout, bool full_pose);
 std::string PoseMessageJson(const PoseReport& report, const InputSample& sample,
                             const Layout& layout);
 

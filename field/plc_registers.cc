@@ -96,8 +96,8 @@ float GetFloat32(const uint16_t* regs) {
   return v;
 }
 
-int PlcRegisterCountFor(const Layout& layout) {
-  return layout.inclinometer ? kPlcFullPoseRegisterCount : kPlcRegisterCount;
+int PlcRegisterCountFor(bool full_pose) {
+  return full_pose ? kPlcFullPoseRegisterCount : kPlcRegisterCount;
 }
 
 void EncodePlcRegisters(const PlcPose& pose, uint16_t heartbeat, int64_t now_ns, int stale_after_ms,
@@ -140,7 +140,23 @@ void EncodePlcRegisters(const PlcPose& pose, uint16_t heartbeat, int64_t now_ns,
   for (int k = 0; k < 6; ++k) {
     SetFloat32(has_attitude ? static_cast<float>(attitude[k]) : nan, regs + 25 + 2 * k);
   }
-  regs[37] = !has_attitude ? 0 : pose.attitude_source == AttitudeSource::kInclinometer ? 1 : 2;
+  uint16_t source = 0;
+  if (has_attitude) {
+    switch (pose.attitude_source) {
+      case AttitudeSource::kInclinometer:
+        source = 1;
+        break;
+      case AttitudeSource::kLevelAssumed:
+        source = 2;
+        break;
+      case AttitudeSource::kCables:
+        source = 3;
+        break;
+      case AttitudeSource::kPlanar:
+        break;
+    }
+  }
+  regs[37] = source;
 }
 
 PlcReading DecodePlcRegisters(const uint16_t* regs, int count) {

@@ -12,13 +12,15 @@
 // Extension (registers 22-24): the excluded mask of transducers 16-31, 32-47,
 // 48-63 (bit i of register 22 = transducer 16 + i).
 // Extension, the full pose (registers 25-37, served only for a layout that
-// declares an inclinometer; a planar daemon serves 0-24 exactly as before):
+// declares an inclinometer or with the estimator's full_pose_from_cables; a
+// planar daemon serves 0-24 exactly as before):
 //   25-26 z, 27-28 roll_deg, 29-30 pitch_deg, 31-32 sigma_z,
 //   33-34 sigma_roll_deg, 35-36 sigma_pitch_deg (float32: the attitude the
 //   fit used and its 1-sigma, PoseReport::full_pose / full_covariance);
 //   37 attitude source (uint16): 0 none (no pose: status 3, 4, 5),
 //   1 inclinometer, 2 level_assumed (the inclinometer's reading was not
-//   usable: the machine taken as level, its uncertainty carried).
+//   usable: the machine taken as level, its uncertainty carried), 3 cables
+//   (the full pose fitted to the cables alone).
 // With status 3, 4 or 5 the floats 25-36 are NaN and 37 is 0, like the pose.
 //
 // Never an old pose presented as current: EncodePlcRegisters computes the
@@ -41,8 +43,9 @@ namespace field {
 
 constexpr int kPlcRegisterCount = 25;          // 0-21 of FORMATS.md, 22-24 extension
 constexpr int kPlcFullPoseRegisterCount = 38;  // plus 25-37, the full-pose extension
-// The registers a daemon serves: 38 for a layout with an inclinometer, else 25.
-int PlcRegisterCountFor(const Layout& layout);
+// The registers a daemon serves: 38 when its outputs carry the full pose (a
+// layout with an inclinometer, or the full pose fitted to the cables), else 25.
+int PlcRegisterCountFor(bool full_pose);
 
 enum class PlcStatus : uint16_t {
   kOk = 0,

@@ -82,7 +82,11 @@ struct RunLogStats {
 
 class RunLogs {
  public:
-  explicit RunLogs(const Layout& layout) : layout_(layout), poses_writer_(layout) {}
+  // `full_pose_columns`: the poses log has the full-pose columns without an
+  // inclinometer too (the estimator's full_pose_from_cables), as
+  // wirepose_estimate writes them.
+  explicit RunLogs(const Layout& layout, bool full_pose_columns = false)
+      : layout_(layout), poses_writer_(layout, full_pose_columns) {}
 
   // Creates log_dir if needed and starts the session's files.
   Status Open(const DaemonConfig& config, double session_start_unix_s);

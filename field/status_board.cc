@@ -123,17 +123,22 @@ void StatusBoard::OnSample(const InputSample& sample, const PoseReport& report,
     }
   }
   // The attitude: taken as level (with the A/D reason) or measured again.
-  if (layout.inclinometer && report.status != PoseStatus::kInvalid) {
+  if (FullPoseOutputs(config_) && report.status != PoseStatus::kInvalid) {
     std::string attitude = AttitudeSourceName(report.attitude_source);
     if (report.attitude_source == AttitudeSource::kLevelAssumed) {
       const std::string problem = sample.AttitudeProblem();
       if (!problem.empty()) attitude += ": " + problem;
     }
     if (attitude != attitude_state_) {
-      if (!attitude_state_.empty() || report.attitude_source != AttitudeSource::kInclinometer) {
-        AddEventLocked(sample.t, report.attitude_source == AttitudeSource::kInclinometer
-                                     ? std::string("attitude from the inclinometer again")
-                                     : "attitude " + attitude + " (machine taken as level)");
+      if (!attitude_state_.empty() || report.attitude_source == AttitudeSource::kLevelAssumed) {
+        AddEventLocked(sample.t,
+                       report.attitude_source == AttitudeSource::kLevelAssumed
+                           ? "attitude " + attitude + " (machine taken as level)"
+                           : "attitude from the " +
+                                 std::string(report.attitude_source == AttitudeSource::kCables
+                                                 ? "cables"
+                                                 : "inclinometer") +
+                                 (attitude_state_.empty() ? "" : " again"));
       }
       attitude_state_ = attitude;
     }
@@ -206,7 +211,7 @@ json StatusBoard::Json(int64_t now_ns) const {
         {"excluded", excluded},
         {"message", r.message},
         {"seq", sample_.sequence}};
-    if (layout.inclinometer) {
+    if (FullPoseOutputs(config_)) {
       const bool modelled = valid && r.attitude_source != AttitudeSource::kPlanar;
       const auto& F = r.full_covariance;
       json& p = j["pose"];
@@ -219,16 +224,18 @@ json StatusBoard::Json(int64_t now_ns) const {
       p["attitude"] = modelled ? json(AttitudeSourceName(r.attitude_source)) : json(nullptr);
       p["attitude_reason"] =
           r.attitude_source == AttitudeSource::kLevelAssumed ? sample_.AttitudeProblem() : "";
-      json axes = json::array();
-      for (int axis = 0; axis < kNumAttitudeAxes; ++axis) {
-        const AttitudeChannelSample& a = sample_.attitude[axis];
-        axes.push_back({{"axis", AttitudeAxisName(axis)},
-                        {"health", ChannelHealthName(a.health)},
-                        {"status_code", a.status_code},
-                        {"raw", Num(a.raw)},
-                        {"reading", Num(a.value)}});
+      if (layout.inclinometer) {
+        json axes = json::array();
+        for (int axis = 0; axis < kNumAttitudeAxes; ++axis) {
+          const AttitudeChannelSample& a = sample_.attitude[axis];
+          axes.push_back({{"axis", AttitudeAxisName(axis)},
+                          {"health", ChannelHealthName(a.health)},
+                          {"status_code", a.status_code},
+                          {"raw", Num(a.raw)},
+                          {"reading", Num(a.value)}});
+        }
+        j["inclinometer"] = axes;
       }
-      j["inclinometer"] = axes;
     }
     json channels = json::array();
     for (int i = 0; i < layout.num_transducers(); ++i) {

@@ -78,8 +78,8 @@ TEST(DaemonConfig, EstimatorFlagsListEveryKeyWithItsValue) {
                     {"recovery_samples", 7},
                     {"loss_scale_sigmas", 2.5}};
   ASSERT_TRUE(Parse(c, &config, &errors)) << AllErrors(errors);
-  // The 20 options wirepose_estimate has flags for.
-  ASSERT_EQ(config.estimator_flags.size(), 20u);
+  // The 22 options wirepose_estimate has flags for.
+  ASSERT_EQ(config.estimator_flags.size(), 22u);
   EXPECT_TRUE(config.estimator_not_in_flags.empty());
   EXPECT_EQ(config.estimator_options.size(), EstimatorKeys().size());
   auto has = [&](const std::string& f) {

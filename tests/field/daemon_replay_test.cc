@@ -11,6 +11,10 @@
 #include <sstream>
 
 #include "common/csv_table.h"
+#include "common/text_format.h"
+#include "estimator/cable_model.h"
+#include "estimator/pose2.h"
+#include "estimator/pose3.h"
 #include "field/daemon.h"
 #include "io/estimate_run.h"
 #include "simulator/simulator.h"
@@ -379,6 +383,61 @@ TEST(DaemonReplay, InclinometerFileAndItsRawLogReplayBitForBit) {
   EXPECT_NE(raw.find(",no_data,ok\n"), std::string::npos);       // row 40: roll empty
   EXPECT_NE(raw.find(",ok,beyond_limit\n"), std::string::npos);  // row 41
   EXPECT_NE(raw.find(",bad_value,ok\n"), std::string::npos);     // row 42
+}
+
+// The estimator's full pose from the cables (no inclinometer; main's
+// full_pose_from_cables on a 3-D layout): the daemon's poses log has the
+// full-pose columns as wirepose_estimate writes them, and the session's flags
+// carry the option, so the raw log replays bit for bit.
+TEST(DaemonReplay, FullPoseFromTheCablesReplaysBitForBit) {
+  TempDir dir;
+  const std::string layout_path = SourcePath("data/layouts/ic9254_ten_3d.json");
+  Layout layout;
+  ASSERT_TRUE(LoadLayout(layout_path, &layout).ok());
+  // Down a 5 deg gradient along +x, rolling gently (5 Hz), exact readings.
+  std::string text = "t";
+  for (const Transducer& t : layout.transducers) text += "," + t.id;
+  text += "\n";
+  for (int k = 0; k < 60; ++k) {
+    const double t = 0.2 * k, x = 12 + 0.5 * t;
+    const Pose3 truth(x, 0.3 * std::sin(0.1 * t), -std::tan(DegToRad(5)) * x,
+                      DegToRad(2 * std::sin(0.2 * t)), DegToRad(5),
+                      DegToRad(5 * std::sin(0.05 * t)));
+    Eigen::VectorXd r;
+    PredictReadings3(layout, truth, &r);
+    text += ShortestRoundTrip(t);
+    for (int i = 0; i < r.size(); ++i) text += "," + ShortestRoundTrip(r[i]);
+    text += "\n";
+  }
+  const std::string readings = dir / "seam.csv";
+  field_test::WriteText(readings, text);
+  json c = {
+      {"layout", layout_path},
+      {"input", {{"type", "file"}, {"path", readings}, {"pace", "fast"}, {"exit_at_end", true}}},
+      {"log_dir", dir / "logs"},
+      {"estimator", {{"full_pose_from_cables", true}}}};
+  DaemonConfig config;
+  ConfigErrors errors;
+  ASSERT_TRUE(ParseDaemonConfig(c.dump(), "c.json", dir.path(), &config, &errors))
+      << errors.messages[0];
+  EXPECT_TRUE(config.estimator_not_in_flags.empty());
+  EXPECT_NE(std::find(config.estimator_flags.begin(), config.estimator_flags.end(),
+                      "--full_pose_from_cables=true"),
+            config.estimator_flags.end());
+  EXPECT_TRUE(FullPoseOutputs(config));
+  Daemon daemon(config, [](int, const std::string&) {});
+  ASSERT_TRUE(daemon.Start().ok());
+  ASSERT_TRUE(field_test::WaitFor([&] { return daemon.finished(); }, 20000));
+  daemon.Stop();
+  const std::string logged = ReadText(daemon.logs()->poses_path());
+  EXPECT_NE(logged.substr(0, logged.find('\n')).find(",z,roll_deg,pitch_deg,"), std::string::npos);
+  EXPECT_GT(std::count(logged.begin(), logged.end(), '\n'), 50);
+  EXPECT_NE(logged.find(",cables,"), std::string::npos);
+  EXPECT_TRUE(logged == Offline(config, readings, false));
+  EXPECT_TRUE(Offline(config, daemon.logs()->raw_path(), false) == logged);
+  // No inclinometer: the raw log has no attitude columns.
+  const std::string raw = ReadText(daemon.logs()->raw_path());
+  EXPECT_EQ(raw.find("roll_deg"), std::string::npos);
 }
 
 }  // namespace

@@ -314,6 +314,22 @@ TEST(PoseMessageJson, FullPoseFromTheEstimator) {
   EXPECT_EQ(l["inclinometer"][0]["health"], "burnout");
 }
 
+TEST(PoseMessageJson, FullPoseFromTheCables) {
+  PoseReport r = AReport();
+  r.attitude_source = AttitudeSource::kCables;
+  r.full_pose = Pose3(20.5, -1.25, -1.5, DegToRad(1), DegToRad(5), DegToRad(30));
+  r.full_covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
+  const json m = json::parse(PoseMessageJson(r, ASample(), Nominal(), true));
+  EXPECT_EQ(m["attitude"], "cables");
+  EXPECT_EQ(m["z"], -1.5);
+  EXPECT_NEAR(m["pitch_deg"].get<double>(), 5.0, 1e-12);
+  EXPECT_EQ(m["attitude_reason"], "");
+  EXPECT_FALSE(m.contains("inclinometer"));  // no inclinometer in the layout
+  EXPECT_EQ(m["covariance"][14].get<double>(), 1e-4);
+  // The three-argument form follows the layout: planar here.
+  EXPECT_FALSE(json::parse(PoseMessageJson(r, ASample(), Nominal())).contains("attitude"));
+}
+
 }  // namespace
 }  // namespace field
 }  // namespace wirepose

@@ -244,10 +244,14 @@ TEST(PlcRegisters, FullPoseFromReport) {
   EncodePlcRegisters(p, 0, 0, 1000, full, kPlcFullPoseRegisterCount);
   EXPECT_TRUE(std::isnan(GetFloat32(full + 27)));
   EXPECT_EQ(full[37], 0);
-  Layout layout;
-  EXPECT_EQ(PlcRegisterCountFor(layout), kPlcRegisterCount);
-  layout.inclinometer = Inclinometer();
-  EXPECT_EQ(PlcRegisterCountFor(layout), kPlcFullPoseRegisterCount);
+  EXPECT_EQ(PlcRegisterCountFor(false), kPlcRegisterCount);
+  EXPECT_EQ(PlcRegisterCountFor(true), kPlcFullPoseRegisterCount);
+  // The full pose from the cables: source 3.
+  report.attitude_source = AttitudeSource::kCables;
+  p = PlcPoseFromReport(report, 1, 0);
+  EncodePlcRegisters(p, 0, 0, 1000, full, kPlcFullPoseRegisterCount);
+  EXPECT_EQ(GetFloat32(full + 25), -0.75f);
+  EXPECT_EQ(full[37], 3);
 }
 
 }  // namespace

@@ -120,7 +120,7 @@ TEST(RunLogs, SessionFilesAndRecord) {
             0u)
       << replay;
   EXPECT_NE(replay.find("--reading_delay_s=0.1 "), std::string::npos);
-  EXPECT_EQ(session["estimator_flags"].size(), 20u);
+  EXPECT_EQ(session["estimator_flags"].size(), 22u);
   EXPECT_EQ(session["estimator_options"].size(), EstimatorKeys().size());
   EXPECT_EQ(session["estimator_options"]["reading_delay_s"], "0.1");
   // A second session in the same second gets its own files.
