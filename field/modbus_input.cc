@@ -119,30 +119,35 @@ void DecodeRaw(const ChannelConfig& channel, const uint16_t* input_registers,
   }
 }
 
+// The channel's value, raw * scale + offset, from DecodeRaw; NaN when its
+// health is not kOk (a non-finite value makes it kBadValue).
+double DecodeValue(const ChannelConfig& channel, const uint16_t* input_registers,
+                   const uint16_t* holding_registers, double* raw, ChannelHealth* health,
+                   uint16_t* status_code) {
+  DecodeRaw(channel, input_registers, holding_registers, raw, health, status_code);
+  const double value = *raw * channel.scale + channel.offset;
+  if (*health == ChannelHealth::kOk && !std::isfinite(value)) *health = ChannelHealth::kBadValue;
+  return *health == ChannelHealth::kOk ? value : kNan;
+}
+
 }  // namespace
 
 AttitudeChannelSample DecodeAttitudeChannel(const ChannelConfig& channel,
                                             const uint16_t* input_registers,
                                             const uint16_t* holding_registers) {
   AttitudeChannelSample a;
-  DecodeRaw(channel, input_registers, holding_registers, &a.raw, &a.health, &a.status_code);
-  const double value = a.raw * channel.scale + channel.offset;
-  if (a.health == ChannelHealth::kOk && !std::isfinite(value)) a.health = ChannelHealth::kBadValue;
-  if (a.health != ChannelHealth::kOk) {
-    a.value = kNan;
-    return a;
-  }
-  a.value = value;
-  if (std::fabs(value) > kMaxInclinometerDeg) a.health = ChannelHealth::kBeyondLimit;
+  a.value =
+      DecodeValue(channel, input_registers, holding_registers, &a.raw, &a.health, &a.status_code);
+  if (a.health == ChannelHealth::kOk && std::fabs(a.value) > kMaxInclinometerDeg)
+    a.health = ChannelHealth::kBeyondLimit;
   return a;
 }
 
 DecodedChannel DecodeChannel(const ChannelConfig& channel, const Transducer& transducer,
                              const uint16_t* input_registers, const uint16_t* holding_registers) {
   DecodedChannel d;
-  DecodeRaw(channel, input_registers, holding_registers, &d.raw, &d.health, &d.status_code);
-  const double value = d.raw * channel.scale + channel.offset;
-  if (d.health == ChannelHealth::kOk && !std::isfinite(value)) d.health = ChannelHealth::kBadValue;
+  const double value =
+      DecodeValue(channel, input_registers, holding_registers, &d.raw, &d.health, &d.status_code);
   if (d.health != ChannelHealth::kOk) {
     d.reading = kNan;
     return d;
