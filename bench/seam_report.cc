@@ -111,6 +111,16 @@ struct Stats {
 
 std::string Num(double v, int digits = 3) { return wp::Significant(v, digits); }
 
+// Mean of the runs' values and its Monte Carlo standard error.
+void MeanAndStandardError(const std::vector<double>& runs, double* mean, double* se) {
+  double m = 0, sd = 0;
+  const double k = static_cast<double>(runs.size());
+  for (double v : runs) m += v / k;
+  for (double v : runs) sd += (v - m) * (v - m) / std::max(1.0, k - 1);
+  *mean = m;
+  *se = std::sqrt(sd / std::max(1.0, k));
+}
+
 double Rms(double sum, long n) { return n > 0 ? std::sqrt(sum / n) : NAN; }
 
 struct Config {
@@ -290,11 +300,8 @@ void RunFull(const wp::Layout& layout, const wp::SeamOptions& seam,
 }
 
 std::string FullRow(const std::string& seam, const std::string& layout_name, const FullStats& st) {
-  double nees_mean = 0, nees_sd = 0;
-  const double k = static_cast<double>(st.run_nees.size());
-  for (double v : st.run_nees) nees_mean += v / k;
-  for (double v : st.run_nees) nees_sd += (v - nees_mean) * (v - nees_mean) / std::max(1.0, k - 1);
-  const double nees_se = std::sqrt(nees_sd / std::max(1.0, k));
+  double nees_mean = 0, nees_se = 0;
+  MeanAndStandardError(st.run_nees, &nees_mean, &nees_se);
   std::ostringstream o;
   o << "| " << seam << " | " << layout_name << " | " << Num(st.max_attitude_deg, 2) << " | "
     << Num(100.0 * st.trusted / std::max(1L, st.rows), 4) << " |";
@@ -344,8 +351,7 @@ void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, i
       const Eigen::Matrix<double, 6, 1> e = FullError(rep, smp.truth3);
       const Eigen::Matrix<double, 6, 1> sd = rep.full_covariance.diagonal().cwiseSqrt();
       if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) ++st->beyond_5sigma;
-      if (std::hypot(e[0], e[1]) > rep.hpl || std::abs(e[5]) > rep.heading_pl_rad)
-        ++st->beyond_pl;
+      if (std::hypot(e[0], e[1]) > rep.hpl || std::abs(e[5]) > rep.heading_pl_rad) ++st->beyond_pl;
     }
     ++k;
   }
@@ -362,11 +368,8 @@ void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, i
 }
 
 std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
-  double nees_mean = 0, nees_sd = 0;
-  const double k = static_cast<double>(st.run_nees.size());
-  for (double v : st.run_nees) nees_mean += v / k;
-  for (double v : st.run_nees) nees_sd += (v - nees_mean) * (v - nees_mean) / std::max(1.0, k - 1);
-  const double nees_se = std::sqrt(nees_sd / std::max(1.0, k));
+  double nees_mean = 0, nees_se = 0;
+  MeanAndStandardError(st.run_nees, &nees_mean, &nees_se);
   std::ostringstream o;
   o << "| " << seam << " | " << c.layout_name << " | "
     << (c.inclinometer ? "inclinometer" : "planar") << " | " << Num(st.max_attitude_deg, 2) << " | "
