@@ -93,6 +93,8 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad("consistency_window_samples must be in [1, 50]");
   if (!(o.max_gap_s > 0)) return bad("max_gap_s must be > 0");
   if (!(o.hold_continuity_max_s >= 0)) return bad("hold_continuity_max_s must be >= 0");
+  if (!(o.hold_track_max_heading_2sigma_deg > 0))
+    return bad("hold_track_max_heading_2sigma_deg must be > 0");
   if (!(o.accel_sigma_m_per_s2 > 0) || !(o.angular_accel_sigma_deg_per_s2 > 0))
     return bad("process noise sigmas must be > 0");
   if (!(o.max_dilution > 0)) return bad("max_dilution must be > 0");

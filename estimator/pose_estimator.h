@@ -256,6 +256,10 @@ struct PoseEstimatorOptions {
   // ends only where the readings vouch for themselves
   // (hold_free_undetected_sigmas), by an isolation, or by Reset.
   double hold_continuity_max_s = 10.0;
+  // ... and only while the coasted track's own heading is within IC 9254's
+  // budget (2 sigma at most this): coasted through a turn for seconds it
+  // agrees with another exact solution of the readings tens of degrees off.
+  double hold_track_max_heading_2sigma_deg = 3.0;
   // A transducer isolated (or out of range) is taken back after this many
   // consecutive samples consistent with the pose of the others.
   int recovery_samples = 10;

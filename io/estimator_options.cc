@@ -100,6 +100,9 @@ std::vector<EstimatorOptionField>* MakeFields() {
   v->push_back(D("hold_continuity_max_s", &O::hold_continuity_max_s,
                  "a hold older than this (s) is not released by agreement with the coasted "
                  "pre-alarm track (>= 0)"));
+  v->push_back(D("hold_track_max_heading_2sigma_deg", &O::hold_track_max_heading_2sigma_deg,
+                 "the coasted pre-alarm track releases a hold only while its 2-sigma heading is "
+                 "at most this (deg; > 0)"));
   v->push_back(I("recovery_samples", &O::recovery_samples,
                  "consistent samples before an isolated transducer is taken back (>= 1)"));
   v->push_back(D("branch_ambiguity_radius_m", &O::branch_ambiguity_radius_m,

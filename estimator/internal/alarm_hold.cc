@@ -1,6 +1,8 @@
 #include "estimator/internal/alarm_hold.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 
 #include "estimator/internal/message.h"
 
@@ -8,7 +10,9 @@ namespace wirepose {
 namespace internal {
 
 AlarmHold::AlarmHold(const PoseEstimatorOptions& options, const Thresholds& thresholds)
-    : options_(options), thresholds_(thresholds) {}
+    : options_(options), thresholds_(thresholds) {
+  max_heading_2sigma_ = DegToRad(options.hold_track_max_heading_2sigma_deg);
+}
 
 void AlarmHold::Reset() {
   holding_ = false;
@@ -27,6 +31,7 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
       track_ = in.track_before != nullptr ? *in.track_before : tracker;
       start_t_m_ = in.track_before != nullptr ? in.track_before_t_m : in.t_m;
       vouch_only_ = false;
+      heading_budget_ = track_.num_updates() >= options_.tracker_warmup_samples;
     }
     vouch_only_ = vouch_only_ || in.vouch_only;
     branch_only_ = branch_only_ && in.branch_ambiguous;
@@ -36,12 +41,21 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
   }
   if (!holding_) return status;
   const bool trusted = status == PoseStatus::kOk || status == PoseStatus::kExcluded;
-  // Agreement with the pre-alarm track coasted to now, while it can vouch.
-  const bool within_horizon = !vouch_only_ && in.t_m - start_t_m_ <= options_.hold_continuity_max_s;
-  bool track_agrees = within_horizon;
+  // Agreement with the pre-alarm track coasted to now, while it can vouch:
+  // for hold_continuity_max_s, and a warmed-up track only while its own
+  // heading would be within IC 9254's budget (coasted through a turn for
+  // seconds it agrees with another exact solution tens of degrees off).
+  bool within_horizon = !vouch_only_ && in.t_m - start_t_m_ <= options_.hold_continuity_max_s;
   Pose2 coasted;
   Eigen::Matrix3d coasted_cov;
-  if (trusted && within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov)) {
+  const bool coasts = within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov);
+  const double coasted_heading_2sigma =
+      coasts ? 2.0 * std::sqrt(std::max(0.0, coasted_cov(2, 2))) : 0.0;
+  const bool beyond_budget =
+      coasts && heading_budget_ && coasted_heading_2sigma > max_heading_2sigma_;
+  if (beyond_budget) within_horizon = false;
+  bool track_agrees = within_horizon;
+  if (trusted && within_horizon && coasts) {
     const Eigen::Vector3d nu(in.pose.x - coasted.x, in.pose.y - coasted.y,
                              WrapAngle(in.pose.heading_rad - coasted.heading_rad));
     const Eigen::Matrix3d S = coasted_cov + in.covariance + in.jitter;
@@ -83,6 +97,17 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
                   "released where the geometry bounds an undetected fault within %.3g sigma "
                   "(now %.3g) or by an isolation",
                   options_.hold_free_undetected_sigmas, in.undetected_error_sigmas);
+    return PoseStatus::kAlarm;
+  }
+  if (beyond_budget) {
+    FormatMessage(message,
+                  "holding an unresolved alarm for %.1f s: the pre-alarm track coasted to now "
+                  "knows the heading to %.3g deg (2 sigma; it vouches within %.3g); released "
+                  "where the geometry bounds an undetected fault within %.3g sigma (now %.3g) "
+                  "or by an isolation",
+                  in.t_m - start_t_m_, RadToDeg(coasted_heading_2sigma),
+                  options_.hold_track_max_heading_2sigma_deg, options_.hold_free_undetected_sigmas,
+                  in.undetected_error_sigmas);
     return PoseStatus::kAlarm;
   }
   if (!within_horizon) {

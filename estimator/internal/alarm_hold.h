@@ -9,9 +9,15 @@
 // cables and no other root near), each agreeing (NIS, 3 dof) with the track
 // as it was when the hold began, coasted on its model to now: a large fault
 // can bring four readings back to consistency at a wrong pose, which only the
-// machine's dynamics can tell; for at most hold_continuity_max_s (later the
-// coasted track vouches for nothing). Where the bound is below
-// hold_free_undetected_sigmas one such sample releases at once. State kept:
+// machine's dynamics can tell. The coasted track vouches for at most
+// hold_continuity_max_s and, if it had warmed up (tracker_warmup_samples)
+// when the hold began, only while its own 2-sigma heading is within
+// hold_track_max_heading_2sigma_deg (IC 9254's 3 deg: coasted through a turn
+// for seconds it accepts another exact solution tens of degrees off); past
+// that horizon it vouches for nothing, as past the time. A track younger than
+// the warm-up (or none) judges by reachability alone, as at start-up. Where
+// the bound is below hold_free_undetected_sigmas one such sample releases at
+// once (past the horizon: one such sample, track or not). State kept:
 // whether a hold is on, its kind, the pre-alarm track and the count.
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_ALARM_HOLD_H_
@@ -66,11 +72,13 @@ class AlarmHold {
   const PoseEstimatorOptions& options_;
   const Thresholds& thresholds_;
   bool holding_ = false;
-  bool branch_only_ = false;       // held only for branch ambiguities
-  bool vouch_only_ = false;        // released only where the readings vouch
-  ConstantVelocityTracker track_;  // the track when the hold began
-  double start_t_m_ = 0.0;         // sampling time at which it began
-  int count_ = 0;                  // consecutive samples that passed
+  bool branch_only_ = false;         // held only for branch ambiguities
+  bool vouch_only_ = false;          // released only where the readings vouch
+  ConstantVelocityTracker track_;    // the track when the hold began
+  double start_t_m_ = 0.0;           // sampling time at which it began
+  int count_ = 0;                    // consecutive samples that passed
+  bool heading_budget_ = false;      // the track had warmed up: its heading budget applies
+  double max_heading_2sigma_ = 0.0;  // rad (hold_track_max_heading_2sigma_deg)
 };
 
 }  // namespace internal

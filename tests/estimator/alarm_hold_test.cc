@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -70,6 +71,23 @@ struct Hold {
     in.unresolved = true;
     in.status = PoseStatus::kAlarm;
     return in;
+  }
+  // 2 sigma of the heading of the track as it is now, coasted to `t_at`
+  // (deg): the hold's budget test recomputed from the track's own model.
+  double CoastedHeading2SigmaDeg(double t_at) const {
+    Pose2 p;
+    Eigen::Matrix3d c;
+    if (!tracker.Extrapolate(t_at, &p, &c)) return -1.0;
+    return RadToDeg(2.0 * std::sqrt(c(2, 2)));
+  }
+  // The last sampling time (from the hold's start, a sample every kDt) at
+  // which the coasted track's heading is within the budget.
+  int SamplesWithinBudget() const {
+    int n = 0;
+    while (n < 1000 &&
+           CoastedHeading2SigmaDeg(t + (n + 1) * kDt) <= options.hold_track_max_heading_2sigma_deg)
+      ++n;
+    return n;
   }
   PoseEstimatorOptions options;
   Thresholds thresholds;
@@ -136,13 +154,63 @@ TEST(AlarmHold, StrongGeometryReleasesAtOnce) {
 // releases; at exactly 12 it counts.
 TEST(AlarmHold, WeakGeometryNeverReleases) {
   Hold h;
+  // 4 samples above the release bound, then 10 at it: released on the 10th,
+  // 14 samples into the hold, while the coasted track's heading is still
+  // within its budget (15 samples here: ACoastedTrackBeyondTheHeadingBudget...).
+  ASSERT_GE(h.SamplesWithinBudget(), 14);
   h.Step(Hold::Unresolved());
-  // 30 samples (6 s) above the release bound, then 10 at it: released on the
-  // 10th, 8 s after the hold began (within hold_continuity_max_s = 10 s).
-  for (int k = 0; k < 30; ++k) {
+  for (int k = 0; k < 4; ++k) {
     EXPECT_EQ(h.Step(Hold::Good(12.5)), PoseStatus::kAlarm) << k;
     EXPECT_TRUE(h.held);
   }
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kAlarm);
+  EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kOk);
+}
+
+// A warmed-up track coasted for seconds no longer knows the heading well
+// enough to vouch (hold_track_max_heading_2sigma_deg, 3): here its heading's
+// 2 sigma passes 3 deg 3 s into the hold and is ~19 deg at 8 s (the budget
+// test recomputed from the track's own Extrapolate), and agreement with it
+// would accept another exact solution tens of degrees off (the error
+// analysis's drift case: 25 deg off released as ok). 30 samples above the
+// release bound, then ten consistent ones: released only under a budget
+// that still covers the coasted track 8 s on; past the budget a sample whose
+// geometry vouches for itself releases at once (as past the horizon), with
+// the reason in the message until then.
+TEST(AlarmHold, ACoastedTrackBeyondTheHeadingBudgetDoesNotVouch) {
+  for (double budget_deg : {3.0, 25.0}) {
+    PoseEstimatorOptions o;
+    o.hold_track_max_heading_2sigma_deg = budget_deg;
+    Hold h(o);
+    const bool covered = h.SamplesWithinBudget() >= 40;
+    EXPECT_EQ(covered, budget_deg > 19.0) << budget_deg;
+    h.Step(Hold::Unresolved());
+    for (int k = 0; k < 30; ++k) EXPECT_EQ(h.Step(Hold::Good(12.5)), PoseStatus::kAlarm) << k;
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kAlarm);
+    EXPECT_EQ(h.Step(Hold::Good(12.0)), covered ? PoseStatus::kOk : PoseStatus::kAlarm)
+        << budget_deg;
+    if (covered) continue;
+    EXPECT_NE(h.message.find("the pre-alarm track coasted to now knows the heading to"),
+              std::string::npos)
+        << h.message;
+    EXPECT_EQ(h.Step(Hold::Good(5.0)), PoseStatus::kOk);
+  }
+}
+
+// A track younger than the warm-up when the hold began judges by
+// reachability alone (as at start-up, without a track): its heading budget
+// does not apply, and ten consistent samples release 8 s on.
+TEST(AlarmHold, AYoungTrackHasNoHeadingBudget) {
+  Hold h;
+  h.tracker.Reset();
+  for (int k = 0; k < 3; ++k)
+    h.tracker.Update(h.t - (2 - k) * kDt, Truth(h.t - (2 - k) * kDt), kCov);
+  ASSERT_LT(h.tracker.num_updates(), h.options.tracker_warmup_samples);
+  // At the release its heading is far beyond the budget.
+  ASSERT_GT(h.CoastedHeading2SigmaDeg(h.t + 40 * kDt),
+            3.0 * h.options.hold_track_max_heading_2sigma_deg);
+  h.Step(Hold::Unresolved());
+  for (int k = 0; k < 30; ++k) EXPECT_EQ(h.Step(Hold::Good(12.5)), PoseStatus::kAlarm) << k;
   for (int k = 0; k < 9; ++k) EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kAlarm);
   EXPECT_EQ(h.Step(Hold::Good(12.0)), PoseStatus::kOk);
 }
@@ -179,8 +247,9 @@ TEST(AlarmHold, VouchOnlyHoldIgnoresContinuity) {
 TEST(AlarmHold, ABadSampleRestartsTheCount) {
   for (const bool again : {false, true}) {
     Hold h;
+    ASSERT_GE(h.SamplesWithinBudget(), 15);  // all of it within the track's budget
     h.Step(Hold::Unresolved());
-    for (int k = 0; k < 9; ++k) EXPECT_EQ(h.Step(Hold::Good()), PoseStatus::kAlarm);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(h.Step(Hold::Good()), PoseStatus::kAlarm);
     HoldInput bad = Hold::Good();
     bad.status = PoseStatus::kAlarm;
     EXPECT_EQ(h.Step(again ? Hold::Unresolved() : bad), PoseStatus::kAlarm);
@@ -210,9 +279,15 @@ TEST(AlarmHold, AResolutionEndsTheHold) {
 // first samples, and falls below it as the coasted covariance grows (white
 // acceleration: ~t^4). The hold is released exactly recovery_samples after
 // the first sample that agrees, and never before. The live tracker passed in
-// is made to follow the wrong pose: the stage must use its own copy.
+// is made to follow the wrong pose: the stage must use its own copy. (The
+// heading budget is opened here, 30 deg, so that the agreement alone is
+// seen; with the default 3 deg the track stops vouching before the 3 ft
+// agree, and the hold is never released by the count.)
 TEST(AlarmHold, KeptWhileThePoseDisagreesWithTheCoastedTrack) {
-  Hold h;
+  PoseEstimatorOptions wide;
+  wide.hold_track_max_heading_2sigma_deg = 30.0;
+  Hold h(wide);
+  const int within_wide_budget = h.SamplesWithinBudget();
   const ConstantVelocityTracker at_start = h.tracker;
   h.Step(Hold::Unresolved());
   int first_agreeing = -1, released = -1;
@@ -232,8 +307,15 @@ TEST(AlarmHold, KeptWhileThePoseDisagreesWithTheCoastedTrack) {
     if (h.Step(Hold::Good(), 3.0) != PoseStatus::kAlarm) released = k;
   }
   ASSERT_GT(first_agreeing, 5);  // 3 ft is far at first
+  ASSERT_LE(first_agreeing + h.options.recovery_samples, within_wide_budget);
   EXPECT_EQ(released, first_agreeing + h.options.recovery_samples - 1)
       << "first agreeing sample " << first_agreeing;
+  {
+    Hold d;  // the default budget: the count ends past it, never released
+    ASSERT_LT(d.SamplesWithinBudget(), first_agreeing + d.options.recovery_samples - 1);
+    d.Step(Hold::Unresolved());
+    for (int k = 1; k <= 80; ++k) EXPECT_EQ(d.Step(Hold::Good(), 3.0), PoseStatus::kAlarm) << k;
+  }
   std::printf(
       "3 ft off the path: agrees with the coasted track after %d samples (%.1f s), "
       "released after %d\n",
@@ -271,8 +353,9 @@ TEST(AlarmHold, BranchHoldsCountThreeCableSamples) {
     h.Step(branch);
     h.Step(three);
     h.Step(Hold::Unresolved());
-    for (int k = 0; k < 30; ++k) EXPECT_EQ(h.Step(three), PoseStatus::kAlarm) << k;
-    // Four cables release it as usual.
+    for (int k = 0; k < 2; ++k) EXPECT_EQ(h.Step(three), PoseStatus::kAlarm) << k;
+    // Four cables release it as usual (within the track's heading budget).
+    ASSERT_GE(h.SamplesWithinBudget(), 10);
     for (int k = 1; k < 10; ++k) EXPECT_EQ(h.Step(Hold::Good()), PoseStatus::kAlarm);
     EXPECT_EQ(h.Step(Hold::Good()), PoseStatus::kOk);
   }

@@ -196,14 +196,19 @@ void FaultCampaign(const Layout& layout, double min_isolated_fraction_fast,
   }
 }
 
-// Five cables: every single fault is isolable from the snapshot. A slow one
-// (stuck, drift) on T5 leaves the nominal four, which at the crosscut's end
-// pass through geometry where an undetected fault could move the pose 10^2
-// to 10^3 sigma: there a disagreement with the prediction cannot be pinned
-// on one cable (the sound exclusion refuses) and the estimator alarms
-// (measured: 128 of 164 drift samples excluded right, 36 alarm).
+// Five cables: every fast fault is isolable from the snapshot. A slow one
+// (stuck, drift) is detected no later than the snapshot test alone would see
+// it (the bound above) and never trusted once large, but is not always
+// isolated: where its first detection cannot be pinned on one cable (the
+// sound exclusion refuses) the estimator holds an unresolved alarm, and by
+// the time the bias is large enough to isolate, the pre-alarm track coasted
+// to then knows the heading worse than IC 9254's 3 deg (2 sigma,
+// hold_track_max_heading_2sigma_deg) and cannot vouch for the isolation,
+// while four cables cannot vouch for themselves: the alarm stays (measured:
+// drift on T2 and T4 all alarm; on T1, T3, T5 isolated). So for slow faults
+// there is no isolated fraction to assert, as with four cables.
 TEST(FaultDetection, FiveCableFaultsAreIsolated) {
-  FaultCampaign(testing_util::FiveCableLayout(), 0.95, 0.7);
+  FaultCampaign(testing_util::FiveCableLayout(), 0.95, 0.0);
 }
 
 // Four cables: a snapshot detects only; the tracker's prediction isolates, or

@@ -239,46 +239,62 @@ TEST(Tracking, UnresolvedAlarmIsHeld) {
 // cables go wrong together (not isolable), then all four read a pose turning
 // away from the truth (15 deg in 4 s, back in 1 s), exactly consistent:
 // without the track check the hold would release after 10 samples and report
-// those poses ok.
+// those poses ok. Back on the truth, 5.5 s into the hold, the coasted track's
+// heading is beyond its 3 deg budget (hold_track_max_heading_2sigma_deg): it
+// vouches for nothing, and the nominal layout's four cables cannot vouch for
+// themselves, so the alarm stays (until an isolation or a reset); with a
+// budget opened to 30 deg the track agrees again and releases.
 TEST(Tracking, HeldAlarmIsNotReleasedOnAnUnreachablePose) {
-  const Layout layout = testing_util::NominalLayout();
-  Maneuver advance;
-  Maneuver::Reference("advance", &advance);
-  PoseEstimatorOptions options;
-  options.white_error_fraction = 1.0;
-  options.check_rate = false;  // the test is of the hold, not of the reading checks
-  PoseEstimator estimator(layout, options);
-  std::mt19937 rng(12);
-  int trusted_wrong = 0, released_after = -1, k = 0;
-  for (double t : advance.SampleTimes(5.0)) {
-    if (t > 60) break;
-    const Pose2 truth = advance.PoseAt(t);
-    Eigen::VectorXd r = NoisyReadings(layout, truth, &rng);
-    if (t >= 30 && t < 30.5) {
-      r[0] += 0.3;  // two cables at once: no single one explains it
-      r[3] += 0.3;
-    } else if (t >= 30.5 && t < 34.5) {
-      // Exactly consistent readings of a pose turning away from the truth,
-      // 15 deg in 4 s.
-      const double turn = DegToRad(15.0) * (t - 30.5) / 4.0;
-      r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
-    } else if (t >= 34.5 && t < 35.5) {
-      const double turn = DegToRad(15.0) * (35.5 - t);  // and back
-      r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
+  for (const double budget_deg : {3.0, 30.0}) {
+    const Layout layout = testing_util::NominalLayout();
+    Maneuver advance;
+    Maneuver::Reference("advance", &advance);
+    PoseEstimatorOptions options;
+    options.white_error_fraction = 1.0;
+    options.check_rate = false;  // the test is of the hold, not of the reading checks
+    options.hold_track_max_heading_2sigma_deg = budget_deg;
+    PoseEstimator estimator(layout, options);
+    std::mt19937 rng(12);
+    int trusted_wrong = 0, released_after = -1, k = 0;
+    for (double t : advance.SampleTimes(5.0)) {
+      if (t > 60) break;
+      const Pose2 truth = advance.PoseAt(t);
+      Eigen::VectorXd r = NoisyReadings(layout, truth, &rng);
+      if (t >= 30 && t < 30.5) {
+        r[0] += 0.3;  // two cables at once: no single one explains it
+        r[3] += 0.3;
+      } else if (t >= 30.5 && t < 34.5) {
+        // Exactly consistent readings of a pose turning away from the truth,
+        // 15 deg in 4 s.
+        const double turn = DegToRad(15.0) * (t - 30.5) / 4.0;
+        r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
+      } else if (t >= 34.5 && t < 35.5) {
+        const double turn = DegToRad(15.0) * (35.5 - t);  // and back
+        r = TrueReadings(layout, Pose2(truth.x, truth.y, truth.heading_rad + turn));
+      }
+      const PoseReport& rep = estimator.Update(t, r);
+      const bool trusted = rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded;
+      if (trusted && std::abs(WrapAngle(rep.pose.heading_rad - truth.heading_rad)) > DegToRad(5.0))
+        ++trusted_wrong;
+      if (t >= 30 && t < 35.5) EXPECT_EQ(rep.status, PoseStatus::kAlarm) << t;
+      if (t >= 35.5 && trusted && released_after < 0) released_after = k;
+      if (t >= 35.5 && budget_deg == 3.0) {
+        EXPECT_EQ(rep.status, PoseStatus::kAlarm) << t;
+        // (the heading budget's reason, after 10 s hold_continuity_max_s's)
+        EXPECT_NE(rep.message.find("released where the geometry bounds an undetected fault"),
+                  std::string::npos)
+            << t << " " << rep.message;
+        EXPECT_GT(rep.undetected_error_sigmas, options.hold_free_undetected_sigmas) << t;
+      }
+      if (t >= 35.5) ++k;
     }
-    const PoseReport& rep = estimator.Update(t, r);
-    const bool trusted = rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded;
-    if (trusted && std::abs(WrapAngle(rep.pose.heading_rad - truth.heading_rad)) > DegToRad(5.0))
-      ++trusted_wrong;
-    if (t >= 30 && t < 35.5) EXPECT_EQ(rep.status, PoseStatus::kAlarm) << t;
-    if (t >= 35.5 && trusted && released_after < 0) released_after = k;
-    if (t >= 35.5) ++k;
+    EXPECT_EQ(trusted_wrong, 0) << budget_deg;
+    if (budget_deg == 3.0) continue;
+    // Back on the truth the coasted track agrees again (its covariance has
+    // grown over the 5 s): released within the recovery samples, not stuck.
+    EXPECT_GE(released_after, 0);
+    EXPECT_LE(released_after, 12);
   }
-  EXPECT_EQ(trusted_wrong, 0);
-  // Back on the truth the coasted track agrees again (its covariance has
-  // grown over the 5 s): released within the recovery samples, not stuck.
-  EXPECT_GE(released_after, 0);
-  EXPECT_LE(released_after, 12);
 }
 
 TEST(Tracking, BadTimingOptionsAreRefused) {

@@ -120,7 +120,8 @@ TEST(FaultCampaign, RandomSingleFaultsStayWithinTheProtectionLevels) {
 // rows (bench/three_cable_region.py, an independent computation: 302 of
 // 366); where the geometry only misses the budget the track coasts, so the
 // branch is kept and the rows the fit's bound puts back within it are
-// trusted: 82 pct (it was 80-81 pct with the track restarted there).
+// trusted: 80.8 pct over 50 seeds (docs/FAULT_CAMPAIGN.md), at least 82 pct
+// on each of these three.
 TEST(FaultCampaign, ThreeCablesCarryThePoseWhereTheirGeometryAllows) {
   for (int seed : {3, 4, 5}) {
     const CaseResult r = RunText("nominal crosscut jump T3 15 1.0 seed " + std::to_string(seed));
