@@ -43,6 +43,10 @@ DEFINE_int32(max_read_gap, 16,
              "the daemon's input.max_read_gap: 16 (the default) reads the shipped map's values "
              "(0-3) and status registers (100-103) in two requests, 100 in one");
 DEFINE_string(bin_dir, "", "where wireposed and wirepose_simulate are (default: this program's)");
+DEFINE_bool(inclinometer, false,
+            "the nominal layout with an inclinometer (sigma 0.1 deg, SCENARIO.md) on a 5 deg "
+            "gradient: the stand-in serves roll and pitch (int16 hundredths of a degree, input "
+            "registers 8 and 9, status registers 108 and 109) and the daemon reads them");
 
 namespace {
 
@@ -109,7 +113,26 @@ int main(int argc, char** argv) {
   if (!broker.Start()) return Fail("mosquitto did not start");
 
   json c = json::parse(ReadText(SourcePath("data/field/wireposed.json")));
-  c["layout"] = SourcePath("data/layouts/ic9254_nominal.json");
+  std::string layout_path = SourcePath("data/layouts/ic9254_nominal.json");
+  if (FLAGS_inclinometer) {
+    // The layout as shipped plus an inclinometer; the channels as the
+    // daemon's inclinometer test declares them (docs/FIELD.md).
+    json layout = json::parse(ReadText(layout_path));
+    layout["inclinometer"] = {{"sigma_deg", 0.1}};
+    layout_path = dir / "tilt.json";
+    WriteText(layout_path, layout.dump(1));
+    for (const auto& [axis, reg] : {std::pair<const char*, int>{"roll_deg", 8}, {"pitch_deg", 9}}) {
+      c["input"]["channels"].push_back({{"attitude", axis},
+                                        {"register", reg},
+                                        {"table", "input"},
+                                        {"format", "int16"},
+                                        {"scale", 0.01},
+                                        {"offset", 0},
+                                        {"quantity", "degrees"},
+                                        {"status_register", 100 + reg}});
+    }
+  }
+  c["layout"] = layout_path;
   c["input"]["port"] = ad_port;
   c["input"]["poll_hz"] = rate;
   c["input"]["timeout_ms"] = 100;
@@ -134,12 +157,20 @@ int main(int argc, char** argv) {
   Process ad, daemon;
   char rate_flag[64];
   std::snprintf(rate_flag, sizeof(rate_flag), "--rate_hz=%g", rate);
-  ad.Start(
-      {bin + "/wirepose_simulate", "--layout=" + SourcePath("data/layouts/ic9254_nominal.json"),
-       "--maneuver=crosscut", rate_flag, "--seed=1", "--serve_loop",
-       "--serve_modbus=127.0.0.1:" + std::to_string(ad_port),
-       "--serve_config=" + (dir / "wireposed.json")},
-      dir / "ad.log");
+  std::vector<std::string> ad_args = {bin + "/wirepose_simulate",
+                                      "--layout=" + layout_path,
+                                      "--maneuver=crosscut",
+                                      rate_flag,
+                                      "--seed=1",
+                                      "--serve_loop",
+                                      "--serve_modbus=127.0.0.1:" + std::to_string(ad_port),
+                                      "--serve_config=" + (dir / "wireposed.json")};
+  if (FLAGS_inclinometer) {
+    for (const char* a :
+         {"--seam=gradient", "--seam_slope_deg=5", "--seam_direction_deg=20", "--inclinometer"})
+      ad_args.push_back(a);
+  }
+  ad.Start(ad_args, dir / "ad.log");
   if (!WaitFor([&] { return PortAccepts(ad_port); }, 20000)) return Fail("stand-in: " + ad.log());
   daemon.Start({bin + "/wireposed", "--config=" + (dir / "wireposed.json")}, dir / "daemon.log");
   if (!WaitFor(
@@ -208,8 +239,8 @@ int main(int argc, char** argv) {
   std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M UTC", gmtime(&now));
   std::printf("wireposed soak, %s, load average at the end %s\n\n", when, LoadAverage().c_str());
   std::printf("| quantity | value |\n| --- | --- |\n");
-  std::printf("| run (after %.0f s warm-up) | %.0f s at poll_hz %g, 4 cables |\n", FLAGS_warmup_s,
-              wall, rate);
+  std::printf("| run (after %.0f s warm-up) | %.0f s at poll_hz %g, 4 cables%s |\n", FLAGS_warmup_s,
+              wall, rate, FLAGS_inclinometer ? " + inclinometer (5 deg gradient)" : "");
   std::printf("| samples | %ld (%.2f Hz) |\n", samples, samples / wall);
   std::printf(
       "| latency A/D answer -> PLC registers, whole run (%ld samples) | p50 %.0f us, "
@@ -233,6 +264,12 @@ int main(int argc, char** argv) {
   if (with_plc) {
     std::printf("| PLC reads (10 Hz) / stale / failed | %ld / %ld / %ld |\n", plc_reads.load(),
                 plc_stale.load(), plc_failed.load());
+  }
+  if (FLAGS_inclinometer) {
+    const json& pose = s1["pose"];
+    std::printf(
+        "| attitude at the end (status page) | %s |\n",
+        pose.is_object() && pose.contains("attitude") ? pose["attitude"].dump().c_str() : "none");
   }
   if (with_mqtt) {
     std::printf("| MQTT dropped (daemon) | %s |\n",
