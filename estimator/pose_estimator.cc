@@ -188,7 +188,7 @@ struct Stages {
     heading_alert_limit_rad = DegToRad(options.heading_alert_limit_deg);
     if (options.full_pose_from_cables) {
       full_pose.reset(new FullPoseStage(layout, options, thresholds, protection, motion, &health,
-                                        &tracker, &fitter));
+                                        &tracker, &fitter, &hold));
     }
   }
 

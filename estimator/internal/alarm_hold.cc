@@ -62,7 +62,7 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     track_agrees = nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(3);
   }
   const bool vouches =
-      in.num_used >= 4 && in.undetected_error_sigmas <= options_.hold_free_undetected_sigmas;
+      in.num_used > in.states && in.undetected_error_sigmas <= options_.hold_free_undetected_sigmas;
   // An isolation or a new reading-check failure names the fault: the hold
   // ends, if the pose it gives is one the pre-alarm track (or the geometry)
   // vouches for. Several faults can make a wrong set consistent at a wrong
@@ -75,9 +75,9 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     count_ = 0;
     return status;
   }
-  if (track_agrees && ((in.num_used >= 4 && in.undetected_error_sigmas <=
+  if (track_agrees && ((in.num_used > in.states && in.undetected_error_sigmas <=
                                                 options_.alarm_release_max_undetected_sigmas) ||
-                       (in.num_used == 3 && branch_only_))) {
+                       (in.num_used == in.states && branch_only_))) {
     ++count_;
   } else {
     count_ = 0;

@@ -42,6 +42,11 @@ struct HoldInput {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // its covariance
   Eigen::Matrix3d jitter = Eigen::Matrix3d::Zero();      // the sampling jitter's term
   int num_used = 0;
+  // The states the fit estimates: 3 (x, y, heading), 6 for the full pose
+  // (options.full_pose_from_cables); "four cables" below means states + 1
+  // (redundant), "three" states (none); the pose, covariance and agreement
+  // are always the (x, y, heading) block's.
+  int states = 3;
   double undetected_error_sigmas = 0.0;
   // When set, the hold starts from this track (and its time) instead of the
   // current one: the track before a weak-geometry passage.

@@ -42,7 +42,7 @@ bool Trusted(PoseStatus s) { return s == PoseStatus::kOk || s == PoseStatus::kEx
 FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& options,
                              const Thresholds& thresholds, const ProtectionLevel& protection,
                              const ReadingCheckLimits& motion, TransducerHealth* health,
-                             ConstantVelocityTracker* tracker, CableFitter* fitter)
+                             ConstantVelocityTracker* tracker, CableFitter* fitter, AlarmHold* hold)
     : layout_(layout),
       options_(options),
       thresholds_(thresholds),
@@ -51,6 +51,7 @@ FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& o
       health_(health),
       tracker_(tracker),
       fitter_(fitter),
+      hold_(hold),
       n_(layout.num_transducers()) {
   min_sigma_ = layout.transducers[0].sigma;
   for (const Transducer& tr : layout.transducers) min_sigma_ = std::min(min_sigma_, tr.sigma);
@@ -166,6 +167,24 @@ bool FullPoseStage::ProtectionLevels(bool fault_excluded, double* hpl, double* h
   return !flagged;
 }
 
+double FullPoseStage::UndetectedErrorSigmas(int num_used) const {
+  if (num_used <= 6) return kInf;
+  const Matrix6d& P = fit_.covariance;
+  const double sqrt_thr = std::sqrt(thresholds_.Chi2(num_used - 6));
+  double undetected = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    if (!used_[i]) continue;
+    const Pose3::Vector6d a = fit_.A.row(i).transpose();
+    const Pose3::Vector6d Pa = P * a;
+    const double r = 1.0 - a.dot(Pa);
+    for (int k = 0; k < 6; ++k) {
+      const double slope = r > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r) : kInf;
+      undetected = std::max(undetected, slope * sqrt_thr);
+    }
+  }
+  return undetected;
+}
+
 void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport* report) {
   report->attitude_source = AttitudeSource::kCables;
   const double t_m = t - options_.reading_delay_s;
@@ -227,6 +246,7 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   used_ = candidates;
   std::fill(just_isolated_.begin(), just_isolated_.end(), 0);
   PoseStatus status = PoseStatus::kOk;
+  bool isolated_now = false;
   // 4. Exclusion: one cable, when exactly one hypothesis explains it.
   if (inconsistent) {
     int hypotheses = 0, isolated = -1;
@@ -254,6 +274,7 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
       just_isolated_[isolated] = 1;
       health_->Exclude(isolated);
       status = PoseStatus::kExcluded;
+      isolated_now = true;
       report->prior_used = prediction.prior;
       FormatMessage(&report->message, "isolated %s%s", layout_.transducers[isolated].id.c_str(),
                     prediction.prior ? " (with the predicted pose)" : "");
@@ -290,6 +311,19 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
         tr.used ? fit_.e[i] / std::sqrt(std::max(1e-12, 1.0 - q)) : fit_.e[i] / std::sqrt(1.0 + q);
   }
   if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
+  // 4b. The alarm hold, on the (x, y, heading) block.
+  const double undetected = UndetectedErrorSigmas(num_used);
+  HoldInput hold;
+  hold.states = 6;
+  hold.unresolved = status == PoseStatus::kAlarm && m >= 7;
+  hold.resolved = (isolated_now && status != PoseStatus::kAlarm) || health_->any_newly_failed();
+  hold.status = status;
+  hold.t_m = t_m;
+  hold.pose = fit_.pose.Planar();
+  hold.covariance = PlanarBlock(fit_.covariance);
+  hold.num_used = num_used;
+  hold.undetected_error_sigmas = undetected;
+  status = hold_->Apply(hold, *tracker_, &report->message, &report->alarm_held);
   // 5. Protection levels.
   double hpl = kInf, heading_pl = kInf;
   if (status != PoseStatus::kAlarm && !ProtectionLevels(any_left_out, &hpl, &heading_pl)) {
@@ -303,8 +337,8 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   report->chi2 = fit_.chi2;
   report->dof = num_used - 6;
   report->chi2_threshold = thresholds_.Chi2(num_used - 6);
-  report->undetected_error_sigmas = kNaN;
-  // 6. What this sample leaves for the next.
+  report->undetected_error_sigmas = undetected;
+  // 6. What this sample leaves for the next (a held sample is not trusted).
   const bool trusted = Trusted(status);
   const Eigen::Matrix3d P_planar = PlanarBlock(fit_.covariance);
   if (trusted) {

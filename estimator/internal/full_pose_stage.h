@@ -23,6 +23,14 @@
 //      residual beyond the w threshold) is a hypothesis; exactly one
 //      hypothesis isolates that cable (kExcluded, excluded until readmitted
 //      as in the planar path), none or several is kAlarm;
+//   4b. the alarm hold (alarm_hold.h) as in the planar path, on the fit's
+//      (x, y, heading) block: an alarm no single cable explains (>= 7
+//      cables) is held until recovery_samples consistent samples with >= 7
+//      cables agree with the pre-alarm track coasted to now (within its
+//      horizons), or one whose geometry bounds an undetected fault within
+//      hold_free_undetected_sigmas (the bound over the six states, reported
+//      as undetected_error_sigmas), or an isolation the track or geometry
+//      vouches for; held samples feed neither the track nor the attitude;
 //   5. protection levels by solution separation in six dimensions over the
 //      cables used (protection_level.h's formulas and K factors with the
 //      6 x 6 covariances: hpl on the xy block, heading_pl_rad on the
@@ -35,7 +43,7 @@
 //   7. the report: pose and covariance (x, y, heading) at the row time
 //      (row_time_report.h), full_pose, full_covariance (6 x 6, Pose3's
 //      order), attitude_source kCables.
-// Not in this path (docs/ESTIMATOR.md): the alarm hold, the integrity guard's
+// Not in this path (docs/ESTIMATOR.md): the integrity guard's
 // branch and passage checks, two faults at once, the calibration covariance
 // (the estimator refuses a layout that has one with this option), the
 // windowed and bias tests.
@@ -48,6 +56,7 @@
 #include <vector>
 
 #include "estimator/full_pose_fit.h"
+#include "estimator/internal/alarm_hold.h"
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/thresholds.h"
 #include "estimator/internal/transducer_health.h"
@@ -66,7 +75,7 @@ class FullPoseStage {
   FullPoseStage(const Layout& layout, const PoseEstimatorOptions& options,
                 const Thresholds& thresholds, const ProtectionLevel& protection,
                 const ReadingCheckLimits& motion, TransducerHealth* health,
-                ConstantVelocityTracker* tracker, CableFitter* fitter);
+                ConstantVelocityTracker* tracker, CableFitter* fitter, AlarmHold* hold);
 
   // One sample (its input already accepted: size, time); fills every field
   // of *report that the sample defines (the caller has reset the rest).
@@ -86,6 +95,12 @@ class FullPoseStage {
   void Invalid(const char* what, PoseReport* report);
   // Protection levels of fit_ over used_; false when a separation is flagged.
   bool ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const;
+  // How far an undetected fault on one used cable could move the fit, in
+  // its sigmas, worst state and cable: |(P a_i)_k| sqrt(chi2_thr / r_i) /
+  // sqrt(P_kk), chi2_thr the consistency test's threshold on num_used - 6
+  // dof (the planar path's bound, integrity_guard.h, in six states); +inf
+  // without redundancy.
+  double UndetectedErrorSigmas(int num_used) const;
 
   const Layout& layout_;
   const PoseEstimatorOptions& options_;
@@ -95,6 +110,7 @@ class FullPoseStage {
   TransducerHealth* health_;
   ConstantVelocityTracker* tracker_;
   CableFitter* fitter_;
+  AlarmHold* hold_;
   int n_ = 0;
   double min_sigma_ = 0.0;
   FullPoseFitOptions fit_options_;

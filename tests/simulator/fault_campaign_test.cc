@@ -41,7 +41,9 @@ void ExpectIntegrity(const std::string& text, bool single_fault = true) {
   ASSERT_TRUE(r.error.empty()) << r.error;
   EXPECT_EQ(r.tally.beyond_hpl, 0) << text << ": " << r.worst_row;
   EXPECT_EQ(r.tally.beyond_heading_pl, 0) << text << ": " << r.worst_row;
-  if (single_fault) EXPECT_EQ(r.tally.wrong_exclusion, 0) << text;
+  if (single_fault) {
+    EXPECT_EQ(r.tally.wrong_exclusion, 0) << text;
+  }
   EXPECT_GT(r.tally.rows, 300) << text;
 }
 
