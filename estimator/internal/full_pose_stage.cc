@@ -128,6 +128,129 @@ void FullPoseStage::Invalid(const char* what, PoseReport* report) {
   }
 }
 
+int FullPoseStage::Inseparable(int j, const Matrix6d& P) const {
+  const std::vector<uint8_t>& candidates = health_->candidates();
+  const Pose3::Vector6d aj = fit_.A.row(j).transpose();
+  const Pose3::Vector6d Paj = P * aj;
+  const double mjj = 1.0 - aj.dot(Paj);
+  for (int k = 0; k < n_; ++k) {
+    if (!candidates[k] || k == j) continue;
+    const Pose3::Vector6d ak = fit_.A.row(k).transpose();
+    const double mkk = 1.0 - ak.dot(P * ak);
+    // A vanishing signature (not detectable) is inseparable from any.
+    if (!(mjj > 1e-12) || !(mkk > 1e-12)) return k;
+    if (std::abs(ak.dot(Paj)) / std::sqrt(mjj * mkk) > thresholds_.cos_min_angle) return k;
+  }
+  return -1;
+}
+
+int FullPoseStage::Isolate(const Eigen::VectorXd& readings, const Prediction6& prediction, int m,
+                           bool* with_prediction, std::string* message) {
+  const std::vector<uint8_t>& candidates = health_->candidates();
+  *with_prediction = false;
+  const bool prior = prediction.prior;
+  const int rest_dof = m - 7;
+  const double nis_limit = thresholds_.Chi2(6);
+  // The prediction as a prior on the six states (the planar track's x, y,
+  // heading and the attitude random walk's z, roll, pitch).
+  Matrix6d prior_information = Matrix6d::Zero();
+  if (prior) prior_information = prediction.covariance.ldlt().solve(Matrix6d::Identity());
+  int snapshot_count = 0, snapshot_cable = -1, plausible_count = 0, plausible_cable = -1;
+  double best_stat = kInf;
+  int best_stat_cable = -1;
+  for (int j = 0; j < n_; ++j) {
+    if (!candidates[j]) continue;
+    trial_ = candidates;
+    trial_[j] = 0;
+    FitFullPose(layout_, readings, trial_, fit_.pose, fit_options_, &loo_);
+    if (!loo_.identifiable) continue;
+    if (rest_dof >= 1 && thresholds_.Inconsistent(loo_.chi2, rest_dof)) continue;
+    const Eigen::Matrix<double, 1, 6> a = loo_.A.row(j);
+    // a. The snapshot's hypothesis (the prediction, when warmed up, must agree).
+    if (rest_dof >= 1 &&
+        !(prior && PredictionNis(prediction, loo_.pose, loo_.covariance) > nis_limit)) {
+      const double predictive = loo_.e[j] / std::sqrt(1.0 + a.dot(loo_.covariance * a.transpose()));
+      if (std::abs(predictive) > thresholds_.w) {
+        ++snapshot_count;
+        snapshot_cable = j;
+        best_ = loo_;
+      }
+    }
+    // b. Plausible with the prediction: the rest's chi-square plus its pose
+    // against the prediction in all six states (to first order the
+    // chi-square of the rest fitted with the prediction as a prior, m - 1
+    // dof) within its quantile at the false-alarm probability (the test the
+    // snapshot's rest passes, with the prior's rows added).
+    if (!prior) continue;
+    const double stat = loo_.chi2 + PredictionNis(prediction, loo_.pose, loo_.covariance);
+    if (stat < best_stat) {
+      best_stat = stat;
+      best_stat_cable = j;
+    }
+    if (!(stat <= thresholds_.Chi2(m - 1))) continue;
+    ++plausible_count;
+    plausible_cable = j;
+    best_prior_ = loo_;
+  }
+  int close = -1;
+  // a. The snapshot, when it names one separable cable (and, when warmed up,
+  // that cable's rest agrees best with the prediction: a fault the track has
+  // partly followed can leave a healthy cable the snapshot's only
+  // hypothesis).
+  if (snapshot_count == 1) {
+    close = Inseparable(snapshot_cable, fit_.covariance);
+    if (close < 0 && (!prior || best_stat_cable == snapshot_cable)) return snapshot_cable;
+  }
+  const int count = prior ? plausible_count : snapshot_count;
+  const int cable = prior ? plausible_cable : snapshot_cable;
+  if (prior && plausible_count == 1) {
+    // b. The one plausible cable must disagree with the rest + prior (one
+    // Gauss-Newton step of the prior from the rest's fit) and be separable
+    // in the parity space of cables + prior.
+    const FullPoseFit& f = best_prior_;
+    const Matrix6d info = f.information + prior_information;
+    const Eigen::LDLT<Matrix6d> ldlt(info);
+    const Matrix6d P_aug = ldlt.solve(Matrix6d::Identity());
+    Pose3::Vector6d dp = prediction.pose.ToVector() - f.pose.ToVector();
+    dp[kPoseHeading] = WrapAngle(dp[kPoseHeading]);
+    const Pose3::Vector6d dx = P_aug * (prior_information * dp);
+    const Eigen::Matrix<double, 1, 6> a = f.A.row(cable);
+    const double predictive =
+        (f.e[cable] - a.dot(dx)) / std::sqrt(1.0 + a.dot(P_aug * a.transpose()));
+    if (std::abs(predictive) > thresholds_.w) {
+      const Matrix6d P_full =
+          (fit_.information + prior_information).ldlt().solve(Matrix6d::Identity());
+      close = Inseparable(cable, P_full);
+      if (close < 0) {
+        *with_prediction = true;
+        return cable;
+      }
+    } else {
+      FormatMessage(message,
+                    "the readings disagree (chi2 %.4g on %d dof) and only %s could explain it "
+                    "but it agrees with the others and the predicted pose (w %.3g)",
+                    fit_.chi2, m - 6, layout_.transducers[cable].id.c_str(), predictive);
+      return -1;
+    }
+  }
+  if (count == 1 && close >= 0) {
+    FormatMessage(message,
+                  "the readings disagree (chi2 %.4g on %d dof) and only %s explains it but its "
+                  "signature is within %.3g deg of %s's%s",
+                  fit_.chi2, m - 6, layout_.transducers[cable].id.c_str(),
+                  options_.min_signature_angle_deg, layout_.transducers[close].id.c_str(),
+                  prior ? " with the predicted pose" : "");
+  } else {
+    FormatMessage(message,
+                  count == 0 ? "the readings disagree (chi2 %.4g on %d dof) and no single cable "
+                               "explains it"
+                             : "the readings disagree (chi2 %.4g on %d dof) and %d cables could "
+                               "explain it",
+                  fit_.chi2, m - 6, count);
+  }
+  return -1;
+}
+
 bool FullPoseStage::ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const {
   const int N = fit_.m;
   const Matrix6d& P0 = fit_.covariance;
@@ -222,50 +345,32 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   report->message.clear();
   const double nis_limit = thresholds_.Chi2(6);
   bool inconsistent = thresholds_.Inconsistent(fit_.chi2, m - 6);
-  if (prediction.prior && PredictionNis(prediction, fit_.pose, fit_.covariance) > nis_limit)
-    inconsistent = true;
+  if (prediction.prior) {
+    const double nis = PredictionNis(prediction, fit_.pose, fit_.covariance);
+    // Alone (6 dof) and with the fit's residuals (m dof): a fault that shows
+    // a little in both is seen by the sum (the planar path's test).
+    if (nis > nis_limit || !(fit_.chi2 + nis <= thresholds_.Chi2(m))) inconsistent = true;
+  }
   used_ = candidates;
   std::fill(just_isolated_.begin(), just_isolated_.end(), 0);
   PoseStatus status = PoseStatus::kOk;
   // 4. Exclusion: one cable, when exactly one hypothesis explains it.
   if (inconsistent) {
-    int hypotheses = 0, isolated = -1;
-    for (int i = 0; i < n_; ++i) {
-      if (!candidates[i]) continue;
-      trial_ = candidates;
-      trial_[i] = 0;
-      FitFullPose(layout_, readings, trial_, fit_.pose, fit_options_, &loo_);
-      if (!loo_.identifiable) continue;
-      const int rest_dof = m - 7;
-      if (rest_dof >= 1 && thresholds_.Inconsistent(loo_.chi2, rest_dof)) continue;
-      if (rest_dof < 1 && !prediction.prior) continue;
-      if (prediction.prior && PredictionNis(prediction, loo_.pose, loo_.covariance) > nis_limit)
-        continue;
-      const Eigen::Matrix<double, 1, 6> a = loo_.A.row(i);
-      const double predictive = loo_.e[i] / std::sqrt(1.0 + a.dot(loo_.covariance * a.transpose()));
-      if (!(std::abs(predictive) > thresholds_.w)) continue;
-      ++hypotheses;
-      isolated = i;
-      std::swap(best_, loo_);
-    }
-    if (hypotheses == 1) {
-      std::swap(fit_, best_);
+    bool with_prediction = false;
+    const int isolated = Isolate(readings, prediction, m, &with_prediction, &report->message);
+    if (isolated >= 0) {
+      std::swap(fit_, with_prediction ? best_prior_ : best_);
       used_[isolated] = 0;
       just_isolated_[isolated] = 1;
       health_->Exclude(isolated);
       status = PoseStatus::kExcluded;
       report->prior_used = prediction.prior;
       FormatMessage(&report->message, "isolated %s%s", layout_.transducers[isolated].id.c_str(),
-                    prediction.prior ? " (with the predicted pose)" : "");
+                    with_prediction ? " (with the predicted pose: the cables alone do not name it)"
+                    : prediction.prior ? " (with the predicted pose)"
+                                       : "");
     } else {
       status = PoseStatus::kAlarm;
-      FormatMessage(&report->message,
-                    hypotheses == 0
-                        ? "the readings disagree (chi2 %.4g on %d dof) and no single cable "
-                          "explains it"
-                        : "the readings disagree (chi2 %.4g on %d dof) and %d cables could "
-                          "explain it",
-                    fit_.chi2, m - 6, hypotheses);
     }
   }
   // Per transducer: used, residual at the fit, standardised / predictive.

@@ -15,14 +15,39 @@
 //      within 5 deg of level, IC 9254: a fit determined only at a tilt the
 //      seam does not have is a wrong solution);
 //   3. consistency: chi-square of the fit on m - 6 dof, and, once the track
-//      has warmed up, the fit against the prediction (chi-square, 6 dof);
-//   4. exclusion of one cable per sample: every leave-one-out fit whose
-//      rest passes its own chi-square (m - 7 dof, when >= 1) and agrees with
-//      the prediction (when warmed up; required when the rest has no
-//      redundancy) and from which the cable left out disagrees (predictive
-//      residual beyond the w threshold) is a hypothesis; exactly one
-//      hypothesis isolates that cable (kExcluded, excluded until readmitted
-//      as in the planar path), none or several is kAlarm;
+//      has warmed up, the fit against the prediction (chi-square, 6 dof) and
+//      the sum of both (m dof, as the planar path's chi2 + NIS test);
+//   4. exclusion of one cable per sample (kExcluded, excluded until
+//      readmitted as in the planar path; otherwise kAlarm). For each
+//      candidate j the leave-one-out fit x_j (covariance P_j) of the rest;
+//      the rest must pass its own chi-square (m - 7 dof, when >= 1).
+//      a. the snapshot: j is a hypothesis when the rest has redundancy,
+//         agrees with the prediction (6 dof, when warmed up) and the cable
+//         left out disagrees (predictive residual beyond the w threshold).
+//         Exactly one hypothesis whose residual signature is more than
+//         min_signature_angle_deg from every other cable's in the cables'
+//         parity space (SignatureCosine's rule) is isolated: without a
+//         warmed-up track on that alone; with one only when its rest also
+//         has the smallest statistic of b;
+//      b. the cables + the prediction (warmed up): the prediction (planar
+//         track on x, y, heading; the attitude random walk on z, roll,
+//         pitch; its 6 x 6 covariance P_p) as a prior on the six states.
+//         j is plausible when chi2_j + (x_j - x_p)^T (P_j + P_p)^-1
+//         (x_j - x_p), to first order the chi-square of the rest fitted
+//         with the prior (m - 1 dof), is within its quantile at the
+//         false-alarm probability. Exactly one plausible cable is isolated
+//         when it also disagrees with the rest + prior (predictive residual
+//         beyond w) and its signature in the parity space of cables + prior
+//         (m + 6 rows) is more than min_signature_angle_deg from every
+//         other cable's; none, several, agreeing or not separable: kAlarm,
+//         the message says which.
+//      Not covered (docs/ESTIMATOR.md): a fault the track has already
+//      partly followed (a slow ramp) biases the prediction, which can then
+//      rule out the faulty cable and leave a healthy one the only plausible
+//      one. exclusion.h's step 3 allows for that with a shift along the
+//      cable's pose signature; with it here a 10-sigma jump on T9 or T10 of
+//      ic9254_ten_3d.json on the rolls was excluded within two samples in 8
+//      of 20 runs (seam_report), so it is not used;
 //   5. protection levels by solution separation in six dimensions over the
 //      cables used (protection_level.h's formulas and K factors with the
 //      6 x 6 covariances: hpl on the xy block, heading_pl_rad on the
@@ -84,6 +109,14 @@ class FullPoseStage {
   // Chi-square of `pose` (covariance P) against the prediction (6 dof).
   double PredictionNis(const Prediction6& p, const Pose3& pose, const Matrix6d& P) const;
   void Invalid(const char* what, PoseReport* report);
+  // Step 4: the cable to isolate, or -1 with *message set (kAlarm).
+  // *with_prediction: step b decided.
+  int Isolate(const Eigen::VectorXd& readings, const Prediction6& prediction, int m,
+              bool* with_prediction, std::string* message);
+  // The first candidate other than j whose residual signature is within
+  // min_signature_angle_deg of j's in the parity space of the fit with
+  // information fit_.information + prior_information (covariance P), or -1.
+  int Inseparable(int j, const Matrix6d& P) const;
   // Protection levels of fit_ over used_; false when a separation is flagged.
   bool ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const;
 
@@ -109,7 +142,7 @@ class FullPoseStage {
   double last_t_ = 0.0;
   Pose3 last_pose_;
   // Buffers reused every sample.
-  FullPoseFit fit_, loo_, best_;
+  FullPoseFit fit_, loo_, best_, best_prior_;
   Matrix6d level_information_ = Matrix6d::Zero();
   CableFit snapshot_;
   std::vector<uint8_t> used_, trial_, just_isolated_;

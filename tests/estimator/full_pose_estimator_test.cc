@@ -119,6 +119,131 @@ TEST(FullPoseEstimator, TenSigmaJumpOnEachCableExcludedWithinTwoSamples) {
   }
 }
 
+// The advance (SCENARIO.md): x from 10 ft at 0.5 ft/s, 5 Hz, heading 0, on
+// the level floor or on the 5 deg gradient falling along +x (the seam_report
+// jump table's case; simulator/seam.h's conventions: z = -tan 5 x, pitch
+// +5 deg).
+Pose3 Advance(int k, double slope_deg = 0.0) {
+  const double x = 10 + 0.1 * k, t = std::tan(DegToRad(slope_deg));
+  return Pose3(x, 0, -t * x, 0, std::atan(t), 0);
+}
+
+// The precondition of the two tests below, from the geometry alone: at the
+// jump's x = 17 ft on the level floor T8's residual signature (whitened six-state fit of the ten
+// cables, Q = I - A P A^T) is within min_signature_angle_deg (10 deg) of
+// T10's, so the cables alone cannot tell a fault on T8 from one on T10
+// (docs/ESTIMATOR.md, "Fault detection and the layout": |rho| 0.97-0.99; 0.988
+// here, 0.967 at the same x on the gradient, an independent numpy check).
+TEST(FullPoseEstimator, T8InseparableFromT10ByTheCablesAtTheAdvance) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  Eigen::VectorXd r;
+  Eigen::MatrixXd A;
+  PredictReadings3(layout, Advance(70), &r, &A);
+  for (int i = 0; i < A.rows(); ++i) A.row(i) /= layout.transducers[i].sigma;
+  const Eigen::MatrixXd Q =
+      Eigen::MatrixXd::Identity(10, 10) - A * (A.transpose() * A).inverse() * A.transpose();
+  const double cos_8_10 = std::abs(Q(7, 9)) / std::sqrt(Q(7, 7) * Q(9, 9));
+  EXPECT_NEAR(cos_8_10, 0.988, 0.001);
+  EXPECT_GT(cos_8_10, std::cos(DegToRad(PoseEstimatorOptions().min_signature_angle_deg)));
+  EXPECT_LT(Q(7, 7), 0.25);  // T8's redundancy number (MDB > 9 sigma)
+}
+
+// Without a warmed-up track the cables alone cannot name T8: a 10-sigma
+// jump on it is an alarm, never an isolation (of T8 or of T10).
+TEST(FullPoseEstimator, JumpOnT8WithoutThePredictionIsAnAlarm) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  PoseEstimator estimator(layout, FullPose());
+  Eigen::VectorXd r;
+  PredictReadings3(layout, Advance(70), &r);
+  r[7] += 10 * layout.transducers[7].sigma;
+  const PoseReport& rep = estimator.Update(14.0, r);
+  EXPECT_EQ(rep.status, PoseStatus::kAlarm) << rep.message;
+  EXPECT_EQ(rep.excluded_ids, "") << rep.message;
+}
+
+// With the warmed-up track the prediction's (x, y, heading) tells T8 from
+// T10: the jump is isolated on its own sample, the right cable, and stays
+// out; the pose stays within 5 sigma. (Before the prediction was used in the
+// isolation this sample was an alarm: "2 cables could explain it".)
+TEST(FullPoseEstimator, JumpOnT8AtTheAdvanceIsolatedWithThePrediction) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  PoseEstimator estimator(layout, FullPose());
+  for (int k = 0; k <= 90; ++k) {
+    const Pose3 truth = Advance(k);
+    Eigen::VectorXd r;
+    PredictReadings3(layout, truth, &r);
+    if (k >= 70) r[7] += 10 * layout.transducers[7].sigma;
+    const PoseReport& rep = estimator.Update(0.2 * k, r);
+    if (k < 70) {
+      ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
+      continue;
+    }
+    EXPECT_EQ(rep.status, PoseStatus::kExcluded) << "k " << k << ": " << rep.message;
+    EXPECT_EQ(rep.excluded_ids, "T8") << "k " << k << ": " << rep.message;
+    EXPECT_TRUE(Within5Sigma(rep, truth)) << "k " << k;
+    if (k == 70) {
+      EXPECT_EQ(rep.message,
+                "isolated T8 (with the predicted pose: the cables alone do not name it)");
+      EXPECT_TRUE(rep.prior_used);
+    }
+  }
+}
+
+// The same with white noise, 100 seeds on the level floor and 100 on the
+// gradient: T8 out within two samples in every run, and no other cable ever
+// isolated. (Before the prediction judged the isolation: 3 runs late, the
+// samples "no single cable explains it".)
+TEST(FullPoseEstimator, NoisyJumpOnT8AtTheAdvanceIsolatedWithinTwoSamples) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  int late = 0, wrong = 0;
+  for (int seed = 0; seed < 200; ++seed) {
+    const double slope = seed < 100 ? 0.0 : 5.0;
+    PoseEstimator estimator(layout, FullPose());
+    std::mt19937_64 rng(500 + seed);
+    int first_out = -1;
+    for (int k = 0; k <= 80; ++k) {
+      Eigen::VectorXd r = Noisy(layout, Advance(k, slope), &rng);
+      if (k >= 70) r[7] += 10 * layout.transducers[7].sigma;
+      const PoseReport& rep = estimator.Update(0.2 * k, r);
+      if (k < 70) continue;
+      if (!rep.transducers[7].used && first_out < 0) first_out = k;
+      for (int i = 0; i < 10; ++i) wrong += i != 7 && !rep.transducers[i].used;
+    }
+    late += first_out < 0 || first_out > 72;
+  }
+  EXPECT_EQ(late, 0);
+  EXPECT_EQ(wrong, 0);
+}
+
+// A slow ramp on T8 (0.2 sigma per sample, from sample 40), which the
+// track partly follows before the tests see it (20 seeds, both floors): the
+// known gap of full_pose_stage.h, pinned. The followed part biases the
+// prediction, which can rule T8 out and leave a healthy cable the only
+// plausible one. Measured: a healthy cable isolated in 4 of the 20 runs (T1,
+// T5 and T6, T10 twice), T8 in 7; before the prediction judged the
+// isolation also 4 (T10 then T2; T1; T6; T6, T5, T2), T8 in 3. Not a test
+// of the change: a pin of the gap, so that closing it shows.
+TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
+  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  int wrong_runs = 0, alarms = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    PoseEstimator estimator(layout, FullPose());
+    std::mt19937_64 rng(900 + seed);
+    const double slope = seed < 10 ? 0.0 : 5.0;
+    bool wrong = false;
+    for (int k = 0; k <= 150; ++k) {
+      Eigen::VectorXd r = Noisy(layout, Advance(k, slope), &rng);
+      if (k >= 40) r[7] += 0.2 * (k - 40) * layout.transducers[7].sigma;
+      const PoseReport& rep = estimator.Update(0.2 * k, r);
+      for (int i = 0; i < 10; ++i) wrong = wrong || (i != 7 && !rep.transducers[i].used);
+      alarms += rep.status == PoseStatus::kAlarm;
+    }
+    wrong_runs += wrong;
+  }
+  EXPECT_LE(wrong_runs, 4);
+  EXPECT_GT(alarms, 0);  // the ramp is seen
+}
+
 // ic9254_six_in.json: every attachment at 42 in, the full pose not
 // determined: every row invalid, with the reason.
 TEST(FullPoseEstimator, SixInLayoutRefusedWithReason) {
