@@ -66,6 +66,9 @@ FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& o
   trial_.assign(n_, 0);
   just_isolated_.assign(n_, 0);
   snapshot_.Resize(n_);
+  // The fits are copied and swapped per sample: room for any reason text
+  // up front, so that no update allocates (docs/PERFORMANCE.md).
+  for (FullPoseFit* f : {&fit_, &loo_, &best_, &best_prior_}) f->reason.reserve(256);
 }
 
 void FullPoseStage::Reset() {
