@@ -3,8 +3,9 @@
 //
 // The IC 9254 reference maneuvers at 5 Hz on floors of the seam model
 // (simulator/seam.h: the machine rests on the least-squares plane under its
-// 34 ft x 11 ft footprint), for the nominal 4-cable layout (ft) and the 5- and
-// 6-cable layouts (in), data/layouts/ic9254_{nominal,five_in,six_in}.json:
+// 34 ft x 11 ft footprint), for the nominal 4-cable layout (ft), the 5- and
+// 6-cable layouts (in) and the ten-cable one with attachments at two heights
+// (ft), data/layouts/ic9254_{nominal,five_in,six_in,ten_3d}.json:
 //   - readings: the 3-D cable model at the true full pose plus white Gaussian
 //     noise of each transducer's sigma (the estimator told the errors are
 //     white, so NEES is meaningful), or the paper's error model through the
@@ -391,7 +392,7 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   const std::string root = WIREPOSE_SOURCE_DIR;
   std::vector<std::pair<std::string, wp::Layout>> layouts;
-  for (const std::string name : {"nominal", "five_in", "six_in"}) {
+  for (const std::string name : {"nominal", "five_in", "six_in", "ten_3d"}) {
     wp::Layout l;
     const wp::Status s = wp::LoadLayout(root + "/data/layouts/ic9254_" + name + ".json", &l);
     CHECK(s.ok()) << s.ToString();
