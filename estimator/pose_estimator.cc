@@ -8,6 +8,7 @@
 
 #include "estimator/calibration_uncertainty.h"
 #include "estimator/internal/alarm_hold.h"
+#include "estimator/internal/attitude_hypothesis.h"
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/consistency_tests.h"
 #include "estimator/internal/exclusion.h"
@@ -179,7 +180,8 @@ struct Stages {
         hold(options, thresholds),
         tracker(TrackerOptionsFor(layout, options, motion)),
         calibration(layout),
-        attitude(base, options) {
+        attitude(base, options),
+        tilt(layout) {
     snapshot.Resize(n);
     just_isolated.assign(n, 0);
     min_sigma = layout.transducers[0].sigma;
@@ -206,6 +208,7 @@ struct Stages {
   ConstantVelocityTracker tracker;
   CalibrationUncertainty calibration;  // the layout's calibration region and covariance
   SeamAttitude attitude;
+  AttitudeHypothesis tilt;  // an unmodelled seam tilt against an isolation
   // options.full_pose_from_cables: the six-state path instead of steps 1-12.
   std::unique_ptr<FullPoseStage> full_pose;
   CableFit snapshot;  // the least-squares fit of this sample's candidates
@@ -242,6 +245,9 @@ class PoseEstimatorImpl {
   void AddConsideredProtection(const Eigen::Matrix3d& P, int num_used);
   void AddAttitudeUncertainty(const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0);
   void FillFullPose();
+  // Whether a seam tilt explains the snapshot's inconsistency as well as the
+  // isolation `exclusion` made (attitude_hypothesis.h); sets the message.
+  bool TiltExplains(const ExclusionResult& exclusion, const std::vector<uint8_t>& candidates);
   void ApplyAlertLimits();
   const PoseReport& Invalid(double t, const char* what);
 
@@ -543,15 +549,25 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   const ConsistencyResult tests =
       s.tests.Test(readings, candidates, m, s.snapshot, prediction, s.fitter.solver());
   // 5. Exclusion of what the tests detected.
-  const ExclusionResult exclusion = s.exclusion.Run(
-      readings, candidates, m, s.snapshot, robust_pose, tests, prediction, &report_.message);
+  ExclusionResult exclusion = s.exclusion.Run(readings, candidates, m, s.snapshot, robust_pose,
+                                              tests, prediction, &report_.message);
   report_.prior_used = exclusion.prior_used;
-  const std::vector<uint8_t>& used = s.exclusion.used();
+  // An isolation a seam tilt explains as well is not trusted where the
+  // attitude is not modelled (attitude_hypothesis.h); an alarm it explains
+  // says so.
+  const bool tilt_explains = exclusion.status != PoseStatus::kOk && !s.attitude.modelled() &&
+                             m >= 7 && TiltExplains(exclusion, candidates);
+  if (tilt_explains) {
+    exclusion.status = PoseStatus::kAlarm;
+    exclusion.isolated = -1;
+    exclusion.num_isolated_together = 0;
+  }
+  const std::vector<uint8_t>& used = tilt_explains ? candidates : s.exclusion.used();
   report_.status = exclusion.status;
   // 6. Integrity guard: the three-cable branch, the undetected-error bound,
   // reachability, weak-geometry passages, the exclusion monitor.
   IntegrityGuard::BranchResult branch;
-  branch.fit = &s.exclusion.fit();
+  branch.fit = tilt_explains ? &s.snapshot : &s.exclusion.fit();
   if (report_.status != PoseStatus::kAlarm) {
     branch = s.guard.CheckBranch(readings, used, s.exclusion.fit(), s.fitter, prediction,
                                  &report_.message);
@@ -759,6 +775,22 @@ void PoseEstimatorImpl::AddAttitudeUncertainty(const std::vector<uint8_t>& used,
       F(kAttitudeIndex[c], kPlanarIndex[r]) = cross(r, c);
     }
   }
+}
+
+bool PoseEstimatorImpl::TiltExplains(const ExclusionResult& exclusion,
+                                     const std::vector<uint8_t>& candidates) {
+  Stages& s = *s_;
+  if (!s.snapshot.ok) return false;
+  const AttitudeExplanation x = s.tilt.Test(s.snapshot, candidates, s.thresholds);
+  if (!x.plausible) return false;
+  const int isolated = exclusion.isolated;
+  FormatMessage(&report_.message,
+                "the readings disagree as a machine tilted by roll %.2g deg, pitch %.2g deg would "
+                "(chi2 %.4g -> %.4g on %d dof): the planar model takes the seam as level, so %s is "
+                "not isolated (declare the layout's inclinometer, or full_pose_from_cables)",
+                RadToDeg(x.roll_rad), RadToDeg(x.pitch_rad), x.chi2_before, x.chi2_after, x.dof,
+                isolated >= 0 ? layout_.transducers[isolated].id.c_str() : "no cable");
+  return true;
 }
 
 // full_pose and the planar block of full_covariance from the report.
