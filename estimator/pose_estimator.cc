@@ -246,7 +246,9 @@ class PoseEstimatorImpl {
   void AddAttitudeUncertainty(const std::vector<uint8_t>& used, const Eigen::Matrix3d& P0);
   void FillFullPose();
   // Whether a seam tilt explains the snapshot's inconsistency as well as the
-  // isolation `exclusion` made (attitude_hypothesis.h); sets the message.
+  // isolation (or alarm) `exclusion` made, or, on a consistent sample, fits
+  // it significantly better than a level machine (attitude_hypothesis.h);
+  // sets the message.
   bool TiltExplains(const ExclusionResult& exclusion, const std::vector<uint8_t>& candidates);
   void ApplyAlertLimits();
   const PoseReport& Invalid(double t, const char* what);
@@ -553,10 +555,11 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
                                               tests, prediction, &report_.message);
   report_.prior_used = exclusion.prior_used;
   // An isolation a seam tilt explains as well is not trusted where the
-  // attitude is not modelled (attitude_hypothesis.h); an alarm it explains
-  // says so.
-  const bool tilt_explains = exclusion.status != PoseStatus::kOk && !s.attitude.modelled() &&
-                             m >= 7 && TiltExplains(exclusion, candidates);
+  // attitude is not modelled (attitude_hypothesis.h), an alarm it explains
+  // says so, and a consistent sample it fits significantly better is an
+  // alarm too.
+  const bool tilt_explains =
+      !s.attitude.modelled() && m >= 7 && TiltExplains(exclusion, candidates);
   if (tilt_explains) {
     exclusion.status = PoseStatus::kAlarm;
     exclusion.isolated = -1;
@@ -782,6 +785,15 @@ bool PoseEstimatorImpl::TiltExplains(const ExclusionResult& exclusion,
   Stages& s = *s_;
   if (!s.snapshot.ok) return false;
   const AttitudeExplanation x = s.tilt.Test(s.snapshot, candidates, s.thresholds);
+  if (exclusion.status == PoseStatus::kOk) {
+    if (!x.detected) return false;
+    FormatMessage(&report_.message,
+                  "the readings fit a machine tilted by roll %.2g deg, pitch %.2g deg better than "
+                  "a level one (chi2 %.4g -> %.4g): the planar model takes the seam as level "
+                  "(declare the layout's inclinometer, or full_pose_from_cables)",
+                  RadToDeg(x.roll_rad), RadToDeg(x.pitch_rad), x.chi2_before, x.chi2_after);
+    return true;
+  }
   if (!x.plausible) return false;
   const int isolated = exclusion.isolated;
   FormatMessage(&report_.message,

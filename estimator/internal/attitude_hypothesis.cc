@@ -63,6 +63,7 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
     const double c = v.dot(g);
     delta += (c / lambda) * v;
     explained += c * c / lambda;
+    ++out.seen;
   }
   out.z = delta[0];
   out.roll_rad = delta[1];
@@ -71,8 +72,10 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   out.chi2_after = chi2 - explained;
   out.dof = m - 6;
   const double max_angle = DegToRad(kMaxSeamAngleDeg);
-  out.plausible = !thresholds.Inconsistent(out.chi2_after, out.dof) &&
-                  std::abs(out.roll_rad) <= max_angle && std::abs(out.pitch_rad) <= max_angle;
+  const bool seam_like =
+      std::abs(out.roll_rad) <= max_angle && std::abs(out.pitch_rad) <= max_angle;
+  out.plausible = seam_like && !thresholds.Inconsistent(out.chi2_after, out.dof);
+  out.detected = seam_like && out.seen > 0 && thresholds.Inconsistent(explained, out.seen);
   return out;
 }
 

@@ -16,7 +16,12 @@
 // hypothesis is plausible when the chi-square left, e^T e - the explained
 // part, is within the consistency threshold on m - 6 dof and the fitted roll
 // and pitch are within 10 deg (twice IC 9254's typical 5 deg seam). Then the
-// isolation is not trusted: the sample is an alarm naming the tilt.
+// isolation is not trusted: the sample is an alarm naming the tilt. And on a
+// consistent sample the explained part is the generalised likelihood-ratio
+// statistic of "tilted" against "level" (chi-square on the k directions B'
+// sees, under a level machine): beyond its threshold at the false-alarm
+// probability the tilt is detected, an alarm too (a level fit that passes
+// its own chi-square can still be many sigma off).
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_ATTITUDE_HYPOTHESIS_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_ATTITUDE_HYPOTHESIS_H_
 
@@ -35,7 +40,9 @@ struct AttitudeExplanation {
   bool plausible = false;
   double z = 0.0, roll_rad = 0.0, pitch_rad = 0.0;  // the fitted attitude
   double chi2_before = 0.0, chi2_after = 0.0;
-  int dof = 0;  // of chi2_after
+  int dof = 0;            // of chi2_after
+  int seen = 0;           // directions of the attitude B' sees (0-3)
+  bool detected = false;  // explained part beyond chi2_seen's threshold
 };
 
 class AttitudeHypothesis {
