@@ -22,20 +22,7 @@
 namespace wirepose {
 namespace {
 
-Layout TenCables() {
-  Layout layout;
-  const Status s = LoadLayout(testing_util::SourcePath("data/layouts/ic9254_ten_3d.json"), &layout);
-  if (!s.ok()) throw std::runtime_error(s.ToString());
-  return layout;
-}
-
-Eigen::VectorXd Noisy(const Layout& layout, const Pose3& truth, std::mt19937_64* rng) {
-  std::normal_distribution<double> g(0.0, 1.0);
-  Eigen::VectorXd r;
-  PredictReadings3(layout, truth, &r);
-  for (int i = 0; i < r.size(); ++i) r[i] += layout.transducers[i].sigma * g(*rng);
-  return r;
-}
+Layout TenCables() { return testing_util::ShippedLayout("ic9254_ten_3d.json"); }
 
 // The machine advancing at 0.5 ft/s, heading 0, with roll and pitch given
 // (deg) and z from a plane through the anchors' foot (pose -> lengths).
@@ -58,7 +45,8 @@ TEST(AttitudeHypothesis, ATiltIsNotReadAsACableFault) {
   int excluded = 0, named = 0, trusted = 0;
   for (int k = 0; k < 100; ++k) {
     const Pose3 truth = Truth(k, 4.0, 0.0);
-    const PoseReport& r = estimator.Update(0.2 * k, Noisy(layout, truth, &rng));
+    const PoseReport& r =
+        estimator.Update(0.2 * k, testing_util::NoisyReadings3(layout, truth, &rng));
     excluded += r.status == PoseStatus::kExcluded;
     named += r.message.find("tilted by roll") != std::string::npos;
     if (r.status == PoseStatus::kOk || r.status == PoseStatus::kExcluded) {
@@ -81,7 +69,7 @@ TEST(AttitudeHypothesis, ACableFaultOnALevelMachineIsStillIsolated) {
   std::mt19937_64 rng(4);
   int isolated_right = 0;
   for (int k = 0; k < 60; ++k) {
-    Eigen::VectorXd r = Noisy(layout, Truth(k, 0.0, 0.0), &rng);
+    Eigen::VectorXd r = testing_util::NoisyReadings3(layout, Truth(k, 0.0, 0.0), &rng);
     if (k >= 30) r[0] += 12 * layout.transducers[0].sigma;
     const PoseReport& rep = estimator.Update(0.2 * k, r);
     if (k >= 30 && rep.status == PoseStatus::kExcluded && !rep.transducers[0].used)

@@ -17,13 +17,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-Layout LoadOrDie(const std::string& name) {
-  Layout layout;
-  const Status s = LoadLayout(testing_util::SourcePath("data/layouts/" + name), &layout);
-  if (!s.ok()) throw std::runtime_error(s.ToString());
-  return layout;
-}
-
 PoseEstimatorOptions FullPose() {
   PoseEstimatorOptions o;
   o.full_pose_from_cables = true;
@@ -40,14 +33,6 @@ Pose3 Truth(int k, double scale = 1.0) {
                DegToRad(2 * std::sin(0.2 * t)), DegToRad(5), DegToRad(5 * std::sin(0.05 * t)));
 }
 
-Eigen::VectorXd Noisy(const Layout& layout, const Pose3& truth, std::mt19937_64* rng) {
-  std::normal_distribution<double> g(0.0, 1.0);
-  Eigen::VectorXd r;
-  PredictReadings3(layout, truth, &r);
-  for (int i = 0; i < r.size(); ++i) r[i] += layout.transducers[i].sigma * g(*rng);
-  return r;
-}
-
 // Every state within 5 sigma of the reported 6 x 6 covariance.
 bool Within5Sigma(const PoseReport& r, const Pose3& truth) {
   Pose3::Vector6d e = r.full_pose.ToVector() - truth.ToVector();
@@ -58,7 +43,7 @@ bool Within5Sigma(const PoseReport& r, const Pose3& truth) {
 }
 
 TEST(FullPoseEstimator, SeamRunTrustedAndConsistent) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   PoseEstimator estimator(layout, FullPose());
   ASSERT_TRUE(estimator.status().ok()) << estimator.status().ToString();
   std::mt19937_64 rng(3);
@@ -67,7 +52,8 @@ TEST(FullPoseEstimator, SeamRunTrustedAndConsistent) {
   const int kSamples = 200;
   for (int k = 0; k < kSamples; ++k) {
     const Pose3 truth = Truth(k);
-    const PoseReport& r = estimator.Update(0.2 * k, Noisy(layout, truth, &rng));
+    const PoseReport& r =
+        estimator.Update(0.2 * k, testing_util::NoisyReadings3(layout, truth, &rng));
     EXPECT_EQ(r.attitude_source, AttitudeSource::kCables);
     ok += r.status == PoseStatus::kOk;
     if (r.status != PoseStatus::kOk) continue;
@@ -93,14 +79,14 @@ TEST(FullPoseEstimator, SeamRunTrustedAndConsistent) {
 // A jump of 10 sigma on any one cable (from sample 40 on): left out within
 // two samples, the others kept, the pose still within 5 sigma.
 TEST(FullPoseEstimator, TenSigmaJumpOnEachCableExcludedWithinTwoSamples) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   for (int cable = 0; cable < layout.num_transducers(); ++cable) {
     PoseEstimator estimator(layout, FullPose());
     std::mt19937_64 rng(100 + cable);
     int first_out = -1;
     for (int k = 0; k < 60; ++k) {
       const Pose3 truth = Truth(k);
-      Eigen::VectorXd r = Noisy(layout, truth, &rng);
+      Eigen::VectorXd r = testing_util::NoisyReadings3(layout, truth, &rng);
       if (k >= 40) r[cable] += 10 * layout.transducers[cable].sigma;
       const PoseReport& rep = estimator.Update(0.2 * k, r);
       if (k < 40) continue;
@@ -135,7 +121,7 @@ Pose3 Advance(int k, double slope_deg = 0.0) {
 // (docs/ESTIMATOR.md, "Fault detection and the layout": |rho| 0.97-0.99; 0.988
 // here, 0.967 at the same x on the gradient, an independent numpy check).
 TEST(FullPoseEstimator, T8InseparableFromT10ByTheCablesAtTheAdvance) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   Eigen::VectorXd r;
   Eigen::MatrixXd A;
   PredictReadings3(layout, Advance(70), &r, &A);
@@ -151,7 +137,7 @@ TEST(FullPoseEstimator, T8InseparableFromT10ByTheCablesAtTheAdvance) {
 // Without a warmed-up track the cables alone cannot name T8: a 10-sigma
 // jump on it is an alarm, never an isolation (of T8 or of T10).
 TEST(FullPoseEstimator, JumpOnT8WithoutThePredictionIsAnAlarm) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   PoseEstimator estimator(layout, FullPose());
   Eigen::VectorXd r;
   PredictReadings3(layout, Advance(70), &r);
@@ -166,7 +152,7 @@ TEST(FullPoseEstimator, JumpOnT8WithoutThePredictionIsAnAlarm) {
 // out; the pose stays within 5 sigma. (Before the prediction was used in the
 // isolation this sample was an alarm: "2 cables could explain it".)
 TEST(FullPoseEstimator, JumpOnT8AtTheAdvanceIsolatedWithThePrediction) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   PoseEstimator estimator(layout, FullPose());
   for (int k = 0; k <= 90; ++k) {
     const Pose3 truth = Advance(k);
@@ -194,7 +180,7 @@ TEST(FullPoseEstimator, JumpOnT8AtTheAdvanceIsolatedWithThePrediction) {
 // isolated. (Before the prediction judged the isolation: 3 runs late, the
 // samples "no single cable explains it".)
 TEST(FullPoseEstimator, NoisyJumpOnT8AtTheAdvanceIsolatedWithinTwoSamples) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   int late = 0, wrong = 0;
   for (int seed = 0; seed < 200; ++seed) {
     const double slope = seed < 100 ? 0.0 : 5.0;
@@ -202,7 +188,7 @@ TEST(FullPoseEstimator, NoisyJumpOnT8AtTheAdvanceIsolatedWithinTwoSamples) {
     std::mt19937_64 rng(500 + seed);
     int first_out = -1;
     for (int k = 0; k <= 80; ++k) {
-      Eigen::VectorXd r = Noisy(layout, Advance(k, slope), &rng);
+      Eigen::VectorXd r = testing_util::NoisyReadings3(layout, Advance(k, slope), &rng);
       if (k >= 70) r[7] += 10 * layout.transducers[7].sigma;
       const PoseReport& rep = estimator.Update(0.2 * k, r);
       if (k < 70) continue;
@@ -224,7 +210,7 @@ TEST(FullPoseEstimator, NoisyJumpOnT8AtTheAdvanceIsolatedWithinTwoSamples) {
 // isolation also 4 (T10 then T2; T1; T6; T6, T5, T2), T8 in 3. Not a test
 // of the change: a pin of the gap, so that closing it shows.
 TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   int wrong_runs = 0, alarms = 0;
   for (int seed = 0; seed < 20; ++seed) {
     PoseEstimator estimator(layout, FullPose());
@@ -232,7 +218,7 @@ TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
     const double slope = seed < 10 ? 0.0 : 5.0;
     bool wrong = false;
     for (int k = 0; k <= 150; ++k) {
-      Eigen::VectorXd r = Noisy(layout, Advance(k, slope), &rng);
+      Eigen::VectorXd r = testing_util::NoisyReadings3(layout, Advance(k, slope), &rng);
       if (k >= 40) r[7] += 0.2 * (k - 40) * layout.transducers[7].sigma;
       const PoseReport& rep = estimator.Update(0.2 * k, r);
       for (int i = 0; i < 10; ++i) wrong = wrong || (i != 7 && !rep.transducers[i].used);
@@ -247,7 +233,7 @@ TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
 // ic9254_six_in.json: every attachment at 42 in, the full pose not
 // determined: every row invalid, with the reason.
 TEST(FullPoseEstimator, SixInLayoutRefusedWithReason) {
-  const Layout layout = LoadOrDie("ic9254_six_in.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_six_in.json");
   PoseEstimator estimator(layout, FullPose());
   ASSERT_TRUE(estimator.status().ok());
   for (int k = 0; k < 10; ++k) {
@@ -263,7 +249,7 @@ TEST(FullPoseEstimator, SixInLayoutRefusedWithReason) {
 }
 
 TEST(FullPoseEstimator, BadInput) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   PoseEstimator estimator(layout, FullPose());
   Eigen::VectorXd r;
   PredictReadings3(layout, Truth(0), &r);
@@ -296,7 +282,7 @@ TEST(FullPoseEstimator, BadInput) {
   bad.full_pose_attitude_rate_deg_per_s = kNaN;
   EXPECT_FALSE(ValidateOptions(bad).ok());
   // The five-cable layout can never give a full pose.
-  const Layout five = LoadOrDie("ic9254_five_in.json");
+  const Layout five = testing_util::ShippedLayout("ic9254_five_in.json");
   PoseEstimator five_estimator(five, FullPose());
   Eigen::VectorXd r5;
   PredictReadings3(five, Truth(0, 12.0), &r5);

@@ -15,13 +15,6 @@
 namespace wirepose {
 namespace {
 
-Layout LoadOrDie(const std::string& name) {
-  Layout layout;
-  const Status s = LoadLayout(testing_util::SourcePath("data/layouts/" + name), &layout);
-  if (!s.ok()) throw std::runtime_error(s.ToString());
-  return layout;
-}
-
 Eigen::VectorXd Readings3(const Layout& layout, const Pose3& pose) {
   Eigen::VectorXd r;
   PredictReadings3(layout, pose, &r);
@@ -46,7 +39,7 @@ FullPoseFitOptions DefaultLimits(const Layout& layout) {
 // Noise-free readings of a random full pose give that pose back, from a
 // start that knows only the planar part roughly (z = roll = pitch = 0).
 TEST(FullPoseFit, RoundTripOnRandomPoses) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -67,7 +60,7 @@ TEST(FullPoseFit, RoundTripOnRandomPoses) {
 // The information is the whitened Jacobian's A^T A: against central
 // differences of the 3-D cable model (an independent derivative).
 TEST(FullPoseFit, InformationMatchesNumericJacobian) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   const Pose3 p(27, -2, 0.4, DegToRad(2), DegToRad(-3), DegToRad(45));
   Eigen::MatrixXd Jn(layout.num_transducers(), 6);
@@ -86,7 +79,7 @@ TEST(FullPoseFit, InformationMatchesNumericJacobian) {
 // The fit's own linearisation (rotation once per pose) is the 3-D cable
 // model's: predicted readings and whitened rows against PredictReadings3.
 TEST(FullPoseFit, LinearisationMatchesCableModel) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   std::mt19937_64 rng(5);
   FullPoseFit fit;
@@ -108,7 +101,7 @@ TEST(FullPoseFit, LinearisationMatchesCableModel) {
 // the reported covariance (NEES ~ chi-square with 6 dof, mean 6 and standard
 // error sqrt(12 / N)) and chi2 has mean m - 6 = 4 (variance 8).
 TEST(FullPoseFit, CovarianceMatchesMonteCarlo) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   const Pose3 truth(30, 1, -0.5, DegToRad(3), DegToRad(-4), DegToRad(20));
   const Eigen::VectorXd clean = Readings3(layout, truth);
@@ -146,7 +139,7 @@ TEST(FullPoseFit, CovarianceMatchesMonteCarlo) {
 // a sideways shift (and a pitch like a shift along x), so the cables cannot
 // determine the full pose; the refusal names the weak direction.
 TEST(FullPoseFit, RefusesSixInLayoutWithReason) {
-  const Layout layout = LoadOrDie("ic9254_six_in.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_six_in.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   FullPoseFit fit;
   const double kIn = 12.0;
@@ -173,7 +166,7 @@ TEST(FullPoseFit, RefusesSixInLayoutWithReason) {
 // The ten-cable 3-D layout determines the full pose along both reference
 // maneuvers within the estimator's default limits.
 TEST(FullPoseFit, TenCableLayoutIdentifiableAlongManeuvers) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const std::vector<uint8_t> all(layout.num_transducers(), 1);
   for (int k = 0; k <= 20; ++k) {
     const double s = k / 20.0;
@@ -188,7 +181,7 @@ TEST(FullPoseFit, TenCableLayoutIdentifiableAlongManeuvers) {
 }
 
 TEST(FullPoseFit, TooFewOrBadReadings) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   const Pose3 truth(30, 0, 0, 0, 0, 0);
   Eigen::VectorXd r = Readings3(layout, truth);
   std::vector<uint8_t> used(layout.num_transducers(), 1);

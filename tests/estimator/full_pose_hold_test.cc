@@ -23,12 +23,7 @@
 namespace wirepose {
 namespace {
 
-Layout TenCables() {
-  Layout layout;
-  const Status s = LoadLayout(testing_util::SourcePath("data/layouts/ic9254_ten_3d.json"), &layout);
-  if (!s.ok()) throw std::runtime_error(s.ToString());
-  return layout;
-}
+Layout TenCables() { return testing_util::ShippedLayout("ic9254_ten_3d.json"); }
 
 // The machine advancing at 0.5 ft/s on a level floor, heading 0 (ft, 5 Hz).
 Pose3 Truth(int k) { return Pose3(14 + 0.1 * k, 0.0, 0.0, 0.0, 0.0, 0.0); }

@@ -33,13 +33,6 @@
 namespace wirepose {
 namespace {
 
-Layout LoadOrDie(const std::string& name) {
-  Layout layout;
-  const Status s = LoadLayout(testing_util::SourcePath("data/layouts/" + name), &layout);
-  if (!s.ok()) throw std::runtime_error(s.ToString());
-  return layout;
-}
-
 // The machine on a plane of `slope_deg` through the local origin falling
 // towards `dir_deg` (simulator/seam.h's conventions: z the plane at the
 // machine-frame origin, pitch = atan(-dh/du), roll = atan(dh/dv cos pitch)).
@@ -121,7 +114,7 @@ TEST(FullPoseLayout, CriterionLimits) {
 // Independent values: a plain numpy recomputation (central-difference
 // Jacobian of the distances, the same workspace; docs/ESTIMATOR.md).
 TEST(FullPoseLayout, TenCableLayoutDesignFigures) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   ASSERT_EQ(layout.num_transducers(), 10);
   const DesignFigures advance = Evaluate(layout, Workspace(41, 0));
   const DesignFigures crosscut = Evaluate(layout, Workspace(41, 1));
@@ -144,7 +137,7 @@ TEST(FullPoseLayout, TenCableLayoutDesignFigures) {
 // turned (24, 24, 25 and 15 poses; the numpy recomputation's slab clipping
 // gives the same counts); along the advance every cable is clear.
 TEST(FullPoseLayout, TenCableLayoutClearanceAlongManeuvers) {
-  const Layout layout = LoadOrDie("ic9254_ten_3d.json");
+  const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   Box3 body, boom;
   body.min << 0, -5.5, 0;
   body.max << 34, 5.5, 3.5;
