@@ -10,9 +10,7 @@ namespace wirepose {
 namespace internal {
 
 AlarmHold::AlarmHold(const PoseEstimatorOptions& options, const Thresholds& thresholds)
-    : options_(options), thresholds_(thresholds) {
-  max_heading_2sigma_ = DegToRad(options.hold_track_max_heading_2sigma_deg);
-}
+    : options_(options), thresholds_(thresholds) {}
 
 void AlarmHold::Reset() {
   holding_ = false;
@@ -31,7 +29,6 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
       track_ = in.track_before != nullptr ? *in.track_before : tracker;
       start_t_m_ = in.track_before != nullptr ? in.track_before_t_m : in.t_m;
       vouch_only_ = false;
-      heading_budget_ = track_.num_updates() >= options_.tracker_warmup_samples;
     }
     vouch_only_ = vouch_only_ || in.vouch_only;
     branch_only_ = branch_only_ && in.branch_ambiguous;
@@ -51,8 +48,11 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
   const bool coasts = within_horizon && track_.Extrapolate(in.t_m, &coasted, &coasted_cov);
   const double coasted_heading_2sigma =
       coasts ? 2.0 * std::sqrt(std::max(0.0, coasted_cov(2, 2))) : 0.0;
+  // (track_ is the track as the hold began: never updated while holding.)
+  const bool heading_budget = track_.num_updates() >= options_.tracker_warmup_samples;
   const bool beyond_budget =
-      coasts && heading_budget_ && coasted_heading_2sigma > max_heading_2sigma_;
+      coasts && heading_budget &&
+      coasted_heading_2sigma > DegToRad(options_.hold_track_max_heading_2sigma_deg);
   if (beyond_budget) within_horizon = false;
   bool track_agrees = within_horizon;
   if (trusted && within_horizon && coasts) {
@@ -75,9 +75,10 @@ PoseStatus AlarmHold::Apply(const HoldInput& in, const ConstantVelocityTracker& 
     count_ = 0;
     return status;
   }
-  if (track_agrees && ((in.num_used > in.states && in.undetected_error_sigmas <=
-                                                options_.alarm_release_max_undetected_sigmas) ||
-                       (in.num_used == in.states && branch_only_))) {
+  if (track_agrees &&
+      ((in.num_used > in.states &&
+        in.undetected_error_sigmas <= options_.alarm_release_max_undetected_sigmas) ||
+       (in.num_used == in.states && branch_only_))) {
     ++count_;
   } else {
     count_ = 0;

@@ -77,13 +77,11 @@ class AlarmHold {
   const PoseEstimatorOptions& options_;
   const Thresholds& thresholds_;
   bool holding_ = false;
-  bool branch_only_ = false;         // held only for branch ambiguities
-  bool vouch_only_ = false;          // released only where the readings vouch
-  ConstantVelocityTracker track_;    // the track when the hold began
-  double start_t_m_ = 0.0;           // sampling time at which it began
-  int count_ = 0;                    // consecutive samples that passed
-  bool heading_budget_ = false;      // the track had warmed up: its heading budget applies
-  double max_heading_2sigma_ = 0.0;  // rad (hold_track_max_heading_2sigma_deg)
+  bool branch_only_ = false;       // held only for branch ambiguities
+  bool vouch_only_ = false;        // released only where the readings vouch
+  ConstantVelocityTracker track_;  // the track when the hold began
+  double start_t_m_ = 0.0;         // sampling time at which it began
+  int count_ = 0;                  // consecutive samples that passed
 };
 
 }  // namespace internal

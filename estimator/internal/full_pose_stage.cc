@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "estimator/internal/integrity_guard.h"
 #include "estimator/internal/message.h"
 #include "estimator/internal/row_time_report.h"
 
@@ -295,20 +296,9 @@ bool FullPoseStage::ProtectionLevels(bool fault_excluded, double* hpl, double* h
 
 double FullPoseStage::UndetectedErrorSigmas(int num_used) const {
   if (num_used <= 6) return kInf;
-  const Matrix6d& P = fit_.covariance;
-  const double sqrt_thr = std::sqrt(thresholds_.Chi2(num_used - 6));
-  double undetected = 0.0;
-  for (int i = 0; i < n_; ++i) {
-    if (!used_[i]) continue;
-    const Pose3::Vector6d a = fit_.A.row(i).transpose();
-    const Pose3::Vector6d Pa = P * a;
-    const double r = 1.0 - a.dot(Pa);
-    for (int k = 0; k < 6; ++k) {
-      const double slope = r > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r) : kInf;
-      undetected = std::max(undetected, slope * sqrt_thr);
-    }
-  }
-  return undetected;
+  int worst = -1;
+  return UndetectedErrorBound<6>(fit_.A, fit_.covariance, used_, thresholds_.Chi2(num_used - 6),
+                                 &worst);
 }
 
 void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport* report) {

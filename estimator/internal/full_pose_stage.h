@@ -128,11 +128,9 @@ class FullPoseStage {
   int Inseparable(int j, const Matrix6d& P) const;
   // Protection levels of fit_ over used_; false when a separation is flagged.
   bool ProtectionLevels(bool fault_excluded, double* hpl, double* heading_pl) const;
-  // How far an undetected fault on one used cable could move the fit, in
-  // its sigmas, worst state and cable: |(P a_i)_k| sqrt(chi2_thr / r_i) /
-  // sqrt(P_kk), chi2_thr the consistency test's threshold on num_used - 6
-  // dof (the planar path's bound, integrity_guard.h, in six states); +inf
-  // without redundancy.
+  // The undetected-error bound (integrity_guard.h's UndetectedErrorBound)
+  // of the fit over the cables used, in six states, on num_used - 6 dof;
+  // +inf without redundancy.
   double UndetectedErrorSigmas(int num_used) const;
 
   const Layout& layout_;

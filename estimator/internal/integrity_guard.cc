@@ -232,23 +232,8 @@ double IntegrityGuard::UndetectedErrorSigmas(const CableFit& fit, const std::vec
                                              int num_used, int* worst) const {
   *worst = -1;
   if (num_used < 4) return kInf;
-  const Eigen::Matrix3d& P = fit.covariance;
-  const double sqrt_thr = std::sqrt(thresholds_.Chi2(num_used - 3));
-  double undetected = 0.0;
-  for (int i = 0; i < layout_.num_transducers(); ++i) {
-    if (!used[i]) continue;
-    const Eigen::Vector3d a = fit.lin.A.row(i).transpose();
-    const Eigen::Vector3d Pa = P * a;
-    const double r_i = 1.0 - a.dot(Pa);
-    for (int k = 0; k < 3; ++k) {
-      const double slope = r_i > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r_i) : kInf;
-      if (!(slope * sqrt_thr <= undetected)) {
-        undetected = slope * sqrt_thr;
-        *worst = i;
-      }
-    }
-  }
-  return undetected;
+  return UndetectedErrorBound<3>(fit.lin.A, fit.covariance, used, thresholds_.Chi2(num_used - 3),
+                                 worst);
 }
 
 IntegrityGuard::PassageResult IntegrityGuard::Passage(double t_m, const CableFit& fit,

@@ -20,8 +20,11 @@
 #define WIREPOSE_ESTIMATOR_INTERNAL_INTEGRITY_GUARD_H_
 
 #include <Eigen/Core>
+#include <Eigen/Dense>
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,6 +39,35 @@
 
 namespace wirepose {
 namespace internal {
+
+// How far an undetected fault on one used cable could move a fit of N
+// states, in the fit's sigmas: worst cable i and state k of
+// |(P a_i)_k| sqrt(chi2_threshold / r_i) / sqrt(P_kk), a_i the whitened row
+// of A, r_i = 1 - a_i^T P a_i its redundancy number (+inf where r_i vanishes).
+// *worst: the cable that attains it (-1 if none). The planar path's bound
+// (N = 3) and the full pose's (N = 6).
+template <int N>
+double UndetectedErrorBound(const Eigen::MatrixXd& A, const Eigen::Matrix<double, N, N>& P,
+                            const std::vector<uint8_t>& used, double chi2_threshold, int* worst) {
+  *worst = -1;
+  const double sqrt_thr = std::sqrt(chi2_threshold);
+  double undetected = 0.0;
+  for (size_t i = 0; i < used.size(); ++i) {
+    if (!used[i]) continue;
+    const Eigen::Matrix<double, N, 1> a = A.row(i).transpose();
+    const Eigen::Matrix<double, N, 1> Pa = P * a;
+    const double r_i = 1.0 - a.dot(Pa);
+    for (int k = 0; k < N; ++k) {
+      const double slope = r_i > 1e-12 ? std::abs(Pa[k]) / std::sqrt(P(k, k) * r_i)
+                                       : std::numeric_limits<double>::infinity();
+      if (!(slope * sqrt_thr <= undetected)) {
+        undetected = slope * sqrt_thr;
+        *worst = static_cast<int>(i);
+      }
+    }
+  }
+  return undetected;
+}
 
 class IntegrityGuard {
  public:
