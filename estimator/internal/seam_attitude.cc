@@ -30,16 +30,41 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
   modelled_ = has_inclinometer_ || level_var_ > 0;
 }
 
-double SeamAttitude::FloorZ(double x, double y, double heading_rad) const {
-  if (!has_reference_) return 0.0;  // level with the anchors' floor
-  if (roll_ == 0.0 && pitch_ == 0.0) return reference_z_;
-  const Eigen::Vector3d n = Pose3(0, 0, 0, roll_, pitch_, heading_rad).Rotation().col(2);
-  return reference_z_ - (n[0] * (x - reference_x_) + n[1] * (y - reference_y_)) / n[2];
+double SeamAttitude::FloorZ(double x, double y, double heading_rad,
+                            Eigen::Vector2d* dz_dattitude) const {
+  // Before a reference the anchors' foot is one: the local origin, z = 0.
+  const double rx = has_reference_ ? reference_x_ : 0.0;
+  const double ry = has_reference_ ? reference_y_ : 0.0;
+  const double rz = has_reference_ ? reference_z_ : 0.0;
+  // The plane through the reference whose normal is n = R e_z: in the heading
+  // frame (u forward, v left) n = (cos r sin p, -sin r, cos r cos p), so
+  //   z = rz - (n_u du + n_v dv) / n_z = rz - tan p du + tan r dv / cos p.
+  const double c = std::cos(heading_rad), s = std::sin(heading_rad);
+  const double du = c * (x - rx) + s * (y - ry), dv = -s * (x - rx) + c * (y - ry);
+  const double cos_p = std::cos(pitch_), cos_r = std::cos(roll_);
+  if (dz_dattitude != nullptr) {
+    (*dz_dattitude)[0] = dv / (cos_r * cos_r * cos_p);
+    (*dz_dattitude)[1] = (std::tan(roll_) * std::sin(pitch_) * dv - du) / (cos_p * cos_p);
+  }
+  if (roll_ == 0.0 && pitch_ == 0.0) return rz;
+  return rz - std::tan(pitch_) * du + std::tan(roll_) * dv / cos_p;
+}
+
+double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
+  // z's error from this sample's attitude error, whose covariance is N's
+  // lower block: linear propagation, with the cross terms.
+  Eigen::Vector2d g;
+  const double z = FloorZ(x, y, heading_rad, &g);
+  N_(0, 0) = FloorVar(x, y) + g[0] * g[0] * N_(1, 1) + g[1] * g[1] * N_(2, 2);
+  N_(0, 1) = N_(1, 0) = g[0] * N_(1, 1);
+  N_(0, 2) = N_(2, 0) = g[1] * N_(2, 2);
+  return z;
 }
 
 double SeamAttitude::FloorVar(double x, double y) const {
-  // Before a reference: the rolls' variance, and half a 5 deg gradient's rise
-  // (IC 9254's largest) from the anchors as a 1-sigma.
+  // Before a reference: the rolls' variance, and half a 5 deg slope's rise
+  // (IC 9254's largest) from the anchors as a 1-sigma: the footprint's slope
+  // carried back to the anchors may be a roll's, not the floor's between.
   if (!has_reference_) return floor_var_ + Square(0.5 * std::tan(DegToRad(5.0)) * std::hypot(x, y));
   return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
 }
@@ -47,8 +72,7 @@ double SeamAttitude::FloorVar(double x, double y) const {
 bool SeamAttitude::Locate(const Pose2& pose, Layout* working) {
   if (!modelled_ || located_) return false;
   located_ = true;
-  N_(0, 0) = FloorVar(pose.x, pose.y);
-  const double z = FloorZ(pose.x, pose.y, pose.heading_rad);
+  const double z = LocateFloor(pose.x, pose.y, pose.heading_rad);
   if (z == z_) return false;
   z_ = z;
   WriteAttachments(working);
@@ -83,6 +107,9 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
   // Not below one sample's information: the cables' errors are static in
   // IC 9254's budget (white_error_fraction 0), so samples do not average them.
   N_(0, 0) = std::max(var * (1.0 - gain), std::min(var, 1.0 / info));
+  // The cables' view of z is independent of the attitude's error.
+  N_(0, 1) = N_(1, 0) = (1.0 - gain) * N_(0, 1);
+  N_(0, 2) = N_(2, 0) = (1.0 - gain) * N_(0, 2);
   if (!(std::abs(dz) > 0.1 * std::sqrt(var))) return false;
   z_ += dz;
   WriteAttachments(working);
@@ -141,13 +168,16 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   }
   N_.setZero();
   located_ = near != nullptr;
-  N_(0, 0) = near != nullptr ? FloorVar(near->x, near->y) : FloorVar(reference_x_, reference_y_);
   N_(1, 1) = var;
   N_(2, 2) = var;
   roll_ = roll;
   pitch_ = pitch;
-  const double z = near != nullptr ? FloorZ(near->x, near->y, near->heading_rad)
-                                   : (has_reference_ ? reference_z_ : 0.0);
+  double z = has_reference_ ? reference_z_ : 0.0;
+  if (near != nullptr) {
+    z = LocateFloor(near->x, near->y, near->heading_rad);
+  } else {
+    N_(0, 0) = FloorVar(reference_x_, reference_y_);
+  }
   if (applied_ && z == z_ && roll == applied_roll_ && pitch == applied_pitch_) return false;
   z_ = z;
   applied_roll_ = roll;

@@ -17,9 +17,12 @@
 // R e_z, so from a reference pose its height changes by
 //   dz = -(n_x dx + n_y dy) / n_z,
 // exact on a constant gradient, bounded on rolls (the body bridges them).
-// Before the first reference the floor from the anchors to the machine is
-// taken as level (z = 0) with 1-sigma options.floor_height_sigma_m and half
-// the rise of a 5 deg gradient from the anchors (IC 9254). The height
+// Before the first reference the anchors' foot (the local origin, z = 0) is
+// the reference: the footprint plane the machine stands on is carried back to
+// it (exact on a constant gradient: a machine 14 ft out on a 5 deg gradient
+// is 1.2 ft below the anchors), with 1-sigma options.floor_height_sigma_m and
+// half the rise of a 5 deg slope over that distance (IC 9254: the footprint's
+// slope may be a roll's, not the floor's between). The height
 // is a one-state filter: carried along the footprint plane with a random walk
 // (the rolls' curvature the plane does not follow: floor_height_sigma_m^2
 // per 50 ft moved), and updated by the cables where they see z (five or more
@@ -121,8 +124,12 @@ class SeamAttitude {
   // b' = Ry Rx b + (0, 0, z) of every attachment into `working` (the applied
   // attitude and z_).
   void WriteAttachments(Layout* working) const;
-  // z at (x, y) for the current roll and pitch and this heading.
-  double FloorZ(double x, double y, double heading_rad) const;
+  // z at (x, y) for the current roll and pitch and this heading, and
+  // (optional) its derivatives by roll and pitch.
+  double FloorZ(double x, double y, double heading_rad, Eigen::Vector2d* dz_dattitude) const;
+  // FloorZ at (x, y), and N's first row: the floor's variance there plus what
+  // the attitude's error (N's lower block) adds through the plane.
+  double LocateFloor(double x, double y, double heading_rad);
 };
 
 }  // namespace internal

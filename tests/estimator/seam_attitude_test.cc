@@ -28,6 +28,14 @@ Eigen::VectorXd Readings3(const Layout& layout, const Pose3& pose) {
   return r;
 }
 
+// Height of the plane through the anchors' foot (the local origin, z = 0)
+// whose normal is the body's z axis at this attitude (SCENARIO.md: the
+// anchors stand on the floor there).
+double PlaneZ(double x, double y, double roll_rad, double pitch_rad, double heading_rad) {
+  const Eigen::Vector3d n = Pose3(0, 0, 0, roll_rad, pitch_rad, heading_rad).Rotation().col(2);
+  return -(n[0] * x + n[1] * y) / n[2];
+}
+
 AttitudeReading Attitude(double roll_deg, double pitch_deg) {
   AttitudeReading a;
   a.roll_deg = roll_deg;
@@ -73,12 +81,12 @@ TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
     PoseEstimator a(planar), b(tilted);
     double worst_planar = 0, worst_sigmas = 0, worst_tilted = 0;
     for (int k = 0; k < 40; ++k) {
-      // The machine on a plane floor, level with the anchors' where it starts
-      // (the floor model's start), tilted by its attitude:
-      // z = -(n_x (x - x0) + n_y (y - y0)) / n_z, n = R e_z.
+      // The machine on a plane floor through the anchors' foot (the local
+      // origin, z = 0: SCENARIO.md), tilted by its attitude:
+      // z = -(n_x x + n_y y) / n_z, n = R e_z (independent of seam_attitude.cc:
+      // the plane through the origin whose normal is the body's z axis).
       Pose3 truth(15 + 0.1 * k, -0.5 + 0.02 * k, 0.0, roll, pitch, DegToRad(4.0));
-      const Eigen::Vector3d n = truth.Rotation().col(2);
-      truth.z = -(n[0] * (truth.x - 15) + n[1] * (truth.y + 0.5)) / n[2];
+      truth.z = PlaneZ(truth.x, truth.y, roll, pitch, truth.heading_rad);
       const Eigen::VectorXd r = Readings3(planar, truth);
       const PoseReport& ra = a.Update(0.2 * k, r);
       const double e = std::hypot(ra.pose.x - truth.x, ra.pose.y - truth.y);
@@ -88,11 +96,10 @@ TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
       EXPECT_EQ(ra.status, PoseStatus::kOk);  // the bias passes every test
       const PoseReport& rb = b.Update(0.2 * k, r, Attitude(RadToDeg(roll), RadToDeg(pitch)));
       ASSERT_EQ(rb.status, PoseStatus::kOk) << rb.message;
-      // Before its first pose the floor model has no reference (z = 0).
-      if (k > 0) {
-        worst_tilted = std::max(worst_tilted, std::hypot(rb.pose.x - truth.x, rb.pose.y - truth.y));
-        EXPECT_NEAR(rb.full_pose.z, truth.z, 0.01);  // carried from the first pose
-      }
+      // The first pose carries the plane back to the anchors' foot, the
+      // later ones from the pose before.
+      worst_tilted = std::max(worst_tilted, std::hypot(rb.pose.x - truth.x, rb.pose.y - truth.y));
+      EXPECT_NEAR(rb.full_pose.z, truth.z, 0.01) << "k " << k;
       EXPECT_NEAR(rb.full_pose.roll_rad, roll, 1e-15);
       EXPECT_NEAR(rb.full_pose.pitch_rad, pitch, 1e-15);
     }
@@ -109,9 +116,11 @@ double FloorPriorSigmaFt(double x, double y) {
 }
 
 // The considered covariance against a Monte Carlo of the errors it models:
-// exact cables, the inclinometer off by N(0, sigma) per axis, the floor by
-// the prior the estimator states at the machine; the scatter of the fitted
-// poses matches P_att.
+// exact cables, the inclinometer off by N(0, sigma) per axis, the floor off
+// the plane through the anchors' foot by the prior the estimator states at
+// the machine; the floor model carries the plane of the attitude it reads,
+// so z's error is correlated with the attitude's (N's cross terms). The
+// scatter of the fitted poses matches P_att.
 TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
   const Layout tilted = WithInclinometer(0.5);  // large enough to dominate the fit
   PoseEstimatorOptions options;
@@ -125,7 +134,8 @@ TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
   Eigen::Matrix3d predicted = Eigen::Matrix3d::Zero();
   for (int k = 0; k < kDraws; ++k) {
     Pose3 truth = truth0;
-    truth.z = floor_sigma * g(rng);
+    truth.z = PlaneZ(truth.x, truth.y, truth.roll_rad, truth.pitch_rad, truth.heading_rad) +
+              floor_sigma * g(rng);
     const Eigen::VectorXd r = Readings3(tilted, truth);
     const double roll_deg = RadToDeg(truth.roll_rad) + 0.5 * g(rng);
     const double pitch_deg = RadToDeg(truth.pitch_rad) + 0.5 * g(rng);
@@ -189,9 +199,22 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   EXPECT_GT(es.eigenvalues().minCoeff(), -1e-15);
   EXPECT_NEAR(F(kPoseRoll, kPoseRoll), std::pow(DegToRad(0.1), 2), 1e-15);
   // The floor model's prior before a reference (seam_attitude.h): the rolls'
-  // 0.15 m and half a 5 deg gradient's rise over the 20 ft from the anchors;
-  // the cables add what they see of z.
-  const double prior = std::pow(0.15 / 0.3048, 2) + std::pow(0.5 * std::tan(DegToRad(5)) * 20, 2);
+  // 0.15 m and half a 5 deg slope's rise over the 20 ft from the anchors,
+  // and the inclinometer's 0.1 deg carried through the plane back to them
+  // (numeric derivatives of PlaneZ); the cables add what they see of z.
+  const double h = 1e-6, var_att = std::pow(DegToRad(0.1), 2);
+  const double dz_droll = (PlaneZ(20, 0, DegToRad(3) + h, DegToRad(2), DegToRad(10)) -
+                           PlaneZ(20, 0, DegToRad(3) - h, DegToRad(2), DegToRad(10))) /
+                          (2 * h);
+  const double dz_dpitch = (PlaneZ(20, 0, DegToRad(3), DegToRad(2) + h, DegToRad(10)) -
+                            PlaneZ(20, 0, DegToRad(3), DegToRad(2) - h, DegToRad(10))) /
+                           (2 * h);
+  const double prior = std::pow(0.15 / 0.3048, 2) + std::pow(0.5 * std::tan(DegToRad(5)) * 20, 2) +
+                       (dz_droll * dz_droll + dz_dpitch * dz_dpitch) * var_att;
+  EXPECT_NEAR(F(kPoseZ, kPoseRoll), dz_droll * var_att,
+              1e-6 * std::abs(dz_droll) * var_att + 1e-15);
+  EXPECT_NEAR(F(kPoseZ, kPosePitch), dz_dpitch * var_att,
+              1e-6 * std::abs(dz_dpitch) * var_att + 1e-15);
   EXPECT_LE(F(kPoseZ, kPoseZ), prior * (1 + 1e-12));
   // The nominal layout's equal heights see little of z: the prior stays
   // (it was the anchors' foot's 0.15 m alone before the floor was located).

@@ -249,7 +249,11 @@ TEST(PoseMessageJson, PlanarLayoutHasNoAttitudeKeys) {
 TEST(PoseMessageJson, FullPoseFromTheEstimator) {
   Layout layout = Nominal();
   layout.inclinometer = Inclinometer();  // sigma 0.1 deg
-  const Pose3 truth(20.0, 1.0, 0.0, DegToRad(3.0), DegToRad(-4.0), DegToRad(30.0));
+  Pose3 truth(20.0, 1.0, 0.0, DegToRad(3.0), DegToRad(-4.0), DegToRad(30.0));
+  // On the plane floor through the anchors' foot (the local origin, z = 0),
+  // normal R e_z: the floor model's height for a first pose.
+  const Eigen::Vector3d n = truth.Rotation().col(2);
+  truth.z = -(n[0] * truth.x + n[1] * truth.y) / n[2];
   Eigen::VectorXd readings(4);
   for (int i = 0; i < 4; ++i) {
     const Transducer& t = layout.transducers[i];
@@ -278,9 +282,11 @@ TEST(PoseMessageJson, FullPoseFromTheEstimator) {
   EXPECT_NEAR(m["roll_deg"].get<double>(), 3.0, 1e-9);
   EXPECT_NEAR(m["pitch_deg"].get<double>(), -4.0, 1e-9);
   EXPECT_EQ(m["z"].get<double>(), report.full_pose.z);
-  // The tilt is modelled: the position is the truth's (exact readings).
-  EXPECT_NEAR(m["x"].get<double>(), truth.x, 1e-6);
-  EXPECT_NEAR(m["y"].get<double>(), truth.y, 1e-6);
+  // The tilt is modelled: the position is the truth's (exact readings; the
+  // floor is located once, at the first fit's pose, which z = 0 had moved by
+  // 4e-3 ft: what is left is about 1e-2 of that).
+  EXPECT_NEAR(m["x"].get<double>(), truth.x, 1e-4);
+  EXPECT_NEAR(m["y"].get<double>(), truth.y, 1e-4);
   const json& c = m["covariance"];
   ASSERT_EQ(c.size(), 36u);
   const int planar[3] = {0, 1, 5};
