@@ -104,8 +104,9 @@ wp::SeamOptions InUnits(wp::SeamOptions o, wp::LengthUnit units) {
 struct Stats {
   long rows = 0, trusted = 0, not_ok = 0, beyond_5sigma = 0, beyond_hpl = 0;
   double sum_e2 = 0, max_e = 0, max_bound = 0, sum_h2 = 0;
-  std::vector<double> run_nees;  // mean NEES of each run
-  double max_attitude_deg = 0;   // largest true |roll| or |pitch|
+  double sum_z2 = 0, sum_zvar = 0;  // height error^2 and reported variance (trusted rows)
+  std::vector<double> run_nees;     // mean NEES of each run
+  double max_attitude_deg = 0;      // largest true |roll| or |pitch|
   // The trusted rows beyond 5 sigma (the first few), to replay and explain.
   std::vector<std::string> worst;
 };
@@ -183,6 +184,8 @@ void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuv
     st->sum_e2 += pos * pos;
     st->max_e = std::max(st->max_e, pos);
     st->sum_h2 += e[2] * e[2];
+    st->sum_z2 += std::pow(rep.full_pose.z - smp.truth3.z, 2);
+    st->sum_zvar += rep.full_covariance(2, 2);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(rep.covariance.topLeftCorner<2, 2>());
     st->max_bound = std::max(st->max_bound, 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()[1])));
     const Eigen::Vector3d sd = rep.covariance.diagonal().cwiseSqrt();
@@ -377,6 +380,10 @@ std::string Row(const std::string& seam, const Config& c, const Stats& st, doubl
     << Num(100.0 * st.trusted / std::max(1L, st.rows), 4) << " | "
     << Num(Rms(st.sum_e2, st.trusted) * unit_to_ft) << " | " << Num(st.max_e * unit_to_ft) << " | "
     << Num(st.max_bound * unit_to_ft) << " | " << Num(wp::RadToDeg(Rms(st.sum_h2, st.trusted)))
+    << " | "
+    << (c.inclinometer ? Num(Rms(st.sum_z2, st.trusted) * unit_to_ft, 2) + " (" +
+                             Num(Rms(st.sum_zvar, st.trusted) * unit_to_ft, 2) + ")"
+                       : std::string("-"))
     << " | " << Num(nees_mean) << " +/- " << Num(nees_se, 2) << " | " << st.beyond_5sigma << " ("
     << Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) << " pct) | " << st.beyond_hpl
     << " | " << Num(100.0 * st.not_ok / std::max(1L, st.rows), 3) << " |\n";
@@ -415,7 +422,9 @@ int main(int argc, char** argv) {
         "`inclinometer`: the layout with an inclinometer of 0.1 deg (SCENARIO.md) whose readings "
         "the estimator uses (docs/ESTIMATOR.md, \"Seam\"). Columns: trusted = rows ok or "
         "excluded (pct of all rows); RMS, max = position error of the trusted rows; 2σ max = the "
-        "largest reported 2-sigma position bound; hdg RMS = heading error; NEES = mean of "
+        "largest reported 2-sigma position bound; hdg RMS = heading error; z RMS (σ) = the "
+        "height's RMS error and, in brackets, the RMS of its reported sigma (the inclinometer "
+        "rows: the floor model's height, docs/ESTIMATOR.md \"Seam\"); NEES = mean of "
         "(x, y, heading) errors in the reported covariance (3 when consistent) +/- its Monte "
         "Carlo standard error over runs; >5σ = trusted rows more than 5 sigma off in x, y or "
         "heading; >HPL = trusted rows beyond the protection level; not ok = rows the estimator "
@@ -424,8 +433,8 @@ int main(int argc, char** argv) {
     md << (paper ? "## The paper's error model (static errors, 5 Hz hold)\n\n"
                  : "## White reading noise (each transducer's sigma)\n\n");
     md << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
-          "NEES | >5σ | >HPL | not ok pct |\n"
-       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+          "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for (const SeamCase& seam : seams) {
       for (const auto& [name, layout] : layouts) {
         for (int inc = 0; inc < 2; ++inc) {
