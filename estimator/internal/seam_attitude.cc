@@ -21,6 +21,7 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
   level_var_ = Square(DegToRad(options.level_seam_attitude_sigma_deg));
   missing_var_ = Square(DegToRad(options.missing_inclinometer_attitude_sigma_deg));
   floor_var_ = Square(options.floor_height_sigma_m / MetersPerUnit(base.units));
+  white_fraction_ = options.white_error_fraction;
   walk_per_unit_ = floor_var_ / (50.0 * 0.3048 / MetersPerUnit(base.units));
   if (has_inclinometer_) {
     roll_offset_ = DegToRad(base.inclinometer->roll_offset_deg);
@@ -73,6 +74,8 @@ bool SeamAttitude::Locate(const Pose2& pose, Layout* working) {
   if (!modelled_ || located_) return false;
   located_ = true;
   const double z = LocateFloor(pose.x, pose.y, pose.heading_rad);
+  floor_z_ = z;
+  floor_z_var_ = N_(0, 0);
   if (z == z_) return false;
   z_ = z;
   WriteAttachments(working);
@@ -118,8 +121,14 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
 
 void SeamAttitude::Follow(const Pose2& pose) {
   if (!modelled_) return;
-  reference_z_ = z_;
-  reference_var_ = N_(0, 0);
+  // The cables' view of z goes into the next reference only as far as their
+  // errors are white: a static error would enter again every sample (exact at
+  // both ends, interpolated between).
+  const double f = white_fraction_;
+  reference_z_ = f >= 1.0 ? z_ : (f <= 0.0 ? floor_z_ : floor_z_ + f * (z_ - floor_z_));
+  reference_var_ = f >= 1.0   ? N_(0, 0)
+                   : f <= 0.0 ? floor_z_var_
+                              : floor_z_var_ + f * (N_(0, 0) - floor_z_var_);
   reference_x_ = pose.x;
   reference_y_ = pose.y;
   has_reference_ = true;
@@ -178,6 +187,8 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   } else {
     N_(0, 0) = FloorVar(reference_x_, reference_y_);
   }
+  floor_z_ = z;
+  floor_z_var_ = N_(0, 0);
   if (applied_ && z == z_ && roll == applied_roll_ && pitch == applied_pitch_) return false;
   z_ = z;
   applied_roll_ = roll;

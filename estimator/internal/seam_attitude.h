@@ -26,7 +26,8 @@
 // is a one-state filter: carried along the footprint plane with a random walk
 // (the rolls' curvature the plane does not follow: floor_height_sigma_m^2
 // per 50 ft moved), and updated by the cables where they see z (five or more
-// cables, or attachments and anchors at different heights).
+// cables, or attachments and anchors at different heights); what the cables
+// saw is carried on only as far as their errors are white (Follow).
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_SEAM_ATTITUDE_H_
 
@@ -77,8 +78,13 @@ class SeamAttitude {
   bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
                const Eigen::Matrix3d& P, const std::vector<uint8_t>& used, Layout* working);
   // The floor model follows the machine: after a sample whose pose is
-  // trusted, that sample's z (and its variance) at that pose become the
-  // reference the next heights are carried from. Reset forgets it.
+  // trusted, that sample's height at that pose becomes the reference the next
+  // heights are carried from: the floor model's own (before the cables' view)
+  // when the readings' errors are static (options.white_error_fraction 0:
+  // a static error would otherwise enter again every sample, and the height
+  // would drift to where the errors put it with one sample's variance), the
+  // refined one when they are white (1: samples average), that fraction of
+  // the way between otherwise. Reset forgets it.
   void Follow(const Pose2& pose);
   void Reset() { has_reference_ = false; }
 
@@ -118,7 +124,10 @@ class SeamAttitude {
   bool has_reference_ = false;
   double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
   double reference_var_ = 0.0;  // of reference_z_ (layout units^2)
-  double walk_per_unit_ = 0.0;  // floor height variance growth per unit moved
+  // This sample's floor-model height and its variance, before the cables' view.
+  double floor_z_ = 0.0, floor_z_var_ = 0.0;
+  double white_fraction_ = 0.0;  // options.white_error_fraction
+  double walk_per_unit_ = 0.0;   // floor height variance growth per unit moved
   // Variance of the floor height at (x, y) carried from the reference.
   double FloorVar(double x, double y) const;
   // b' = Ry Rx b + (0, 0, z) of every attachment into `working` (the applied

@@ -223,6 +223,43 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   EXPECT_EQ(F(kPoseHeading, kPoseY), r.covariance(2, 1));
 }
 
+// Static reading errors (IC 9254's budget: white_error_fraction 0) do not
+// average over samples, so what the cables say of z must not be fed back into
+// the floor model each sample: the five-cable layout (T5 sees z through a
+// 30 in height difference) on a flat floor with constant errors of one sigma
+// (+ on T1 and T3, - on T2, T4 and T5) while the machine advances and turns.
+// With the floor model as the reference the height stays within 3 of its
+// sigmas (1.6; the worst of all 64 sign patterns of constant or
+// length-proportional one-sigma errors: 2.0); fed back as if the errors were
+// white (white_error_fraction 1, where samples do average) the same readings
+// walk it off by 4.3 sigma (the seam report's five_in rows under the paper's
+// errors had z 28-34 in off under a 4.4 in sigma).
+TEST(SeamAttitude, StaticErrorsDoNotWalkTheHeight) {
+  Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  layout.inclinometer = Inclinometer{0.1, 0.0, 0.0};
+  double worst[2] = {0, 0};
+  for (int white = 0; white < 2; ++white) {
+    PoseEstimatorOptions options;
+    options.white_error_fraction = white;
+    PoseEstimator estimator(layout, options);
+    ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+    for (int k = 0; k < 200; ++k) {
+      // inches: 14 ft out to 47 ft, 2 in per sample, turning to 80 deg.
+      const double heading = DegToRad(std::min(90.0, 0.4 * k));
+      const Pose3 truth(168 + 2.0 * k, 0.05 * k, 0.0, 0.0, 0.0, heading);
+      Eigen::VectorXd r = Readings3(layout, truth);
+      const double sign[5] = {1, -1, 1, -1, -1};
+      for (int i = 0; i < 5; ++i) r[i] += sign[i] * layout.transducers[i].sigma;
+      const PoseReport& rep = estimator.Update(0.2 * k, r, Attitude(0, 0));
+      ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
+      const double sigma_z = std::sqrt(rep.full_covariance(kPoseZ, kPoseZ));
+      worst[white] = std::max(worst[white], std::abs(rep.full_pose.z - truth.z) / sigma_z);
+    }
+  }
+  EXPECT_LT(worst[0], 3.0);
+  EXPECT_GT(worst[1], 3.0);  // the mechanism this guards against
+}
+
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
   const Layout planar = testing_util::NominalLayout();
   const Pose3 truth(20, 0, 0, 0, 0, 0);
