@@ -130,6 +130,7 @@ struct Config {
   wp::Layout layout;
   bool inclinometer = false;
   bool paper = false;
+  double inclinometer_lag_s = 0.0;  // the simulated sensor's first-order lag
 };
 
 // One run: a maneuver on a seam, one seed.
@@ -145,6 +146,7 @@ void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuv
   so.seam = InUnits(seam, c.layout.units);
   so.inclinometer.enabled = c.inclinometer;
   so.inclinometer.sigma_deg = 0.1;
+  so.inclinometer.lag_s = c.inclinometer_lag_s;
   wp::SimulationResult run;
   const wp::Trajectory trajectory = wp::Trajectory::FromManeuver(mu);
   wp::Status s = wp::Simulate(c.layout, trajectory, trajectory.SampleTimes(5.0), so, &run);
@@ -371,22 +373,32 @@ void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, i
   st->wrong += wrong;
 }
 
-std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
+// The statistics' cells of a table row: trusted pct, RMS, max, 2σ max, hdg
+// RMS, z RMS (σ), NEES, >5σ, >HPL, not ok pct.
+std::vector<std::string> Cells(const Config& c, const Stats& st, double unit_to_ft) {
   double nees_mean = 0, nees_se = 0;
   MeanAndStandardError(st.run_nees, &nees_mean, &nees_se);
+  return {Num(100.0 * st.trusted / std::max(1L, st.rows), 4),
+          Num(Rms(st.sum_e2, st.trusted) * unit_to_ft),
+          Num(st.max_e * unit_to_ft),
+          Num(st.max_bound * unit_to_ft),
+          Num(wp::RadToDeg(Rms(st.sum_h2, st.trusted))),
+          c.inclinometer ? Num(Rms(st.sum_z2, st.trusted) * unit_to_ft, 2) + " (" +
+                               Num(Rms(st.sum_zvar, st.trusted) * unit_to_ft, 2) + ")"
+                         : std::string("-"),
+          Num(nees_mean) + " +/- " + Num(nees_se, 2),
+          std::to_string(st.beyond_5sigma) + " (" +
+              Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) + " pct)",
+          std::to_string(st.beyond_hpl),
+          Num(100.0 * st.not_ok / std::max(1L, st.rows), 3)};
+}
+
+std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
   std::ostringstream o;
   o << "| " << seam << " | " << c.layout_name << " | "
-    << (c.inclinometer ? "inclinometer" : "planar") << " | " << Num(st.max_attitude_deg, 2) << " | "
-    << Num(100.0 * st.trusted / std::max(1L, st.rows), 4) << " | "
-    << Num(Rms(st.sum_e2, st.trusted) * unit_to_ft) << " | " << Num(st.max_e * unit_to_ft) << " | "
-    << Num(st.max_bound * unit_to_ft) << " | " << Num(wp::RadToDeg(Rms(st.sum_h2, st.trusted)))
-    << " | "
-    << (c.inclinometer ? Num(Rms(st.sum_z2, st.trusted) * unit_to_ft, 2) + " (" +
-                             Num(Rms(st.sum_zvar, st.trusted) * unit_to_ft, 2) + ")"
-                       : std::string("-"))
-    << " | " << Num(nees_mean) << " +/- " << Num(nees_se, 2) << " | " << st.beyond_5sigma << " ("
-    << Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) << " pct) | " << st.beyond_hpl
-    << " | " << Num(100.0 * st.not_ok / std::max(1L, st.rows), 3) << " |\n";
+    << (c.inclinometer ? "inclinometer" : "planar") << " | " << Num(st.max_attitude_deg, 2);
+  for (const std::string& cell : Cells(c, st, unit_to_ft)) o << " | " << cell;
+  o << " |\n";
   return o.str();
 }
 
@@ -459,6 +471,32 @@ int main(int argc, char** argv) {
       ++listed;
     }
   if (listed == 0) md << "None.\n";
+  md << "\n";
+  // The inclinometer's lag, which the estimator does not model.
+  md << "## The inclinometer's lag (not modelled by the estimator)\n\n"
+     << "The nominal layout with its 0.1 deg inclinometer as above (white reading noise, "
+     << FLAGS_runs
+     << " seeds per maneuver), the simulated sensor reading the attitude through a first-order "
+        "lag of time constant `lag` (docs/SIMULATOR.md, `--inclinometer_lag_s`; its noise "
+        "through the same lag, stationary sd 0.1 deg); the estimator takes each reading as the "
+        "attitude now. Columns as in the first table.\n\n"
+     << "| seam | lag s | trusted pct | RMS | max | hdg RMS | z RMS (σ) | NEES | >5σ | >HPL | "
+        "not ok pct |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (int si : {1, 2, 3}) {
+    for (double lag : {0.0, 0.5, 1.0, 2.0}) {
+      Config c{"nominal", layouts[0].second, true, false, lag};
+      Stats st;
+      for (const char* m : {"advance", "crosscut"})
+        for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seams[si].options, m, seed, &st);
+      const std::vector<std::string> cells =
+          Cells(c, st, wp::MetersPerUnit(c.layout.units) / 0.3048);
+      md << "| " << seams[si].name << " | " << Num(lag, 2);
+      for (size_t k = 0; k < cells.size(); ++k)
+        if (k != 3) md << " | " << cells[k];  // not the 2-sigma bound
+      md << " |\n";
+    }
+  }
   md << "\n";
   // The full pose from the cables alone (no inclinometer).
   std::vector<std::pair<std::string, wp::Layout>> full_layouts;
