@@ -127,13 +127,14 @@ CalibrationUncertainty::CalibrationUncertainty(const Layout& layout) : layout_(l
   G_.resize(3, num_parameters_);
   AtB_.resize(3, num_parameters_);
   GP_.resize(3, num_parameters_);
+  R_.resize(n, num_parameters_);
+  RP_.resize(n, num_parameters_);
+  S_.resize(n, n);
+  if (num_parameters_ > 0) residual_eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n);
 }
 
-bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector<uint8_t>& used,
-                                            const Eigen::Vector3d* velocity,
-                                            Eigen::Matrix3d* covariance, Eigen::MatrixXd* gain) {
-  covariance->setZero();
-  if (gain != nullptr) gain->setZero(3, num_parameters_);
+bool CalibrationUncertainty::Whitened(const Pose2& pose, const std::vector<uint8_t>& used,
+                                      Eigen::Matrix3d* N_inv) {
   const int n = layout_.num_transducers();
   if (static_cast<int>(used.size()) != n) return false;
   // Whitened A and B of the cables used (unused rows zero).
@@ -155,8 +156,18 @@ bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(N);
   const double max_eig = es.eigenvalues().maxCoeff();
   if (!(max_eig > 0) || !(es.eigenvalues().minCoeff() > 1e-12 * max_eig)) return false;
-  const Eigen::Matrix3d N_inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-                                es.eigenvectors().transpose();
+  *N_inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+           es.eigenvectors().transpose();
+  return true;
+}
+
+bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector<uint8_t>& used,
+                                            const Eigen::Vector3d* velocity,
+                                            Eigen::Matrix3d* covariance, Eigen::MatrixXd* gain) {
+  covariance->setZero();
+  if (gain != nullptr) gain->setZero(3, num_parameters_);
+  Eigen::Matrix3d N_inv;
+  if (!Whitened(pose, used, &N_inv)) return false;
   if (num_parameters_ == 0) return true;
   AtB_.noalias() = A_.transpose() * B_;
   G_.noalias() = -N_inv * AtB_;
@@ -168,6 +179,24 @@ bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector
   *covariance = 0.5 * (*covariance + covariance->transpose());
   if (gain != nullptr) *gain = G_;
   return true;
+}
+
+double CalibrationUncertainty::ResidualVarianceMax(const Pose2& pose,
+                                                   const std::vector<uint8_t>& used) {
+  if (num_parameters_ == 0) return 0.0;
+  Eigen::Matrix3d N_inv;
+  if (!Whitened(pose, used, &N_inv)) return 0.0;
+  // R = (I - H) B_w = B_w - A_w N^-1 A_w^T B_w (time-offset columns of B are
+  // zero: ReadingParameterJacobian).
+  AtB_.noalias() = A_.transpose() * B_;
+  G_.noalias() = N_inv * AtB_;
+  R_ = B_;
+  R_.noalias() -= A_ * G_;
+  RP_.noalias() = R_ * covariance_;
+  S_.noalias() = RP_ * R_.transpose();
+  residual_eigen_.compute(S_, Eigen::EigenvaluesOnly);
+  if (residual_eigen_.info() != Eigen::Success) return 0.0;
+  return std::max(0.0, residual_eigen_.eigenvalues().maxCoeff());
 }
 
 bool CalibrationUncertainty::Outside(const Pose2& pose, double position_tolerance,

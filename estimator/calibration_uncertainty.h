@@ -38,6 +38,7 @@
 #define WIREPOSE_ESTIMATOR_CALIBRATION_UNCERTAINTY_H_
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <cstdint>
 #include <vector>
 
@@ -92,6 +93,16 @@ class CalibrationUncertainty {
 
   bool Outside(const Pose2& pose, double position_tolerance = 0.0,
                double heading_tolerance_deg = 0.0) const;
+  // What the calibration's error does to the fit's residuals: whitened, the
+  // residuals of the cables `used` at `pose` are (I - H)(noise + B_w dParams),
+  // H = A_w (A_w^T A_w)^-1 A_w^T, so their covariance is (I - H) + S with
+  // S = R P_params R^T, R = (I - H) B_w (a time offset moves the fitted pose
+  // and leaves no residual). Returns lambda_max(S) (0 without a covariance or
+  // when the used cables do not fix the pose): since S lies in the range of
+  // (I - H), the residuals' weighted sum of squares divided by 1 + lambda_max
+  // is stochastically at most chi-square with m - 3 dof (exactly that with
+  // one dof). Allocates nothing once constructed.
+  double ResidualVarianceMax(const Pose2& pose, const std::vector<uint8_t>& used);
 
  private:
   Layout layout_;
@@ -105,6 +116,13 @@ class CalibrationUncertainty {
   Eigen::MatrixXd AtB_;  // 3 x p
   Eigen::MatrixXd G_;    // 3 x p
   Eigen::MatrixXd GP_;   // 3 x p
+  Eigen::MatrixXd R_;    // n x p
+  Eigen::MatrixXd RP_;   // n x p
+  Eigen::MatrixXd S_;    // n x n
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> residual_eigen_;
+  // Whitened A_ and B_ of the cables used at `pose` (unused rows zero) and
+  // N^-1 = (A_^T A_)^-1; false when the used cables do not fix the pose.
+  bool Whitened(const Pose2& pose, const std::vector<uint8_t>& used, Eigen::Matrix3d* N_inv);
 };
 
 }  // namespace wirepose

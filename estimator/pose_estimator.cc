@@ -547,9 +547,14 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
                                 &robust_pose);
   }
   if (!SnapshotUsable(t, m, snap.started)) return report_;
-  // 4. Consistency tests.
+  // 4. Consistency tests, the snapshot's chi-square with the residual
+  // covariance a calibrated layout's error adds allowed for.
+  const double chi2_scale =
+      s.calibration.has_covariance()
+          ? 1.0 + s.calibration.ResidualVarianceMax(s.snapshot.pose, candidates)
+          : 1.0;
   const ConsistencyResult tests =
-      s.tests.Test(readings, candidates, m, s.snapshot, prediction, s.fitter.solver());
+      s.tests.Test(readings, candidates, m, s.snapshot, prediction, s.fitter.solver(), chi2_scale);
   // 5. Exclusion of what the tests detected.
   ExclusionResult exclusion = s.exclusion.Run(readings, candidates, m, s.snapshot, robust_pose,
                                               tests, prediction, &report_.message);

@@ -18,6 +18,7 @@ ConsistencyTests::ConsistencyTests(const Layout& layout, const PoseEstimatorOpti
       protection_(protection),
       n_(layout.num_transducers()) {
   ewma_.assign(n_, 0.0);
+  scaled_e_.setZero(n_);
   ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
   ring_dof_.assign(options_.consistency_window_samples - 1, 0);
 }
@@ -62,14 +63,21 @@ void ConsistencyTests::Finish(bool push) {
 ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
                                          const std::vector<uint8_t>& candidates, int m,
                                          const CableFit& snapshot, const Prediction& prediction,
-                                         RobustFit& solver) {
+                                         RobustFit& solver, double chi2_scale) {
   ConsistencyResult r;
   const int dof = m - 3;
+  const double chi2 = chi2_scale == 1.0 ? snapshot.chi2 : snapshot.chi2 / chi2_scale;
   window_stat_ = kNaN;
-  r.separation =
-      protection_.Compute(snapshot.lin.A, candidates, snapshot.covariance, snapshot.lin.e, false);
+  // The separations are linear in the residuals: divided by sqrt(chi2_scale)
+  // their covariance is within the one the test assumes, as the chi-square's.
+  const Eigen::VectorXd* e = &snapshot.lin.e;
+  if (chi2_scale != 1.0) {
+    scaled_e_ = snapshot.lin.e / std::sqrt(chi2_scale);
+    e = &scaled_e_;
+  }
+  r.separation = protection_.Compute(snapshot.lin.A, candidates, snapshot.covariance, *e, false);
   r.snapshot_inconsistent =
-      thresholds_.Inconsistent(snapshot.chi2, dof) || (dof >= 1 && r.separation.separation_alarm);
+      thresholds_.Inconsistent(chi2, dof) || (dof >= 1 && r.separation.separation_alarm);
 
   if (prediction.prior) {
     const Pose2& pred = prediction.pose;
@@ -81,8 +89,8 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
                              WrapAngle(snapshot.pose.heading_rad - pred.heading_rad));
     const Eigen::Matrix3d S = snapshot.covariance + P_pred;
     const double nis = nu.dot(S.ldlt().solve(nu));
-    r.prior_disagrees = !(nis <= thresholds_.Chi2(3)) ||
-                        (dof >= 1 && !(snapshot.chi2 + nis <= thresholds_.Chi2(dof + 3)));
+    r.prior_disagrees =
+        !(nis <= thresholds_.Chi2(3)) || (dof >= 1 && !(chi2 + nis <= thresholds_.Chi2(dof + 3)));
     // Cable by cable: one cable's fault shows here at full size (1 dof) while
     // the pose-level tests see only its projection.
     for (int i = 0; i < n_; ++i) {
@@ -98,7 +106,7 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
     // and the snapshots' residuals independent, so the sum over the last W
     // samples is chi-square with the summed dof; a ramping fault crosses it a
     // sample or more before any single-sample test.
-    window_stat_ = snapshot.chi2 + nis;
+    window_stat_ = chi2 + nis;
     window_dof_ = dof + 3;
     if (window_count_ > 0 && window_dof_ + window_sum_dof_ <= thresholds_.max_window_dof()) {
       const double sum = window_stat_ + window_sum_;

@@ -3,7 +3,10 @@
 // covariance and protection levels, and the calibration-region flag.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <random>
 
 #include "estimator/cable_model.h"
@@ -11,6 +14,16 @@
 #include "estimator/pose_estimator.h"
 #include "estimator/protection_level.h"
 #include "tests/estimator/test_util.h"
+
+// Counts heap allocations of this test binary (operator new only).
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace wirepose {
 namespace {
@@ -89,6 +102,84 @@ TEST(CalibrationReport, CovarianceAndLevelsGrowByTheCalibrationsShare) {
   EXPECT_EQ(invalid.status, PoseStatus::kInvalid);
   EXPECT_FALSE(invalid.outside_calibration_region);
   EXPECT_EQ(invalid.calibration_covariance.norm(), 0.0);
+}
+
+// The snapshot's chi-square test allows for the residuals the calibration's
+// error leaves (CalibrationUncertainty::ResidualVarianceMax; docs/
+// CALIBRATION.md): installations whose true numbers differ from the
+// calibrated ones by draws from the calibration's covariance, white reading
+// noise, one snapshot each at the false-alarm probability 1 pct. With the
+// covariance in the layout the test's false alarms stay within that
+// probability (four cables, one dof: the allowance is exact); the same
+// layout without it, whose test knows only the readings' noise, alarms far
+// more often on the same readings.
+TEST(CalibrationReport, ChiSquareTestAllowsForTheCalibrationsResiduals) {
+  const Layout calibrated = Calibrated();
+  Layout plain = calibrated;
+  plain.calibration_covariance.reset();
+  plain.calibration_region.reset();
+  std::vector<LayoutParameter> params;
+  for (const std::string& name : calibrated.calibration_covariance->parameters) {
+    LayoutParameter q;
+    ASSERT_TRUE(ParseLayoutParameterName(calibrated, name, &q)) << name;
+    params.push_back(q);
+  }
+  // Five times the stated covariance (1 pct of the draws would otherwise
+  // leave too little to count); the test is told the same.
+  Layout told = calibrated;
+  told.calibration_covariance->matrix *= 25.0;
+  const Eigen::MatrixXd L = told.calibration_covariance->matrix.llt().matrixL();
+  PoseEstimatorOptions options;
+  options.false_alarm_probability = 0.01;
+  options.check_rate = false;
+  std::mt19937 rng(29);
+  std::normal_distribution<double> n01(0, 1);
+  constexpr int kDraws = 2000;
+  int alarms_told = 0, alarms_plain = 0;
+  for (int k = 0; k < kDraws; ++k) {
+    const Pose2 truth(30 + 10 * n01(rng) * 0.2, 3 * n01(rng) * 0.2,
+                      DegToRad(40 + 20 * n01(rng) * 0.2));
+    Eigen::VectorXd z(params.size());
+    for (int j = 0; j < z.size(); ++j) z[j] = n01(rng);
+    const Eigen::VectorXd error = L * z;  // calibrated - true
+    Layout installed = plain;
+    for (size_t j = 0; j < params.size(); ++j)
+      SetLayoutParameter(params[j], GetLayoutParameter(plain, params[j]) - error[j], &installed);
+    Eigen::VectorXd readings;
+    PredictReadings(installed, truth, &readings);
+    for (int i = 0; i < readings.size(); ++i)
+      readings[i] += installed.transducers[i].sigma * n01(rng);
+    PoseEstimator a(told, options), b(plain, options);
+    if (a.Update(0.0, readings).status == PoseStatus::kAlarm) ++alarms_told;
+    if (b.Update(0.0, readings).status == PoseStatus::kAlarm) ++alarms_plain;
+  }
+  // Binomial(2000, 0.01): mean 20, sd 4.4; the allowance is exact for one
+  // dof, so at most mean + 3 sd (seen: 15, and 967 without the covariance;
+  // before the allowance both alarmed on about half the draws).
+  EXPECT_LE(alarms_told, 34) << "plain " << alarms_plain;
+  EXPECT_GT(alarms_plain, 3 * 34) << "told " << alarms_told;
+}
+
+// With a calibrated layout an update allocates nothing once warmed up: the
+// calibration's covariance, protection terms and residual allowance use
+// buffers sized at construction.
+TEST(CalibrationReport, UpdatesAllocateNothing) {
+  const Layout calibrated = Calibrated();
+  PoseEstimator estimator(calibrated);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::VectorXd z;
+  long during = 0;
+  for (int k = 0; k < 300; ++k) {
+    const Pose2 truth(12 + 0.1 * k, 0.01 * k, DegToRad(0.2 * k));
+    PredictReadings(calibrated, truth, &z);
+    for (int i = 0; i < z.size(); ++i) z[i] += 0.0208 * n01(rng);
+    const long before = g_allocations.load();
+    const PoseReport& r = estimator.Update(0.2 * k, z);
+    if (k >= 50) during += g_allocations.load() - before;
+    ASSERT_NE(r.status, PoseStatus::kInvalid) << r.message;
+  }
+  EXPECT_EQ(during, 0);
 }
 
 }  // namespace

@@ -187,6 +187,61 @@ TEST(CalibrationUncertainty, AddedCovarianceMatchesTheScatterOfFits) {
   }
 }
 
+// What the calibration's error leaves in the fit's residuals: with exact
+// readings of the true layout, the calibrated layout's fit has chi-square
+// (I - H) B_w dParams squared, whose mean over dParams ~ N(0, P_params) is
+// tr(S). Four cables (1 dof): S has one eigenvalue, so the mean chi-square is
+// lambda_max itself; five cables (2 dof): between lambda_max and 2 lambda_max.
+TEST(CalibrationUncertainty, ResidualVarianceMatchesTheChiSquareOfFits) {
+  for (int cables : {4, 5}) {
+    Layout l = FiveCables();
+    if (cables == 4) l.transducers.pop_back();
+    const std::vector<LayoutParameter> params = AllParameters(l);
+    const int p = static_cast<int>(params.size());
+    Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
+    for (int j = 0; j < p; ++j)
+      if (params[j].kind == LayoutParameter::Kind::kScale) unit[j] = 0.01;
+    const Eigen::MatrixXd P = unit.asDiagonal() * RandomCovariance(p, 0.01, 13) * unit.asDiagonal();
+    CalibrationUncertainty cal(WithCovariance(l, params, P));
+    const Eigen::MatrixXd L = P.llt().matrixL();
+    RobustFit fit(l);
+    RobustFit::Options o;
+    o.max_iterations = 50;
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n01(0, 1);
+    for (const Pose2& pose : {Pose2(15, 0, 0.1), Pose2(38, 6, 1.4)}) {
+      const std::vector<uint8_t> used(cables, 1);
+      const double lambda = cal.ResidualVarianceMax(pose, used);
+      ASSERT_GT(lambda, 0.0);
+      constexpr int kDraws = 4000;
+      double mean_chi2 = 0;
+      for (int k = 0; k < kDraws; ++k) {
+        Eigen::VectorXd z(p);
+        for (int j = 0; j < p; ++j) z[j] = n01(rng);
+        const Eigen::VectorXd error = L * z;
+        Layout truth = l;
+        for (int j = 0; j < p; ++j)
+          SetLayoutParameter(params[j], GetLayoutParameter(l, params[j]) - error[j], &truth);
+        Eigen::VectorXd readings;
+        PredictReadings(truth, pose, &readings);
+        const RobustFit::Result r = fit.Solve(readings, used, pose, o);
+        ASSERT_TRUE(r.ok);
+        mean_chi2 += r.chi2 / kDraws;
+      }
+      // A chi-square-like mean from 4000 draws: sqrt(2 / n) = 2.2 pct (1 dof).
+      if (cables == 4) {
+        EXPECT_NEAR(mean_chi2 / lambda, 1.0, 0.08) << "pose " << pose.x;
+      } else {
+        EXPECT_GT(mean_chi2 / lambda, 1.0 - 0.08) << "pose " << pose.x;
+        EXPECT_LT(mean_chi2 / lambda, 2.0 + 0.16) << "pose " << pose.x;
+      }
+    }
+  }
+  // No covariance, or cables that do not fix the pose: nothing.
+  CalibrationUncertainty none(testing_util::NominalLayout());
+  EXPECT_EQ(none.ResidualVarianceMax(Pose2(15, 0, 0), std::vector<uint8_t>(4, 1)), 0.0);
+}
+
 TEST(CalibrationUncertainty, TimeOffsetMovesThePoseAlongItsVelocity) {
   Layout l = testing_util::NominalLayout();
   l = WithCovariance(l, {{LayoutParameter::Kind::kTimeOffset, -1, 0}},
