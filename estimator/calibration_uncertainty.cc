@@ -182,7 +182,9 @@ bool CalibrationUncertainty::PoseCovariance(const Pose2& pose, const std::vector
 }
 
 double CalibrationUncertainty::ResidualVarianceMax(const Pose2& pose,
-                                                   const std::vector<uint8_t>& used) {
+                                                   const std::vector<uint8_t>& used,
+                                                   Eigen::VectorXd* diagonal) {
+  if (diagonal != nullptr) diagonal->setZero();
   if (num_parameters_ == 0) return 0.0;
   Eigen::Matrix3d N_inv;
   if (!Whitened(pose, used, &N_inv)) return 0.0;
@@ -194,6 +196,7 @@ double CalibrationUncertainty::ResidualVarianceMax(const Pose2& pose,
   R_.noalias() -= A_ * G_;
   RP_.noalias() = R_ * covariance_;
   S_.noalias() = RP_ * R_.transpose();
+  if (diagonal != nullptr && diagonal->size() == S_.rows()) *diagonal = S_.diagonal();
   residual_eigen_.compute(S_, Eigen::EigenvaluesOnly);
   if (residual_eigen_.info() != Eigen::Success) return 0.0;
   return std::max(0.0, residual_eigen_.eigenvalues().maxCoeff());

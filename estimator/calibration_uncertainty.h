@@ -101,8 +101,11 @@ class CalibrationUncertainty {
   // when the used cables do not fix the pose): since S lies in the range of
   // (I - H), the residuals' weighted sum of squares divided by 1 + lambda_max
   // is stochastically at most chi-square with m - 3 dof (exactly that with
-  // one dof). Allocates nothing once constructed.
-  double ResidualVarianceMax(const Pose2& pose, const std::vector<uint8_t>& used);
+  // one dof). `diagonal` (optional, n): S_ii, what the calibration adds to
+  // each cable's whitened residual variance r_i = (I - H)_ii (0 for cables
+  // not used). Allocates nothing once constructed.
+  double ResidualVarianceMax(const Pose2& pose, const std::vector<uint8_t>& used,
+                             Eigen::VectorXd* diagonal = nullptr);
 
  private:
   Layout layout_;

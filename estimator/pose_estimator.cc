@@ -183,6 +183,7 @@ struct Stages {
         attitude(base, options),
         tilt(layout) {
     snapshot.Resize(n);
+    calibration_residual_variance.setZero(n);
     just_isolated.assign(n, 0);
     min_sigma = layout.transducers[0].sigma;
     for (const Transducer& tr : layout.transducers) min_sigma = std::min(min_sigma, tr.sigma);
@@ -206,7 +207,8 @@ struct Stages {
   ExclusionMonitor monitor;
   AlarmHold hold;
   ConstantVelocityTracker tracker;
-  CalibrationUncertainty calibration;  // the layout's calibration region and covariance
+  CalibrationUncertainty calibration;             // the layout's calibration region and covariance
+  Eigen::VectorXd calibration_residual_variance;  // S_ii per transducer (n)
   SeamAttitude attitude;
   AttitudeHypothesis tilt;  // an unmodelled seam tilt against an isolation
   // options.full_pose_from_cables: the six-state path instead of steps 1-12.
@@ -549,12 +551,14 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   if (!SnapshotUsable(t, m, snap.started)) return report_;
   // 4. Consistency tests, the snapshot's chi-square with the residual
   // covariance a calibrated layout's error adds allowed for.
+  const bool calibrated = s.calibration.has_covariance();
   const double chi2_scale =
-      s.calibration.has_covariance()
-          ? 1.0 + s.calibration.ResidualVarianceMax(s.snapshot.pose, candidates)
-          : 1.0;
+      calibrated ? 1.0 + s.calibration.ResidualVarianceMax(s.snapshot.pose, candidates,
+                                                           &s.calibration_residual_variance)
+                 : 1.0;
   const ConsistencyResult tests =
-      s.tests.Test(readings, candidates, m, s.snapshot, prediction, s.fitter.solver(), chi2_scale);
+      s.tests.Test(readings, candidates, m, s.snapshot, prediction, s.fitter.solver(), chi2_scale,
+                   calibrated ? &s.calibration_residual_variance : nullptr);
   // 5. Exclusion of what the tests detected.
   ExclusionResult exclusion = s.exclusion.Run(readings, candidates, m, s.snapshot, robust_pose,
                                               tests, prediction, &report_.message);

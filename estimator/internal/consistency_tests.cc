@@ -63,16 +63,23 @@ void ConsistencyTests::Finish(bool push) {
 ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
                                          const std::vector<uint8_t>& candidates, int m,
                                          const CableFit& snapshot, const Prediction& prediction,
-                                         RobustFit& solver, double chi2_scale) {
+                                         RobustFit& solver, double chi2_scale,
+                                         const Eigen::VectorXd* calibration_variance) {
   ConsistencyResult r;
   const int dof = m - 3;
   const double chi2 = chi2_scale == 1.0 ? snapshot.chi2 : snapshot.chi2 / chi2_scale;
   window_stat_ = kNaN;
-  // The separations are linear in the residuals: divided by sqrt(chi2_scale)
-  // their covariance is within the one the test assumes, as the chi-square's.
+  // Cable i's separation is proportional to its residual e_i, whose variance
+  // the calibration raises from r_i to r_i + S_ii.
   const Eigen::VectorXd* e = &snapshot.lin.e;
-  if (chi2_scale != 1.0) {
-    scaled_e_ = snapshot.lin.e / std::sqrt(chi2_scale);
+  if (calibration_variance != nullptr && calibration_variance->size() == n_) {
+    for (int i = 0; i < n_; ++i) {
+      scaled_e_[i] = snapshot.lin.e[i];
+      if (!candidates[i] || !((*calibration_variance)[i] > 0)) continue;
+      const Eigen::RowVector3d a = snapshot.lin.A.row(i);
+      const double r_i = 1.0 - a * snapshot.covariance * a.transpose();
+      if (r_i > 1e-12) scaled_e_[i] *= std::sqrt(r_i / (r_i + (*calibration_variance)[i]));
+    }
     e = &scaled_e_;
   }
   r.separation = protection_.Compute(snapshot.lin.A, candidates, snapshot.covariance, *e, false);
@@ -98,7 +105,11 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       Eigen::RowVector3d J;
       const double predicted = solver.PredictReading(i, pred, &J);
       const double sigma = layout_.transducers[i].sigma;
-      const double var = sigma * sigma + J * P_pred * J.transpose();
+      // The calibration's share of the reading's error that no pose absorbs
+      // (S_ii, whitened) is in the innovation too: the track carries only the
+      // part the pose absorbed.
+      double var = sigma * sigma + J * P_pred * J.transpose();
+      if (e != &snapshot.lin.e) var += sigma * sigma * (*calibration_variance)[i];
       if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var)))
         r.prior_disagrees = true;
     }

@@ -58,14 +58,18 @@ class ConsistencyTests {
                    const Thresholds& thresholds, const ProtectionLevel& protection);
 
   // Tests the snapshot fit `snapshot` of the m `candidates` and updates the
-  // EWMAs. `solver` predicts readings at the predicted pose. The snapshot's
-  // chi-square enters every test divided by `chi2_scale` (>= 1): 1 +
-  // lambda_max of the residual covariance a calibrated layout's error adds
-  // (CalibrationUncertainty::ResidualVarianceMax), 1 for any other layout;
-  // the solution-separation test sees the residuals over its square root.
+  // EWMAs. `solver` predicts readings at the predicted pose. A calibrated
+  // layout's error adds S to the whitened residuals' covariance
+  // (CalibrationUncertainty::ResidualVarianceMax): the snapshot's chi-square
+  // enters every test divided by `chi2_scale` = 1 + lambda_max(S), and the
+  // solution-separation test sees each cable's residual e_i scaled by
+  // sqrt(r_i / (r_i + S_ii)) (`calibration_variance`: S_ii per transducer;
+  // null, or scale 1, for any other layout). A separation is proportional to
+  // its cable's residual, so that allowance is exact per hypothesis.
   ConsistencyResult Test(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
                          int m, const CableFit& snapshot, const Prediction& prediction,
-                         RobustFit& solver, double chi2_scale = 1.0);
+                         RobustFit& solver, double chi2_scale = 1.0,
+                         const Eigen::VectorXd* calibration_variance = nullptr);
 
   // End of a sample: a consistent sample nobody was isolated in joins the
   // window (push), any other sample empties it.
@@ -85,7 +89,7 @@ class ConsistencyTests {
   const ProtectionLevel& protection_;
   int n_ = 0;
   std::vector<double> ewma_;
-  Eigen::VectorXd scaled_e_;  // the snapshot's residuals over sqrt(chi2_scale)
+  Eigen::VectorXd scaled_e_;  // the snapshot's residuals with the calibration's allowance
   // This sample's chi2 + NIS and dof, and the last (window - 1) consistent
   // samples' in a ring.
   double window_stat_ = 0.0;
