@@ -237,6 +237,34 @@ void BM_Update24Uwb(benchmark::State& state) { RunUpdate(state, UwbLayout(), -1,
 void BM_Update24UwbOutlier(benchmark::State& state) {
   RunUpdate(state, UwbLayout(), -1, TruePoseUwb, 10.0);
 }
+// The UWB layout as a calibration leaves it: a calibration covariance over
+// every anchor's and tag's x, y, every zero length and scale (0.02 m and
+// 0.002 1-sigma, uncorrelated; 86 numbers), so each update adds the
+// calibration's covariance and protection terms and the tests' allowance for
+// the residuals its error leaves (estimator/calibration_uncertainty.h).
+Layout UwbCalibratedLayout() {
+  Layout layout = UwbLayout();
+  std::vector<LayoutParameter> params;
+  for (int a = 0; a < static_cast<int>(layout.anchors.size()); ++a)
+    for (int k = 0; k < 2; ++k) params.push_back({LayoutParameter::Kind::kAnchor, a, k});
+  for (int b = 0; b < static_cast<int>(layout.attachments.size()); ++b)
+    for (int k = 0; k < 2; ++k) params.push_back({LayoutParameter::Kind::kAttachment, b, k});
+  for (int i = 0; i < layout.num_transducers(); ++i) {
+    params.push_back({LayoutParameter::Kind::kZeroLength, i, 0});
+    params.push_back({LayoutParameter::Kind::kScale, i, 0});
+  }
+  CalibrationCovariance c;
+  c.matrix = Eigen::MatrixXd::Zero(params.size(), params.size());
+  for (size_t j = 0; j < params.size(); ++j) {
+    c.parameters.push_back(LayoutParameterName(layout, params[j]));
+    c.matrix(j, j) = params[j].kind == LayoutParameter::Kind::kScale ? 0.002 * 0.002 : 0.02 * 0.02;
+  }
+  layout.calibration_covariance = c;
+  return layout;
+}
+void BM_Update24UwbCalibrated(benchmark::State& state) {
+  RunUpdate(state, UwbCalibratedLayout(), -1, TruePoseUwb);
+}
 
 // The full pose from the cables (issue 12 item 3): the ten-cable 3-D layout
 // (data/layouts/ic9254_ten_3d.json, no inclinometer) on the tilted seam,
@@ -328,6 +356,7 @@ BENCHMARK(BM_UpdateNominal4Seam3OneDropped)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24Uwb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24UwbOutlier)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update24UwbCalibrated)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10Planar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10FullPose)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10FullPoseOutlier)->Unit(benchmark::kMicrosecond);

@@ -127,10 +127,28 @@ CalibrationUncertainty::CalibrationUncertainty(const Layout& layout) : layout_(l
   G_.resize(3, num_parameters_);
   AtB_.resize(3, num_parameters_);
   GP_.resize(3, num_parameters_);
-  R_.resize(n, num_parameters_);
-  RP_.resize(n, num_parameters_);
-  S_.resize(n, n);
-  if (num_parameters_ > 0) residual_eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n);
+  C_.setZero(n, n);
+  S_.setZero(n, n);
+  K_.setZero(n, 3);
+  CA_.setZero(n, 3);
+  KT_.setZero(3, n);
+  power_v_.setZero(n);
+  power_w_.setZero(n);
+  // The parameters each reading depends on (B's non-zero columns).
+  reaches_.assign(n, {});
+  for (int j = 0; j < num_parameters_; ++j) {
+    const LayoutParameter& q = parameters_[j];
+    for (int i = 0; i < n; ++i) {
+      const Transducer& t = layout_.transducers[i];
+      const bool reaches =
+          (q.kind == LayoutParameter::Kind::kAnchor && q.index == t.anchor) ||
+          (q.kind == LayoutParameter::Kind::kAttachment && q.index == t.attachment) ||
+          ((q.kind == LayoutParameter::Kind::kZeroLength ||
+            q.kind == LayoutParameter::Kind::kScale) &&
+           q.index == i);
+      if (reaches) reaches_[i].push_back(j);
+    }
+  }
 }
 
 bool CalibrationUncertainty::Whitened(const Pose2& pose, const std::vector<uint8_t>& used,
@@ -188,18 +206,47 @@ double CalibrationUncertainty::ResidualVarianceMax(const Pose2& pose,
   if (num_parameters_ == 0) return 0.0;
   Eigen::Matrix3d N_inv;
   if (!Whitened(pose, used, &N_inv)) return 0.0;
-  // R = (I - H) B_w = B_w - A_w N^-1 A_w^T B_w (time-offset columns of B are
-  // zero: ReadingParameterJacobian).
-  AtB_.noalias() = A_.transpose() * B_;
-  G_.noalias() = N_inv * AtB_;
-  R_ = B_;
-  R_.noalias() -= A_ * G_;
-  RP_.noalias() = R_ * covariance_;
-  S_.noalias() = RP_ * R_.transpose();
-  if (diagonal != nullptr && diagonal->size() == S_.rows()) *diagonal = S_.diagonal();
-  residual_eigen_.compute(S_, Eigen::EigenvaluesOnly);
-  if (residual_eigen_.info() != Eigen::Success) return 0.0;
-  return std::max(0.0, residual_eigen_.eigenvalues().maxCoeff());
+  const int n = layout_.num_transducers();
+  // C = B_w P_params B_w^T from each reading's few parameters (its anchor,
+  // attachment, zero length, scale): B_w is sparse, P_params dense.
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      double c = 0.0;
+      if (used[i] && used[j])
+        for (int a : reaches_[i])
+          for (int b : reaches_[j]) c += B_(i, a) * covariance_(a, b) * B_(j, b);
+      C_(i, j) = C_(j, i) = c;
+    }
+  }
+  // S = M C M^T, M = I - A N^-1 A^T: with K = A N^-1 and CA = C A,
+  //   S = C - K CA^T - CA K^T + K (A^T CA) K^T.
+  K_.noalias() = A_ * N_inv;
+  CA_.noalias() = C_ * A_;
+  const Eigen::Matrix3d AtCA = A_.transpose() * CA_;
+  KT_.noalias() = AtCA * K_.transpose();
+  S_ = C_;
+  S_.noalias() -= K_ * CA_.transpose();
+  S_.noalias() -= CA_ * K_.transpose();
+  S_.noalias() += K_ * KT_;
+  if (diagonal != nullptr && diagonal->size() == n) *diagonal = S_.diagonal().cwiseMax(0.0);
+  // lambda_max by power iteration from the last sample's eigenvector (the
+  // pose moves little between samples); at least the largest diagonal
+  // element, at most the trace (both bounds of lambda_max).
+  const double trace = std::max(0.0, S_.trace());
+  if (!(trace > 0)) return 0.0;
+  double lambda = S_.diagonal().maxCoeff();
+  power_v_ += Eigen::VectorXd::Constant(n, 1e-3);  // never orthogonal to the top one
+  for (int k = 0; k < 8; ++k) {
+    const double norm = power_v_.norm();
+    if (!(norm > 0)) break;
+    power_v_ /= norm;
+    power_w_.noalias() = S_ * power_v_;
+    lambda = std::max(lambda, power_v_.dot(power_w_));
+    power_v_ = power_w_;
+  }
+  const double norm = power_v_.norm();
+  if (norm > 0) power_v_ /= norm;
+  return std::min(lambda, trace);
 }
 
 bool CalibrationUncertainty::Outside(const Pose2& pose, double position_tolerance,

@@ -38,7 +38,6 @@
 #define WIREPOSE_ESTIMATOR_CALIBRATION_UNCERTAINTY_H_
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <cstdint>
 #include <vector>
 
@@ -98,7 +97,9 @@ class CalibrationUncertainty {
   // H = A_w (A_w^T A_w)^-1 A_w^T, so their covariance is (I - H) + S with
   // S = R P_params R^T, R = (I - H) B_w (a time offset moves the fitted pose
   // and leaves no residual). Returns lambda_max(S) (0 without a covariance or
-  // when the used cables do not fix the pose): since S lies in the range of
+  // when the used cables do not fix the pose; by a power iteration started
+  // from the last call's eigenvector, kept between max_i S_ii and tr S, both
+  // bounds of it, and exact when S has rank one): since S lies in the range of
   // (I - H), the residuals' weighted sum of squares divided by 1 + lambda_max
   // is stochastically at most chi-square with m - 3 dof (exactly that with
   // one dof). `diagonal` (optional, n): S_ii, what the calibration adds to
@@ -114,15 +115,18 @@ class CalibrationUncertainty {
   int num_parameters_ = 0;
   bool has_region_ = false;
   // Buffers sized once.
-  Eigen::MatrixXd B_;    // n x p
-  Eigen::MatrixXd A_;    // n x 3
-  Eigen::MatrixXd AtB_;  // 3 x p
-  Eigen::MatrixXd G_;    // 3 x p
-  Eigen::MatrixXd GP_;   // 3 x p
-  Eigen::MatrixXd R_;    // n x p
-  Eigen::MatrixXd RP_;   // n x p
-  Eigen::MatrixXd S_;    // n x n
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> residual_eigen_;
+  Eigen::MatrixXd B_;                      // n x p
+  Eigen::MatrixXd A_;                      // n x 3
+  Eigen::MatrixXd AtB_;                    // 3 x p
+  Eigen::MatrixXd G_;                      // 3 x p
+  Eigen::MatrixXd GP_;                     // 3 x p
+  Eigen::MatrixXd C_;                      // n x n: B_w P_params B_w^T
+  Eigen::MatrixXd S_;                      // n x n: M C M^T
+  Eigen::MatrixXd K_;                      // n x 3: A N^-1
+  Eigen::MatrixXd CA_;                     // n x 3
+  Eigen::MatrixXd KT_;                     // 3 x n
+  Eigen::VectorXd power_v_, power_w_;      // n: the power iteration's vectors
+  std::vector<std::vector<int>> reaches_;  // per transducer: the parameters it depends on
   // Whitened A_ and B_ of the cables used at `pose` (unused rows zero) and
   // N^-1 = (A_^T A_)^-1; false when the used cables do not fix the pose.
   bool Whitened(const Pose2& pose, const std::vector<uint8_t>& used, Eigen::Matrix3d* N_inv);

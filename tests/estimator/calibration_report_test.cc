@@ -3,6 +3,7 @@
 // covariance and protection levels, and the calibration-region flag.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
