@@ -236,6 +236,15 @@ double IntegrityGuard::UndetectedErrorSigmas(const CableFit& fit, const std::vec
                                  worst);
 }
 
+void WeakPassage::Left(double t_m, double release_sigmas, std::string* message) {
+  in = false;
+  FormatMessage(message,
+                "the pose left the track from before a passage through weak geometry "
+                "(%.1f s; there an undetected fault could move it more than %.3g sigma): it may "
+                "be another exact solution",
+                t_m - start_t_m, release_sigmas);
+}
+
 IntegrityGuard::PassageResult IntegrityGuard::Passage(double t_m, const CableFit& fit,
                                                       const Eigen::Matrix3d& jitter, int num_used,
                                                       double undetected_error_sigmas,
@@ -243,19 +252,13 @@ IntegrityGuard::PassageResult IntegrityGuard::Passage(double t_m, const CableFit
                                                       std::string* message) {
   PassageResult r;
   if (num_used < 4) {  // three cables: the reachability guard and the monitor decide
-    in_passage_ = false;
+    passage_.in = false;
     return r;
   }
   const bool weak = !(undetected_error_sigmas <= options_.alarm_release_max_undetected_sigmas);
-  if (weak && !in_passage_) {
-    in_passage_ = true;
-    passage_start_t_m_ = t_m;
-    passage_track_ = tracker;
-    entry_hpl_ = std::isfinite(last_hpl_) ? last_hpl_ : 0.0;
-    entry_heading_pl_ = std::isfinite(last_heading_pl_) ? last_heading_pl_ : 0.0;
-  }
-  if (!in_passage_) return r;
-  if (!weak) in_passage_ = false;  // leaving: this last sample is still checked
+  bool checked = false;
+  if (passage_.Step(t_m, weak, &checked)) passage_track_ = tracker;
+  if (!checked) return r;
   r.in_passage = true;
   Pose2 coasted;
   Eigen::Matrix3d coasted_cov;
@@ -264,48 +267,25 @@ IntegrityGuard::PassageResult IntegrityGuard::Passage(double t_m, const CableFit
                            WrapAngle(fit.pose.heading_rad - coasted.heading_rad));
   const Eigen::Matrix3d S = coasted_cov + fit.covariance + jitter;
   if (!(nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(3))) {
-    in_passage_ = false;
     r.ok = false;
-    FormatMessage(message,
-                  "the pose left the track from before a passage through weak geometry "
-                  "(%.1f s; there an undetected fault could move it more than %.3g sigma): it may "
-                  "be another exact solution",
-                  t_m - passage_start_t_m_, options_.alarm_release_max_undetected_sigmas);
+    passage_.Left(t_m, options_.alarm_release_max_undetected_sigmas, message);
     return r;
   }
-  r.hpl_floor = nu.head<2>().norm() + k_position_ * MaxPositionSigma(coasted_cov) + entry_hpl_;
-  r.heading_pl_floor = std::abs(nu[2]) + k_heading_ * std::sqrt(std::max(0.0, coasted_cov(2, 2))) +
-                       entry_heading_pl_;
+  r.hpl_floor = passage_.HplFloor(nu.head<2>().norm(), k_position_ * MaxPositionSigma(coasted_cov));
+  r.heading_pl_floor = passage_.HeadingPlFloor(
+      std::abs(nu[2]), k_heading_ * std::sqrt(std::max(0.0, coasted_cov(2, 2))));
   return r;
 }
 
 Eigen::Matrix3d IntegrityGuard::UndetectedShiftCovariance(const CableFit& fit,
                                                           const std::vector<uint8_t>& used,
                                                           int num_used) const {
-  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
-  if (num_used < 4) return Q;
-  const Eigen::Matrix3d& P = fit.covariance;
-  const double sqrt_thr = std::sqrt(thresholds_.Chi2(num_used - 3));
-  for (int i = 0; i < layout_.num_transducers(); ++i) {
-    if (!used[i]) continue;
-    const Eigen::Vector3d a = fit.lin.A.row(i).transpose();
-    const Eigen::Vector3d u = P * a;
-    const double r_i = 1.0 - a.dot(u);
-    double slope = 0.0;
-    for (int k = 0; k < 3; ++k)
-      slope = std::max(slope, r_i > 1e-12 ? std::abs(u[k]) / std::sqrt(P(k, k) * r_i) : kInf);
-    if (slope * sqrt_thr <= options_.alarm_release_max_undetected_sigmas) continue;
-    double b = (sqrt_thr + thresholds_.integrity) / std::sqrt(std::max(r_i, 1e-12));
-    // Beyond what the machine can move in max_gap_s the dynamics decide
-    // anyway; a bounded shift keeps the tracker's covariance well conditioned.
-    const double cap_position = motion_.max_speed * kShiftCapS;
-    const double cap_heading = motion_.max_yaw_rate_rad_per_s * kShiftCapS;
-    const double reach = std::max({std::abs(u[0]) / cap_position, std::abs(u[1]) / cap_position,
-                                   std::abs(u[2]) / cap_heading});
-    if (reach > 0) b = std::min(b, 1.0 / reach);
-    Q += (b * b) * u * u.transpose();
-  }
-  return Q;
+  if (num_used < 4) return Eigen::Matrix3d::Zero();
+  const double cap_position = motion_.max_speed * kShiftCapS;
+  const double cap[3] = {cap_position, cap_position, motion_.max_yaw_rate_rad_per_s * kShiftCapS};
+  return UndetectedShiftCovarianceOf<3>(
+      fit.lin.A, fit.covariance, used, thresholds_.Chi2(num_used - 3),
+      options_.alarm_release_max_undetected_sigmas, thresholds_.integrity, cap);
 }
 
 bool IntegrityGuard::ThreeCableGeometryGood(const CableFit& fit, int num_used,

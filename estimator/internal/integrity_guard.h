@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Dense>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -68,6 +69,86 @@ double UndetectedErrorBound(const Eigen::MatrixXd& A, const Eigen::Matrix<double
   }
   return undetected;
 }
+
+// The covariance of the shifts undetected faults could cause in a fit of N
+// states: the sum over the used cables whose own undetected-error bound
+// (UndetectedErrorBound's, on chi2_threshold) exceeds release_sigmas of
+// B_i^2 u_i u_i^T, u_i = P a_i, B_i = (sqrt(chi2_threshold) + k) / sqrt(r_i),
+// each B_i capped so that no state moves more than `cap` (per state, in its
+// units: what the machine can move in a few seconds). Zero outside weak
+// geometry. The planar path's (N = 3) and the full pose's (N = 6).
+template <int N>
+Eigen::Matrix<double, N, N> UndetectedShiftCovarianceOf(const Eigen::MatrixXd& A,
+                                                        const Eigen::Matrix<double, N, N>& P,
+                                                        const std::vector<uint8_t>& used,
+                                                        double chi2_threshold,
+                                                        double release_sigmas, double k,
+                                                        const double (&cap)[N]) {
+  Eigen::Matrix<double, N, N> Q = Eigen::Matrix<double, N, N>::Zero();
+  const double sqrt_thr = std::sqrt(chi2_threshold);
+  for (size_t i = 0; i < used.size(); ++i) {
+    if (!used[i]) continue;
+    const Eigen::Matrix<double, N, 1> a = A.row(i).transpose();
+    const Eigen::Matrix<double, N, 1> u = P * a;
+    const double r_i = 1.0 - a.dot(u);
+    double slope = 0.0;
+    for (int j = 0; j < N; ++j)
+      slope = std::max(slope, r_i > 1e-12 ? std::abs(u[j]) / std::sqrt(P(j, j) * r_i)
+                                          : std::numeric_limits<double>::infinity());
+    if (slope * sqrt_thr <= release_sigmas) continue;
+    double b = (sqrt_thr + k) / std::sqrt(std::max(r_i, 1e-12));
+    // Beyond what the machine can move in a few seconds the dynamics decide
+    // anyway; a bounded shift keeps the tracker's covariance well conditioned.
+    double reach = 0.0;
+    for (int j = 0; j < N; ++j) reach = std::max(reach, std::abs(u[j]) / cap[j]);
+    if (reach > 0) b = std::min(b, 1.0 / reach);
+    Q += (b * b) * u * u.transpose();
+  }
+  return Q;
+}
+
+// A weak-geometry passage's state (IntegrityGuard::Passage; the full pose's
+// in full_pose_stage.h): whether one is on, since when, and the protection
+// levels carried into it.
+struct WeakPassage {
+  bool in = false;
+  double start_t_m = 0.0;
+  double last_hpl = 0.0, last_heading_pl = 0.0;    // of the last trusted sample before it
+  double entry_hpl = 0.0, entry_heading_pl = 0.0;  // carried through it
+
+  // One sample with redundancy: `weak` when its bound exceeds the release
+  // bound. Returns true when the passage begins here (the caller keeps the
+  // track as it was); *checked: this sample must agree with that track (in
+  // the passage, or its last sample on leaving).
+  bool Step(double t_m, bool weak, bool* checked) {
+    bool entered = false;
+    if (weak && !in) {
+      in = true;
+      entered = true;
+      start_t_m = t_m;
+      entry_hpl = std::isfinite(last_hpl) ? last_hpl : 0.0;
+      entry_heading_pl = std::isfinite(last_heading_pl) ? last_heading_pl : 0.0;
+    }
+    *checked = in;
+    if (in && !weak) in = false;  // leaving: this last sample is still checked
+    return entered;
+  }
+  // The levels of a trusted sample outside any passage.
+  void NoteLevels(double hpl, double heading_pl_rad) {
+    if (!in) {
+      last_hpl = hpl;
+      last_heading_pl = heading_pl_rad;
+    }
+  }
+  // The floors of the levels in the passage: the distance to the coasted
+  // track plus its bound (k sigma) plus the levels at entry.
+  double HplFloor(double distance, double k_sigma) const { return distance + k_sigma + entry_hpl; }
+  double HeadingPlFloor(double distance, double k_sigma) const {
+    return distance + k_sigma + entry_heading_pl;
+  }
+  // The pose left the coasted track: the passage ends, *message says why.
+  void Left(double t_m, double release_sigmas, std::string* message);
+};
 
 class IntegrityGuard {
  public:
@@ -159,19 +240,16 @@ class IntegrityGuard {
   // The protection levels of a trusted sample outside any passage (the
   // allowance carried into the next passage).
   void NoteProtectionLevels(double hpl, double heading_pl_rad) {
-    if (!in_passage_) {
-      last_hpl_ = hpl;
-      last_heading_pl_ = heading_pl_rad;
-    }
+    passage_.NoteLevels(hpl, heading_pl_rad);
   }
   const ConstantVelocityTracker& passage_track() const { return passage_track_; }
-  bool in_passage() const { return in_passage_; }
-  double passage_start_t_m() const { return passage_start_t_m_; }
+  bool in_passage() const { return passage_.in; }
+  double passage_start_t_m() const { return passage_.start_t_m; }
 
   void Reset() {
     have_verified_ = false;
     track_continuous_ = false;
-    in_passage_ = false;
+    passage_.in = false;
     last_branch_sign_ = 0;
   }
 
@@ -184,12 +262,9 @@ class IntegrityGuard {
   bool track_continuous_ = false;  // no track restart since the verified pose
   CableFit branch_fit_;            // the fit moved onto the predicted branch
   int last_branch_sign_ = 0;
-  bool in_passage_ = false;  // in a weak-geometry passage
-  double passage_start_t_m_ = 0.0;
-  ConstantVelocityTracker passage_track_;
-  double last_hpl_ = 0.0, last_heading_pl_ = 0.0;    // before the passage
-  double entry_hpl_ = 0.0, entry_heading_pl_ = 0.0;  // carried through it
-  double k_position_ = 0.0, k_heading_ = 0.0;        // integrity quantiles
+  WeakPassage passage_;
+  ConstantVelocityTracker passage_track_;      // the track when the passage began
+  double k_position_ = 0.0, k_heading_ = 0.0;  // integrity quantiles
   Pose2 verified_pose_;
   double verified_t_ = 0.0;
   // The exact solutions of the three cables left (root, then its chi2).
