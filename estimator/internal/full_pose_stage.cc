@@ -63,6 +63,15 @@ FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& o
   // most speed x tan(gradient); the attitude by the option's rate.
   z_rate_ = motion.max_speed * std::tan(DegToRad(kSeamGradientDeg));
   angle_rate_ = DegToRad(options.full_pose_attitude_rate_deg_per_s);
+  // The planar guard's quantiles: radial for the position (chi-square 2
+  // tail, protection_level.h), one-dimensional for the heading.
+  k_position_ = std::sqrt(-2.0 * std::log(options.integrity_risk));
+  k_heading_ = thresholds.integrity;
+  // What the machine can move in 5 s (the planar guard's cap).
+  constexpr double kShiftCapS = 5.0;
+  const double cap[6] = {motion.max_speed, motion.max_speed, z_rate_,
+                         angle_rate_,      angle_rate_,      motion.max_yaw_rate_rad_per_s};
+  for (int k = 0; k < 6; ++k) shift_cap_[k] = cap[k] * kShiftCapS;
   used_.assign(n_, 0);
   trial_.assign(n_, 0);
   just_isolated_.assign(n_, 0);
@@ -75,6 +84,28 @@ FullPoseStage::FullPoseStage(const Layout& layout, const PoseEstimatorOptions& o
 void FullPoseStage::Reset() {
   has_attitude_ = false;
   has_last_ = false;
+  passage_.in = false;
+}
+
+void FullPoseStage::Compose(const Pose2& planar, const Eigen::Matrix3d& planar_P,
+                            const Eigen::Vector3d& attitude, const Eigen::Matrix3d& attitude_P,
+                            double attitude_t, double t_m, Pose3* pose,
+                            Matrix6d* covariance) const {
+  const double dt = std::max(0.0, t_m - attitude_t);
+  *pose = Pose3(planar);
+  pose->z = attitude[0];
+  pose->roll_rad = attitude[1];
+  pose->pitch_rad = attitude[2];
+  covariance->setZero();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      (*covariance)(kPlanarIndex[r], kPlanarIndex[c]) = planar_P(r, c);
+      (*covariance)(kAttitudeIndex[r], kAttitudeIndex[c]) = attitude_P(r, c);
+    }
+  }
+  const double walk[3] = {z_rate_ * dt, angle_rate_ * dt, angle_rate_ * dt};
+  for (int k = 0; k < 3; ++k)
+    (*covariance)(kAttitudeIndex[k], kAttitudeIndex[k]) += walk[k] * walk[k];
 }
 
 FullPoseStage::Prediction6 FullPoseStage::Predict(double t_m) const {
@@ -84,21 +115,7 @@ FullPoseStage::Prediction6 FullPoseStage::Predict(double t_m) const {
   if (!has_attitude_ || !tracker_->Predict(t_m, &planar, &Pp)) return p;
   p.have = true;
   p.prior = tracker_->num_updates() >= options_.tracker_warmup_samples;
-  const double dt = std::max(0.0, t_m - attitude_t_);
-  p.pose = Pose3(planar);
-  p.pose.z = attitude_[0];
-  p.pose.roll_rad = attitude_[1];
-  p.pose.pitch_rad = attitude_[2];
-  p.covariance.setZero();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) {
-      p.covariance(kPlanarIndex[r], kPlanarIndex[c]) = Pp(r, c);
-      p.covariance(kAttitudeIndex[r], kAttitudeIndex[c]) = attitude_P_(r, c);
-    }
-  }
-  const double walk[3] = {z_rate_ * dt, angle_rate_ * dt, angle_rate_ * dt};
-  for (int k = 0; k < 3; ++k)
-    p.covariance(kAttitudeIndex[k], kAttitudeIndex[k]) += walk[k] * walk[k];
+  Compose(planar, Pp, attitude_, attitude_P_, attitude_t_, t_m, &p.pose, &p.covariance);
   return p;
 }
 
@@ -301,6 +318,52 @@ double FullPoseStage::UndetectedErrorSigmas(int num_used) const {
                                  &worst);
 }
 
+bool FullPoseStage::CoastPassageTrack(double t_m, Pose3* pose, Matrix6d* covariance) const {
+  Pose2 planar;
+  Eigen::Matrix3d Pp;
+  if (!passage_has_attitude_ || !passage_track_.Extrapolate(t_m, &planar, &Pp)) return false;
+  Compose(planar, Pp, passage_attitude_, passage_attitude_P_, passage_attitude_t_, t_m, pose,
+          covariance);
+  return true;
+}
+
+FullPoseStage::PassageResult FullPoseStage::Passage(double t_m, int num_used, double undetected,
+                                                    std::string* message) {
+  PassageResult r;
+  if (num_used <= 6) {  // no redundancy: the levels are unbounded anyway
+    passage_.in = false;
+    return r;
+  }
+  const bool weak = !(undetected <= options_.alarm_release_max_undetected_sigmas);
+  bool checked = false;
+  if (passage_.Step(t_m, weak, &checked)) {
+    // The track and the attitude as they were (before this sample's update).
+    passage_track_ = *tracker_;
+    passage_has_attitude_ = has_attitude_;
+    passage_attitude_t_ = attitude_t_;
+    passage_attitude_ = attitude_;
+    passage_attitude_P_ = attitude_P_;
+  }
+  if (!checked) return r;
+  r.in_passage = true;
+  Pose3 coasted;
+  Matrix6d coasted_cov;
+  if (!CoastPassageTrack(t_m, &coasted, &coasted_cov)) return r;  // no track to follow
+  Pose3::Vector6d nu = fit_.pose.ToVector() - coasted.ToVector();
+  nu[kPoseHeading] = WrapAngle(nu[kPoseHeading]);
+  const Matrix6d S = coasted_cov + fit_.covariance;
+  if (!(nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(6))) {
+    r.ok = false;
+    passage_.Left(t_m, options_.alarm_release_max_undetected_sigmas, message);
+    return r;
+  }
+  r.hpl_floor = passage_.HplFloor(nu.head<2>().norm(), k_position_ * MaxXySigma(coasted_cov));
+  r.heading_pl_floor = passage_.HeadingPlFloor(
+      std::abs(nu[kPoseHeading]),
+      k_heading_ * std::sqrt(std::max(0.0, coasted_cov(kPoseHeading, kPoseHeading))));
+  return r;
+}
+
 void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport* report) {
   report->attitude_source = AttitudeSource::kCables;
   const double t_m = t - options_.reading_delay_s;
@@ -409,11 +472,27 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
         tr.used ? fit_.e[i] / std::sqrt(std::max(1e-12, 1.0 - q)) : fit_.e[i] / std::sqrt(1.0 + q);
   }
   if (status == PoseStatus::kOk && any_left_out) status = PoseStatus::kExcluded;
-  // 4b. The alarm hold, on the (x, y, heading) block.
+  // 4a. Through weak geometry the pose must follow the track from before it.
   const double undetected = UndetectedErrorSigmas(num_used);
+  const bool exclusion_alarm = status == PoseStatus::kAlarm;
+  PassageResult passage;
+  if (Trusted(status)) {
+    passage = Passage(t_m, num_used, undetected, &report->message);
+    if (!passage.ok) status = PoseStatus::kAlarm;
+  }
+  const bool passage_broken = !passage.ok;
+  // 4b. The alarm hold, on the (x, y, heading) block.
   HoldInput hold;
   hold.states = 6;
-  hold.unresolved = status == PoseStatus::kAlarm && m >= 7;
+  hold.unresolved = (exclusion_alarm && m >= 7) || passage_broken;
+  // An alarm in weak geometry is held against the track from before it; one
+  // raised because the pose left that track ends only where the readings
+  // vouch for themselves (as in the planar path).
+  if (passage_broken || (hold.unresolved && passage_.in)) {
+    hold.track_before = &passage_track_;
+    hold.track_before_t_m = passage_.start_t_m;
+    hold.vouch_only = passage_broken;
+  }
   hold.resolved = (isolated_now && status != PoseStatus::kAlarm) || health_->any_newly_failed();
   hold.status = status;
   hold.t_m = t_m;
@@ -430,6 +509,14 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
         "solution separation: a cable's fault hypothesis moves the pose "
         "beyond its threshold");
   }
+  if (status != PoseStatus::kAlarm) {
+    if (passage.in_passage) {
+      hpl = std::max(hpl, passage.hpl_floor);
+      heading_pl = std::max(heading_pl, passage.heading_pl_floor);
+    } else {
+      passage_.NoteLevels(hpl, heading_pl);
+    }
+  }
   report->status = status;
   report->num_used = num_used;
   report->chi2 = fit_.chi2;
@@ -440,12 +527,24 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   const bool trusted = Trusted(status);
   const Eigen::Matrix3d P_planar = PlanarBlock(fit_.covariance);
   if (trusted) {
+    // The track is told the shifts an undetected fault could cause (zero
+    // outside weak geometry), so that it keeps the weak direction from its
+    // dynamics rather than from a fit a fault could steer (as in the planar
+    // path).
+    // Outside weak geometry no cable's own bound exceeds the release bound
+    // (undetected is their maximum): the shift covariance is zero, skipped.
+    Matrix6d told = fit_.covariance;
+    if (num_used > 6 && !(undetected <= options_.alarm_release_max_undetected_sigmas)) {
+      told += UndetectedShiftCovarianceOf<6>(
+          fit_.A, fit_.covariance, used_, thresholds_.Chi2(num_used - 6),
+          options_.alarm_release_max_undetected_sigmas, thresholds_.integrity, shift_cap_);
+    }
     const Pose2 planar = fit_.pose.Planar();
-    tracker_->Update(t_m, planar, P_planar);
+    tracker_->Update(t_m, planar, PlanarBlock(told));
     const Eigen::Vector3d z(fit_.pose.z, fit_.pose.roll_rad, fit_.pose.pitch_rad);
     Eigen::Matrix3d R;
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) R(r, c) = fit_.covariance(kAttitudeIndex[r], kAttitudeIndex[c]);
+      for (int c = 0; c < 3; ++c) R(r, c) = told(kAttitudeIndex[r], kAttitudeIndex[c]);
     if (prediction.have) {
       Eigen::Matrix3d Pa;
       for (int r = 0; r < 3; ++r)

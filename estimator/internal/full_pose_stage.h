@@ -48,6 +48,19 @@
 //      cable's pose signature; with it here a 10-sigma jump on T9 or T10 of
 //      ic9254_ten_3d.json on the rolls was excluded within two samples in 8
 //      of 20 runs (seam_report), so it is not used;
+//   4a. the weak-geometry passage (integrity_guard.h's WeakPassage, the
+//      planar guard's rule in six states): with >= 7 cables, where the
+//      undetected-error bound exceeds alarm_release_max_undetected_sigmas
+//      the track and the attitude as they were before the passage are kept;
+//      through it and on leaving it the fit must agree with them coasted to
+//      now (chi-square, 6 dof, at the false-alarm probability), else kAlarm
+//      (held, released only where the readings vouch for themselves); the
+//      protection levels are at least the coasted track's bound (the
+//      integrity quantiles on its xy block and heading) plus the distance to
+//      it plus the levels of the last trusted sample before the passage;
+//      the tracker and the attitude are told the undetected-shift covariance
+//      (UndetectedShiftCovarianceOf<6>, capped at 5 s of the machine's and
+//      the seam's rates; zero outside weak geometry);
 //   4b. the alarm hold (alarm_hold.h) as in the planar path, on the fit's
 //      (x, y, heading) block: an alarm no single cable explains (>= 7
 //      cables) is held until recovery_samples consistent samples with >= 7
@@ -55,7 +68,8 @@
 //      horizons), or one whose geometry bounds an undetected fault within
 //      hold_free_undetected_sigmas (the bound over the six states, reported
 //      as undetected_error_sigmas), or an isolation the track or geometry
-//      vouches for; held samples feed neither the track nor the attitude;
+//      vouches for; held samples feed neither the track nor the attitude; an
+//      alarm in a passage is held against the pre-passage track;
 //   5. protection levels by solution separation in six dimensions over the
 //      cables used (protection_level.h's formulas and K factors with the
 //      6 x 6 covariances: hpl on the xy block, heading_pl_rad on the
@@ -69,7 +83,8 @@
 //      (row_time_report.h), full_pose, full_covariance (6 x 6, Pose3's
 //      order), attitude_source kCables.
 // Not in this path (docs/ESTIMATOR.md): the integrity guard's
-// branch and passage checks, two faults at once, the calibration covariance
+// branch and reachability checks (three cables: no full pose below six), two
+// faults at once, the calibration covariance
 // (the estimator refuses a layout that has one with this option), the
 // windowed and bias tests.
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_FULL_POSE_STAGE_H_
@@ -83,6 +98,7 @@
 #include "estimator/full_pose_fit.h"
 #include "estimator/internal/alarm_hold.h"
 #include "estimator/internal/cable_fit.h"
+#include "estimator/internal/integrity_guard.h"
 #include "estimator/internal/thresholds.h"
 #include "estimator/internal/transducer_health.h"
 #include "estimator/layout.h"
@@ -132,6 +148,23 @@ class FullPoseStage {
   // of the fit over the cables used, in six states, on num_used - 6 dof;
   // +inf without redundancy.
   double UndetectedErrorSigmas(int num_used) const;
+  // Step 4a: the weak-geometry passage (integrity_guard.h's WeakPassage) of
+  // fit_ over num_used cables. ok false (and *message) when the pose leaves
+  // the coasted pre-passage track.
+  struct PassageResult {
+    bool ok = true;
+    bool in_passage = false;
+    double hpl_floor = 0.0, heading_pl_floor = 0.0;
+  };
+  PassageResult Passage(double t_m, int num_used, double undetected, std::string* message);
+  // The pre-passage track (planar track + attitude) coasted to t_m; false
+  // without one.
+  bool CoastPassageTrack(double t_m, Pose3* pose, Matrix6d* covariance) const;
+  // The pose of a planar track and the attitude (z, roll, pitch) random walk
+  // last updated at attitude_t, at t_m: the six-state prediction.
+  void Compose(const Pose2& planar, const Eigen::Matrix3d& planar_P,
+               const Eigen::Vector3d& attitude, const Eigen::Matrix3d& attitude_P,
+               double attitude_t, double t_m, Pose3* pose, Matrix6d* covariance) const;
 
   const Layout& layout_;
   const PoseEstimatorOptions& options_;
@@ -152,7 +185,17 @@ class FullPoseStage {
   double attitude_t_ = 0.0;
   Eigen::Vector3d attitude_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d attitude_P_ = Eigen::Matrix3d::Zero();
-  bool has_last_ = false;  // the last trusted pose (start without a track)
+  // The weak-geometry passage: its state, and the track and attitude as
+  // they were when it began.
+  WeakPassage passage_;
+  ConstantVelocityTracker passage_track_;
+  bool passage_has_attitude_ = false;
+  double passage_attitude_t_ = 0.0;
+  Eigen::Vector3d passage_attitude_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d passage_attitude_P_ = Eigen::Matrix3d::Zero();
+  double k_position_ = 0.0, k_heading_ = 0.0;  // integrity quantiles (as the planar guard's)
+  double shift_cap_[6] = {0, 0, 0, 0, 0, 0};   // the undetected-shift caps per state
+  bool has_last_ = false;                      // the last trusted pose (start without a track)
   double last_t_ = 0.0;
   Pose3 last_pose_;
   // Buffers reused every sample.
