@@ -25,10 +25,14 @@
 // (options.full_pose_from_cables) on the ten-cable 3-D layout and the 5- and
 // 6-cable ones: RMS error over the Cramer-Rao bound per state, the 6-D NEES,
 // protection-level misses, availability, and the delay to exclude a 10-sigma
-// jump on each cable.
+// jump on each cable; the six-state undetected-error bound along the
+// maneuvers fault-free (ten_3d and its eight-cable subset), and slow faults
+// (ramps on each cable of ten_3d) with the rows trusted beyond 5 sigma or a
+// level.
 //
 //   build/bin/seam_report                  # writes docs/SEAM.md
 //   build/bin/seam_report --runs=4 --out=-  # a quick look
+//   build/bin/seam_report --full_pose_only --out=/tmp/full.md  # the full-pose sections only
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
@@ -56,6 +60,9 @@
 DEFINE_int32(runs, 20, "seeds per maneuver, layout, seam, estimator and error model");
 DEFINE_string(out, "", "markdown report (default docs/SEAM.md; - for stdout)");
 DEFINE_string(revision, "", "source revision written into the report");
+DEFINE_bool(full_pose_only, false,
+            "only the full-pose sections (the planar and inclinometer tables left out)");
+DEFINE_int32(slow_runs, 10, "seeds per cable, rate, maneuver and floor of the slow-fault table");
 
 namespace wp = wirepose;
 
@@ -373,6 +380,190 @@ void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, i
   st->wrong += wrong;
 }
 
+// --- Weak geometry and slow faults in the full pose ---
+
+// The undetected-error bound of the fit at `pose` over the cables `used`,
+// recomputed here from its definition (docs/ESTIMATOR.md step 5b: worst
+// cable i and state k of |(P a_i)_k| sqrt(chi2_thr / r_i) / sqrt(P_kk)) with
+// the 3-D cable model's Jacobian by central differences, as an independent
+// check of the reported value; *worst = the cable attaining it.
+double BoundAt(const wp::Layout& layout, const wp::Pose3& pose, const std::vector<uint8_t>& used,
+               double chi2_thr, int* worst) {
+  const int n = layout.num_transducers();
+  Eigen::MatrixXd A(n, 6);
+  const Eigen::Matrix<double, 6, 1> x0 = pose.ToVector();
+  for (int k = 0; k < 6; ++k) {
+    const double h = 1e-6;
+    Eigen::Matrix<double, 6, 1> lo = x0, hi = x0;
+    lo[k] -= h;
+    hi[k] += h;
+    Eigen::VectorXd rl, rh;
+    wp::PredictReadings3(layout, wp::Pose3::FromVector(lo), &rl);
+    wp::PredictReadings3(layout, wp::Pose3::FromVector(hi), &rh);
+    for (int i = 0; i < n; ++i) A(i, k) = (rh[i] - rl[i]) / (2 * h) / layout.transducers[i].sigma;
+  }
+  wp::Matrix6d I = wp::Matrix6d::Zero();
+  for (int i = 0; i < n; ++i)
+    if (used[i]) I += A.row(i).transpose() * A.row(i);
+  const wp::Matrix6d P = I.ldlt().solve(wp::Matrix6d::Identity());
+  double bound = 0;
+  *worst = -1;
+  for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
+    const Eigen::Matrix<double, 6, 1> a = A.row(i).transpose(), Pa = P * a;
+    const double r = 1.0 - a.dot(Pa);
+    for (int k = 0; k < 6; ++k) {
+      const double b = r > 1e-12 ? std::abs(Pa[k]) * std::sqrt(chi2_thr / (P(k, k) * r)) : INFINITY;
+      if (b > bound) {
+        bound = b;
+        *worst = i;
+      }
+    }
+  }
+  return bound;
+}
+
+// The bound the estimator reports on each fault-free row with a fit.
+struct BoundStats {
+  std::vector<double> values;                               // finite bounds
+  long rows = 0, with_bound = 0, infinite = 0, beyond = 0;  // beyond: > the release bound
+  double max = 0, max_check = 0;                            // max_check: BoundAt's at the max
+  std::string max_at;
+  std::vector<std::string> beyond_at;  // the first few rows beyond
+};
+
+std::string Where(const std::string& maneuver, int seed, const wp::SimulatedSample& smp) {
+  std::ostringstream w;
+  w << maneuver << " seed " << seed << " t " << Num(smp.t) << " s at (" << Num(smp.truth3.x) << ", "
+    << Num(smp.truth3.y) << ", hdg " << Num(wp::RadToDeg(smp.truth3.heading_rad)) << ")";
+  return w.str();
+}
+
+void RunBound(const wp::Layout& layout, const wp::SeamOptions& seam,
+              const std::string& maneuver_name, int seed, BoundStats* st) {
+  const wp::SimulationResult run = SimulateWhite(layout, seam, maneuver_name, seed);
+  const wp::PoseEstimatorOptions eo = FullPoseOptions();
+  wp::PoseEstimator estimator(layout, eo);
+  std::vector<uint8_t> used(layout.num_transducers());
+  for (const wp::SimulatedSample& smp : run.samples) {
+    const wp::PoseReport& rep = estimator.Update(smp.t, smp.readings);
+    ++st->rows;
+    const double b = rep.undetected_error_sigmas;
+    if (std::isnan(b)) continue;
+    ++st->with_bound;
+    if (std::isinf(b)) {
+      ++st->infinite;
+    } else {
+      st->values.push_back(b);
+    }
+    if (!(b <= eo.alarm_release_max_undetected_sigmas)) {
+      ++st->beyond;
+      if (st->beyond_at.size() < 3)
+        st->beyond_at.push_back(Where(maneuver_name, seed, smp) + ": " + Num(b) + " sigma, " +
+                                wp::PoseStatusName(rep.status));
+    }
+    if (std::isfinite(b) && b > st->max) {
+      for (int i = 0; i < layout.num_transducers(); ++i) used[i] = rep.transducers[i].used;
+      int worst = -1;
+      st->max = b;
+      st->max_check = BoundAt(layout, rep.full_pose, used, rep.chi2_threshold, &worst);
+      st->max_at = Where(maneuver_name, seed, smp) + ", " +
+                   (worst >= 0 ? layout.transducers[worst].id : std::string("-"));
+    }
+  }
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// A slow fault from a random onset (10-40 s) to the run's end: rate ft/s
+// (layout units per s) on one cable. After the onset: trusted rows, those
+// more than 5 sigma off in any state or beyond the HPL / heading PL, rows
+// with the bound beyond the release bound; whether a healthy cable was
+// isolated; whether the faulty one was out at the end.
+struct SlowStats {
+  int runs = 0, wrong_runs = 0, out_runs = 0, beyond_runs = 0;
+  long rows_after = 0, trusted_after = 0, beyond_5sigma = 0, beyond_hpl = 0, beyond_hdg_pl = 0;
+  long weak_rows = 0;
+  // Of the rows beyond 5 sigma: the faulty cable still in the fit; the bound
+  // beyond the release bound; after a healthy cable was isolated.
+  long beyond_fault_in = 0, beyond_weak = 0, beyond_after_wrong = 0;
+  double worst_ratio = 0;          // largest position error / HPL or heading error / PL (trusted)
+  std::vector<double> hpl;         // the HPL of the trusted rows after the onset
+  std::vector<std::string> cases;  // the first few runs with a row beyond a level
+};
+
+void RunSlow(const wp::Layout& layout, const wp::SimulationResult& clean,
+             const std::string& maneuver_name, int seed, int cable, double rate, SlowStats* st) {
+  std::mt19937_64 rng(7919ULL * static_cast<uint64_t>(seed) + 31ULL * cable + 5);
+  const double onset = std::uniform_real_distribution<double>(10.0, 40.0)(rng);
+  const wp::PoseEstimatorOptions eo = FullPoseOptions();
+  wp::PoseEstimator estimator(layout, eo);
+  bool wrong = false, out = false, beyond = false;
+  for (const wp::SimulatedSample& smp : clean.samples) {
+    Eigen::VectorXd r = smp.readings;
+    const bool after = smp.t >= onset;
+    if (after) r[cable] += rate * (smp.t - onset);
+    const wp::PoseReport& rep = estimator.Update(smp.t, r);
+    if (!after) continue;
+    ++st->rows_after;
+    for (int i = 0; i < layout.num_transducers(); ++i)
+      if (i != cable && rep.transducers[i].reason == "isolated") wrong = true;
+    out = !rep.transducers[cable].used;
+    if (!(rep.undetected_error_sigmas <= eo.alarm_release_max_undetected_sigmas) &&
+        !std::isnan(rep.undetected_error_sigmas))
+      ++st->weak_rows;
+    if (rep.status != wp::PoseStatus::kOk && rep.status != wp::PoseStatus::kExcluded) continue;
+    ++st->trusted_after;
+    const Eigen::Matrix<double, 6, 1> e = FullError(rep, smp.truth3);
+    const Eigen::Matrix<double, 6, 1> sd = rep.full_covariance.diagonal().cwiseSqrt();
+    if ((e.cwiseAbs().array() > 5.0 * sd.array()).any()) {
+      ++st->beyond_5sigma;
+      st->beyond_fault_in += rep.transducers[cable].used;
+      st->beyond_weak += !(rep.undetected_error_sigmas <= eo.alarm_release_max_undetected_sigmas);
+      st->beyond_after_wrong += wrong;
+    }
+    const double ratio = std::max(std::hypot(e[0], e[1]) / rep.hpl,
+                                  std::abs(e[wp::kPoseHeading]) / rep.heading_pl_rad);
+    st->worst_ratio = std::max(st->worst_ratio, ratio);
+    st->hpl.push_back(rep.hpl);
+    const bool b_hpl = std::hypot(e[0], e[1]) > rep.hpl;
+    const bool b_hdg = std::abs(e[wp::kPoseHeading]) > rep.heading_pl_rad;
+    st->beyond_hpl += b_hpl;
+    st->beyond_hdg_pl += b_hdg;
+    if ((b_hpl || b_hdg) && !beyond && st->cases.size() < 3) {
+      std::ostringstream w;
+      w << layout.transducers[cable].id << " " << Num(rate) << "/s from " << Num(onset) << " s, "
+        << Where(maneuver_name, seed, smp) << " " << wp::PoseStatusName(rep.status) << ": error "
+        << Num(std::hypot(e[0], e[1])) << " (HPL " << Num(rep.hpl) << "), hdg "
+        << Num(wp::RadToDeg(std::abs(e[wp::kPoseHeading]))) << " deg (PL "
+        << Num(wp::RadToDeg(rep.heading_pl_rad)) << "), bound " << Num(rep.undetected_error_sigmas);
+      st->cases.push_back(w.str());
+    }
+    beyond = beyond || b_hpl || b_hdg;
+  }
+  ++st->runs;
+  st->wrong_runs += wrong;
+  st->out_runs += out;
+  st->beyond_runs += beyond;
+}
+
+// The ten-cable layout without T7 and T8 (A5-M4, A6-M3): the eight-cable
+// version docs/ESTIMATOR.md names (the nominal four plus A3-M4, A4-M3, A3-M2,
+// A4-M1; not shipped).
+wp::Layout EightOfTen(const wp::Layout& ten) {
+  wp::Layout l = ten;
+  l.name = ten.name + "-without-T7-T8";
+  l.transducers.clear();
+  for (const wp::Transducer& t : ten.transducers)
+    if (t.id != "T7" && t.id != "T8") l.transducers.push_back(t);
+  return l;
+}
+
 // The statistics' cells of a table row: trusted pct, RMS, max, 2σ max, hdg
 // RMS, z RMS (σ), NEES, >5σ, >HPL, not ok pct.
 std::vector<std::string> Cells(const Config& c, const Stats& st, double unit_to_ft) {
@@ -441,7 +632,7 @@ int main(int argc, char** argv) {
         "Carlo standard error over runs; >5σ = trusted rows more than 5 sigma off in x, y or "
         "heading; >HPL = trusted rows beyond the protection level; not ok = rows the estimator "
         "did not report ok (pct).\n\n";
-  for (int paper = 0; paper < 2; ++paper) {
+  for (int paper = 0; paper < (FLAGS_full_pose_only ? 0 : 2); ++paper) {
     md << (paper ? "## The paper's error model (static errors, 5 Hz hold)\n\n"
                  : "## White reading noise (each transducer's sigma)\n\n");
     md << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
@@ -463,41 +654,44 @@ int main(int argc, char** argv) {
     }
     md << "\n";
   }
-  md << "## Trusted rows beyond 5 sigma with an inclinometer (the first three of each row)\n\n";
+  if (!FLAGS_full_pose_only)
+    md << "## Trusted rows beyond 5 sigma with an inclinometer (the first three of each row)\n\n";
   int listed = 0;
   for (const std::string& w : worst)
     if (w.find("inclinometer") != std::string::npos) {
       md << "- " << w << "\n";
       ++listed;
     }
-  if (listed == 0) md << "None.\n";
-  md << "\n";
+  if (listed == 0 && !FLAGS_full_pose_only) md << "None.\n\n";
+  if (listed > 0) md << "\n";
   // The inclinometer's lag, which the estimator does not model.
-  md << "## The inclinometer's lag (not modelled by the estimator)\n\n"
-     << "The nominal layout with its 0.1 deg inclinometer as above (white reading noise, "
-     << FLAGS_runs
-     << " seeds per maneuver), the simulated sensor reading the attitude through a first-order "
-        "lag of time constant `lag` (docs/SIMULATOR.md, `--inclinometer_lag_s`; its noise "
-        "through the same lag, stationary sd 0.1 deg); the estimator takes each reading as the "
-        "attitude now. Columns as in the first table.\n\n"
-     << "| seam | lag s | trusted pct | RMS | max | hdg RMS | z RMS (σ) | NEES | >5σ | >HPL | "
-        "not ok pct |\n"
-     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
-  for (int si : {1, 2, 3}) {
-    for (double lag : {0.0, 0.5, 1.0, 2.0}) {
-      Config c{"nominal", layouts[0].second, true, false, lag};
-      Stats st;
-      for (const char* m : {"advance", "crosscut"})
-        for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seams[si].options, m, seed, &st);
-      const std::vector<std::string> cells =
-          Cells(c, st, wp::MetersPerUnit(c.layout.units) / 0.3048);
-      md << "| " << seams[si].name << " | " << Num(lag, 2);
-      for (size_t k = 0; k < cells.size(); ++k)
-        if (k != 3) md << " | " << cells[k];  // not the 2-sigma bound
-      md << " |\n";
+  if (!FLAGS_full_pose_only) {
+    md << "## The inclinometer's lag (not modelled by the estimator)\n\n"
+       << "The nominal layout with its 0.1 deg inclinometer as above (white reading noise, "
+       << FLAGS_runs
+       << " seeds per maneuver), the simulated sensor reading the attitude through a first-order "
+          "lag of time constant `lag` (docs/SIMULATOR.md, `--inclinometer_lag_s`; its noise "
+          "through the same lag, stationary sd 0.1 deg); the estimator takes each reading as the "
+          "attitude now. Columns as in the first table.\n\n"
+       << "| seam | lag s | trusted pct | RMS | max | hdg RMS | z RMS (σ) | NEES | >5σ | >HPL | "
+          "not ok pct |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (int si : {1, 2, 3}) {
+      for (double lag : {0.0, 0.5, 1.0, 2.0}) {
+        Config c{"nominal", layouts[0].second, true, false, lag};
+        Stats st;
+        for (const char* m : {"advance", "crosscut"})
+          for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seams[si].options, m, seed, &st);
+        const std::vector<std::string> cells =
+            Cells(c, st, wp::MetersPerUnit(c.layout.units) / 0.3048);
+        md << "| " << seams[si].name << " | " << Num(lag, 2);
+        for (size_t k = 0; k < cells.size(); ++k)
+          if (k != 3) md << " | " << cells[k];  // not the 2-sigma bound
+        md << " |\n";
+      }
     }
+    md << "\n";
   }
-  md << "\n";
   // The full pose from the cables alone (no inclinometer).
   std::vector<std::pair<std::string, wp::Layout>> full_layouts;
   for (const std::string name : {"ten_3d", "five_in", "six_in"}) {
@@ -554,6 +748,98 @@ int main(int argc, char** argv) {
     }
   }
   md << "\n";
+  // The undetected-error bound along the maneuvers, fault-free.
+  const double release = FullPoseOptions().alarm_release_max_undetected_sigmas;
+  std::vector<std::pair<std::string, wp::Layout>> bound_layouts = {
+      {"ten_3d", ten}, {"ten_3d without T7, T8", EightOfTen(ten)}};
+  md << "### The undetected-error bound along the maneuvers (full pose, fault-free)\n\n"
+     << "`undetected_error_sigmas` as reported on every row with a fit (six states: worst cable "
+        "and state of how far a fault just under the chi-square threshold moves the fit, in its "
+        "sigmas), both maneuvers, "
+     << FLAGS_runs
+     << " seeds each, white noise. Where it exceeds alarm_release_max_undetected_sigmas ("
+     << Num(release)
+     << ") the planar path has its weak-geometry passage guard (docs/ESTIMATOR.md, "
+        "\"Weak-geometry passages\"). `ten_3d without T7, T8`: the eight-cable version "
+        "docs/ESTIMATOR.md names (not shipped). Columns: rows with a bound (finite or +inf: "
+        "no redundancy left); median, p99, max of the finite ones; check = the bound recomputed "
+        "at the max row from its definition with a central-difference Jacobian (independent of "
+        "the estimator's code); where the max is, and its worst cable; > "
+     << Num(release) << " = rows beyond the release bound (+inf included).\n\n"
+     << "| seam | layout | rows with a bound | median | p99 | max | check | max at | > "
+     << Num(release) << " |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  std::vector<std::string> weak_at;
+  for (int si : {0, 1, 3}) {
+    for (const auto& [name, layout] : bound_layouts) {
+      BoundStats bs;
+      for (const char* m : {"advance", "crosscut"})
+        for (int seed = 1; seed <= FLAGS_runs; ++seed)
+          RunBound(layout, seams[si].options, m, seed, &bs);
+      md << "| " << seams[si].name << " | " << name << " | " << bs.with_bound << " of " << bs.rows
+         << " | " << Num(Quantile(bs.values, 0.5)) << " | " << Num(Quantile(bs.values, 0.99))
+         << " | " << Num(bs.max) << " | " << Num(bs.max_check) << " | " << bs.max_at << " | "
+         << bs.beyond << " (" << bs.infinite << " +inf) |\n";
+      for (const std::string& w : bs.beyond_at)
+        weak_at.push_back(seams[si].name + ", " + name + ": " + w);
+    }
+  }
+  md << "\n";
+  if (!weak_at.empty()) {
+    md << "Rows beyond the release bound (the first three of each row):\n\n";
+    for (const std::string& w : weak_at) md << "- " << w << "\n";
+    md << "\n";
+  }
+  // Slow faults on each cable of ten_3d.
+  const std::vector<double> rates = {0.005, 0.02, 0.1, -0.02};
+  md << "### Slow faults (ten_3d, full pose)\n\n"
+     << "A ramp of the given rate (ft/s) on one cable from a random onset in 10-40 s to the end "
+        "of the run, each of the ten cables, both maneuvers, "
+     << FLAGS_slow_runs
+     << " seeds per cable (the fault-free readings of the tables above with the ramp added). "
+        "0.02 ft/s is about 0.2 sigma per sample. Columns: runs; trusted after = trusted rows "
+        "after the onset (pct of the rows after it); >5σ, >HPL, >hdg PL = trusted rows after the "
+        "onset more than 5 sigma off in any state (in brackets: of those, with the faulty cable "
+        "still in the fit; with the bound beyond the release bound; after a healthy cable was "
+        "isolated) / beyond the levels; worst = the largest "
+        "position error / HPL or heading error / heading PL of those rows; HPL = median / p99 "
+        "of their HPL (ft); weak = rows after the "
+        "onset with the bound beyond "
+     << Num(release)
+     << "; wrong = runs in which a healthy cable was isolated; out = runs ending with the faulty "
+        "cable out of the fit.\n\n"
+     << "| seam | maneuver | rate | runs | trusted after | >5σ | >HPL | >hdg PL | worst | HPL | "
+        "weak | "
+        "wrong | out |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  std::vector<std::string> slow_cases;
+  for (int si : {0, 1}) {
+    for (const char* m : {"advance", "crosscut"}) {
+      std::vector<wp::SimulationResult> clean;
+      for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
+        clean.push_back(SimulateWhite(ten, seams[si].options, m, seed));
+      for (double rate : rates) {
+        SlowStats ss;
+        for (int cable = 0; cable < ten.num_transducers(); ++cable)
+          for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
+            RunSlow(ten, clean[seed - 1], m, seed, cable, rate, &ss);
+        md << "| " << seams[si].name << " | " << m << " | " << Num(rate) << " | " << ss.runs
+           << " | " << Num(100.0 * ss.trusted_after / std::max(1L, ss.rows_after), 3) << " | "
+           << ss.beyond_5sigma << " (" << ss.beyond_fault_in << ", " << ss.beyond_weak << ", "
+           << ss.beyond_after_wrong << ") | " << ss.beyond_hpl << " | " << ss.beyond_hdg_pl << " | "
+           << Num(ss.worst_ratio, 2) << " | " << Num(Quantile(ss.hpl, 0.5)) << " / "
+           << Num(Quantile(ss.hpl, 0.99)) << " | " << ss.weak_rows << " | " << ss.wrong_runs
+           << " | " << ss.out_runs << " |\n";
+        for (const std::string& c : ss.cases) slow_cases.push_back(seams[si].name + ": " + c);
+      }
+    }
+  }
+  md << "\n";
+  if (!slow_cases.empty()) {
+    md << "Runs with a trusted row beyond a level (the first row of the first three runs of each "
+          "row):\n\n";
+    for (const std::string& c : slow_cases) md << "- " << c << "\n";
+    md << "\n";
+  }
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   md << "Run time " << Num(secs, 3) << " s.\n";
