@@ -340,7 +340,7 @@ struct PoseEstimatorOptions {
   // with their covariance, tests, exclusion and protection levels in six
   // dimensions (attitude_source kCables). Needs six usable cables and a
   // geometry that determines the full pose (e.g.
-  // data/layouts/ic9254_eight_3d.json; else kInvalid with the reason). Not
+  // data/layouts/ic9254_ten_3d.json; else kInvalid with the reason). Not
   // with an inclinometer or a calibration covariance in the layout (the
   // estimator refuses the combination). Off: the planar / inclinometer paths,
   // unchanged.

@@ -17,7 +17,10 @@
 #include <vector>
 
 #include "estimator/cable_model.h"
+#include "estimator/internal/alarm_hold.h"
+#include "estimator/internal/thresholds.h"
 #include "estimator/pose_estimator.h"
+#include "estimator/tracker.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -95,14 +98,44 @@ TEST(FullPoseHold, TheGeometrysBoundDecides) {
     ASSERT_EQ(s[30].status, PoseStatus::kAlarm);
     EXPECT_EQ(s[31].status, PoseStatus::kOk) << s[31].message;
   }
+  // Above the release bound nothing counts. Not through the estimator: a
+  // release bound the ten cables never meet also makes every sample a
+  // weak-geometry passage (full_pose_stage.h step 4a, the same option as in
+  // the planar path), whose guard changes what is alarmed. The stage with the
+  // full pose's input instead (states = 6, ten cables, the bound each sample
+  // of RunTwoCableFault reports, 5-12): held on every sample.
   {
     PoseEstimatorOptions o;
-    o.alarm_release_max_undetected_sigmas = 1.0;  // the ten cables never bound it so well
-    const std::vector<Sample> s = RunTwoCableFault(o);
-    ASSERT_EQ(s[30].status, PoseStatus::kAlarm);
-    for (int k = 31; k < static_cast<int>(s.size()); ++k) {
-      EXPECT_EQ(s[k].status, PoseStatus::kAlarm) << k;
-      EXPECT_TRUE(s[k].held) << k;
+    o.alarm_release_max_undetected_sigmas = 1.0;
+    const internal::Thresholds thresholds(o, 10);
+    internal::AlarmHold hold(o, thresholds);
+    TrackerOptions to;  // the estimator's in feet (pose_estimator.cc TrackerOptionsFor)
+    to.accel_sigma = 0.02 / 0.3048;
+    to.angular_accel_sigma_rad = DegToRad(0.3);
+    to.max_speed = 0.54;
+    to.max_yaw_rate_rad = DegToRad(3.23);
+    to.max_gap_s = 1.0;
+    ConstantVelocityTracker tracker(to);
+    const Eigen::Matrix3d cov = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+    for (int k = 0; k < 30; ++k) tracker.Update(0.2 * k, Truth(k).Planar(), cov);
+    const std::vector<Sample> s = RunTwoCableFault(PoseEstimatorOptions());
+    std::string message;
+    bool held = false;
+    for (int k = 30; k < static_cast<int>(s.size()); ++k) {
+      internal::HoldInput in;
+      in.states = 6;
+      in.unresolved = k == 30;
+      in.status = k == 30 ? PoseStatus::kAlarm : PoseStatus::kOk;
+      in.t_m = 0.2 * k;
+      in.pose = Truth(k).Planar();
+      in.covariance = cov;
+      in.num_used = 10;
+      in.undetected_error_sigmas = s[k].undetected;
+      ASSERT_TRUE(std::isfinite(s[k].undetected)) << k;
+      const PoseStatus status = hold.Apply(in, tracker, &message, &held);
+      if (k == 30) continue;
+      EXPECT_EQ(status, PoseStatus::kAlarm) << k << " " << message;
+      EXPECT_TRUE(held) << k;
     }
   }
 }
