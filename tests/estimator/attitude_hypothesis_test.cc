@@ -22,8 +22,6 @@
 namespace wirepose {
 namespace {
 
-Layout TenCables() { return testing_util::ShippedLayout("ic9254_ten_3d.json"); }
-
 // The machine advancing at 0.5 ft/s, heading 0, with roll and pitch given
 // (deg) and z from a plane through the anchors' foot (pose -> lengths).
 Pose3 Truth(int k, double roll_deg, double pitch_deg) {
@@ -38,7 +36,7 @@ Pose3 Truth(int k, double roll_deg, double pitch_deg) {
 // here and reports their rest (the second half of the test shows that the
 // tilt is the cause: the same run with the tilt modelled as measured is ok).
 TEST(AttitudeHypothesis, ATiltIsNotReadAsACableFault) {
-  const Layout layout = TenCables();
+  const Layout layout = testing_util::TenCableLayout();
   PoseEstimator estimator(layout, PoseEstimatorOptions());
   ASSERT_TRUE(estimator.status().ok());
   std::mt19937_64 rng(3);
@@ -63,7 +61,7 @@ TEST(AttitudeHypothesis, ATiltIsNotReadAsACableFault) {
 // On a level machine a 12-sigma jump on T1 is isolated as before (no tilt
 // explains it: the hypothesis's chi-square stays beyond its threshold).
 TEST(AttitudeHypothesis, ACableFaultOnALevelMachineIsStillIsolated) {
-  const Layout layout = TenCables();
+  const Layout layout = testing_util::TenCableLayout();
   PoseEstimator estimator(layout, PoseEstimatorOptions());
   ASSERT_TRUE(estimator.status().ok());
   std::mt19937_64 rng(4);
@@ -82,7 +80,7 @@ TEST(AttitudeHypothesis, ACableFaultOnALevelMachineIsStillIsolated) {
 // pitch -1.5 deg fitted by a level model leave a chi-square the tilt
 // explains (to first order: the fitted angles within 20 pct of the truth).
 TEST(AttitudeHypothesis, RecoversASmallTilt) {
-  const Layout layout = TenCables();
+  const Layout layout = testing_util::TenCableLayout();
   PoseEstimator estimator(layout, PoseEstimatorOptions());
   std::mt19937_64 rng(5);
   // Through the estimator's own snapshot: the message carries the angles.

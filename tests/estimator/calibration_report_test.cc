@@ -14,17 +14,8 @@
 #include "estimator/calibration_uncertainty.h"
 #include "estimator/pose_estimator.h"
 #include "estimator/protection_level.h"
+#include "tests/allocation_counter.h"
 #include "tests/estimator/test_util.h"
-
-// Counts heap allocations of this test binary (operator new only).
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace wirepose {
 namespace {

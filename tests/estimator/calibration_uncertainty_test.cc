@@ -59,6 +59,31 @@ Eigen::MatrixXd RandomCovariance(int p, double sd, unsigned seed) {
   return L * L.transpose();
 }
 
+// RandomCovariance(p, 0.01, seed) over `params` (~0.01 ft), with the scales'
+// rows and columns shrunk to ~1e-4 (0.01 of a scale would be large).
+Eigen::MatrixXd TestCovariance(const std::vector<LayoutParameter>& params, unsigned seed) {
+  const int p = static_cast<int>(params.size());
+  Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
+  for (int j = 0; j < p; ++j)
+    if (params[j].kind == LayoutParameter::Kind::kScale) unit[j] = 0.01;
+  return unit.asDiagonal() * RandomCovariance(p, 0.01, seed) * unit.asDiagonal();
+}
+
+// The installation's true layout: `l` (the calibrated numbers) less an error
+// L z, z ~ N(0, I) drawn from `rng` (error = calibrated - true).
+Layout Installed(const Layout& l, const std::vector<LayoutParameter>& params,
+                 const Eigen::MatrixXd& L, std::mt19937* rng) {
+  std::normal_distribution<double> n01(0, 1);
+  const int p = static_cast<int>(params.size());
+  Eigen::VectorXd z(p);
+  for (int j = 0; j < p; ++j) z[j] = n01(*rng);
+  const Eigen::VectorXd error = L * z;
+  Layout truth = l;
+  for (int j = 0; j < p; ++j)
+    SetLayoutParameter(params[j], GetLayoutParameter(l, params[j]) - error[j], &truth);
+  return truth;
+}
+
 Layout WithCovariance(Layout l, const std::vector<LayoutParameter>& p, const Eigen::MatrixXd& P) {
   CalibrationCovariance c;
   for (const LayoutParameter& q : p) c.parameters.push_back(LayoutParameterName(l, q));
@@ -138,20 +163,13 @@ TEST(CalibrationUncertainty, GainMatchesRefitsOfPerturbedLayouts) {
 TEST(CalibrationUncertainty, AddedCovarianceMatchesTheScatterOfFits) {
   const Layout l = FiveCables();
   const std::vector<LayoutParameter> params = AllParameters(l);
-  const int p = static_cast<int>(params.size());
-  const Eigen::MatrixXd P_params = RandomCovariance(p, 0.01, 11);  // ~0.01 ft or 0.01 of scale
-  // Scales 0.01 would be large: shrink their rows and columns to 1e-4.
-  Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
-  for (int j = 0; j < p; ++j)
-    if (params[j].kind == LayoutParameter::Kind::kScale) unit[j] = 0.01;
-  const Eigen::MatrixXd P = unit.asDiagonal() * P_params * unit.asDiagonal();
+  const Eigen::MatrixXd P = TestCovariance(params, 11);
   CalibrationUncertainty cal(WithCovariance(l, params, P));
   const Eigen::MatrixXd L = P.llt().matrixL();
   RobustFit fit(l);
   RobustFit::Options o;
   o.max_iterations = 50;
   std::mt19937 rng(5);
-  std::normal_distribution<double> n01(0, 1);
   for (const Pose2& pose : {Pose2(15, 0, 0.1), Pose2(38, 6, 1.4)}) {
     const std::vector<uint8_t> used(5, 1);
     Eigen::Matrix3d P_cal;
@@ -159,14 +177,8 @@ TEST(CalibrationUncertainty, AddedCovarianceMatchesTheScatterOfFits) {
     constexpr int kDraws = 4000;
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
     for (int k = 0; k < kDraws; ++k) {
-      Eigen::VectorXd z(p);
-      for (int j = 0; j < p; ++j) z[j] = n01(rng);
-      const Eigen::VectorXd error = L * z;  // calibrated - true
-      Layout truth = l;
-      for (int j = 0; j < p; ++j)
-        SetLayoutParameter(params[j], GetLayoutParameter(l, params[j]) - error[j], &truth);
       Eigen::VectorXd readings;
-      PredictReadings(truth, pose, &readings);
+      PredictReadings(Installed(l, params, L, &rng), pose, &readings);
       const RobustFit::Result r = fit.Solve(readings, used, pose, o);
       ASSERT_TRUE(r.ok);
       const Eigen::Vector3d e(r.pose.x - pose.x, r.pose.y - pose.y,
@@ -197,18 +209,13 @@ TEST(CalibrationUncertainty, ResidualVarianceMatchesTheChiSquareOfFits) {
     Layout l = FiveCables();
     if (cables == 4) l.transducers.pop_back();
     const std::vector<LayoutParameter> params = AllParameters(l);
-    const int p = static_cast<int>(params.size());
-    Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
-    for (int j = 0; j < p; ++j)
-      if (params[j].kind == LayoutParameter::Kind::kScale) unit[j] = 0.01;
-    const Eigen::MatrixXd P = unit.asDiagonal() * RandomCovariance(p, 0.01, 13) * unit.asDiagonal();
+    const Eigen::MatrixXd P = TestCovariance(params, 13);
     CalibrationUncertainty cal(WithCovariance(l, params, P));
     const Eigen::MatrixXd L = P.llt().matrixL();
     RobustFit fit(l);
     RobustFit::Options o;
     o.max_iterations = 50;
     std::mt19937 rng(7);
-    std::normal_distribution<double> n01(0, 1);
     for (const Pose2& pose : {Pose2(15, 0, 0.1), Pose2(38, 6, 1.4)}) {
       const std::vector<uint8_t> used(cables, 1);
       const double lambda = cal.ResidualVarianceMax(pose, used);
@@ -216,14 +223,8 @@ TEST(CalibrationUncertainty, ResidualVarianceMatchesTheChiSquareOfFits) {
       constexpr int kDraws = 4000;
       double mean_chi2 = 0;
       for (int k = 0; k < kDraws; ++k) {
-        Eigen::VectorXd z(p);
-        for (int j = 0; j < p; ++j) z[j] = n01(rng);
-        const Eigen::VectorXd error = L * z;
-        Layout truth = l;
-        for (int j = 0; j < p; ++j)
-          SetLayoutParameter(params[j], GetLayoutParameter(l, params[j]) - error[j], &truth);
         Eigen::VectorXd readings;
-        PredictReadings(truth, pose, &readings);
+        PredictReadings(Installed(l, params, L, &rng), pose, &readings);
         const RobustFit::Result r = fit.Solve(readings, used, pose, o);
         ASSERT_TRUE(r.ok);
         mean_chi2 += r.chi2 / kDraws;

@@ -17,12 +17,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-PoseEstimatorOptions FullPose() {
-  PoseEstimatorOptions o;
-  o.full_pose_from_cables = true;
-  return o;
-}
-
 // A machine advancing at 0.5 ft/s down a 5 deg gradient along +x (positive
 // pitch lowers its +x end), rolling gently (ft, 5 Hz): within the seam's and
 // the machine's limits (SCENARIO.md).
@@ -44,7 +38,7 @@ bool Within5Sigma(const PoseReport& r, const Pose3& truth) {
 
 TEST(FullPoseEstimator, SeamRunTrustedAndConsistent) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
-  PoseEstimator estimator(layout, FullPose());
+  PoseEstimator estimator(layout, testing_util::FullPoseOptions());
   ASSERT_TRUE(estimator.status().ok()) << estimator.status().ToString();
   std::mt19937_64 rng(3);
   int ok = 0, within = 0;
@@ -81,7 +75,7 @@ TEST(FullPoseEstimator, SeamRunTrustedAndConsistent) {
 TEST(FullPoseEstimator, TenSigmaJumpOnEachCableExcludedWithinTwoSamples) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   for (int cable = 0; cable < layout.num_transducers(); ++cable) {
-    PoseEstimator estimator(layout, FullPose());
+    PoseEstimator estimator(layout, testing_util::FullPoseOptions());
     std::mt19937_64 rng(100 + cable);
     int first_out = -1;
     for (int k = 0; k < 60; ++k) {
@@ -138,7 +132,7 @@ TEST(FullPoseEstimator, T8InseparableFromT10ByTheCablesAtTheAdvance) {
 // jump on it is an alarm, never an isolation (of T8 or of T10).
 TEST(FullPoseEstimator, JumpOnT8WithoutThePredictionIsAnAlarm) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
-  PoseEstimator estimator(layout, FullPose());
+  PoseEstimator estimator(layout, testing_util::FullPoseOptions());
   Eigen::VectorXd r;
   PredictReadings3(layout, Advance(70), &r);
   r[7] += 10 * layout.transducers[7].sigma;
@@ -153,7 +147,7 @@ TEST(FullPoseEstimator, JumpOnT8WithoutThePredictionIsAnAlarm) {
 // isolation this sample was an alarm: "2 cables could explain it".)
 TEST(FullPoseEstimator, JumpOnT8AtTheAdvanceIsolatedWithThePrediction) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
-  PoseEstimator estimator(layout, FullPose());
+  PoseEstimator estimator(layout, testing_util::FullPoseOptions());
   for (int k = 0; k <= 90; ++k) {
     const Pose3 truth = Advance(k);
     Eigen::VectorXd r;
@@ -184,7 +178,7 @@ TEST(FullPoseEstimator, NoisyJumpOnT8AtTheAdvanceIsolatedWithinTwoSamples) {
   int late = 0, wrong = 0;
   for (int seed = 0; seed < 200; ++seed) {
     const double slope = seed < 100 ? 0.0 : 5.0;
-    PoseEstimator estimator(layout, FullPose());
+    PoseEstimator estimator(layout, testing_util::FullPoseOptions());
     std::mt19937_64 rng(500 + seed);
     int first_out = -1;
     for (int k = 0; k <= 80; ++k) {
@@ -213,7 +207,7 @@ TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
   int wrong_runs = 0, alarms = 0;
   for (int seed = 0; seed < 20; ++seed) {
-    PoseEstimator estimator(layout, FullPose());
+    PoseEstimator estimator(layout, testing_util::FullPoseOptions());
     std::mt19937_64 rng(900 + seed);
     const double slope = seed < 10 ? 0.0 : 5.0;
     bool wrong = false;
@@ -234,7 +228,7 @@ TEST(FullPoseEstimator, RampOnT8FollowedByTheTrackKnownGap) {
 // determined: every row invalid, with the reason.
 TEST(FullPoseEstimator, SixInLayoutRefusedWithReason) {
   const Layout layout = testing_util::ShippedLayout("ic9254_six_in.json");
-  PoseEstimator estimator(layout, FullPose());
+  PoseEstimator estimator(layout, testing_util::FullPoseOptions());
   ASSERT_TRUE(estimator.status().ok());
   for (int k = 0; k < 10; ++k) {
     Eigen::VectorXd r;
@@ -250,7 +244,7 @@ TEST(FullPoseEstimator, SixInLayoutRefusedWithReason) {
 
 TEST(FullPoseEstimator, BadInput) {
   const Layout layout = testing_util::ShippedLayout("ic9254_ten_3d.json");
-  PoseEstimator estimator(layout, FullPose());
+  PoseEstimator estimator(layout, testing_util::FullPoseOptions());
   Eigen::VectorXd r;
   PredictReadings3(layout, Truth(0), &r);
   r[0] = r[3] = r[6] = r[8] = r[9] = kNaN;
@@ -272,18 +266,18 @@ TEST(FullPoseEstimator, BadInput) {
   // Not combined with an inclinometer; options checked.
   Layout with_inclinometer = layout;
   with_inclinometer.inclinometer = Inclinometer{0.1, 0.0, 0.0};
-  PoseEstimator refused(with_inclinometer, FullPose());
+  PoseEstimator refused(with_inclinometer, testing_util::FullPoseOptions());
   EXPECT_FALSE(refused.status().ok());
   EXPECT_EQ(refused.Update(0.0, r).status, PoseStatus::kInvalid);
-  PoseEstimatorOptions bad = FullPose();
+  PoseEstimatorOptions bad = testing_util::FullPoseOptions();
   bad.full_pose_max_angle_sigma_deg = 0.0;
   EXPECT_FALSE(ValidateOptions(bad).ok());
-  bad = FullPose();
+  bad = testing_util::FullPoseOptions();
   bad.full_pose_attitude_rate_deg_per_s = kNaN;
   EXPECT_FALSE(ValidateOptions(bad).ok());
   // The five-cable layout can never give a full pose.
   const Layout five = testing_util::ShippedLayout("ic9254_five_in.json");
-  PoseEstimator five_estimator(five, FullPose());
+  PoseEstimator five_estimator(five, testing_util::FullPoseOptions());
   Eigen::VectorXd r5;
   PredictReadings3(five, Truth(0, 12.0), &r5);
   const PoseReport& f = five_estimator.Update(0.0, r5);

@@ -26,8 +26,6 @@
 namespace wirepose {
 namespace {
 
-Layout TenCables() { return testing_util::ShippedLayout("ic9254_ten_3d.json"); }
-
 // The machine advancing at 0.5 ft/s on a level floor, heading 0 (ft, 5 Hz).
 Pose3 Truth(int k) { return Pose3(14 + 0.1 * k, 0.0, 0.0, 0.0, 0.0, 0.0); }
 
@@ -41,7 +39,7 @@ struct Sample {
 // 30 clean samples (the track warms up), one with T1 12 sigma high and T2 12
 // sigma low (no single cable explains it), then clean ones.
 std::vector<Sample> RunTwoCableFault(const PoseEstimatorOptions& extra, int n = 60) {
-  const Layout layout = TenCables();
+  const Layout layout = testing_util::TenCableLayout();
   PoseEstimatorOptions o = extra;
   o.full_pose_from_cables = true;
   PoseEstimator estimator(layout, o);

@@ -31,14 +31,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-PoseEstimatorOptions FullPose() {
-  PoseEstimatorOptions o;
-  o.full_pose_from_cables = true;
-  return o;
-}
-
-Layout TenCables() { return testing_util::ShippedLayout("ic9254_ten_3d.json"); }
-
 bool Trusted(const PoseReport& r) {
   return r.status == PoseStatus::kOk || r.status == PoseStatus::kExcluded;
 }
@@ -63,8 +55,8 @@ bool Beyond5Sigma(const PoseReport& r, const Pose3& truth) {
 // seam_report (20 seeds per maneuver): max 10.8 on the flat floor, 10.0 on the
 // rolls, 10.3 on the gradient, each at the crosscut's end (worst cable T4).
 TEST(FullPosePassage, TenCableBoundStaysBelowTheReleaseBoundFaultFree) {
-  const Layout layout = TenCables();
-  const PoseEstimatorOptions o = FullPose();
+  const Layout layout = testing_util::TenCableLayout();
+  const PoseEstimatorOptions o = testing_util::FullPoseOptions();
   double max_bound = 0;
   int rows = 0;
   for (int floor = 0; floor < 2; ++floor) {
@@ -140,10 +132,10 @@ struct PassageRun {
 };
 
 PassageRun RunLostT8RampOnT10(double per_sample, int seeds = 20) {
-  const Layout layout = TenCables();
+  const Layout layout = testing_util::TenCableLayout();
   PassageRun out;
   for (int seed = 0; seed < seeds; ++seed) {
-    const PoseEstimatorOptions o = FullPose();
+    const PoseEstimatorOptions o = testing_util::FullPoseOptions();
     PoseEstimator estimator(layout, o);
     std::mt19937_64 rng(100 + seed);
     for (int k = 0; k < 200; ++k) {
@@ -200,8 +192,8 @@ TEST(FullPosePassage, SlowRampThroughAPassageKnownGap) {
 // their levels, and the HPL grows with the time since the passage began
 // (the coasted track's uncertainty) beyond the nine cables' own level.
 TEST(FullPosePassage, FaultFreePassageKeepsTrustAndRaisesTheLevels) {
-  const Layout layout = TenCables();
-  const PoseEstimatorOptions o = FullPose();
+  const Layout layout = testing_util::TenCableLayout();
+  const PoseEstimatorOptions o = testing_util::FullPoseOptions();
   PoseEstimator estimator(layout, o);
   std::mt19937_64 rng(7);
   double hpl_at_entry = 0, hpl_later = 0;

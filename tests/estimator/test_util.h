@@ -1,5 +1,5 @@
 // Helpers shared by the tests: paths into the source tree, the shipped
-// layouts, noisy readings at a full pose.
+// layouts, the full pose's options, noisy readings at a full pose.
 #ifndef WIREPOSE_TESTS_ESTIMATOR_TEST_UTIL_H_
 #define WIREPOSE_TESTS_ESTIMATOR_TEST_UTIL_H_
 
@@ -11,6 +11,7 @@
 #include "estimator/cable_model.h"
 #include "estimator/layout.h"
 #include "estimator/pose3.h"
+#include "estimator/pose_estimator.h"
 
 namespace wirepose {
 namespace testing_util {
@@ -28,6 +29,15 @@ inline Layout ShippedLayout(const std::string& file) {
 }
 
 inline Layout NominalLayout() { return ShippedLayout("ic9254_nominal.json"); }
+// The ten-cable layout whose attachments sit at two heights (the full pose).
+inline Layout TenCableLayout() { return ShippedLayout("ic9254_ten_3d.json"); }
+
+// Default options with the full pose from the cables.
+inline PoseEstimatorOptions FullPoseOptions() {
+  PoseEstimatorOptions o;
+  o.full_pose_from_cables = true;
+  return o;
+}
 
 // The 3-D cable model's readings at `truth` plus white noise of each
 // transducer's sigma.

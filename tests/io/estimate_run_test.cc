@@ -16,19 +16,9 @@
 #include "estimator/cable_model.h"
 #include "io/poses_csv.h"
 #include "io/readings_csv.h"
+#include "tests/allocation_counter.h"
 #include "tests/estimator/test_util.h"
 #include "tests/fuzz/fuzz_bodies.h"
-
-// Counts heap allocations of this test binary (operator new only: the code
-// under test is C++).
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace wirepose {
 namespace {
