@@ -71,8 +71,9 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
   window_stat_ = kNaN;
   // Cable i's separation is proportional to its residual e_i, whose variance
   // the calibration raises from r_i to r_i + S_ii.
+  const bool calibrated = calibration_variance != nullptr && calibration_variance->size() == n_;
   const Eigen::VectorXd* e = &snapshot.lin.e;
-  if (calibration_variance != nullptr && calibration_variance->size() == n_) {
+  if (calibrated) {
     for (int i = 0; i < n_; ++i) {
       scaled_e_[i] = snapshot.lin.e[i];
       if (!candidates[i] || !((*calibration_variance)[i] > 0)) continue;
@@ -109,7 +110,7 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       // (S_ii, whitened) is in the innovation too: the track carries only the
       // part the pose absorbed.
       double var = sigma * sigma + J * P_pred * J.transpose();
-      if (e != &snapshot.lin.e) var += sigma * sigma * (*calibration_variance)[i];
+      if (calibrated) var += sigma * sigma * (*calibration_variance)[i];
       if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var)))
         r.prior_disagrees = true;
     }
