@@ -181,7 +181,7 @@ struct Stages {
         tracker(TrackerOptionsFor(layout, options, motion)),
         calibration(layout),
         attitude(base, options),
-        tilt(layout) {
+        tilt(layout, options) {
     snapshot.Resize(n);
     calibration_residual_variance.setZero(n);
     just_isolated.assign(n, 0);
@@ -568,7 +568,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // says so, and a consistent sample it fits significantly better is an
   // alarm too.
   const bool tilt_explains =
-      !s.attitude.modelled() && m >= 7 && TiltExplains(exclusion, candidates);
+      !s.attitude.modelled() && m >= 5 && TiltExplains(exclusion, candidates);
   if (tilt_explains) {
     exclusion.status = PoseStatus::kAlarm;
     exclusion.isolated = -1;

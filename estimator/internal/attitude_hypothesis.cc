@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "estimator/cable_model.h"
+#include "estimator/internal/seam_attitude.h"
 #include "estimator/pose2.h"
 #include "estimator/pose3.h"
 
@@ -11,9 +12,21 @@ namespace wirepose {
 namespace internal {
 namespace {
 constexpr double kMaxSeamAngleDeg = 10.0;  // twice IC 9254's typical 5 deg
+// The seam's attitude 1-sigma that weighs the directions the cables do not
+// tell apart: IC 9254's 5 deg as a 2-sigma bound (the 10 deg above are 4 of
+// it, as the height's bound is 4 of its sigma).
+constexpr double kSeamBoundSigmas = 4.0;
+constexpr double kSeamAngleSigmaDeg = kMaxSeamAngleDeg / kSeamBoundSigmas;
+// A direction of the attitude counts as seen when the cables determine it at
+// least as well as that prior (information >= 1 in the prior's units); a
+// direction they hardly see would otherwise explain anything with a huge
+// tilt.
+constexpr double kSeenInformation = 1.0;
 }  // namespace
 
-AttitudeHypothesis::AttitudeHypothesis(const Layout& layout) : layout_(layout) {
+AttitudeHypothesis::AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options)
+    : layout_(layout),
+      floor_var_(std::pow(options.floor_height_sigma_m / MetersPerUnit(layout.units), 2)) {
   const int n = layout.num_transducers();
   readings_.resize(n);
   J_.resize(n, 6);
@@ -25,7 +38,7 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   const int n = layout_.num_transducers();
   int m = 0;
   for (int i = 0; i < n; ++i) m += used[i] ? 1 : 0;
-  if (m < 7) return out;
+  if (m < 5) return out;
   PredictReadings3(layout_, Pose3(fit.pose), &readings_, &J_);
   // Normal-equation pieces over the used cables (whitened).
   Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero(), AtB = Eigen::Matrix3d::Zero(),
@@ -47,34 +60,36 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
     ete += e * e;
   }
   const Eigen::Matrix3d P = AtA.ldlt().solve(Eigen::Matrix3d::Identity());
-  // B'^T B' and B'^T e' with B' = (I - A P A^T) B, e' = (I - A P A^T) e.
-  const Eigen::Matrix3d G = BtB - AtB.transpose() * P * AtB;
-  const Eigen::Vector3d g = Bte - AtB.transpose() * P * Ate;
+  // B'^T B' and B'^T e' with B' = (I - A P A^T) B, e' = (I - A P A^T) e, in
+  // the seam's units u = D^-1 (z, roll, pitch), D its 1-sigmas: where the
+  // cables do not tell the height from a tilt (five cables: one direction
+  // seen), the least-norm attitude is then the likeliest on the seam, not
+  // the one the units happen to favour.
+  const Eigen::Vector3d d(std::sqrt(AnchorFootHeightVariance(floor_var_, fit.pose.x, fit.pose.y)),
+                          DegToRad(kSeamAngleSigmaDeg), DegToRad(kSeamAngleSigmaDeg));
+  const Eigen::Matrix3d G = d.asDiagonal() * (BtB - AtB.transpose() * P * AtB) * d.asDiagonal();
+  const Eigen::Vector3d g = d.asDiagonal() * (Bte - AtB.transpose() * P * Ate);
   const double chi2 = ete - Ate.dot(P * Ate);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(G);
-  const double top = eig.eigenvalues().maxCoeff();
-  if (!(top > 0)) return out;
-  Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+  Eigen::Vector3d u = Eigen::Vector3d::Zero();
   double explained = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double lambda = eig.eigenvalues()[k];
-    if (!(lambda > 1e-9 * top)) continue;
+    if (!(lambda >= kSeenInformation)) continue;
     const Eigen::Vector3d v = eig.eigenvectors().col(k);
     const double c = v.dot(g);
-    delta += (c / lambda) * v;
+    u += (c / lambda) * v;
     explained += c * c / lambda;
     ++out.seen;
   }
-  out.z = delta[0];
-  out.roll_rad = delta[1];
-  out.pitch_rad = delta[2];
+  out.z = d[0] * u[0];
+  out.roll_rad = d[1] * u[1];
+  out.pitch_rad = d[2] * u[2];
   out.chi2_before = chi2;
   out.chi2_after = chi2 - explained;
-  out.dof = m - 6;
-  const double max_angle = DegToRad(kMaxSeamAngleDeg);
-  const bool seam_like =
-      std::abs(out.roll_rad) <= max_angle && std::abs(out.pitch_rad) <= max_angle;
-  out.plausible = seam_like && !thresholds.Inconsistent(out.chi2_after, out.dof);
+  out.dof = m - 3 - out.seen;
+  const bool seam_like = u.cwiseAbs().maxCoeff() <= kSeamBoundSigmas;
+  out.plausible = seam_like && out.seen > 0 && !thresholds.Inconsistent(out.chi2_after, out.dof);
   out.detected = seam_like && out.seen > 0 && thresholds.Inconsistent(explained, out.seen);
   return out;
 }

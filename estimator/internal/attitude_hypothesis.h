@@ -4,24 +4,32 @@
 //
 // The planar path (no inclinometer) fits x, y and heading to a machine taken
 // as level. On a layout that sees the attitude (attachments or anchors at
-// different heights, >= 7 cables) a tilted machine leaves residuals the
+// different heights, >= 5 cables) a tilted machine leaves residuals the
 // exclusion can pin on one cable, and the rest then fits a level machine at
-// a wrong pose (docs/SEAM.md, the ten-cable layout's planar rows: excluded
-// rows beyond the HPL). Before an isolation is accepted the snapshot is
-// tested against the hypothesis "the machine is tilted": with whitened rows
-// A (pose) and B (d readings / d (z, roll, pitch) at the level pose) of the
-// cables used and residuals e, the part of B the pose cannot absorb,
-// B' = B - A P A^T B, fits e by least squares (directions B' does not see,
-// eigenvalues of B'^T B' below 1e-9 of the largest, are left out); the
-// hypothesis is plausible when the chi-square left, e^T e - the explained
-// part, is within the consistency threshold on m - 6 dof and the fitted roll
-// and pitch are within 10 deg (twice IC 9254's typical 5 deg seam). Then the
-// isolation is not trusted: the sample is an alarm naming the tilt. And on a
-// consistent sample the explained part is the generalised likelihood-ratio
-// statistic of "tilted" against "level" (chi-square on the k directions B'
-// sees, under a level machine): beyond its threshold at the false-alarm
-// probability the tilt is detected, an alarm too (a level fit that passes
-// its own chi-square can still be many sigma off).
+// a wrong pose (docs/SEAM.md, the planar rows: on the five-cable layout's
+// 5 deg gradient every row `excluded`, 0.47 ft off under a 0.13 ft sigma).
+// Before an isolation is accepted the snapshot is tested against the
+// hypothesis "the machine is tilted": with whitened rows A (pose) and B
+// (d readings / d (z, roll, pitch) at the level pose) of the cables used and
+// residuals e, the part of B the pose cannot absorb, B' = B - A P A^T B,
+// fits e by least squares in the seam's units (z over the floor height's
+// sigma at the machine, AnchorFootHeightVariance; roll and pitch over
+// 2.5 deg, IC 9254's 5 deg as a 2-sigma bound), on the directions the cables
+// see at least as well as that prior (eigenvalues of the scaled B'^T B'
+// >= 1: five cables see one, a mix of z and pitch; a direction hardly seen
+// would explain anything with a huge tilt). The hypothesis is plausible when
+// it sees a direction, the chi-square left, e^T e - the explained part, is
+// within the consistency threshold on m - 3 - seen dof, and the fitted
+// attitude is within 4 of its prior sigmas (roll and pitch within 10 deg,
+// twice IC 9254's typical 5 deg seam). Then the isolation is not trusted:
+// the sample is an alarm naming the tilt. And on a consistent sample the
+// explained part is the generalised likelihood-ratio statistic of "tilted"
+// against "level" (chi-square on the directions B' sees, under a level
+// machine): beyond its threshold at the false-alarm probability the tilt is
+// detected, an alarm too (a level fit that passes its own chi-square can
+// still be many sigma off). The price, on a level floor: a small fault a
+// seam tilt explains as well is an alarm, not an isolation (docs/
+// FAULT_CAMPAIGN.md); an inclinometer (the attitude modelled) removes both.
 #ifndef WIREPOSE_ESTIMATOR_INTERNAL_ATTITUDE_HYPOTHESIS_H_
 #define WIREPOSE_ESTIMATOR_INTERNAL_ATTITUDE_HYPOTHESIS_H_
 
@@ -32,6 +40,7 @@
 #include "estimator/internal/cable_fit.h"
 #include "estimator/internal/thresholds.h"
 #include "estimator/layout.h"
+#include "estimator/pose_estimator.h"
 
 namespace wirepose {
 namespace internal {
@@ -47,11 +56,12 @@ struct AttitudeExplanation {
 
 class AttitudeHypothesis {
  public:
-  // `layout` (the working layout, untilted) must outlive the stage.
-  explicit AttitudeHypothesis(const Layout& layout);
+  // `layout` (the working layout, untilted) must outlive the stage;
+  // options.floor_height_sigma_m gives the height's prior.
+  AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options);
 
   // The test above on `fit` (a planar least-squares fit of the `used`
-  // cables, its lin valid). Needs >= 7 cables used; fewer: not plausible.
+  // cables, its lin valid). Needs >= 5 cables used; fewer: not plausible.
   AttitudeExplanation Test(const CableFit& fit, const std::vector<uint8_t>& used,
                            const Thresholds& thresholds);
 
@@ -59,6 +69,7 @@ class AttitudeHypothesis {
   const Layout& layout_;
   Eigen::VectorXd readings_;
   Eigen::MatrixXd J_;
+  double floor_var_;  // layout units^2 (options.floor_height_sigma_m)
 };
 
 }  // namespace internal

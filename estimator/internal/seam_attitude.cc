@@ -62,11 +62,12 @@ double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
   return z;
 }
 
+double AnchorFootHeightVariance(double floor_var, double x, double y) {
+  return floor_var + Square(0.5 * std::tan(DegToRad(5.0)) * std::hypot(x, y));
+}
+
 double SeamAttitude::FloorVar(double x, double y) const {
-  // Before a reference: the rolls' variance, and half a 5 deg slope's rise
-  // (IC 9254's largest) from the anchors as a 1-sigma: the footprint's slope
-  // carried back to the anchors may be a roll's, not the floor's between.
-  if (!has_reference_) return floor_var_ + Square(0.5 * std::tan(DegToRad(5.0)) * std::hypot(x, y));
+  if (!has_reference_) return AnchorFootHeightVariance(floor_var_, x, y);
   return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
 }
 

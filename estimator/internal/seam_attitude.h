@@ -42,6 +42,13 @@
 namespace wirepose {
 namespace internal {
 
+// The floor height's variance (layout units^2) at (x, y) with the anchors'
+// foot (z = 0) as the only reference: the rolls' variance `floor_var` and
+// half a 5 deg slope's rise from the anchors (IC 9254's largest) as a
+// 1-sigma (the footprint's slope carried back to the anchors may be a
+// roll's, not the floor's between).
+double AnchorFootHeightVariance(double floor_var, double x, double y);
+
 class SeamAttitude {
  public:
   // `base`: the layout as given (untilted); both must outlive the stage.

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -97,6 +98,65 @@ TEST(AttitudeHypothesis, RecoversASmallTilt) {
       << rep.message;
   EXPECT_NEAR(roll, 2.0, 0.4) << rep.message;
   EXPECT_NEAR(pitch, -1.5, 0.3) << rep.message;
+}
+
+// The five-cable layout (inches; T5's attachment 30 in below the others'
+// height difference to its anchor) on IC 9254's 5 deg gradient, falling along
+// the advance: the level fit of the four cables at one height is exact at a
+// shifted pose, so the whole tilt shows on T5. Isolating T5 and reporting the
+// rest (what the estimator did: every row `excluded`, 0.47 ft off under a
+// 0.13 ft sigma, docs/SEAM.md) is the worst kind of error; the cables see one
+// direction of (z, pitch) and a seam tilt within its prior explains T5 as well
+// as a fault does, so every row is an alarm naming the tilt.
+TEST(AttitudeHypothesis, FiveCablesOnAGradientAlarmInsteadOfExcludingTheCableThatSeesIt) {
+  const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;
+  PoseEstimator estimator(layout, options);
+  ASSERT_TRUE(estimator.status().ok());
+  std::mt19937_64 rng(6);
+  const double pitch = DegToRad(5.0);
+  int excluded = 0, named = 0, beyond = 0;
+  for (int k = 0; k < 100; ++k) {
+    const double x = 168.0 + 1.2 * k;  // 14 ft out, 0.5 ft/s at 5 Hz
+    const Pose3 truth(x, 0.0, -std::tan(pitch) * x, 0.0, pitch, 0.0);
+    const PoseReport& r =
+        estimator.Update(0.2 * k, testing_util::NoisyReadings3(layout, truth, &rng));
+    excluded += r.status == PoseStatus::kExcluded;
+    named += r.message.find("tilted by roll") != std::string::npos;
+    if (r.status == PoseStatus::kOk || r.status == PoseStatus::kExcluded) {
+      const double ex = (r.pose.x - truth.x) / std::sqrt(r.covariance(0, 0));
+      const double ey = (r.pose.y - truth.y) / std::sqrt(r.covariance(1, 1));
+      beyond += std::max(std::abs(ex), std::abs(ey)) > 5.0;
+    }
+  }
+  EXPECT_EQ(excluded, 0);
+  EXPECT_EQ(beyond, 0);
+  EXPECT_GE(named, 90);
+}
+
+// The same layout level: a 1 ft jump on T1 (40 sigma; no seam tilt within
+// 4 of its prior sigmas explains it) is still isolated, and a 1 ft jump on
+// T5 too (the tilt that would explain it is beyond the seam's bound).
+TEST(AttitudeHypothesis, FiveCablesStillIsolateALargeFaultOnALevelMachine) {
+  const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  for (int faulty : {0, 4}) {
+    PoseEstimatorOptions options;
+    options.white_error_fraction = 1.0;
+    PoseEstimator estimator(layout, options);
+    ASSERT_TRUE(estimator.status().ok());
+    std::mt19937_64 rng(7);
+    int isolated_right = 0;
+    for (int k = 0; k < 60; ++k) {
+      const Pose3 truth(168.0 + 1.2 * k, 0.0, 0.0, 0.0, 0.0, 0.0);
+      Eigen::VectorXd r = testing_util::NoisyReadings3(layout, truth, &rng);
+      if (k >= 30) r[faulty] += 12.0;
+      const PoseReport& rep = estimator.Update(0.2 * k, r);
+      if (k >= 30 && rep.status == PoseStatus::kExcluded && !rep.transducers[faulty].used)
+        ++isolated_right;
+    }
+    EXPECT_GE(isolated_right, 25) << layout.transducers[faulty].id;
+  }
 }
 
 }  // namespace
