@@ -65,6 +65,9 @@ DEFINE_int32(t3_jump_runs, 50,
 DEFINE_uint64(seed, 20261215, "base seed");
 DEFINE_string(out, "", "markdown report (default docs/FAULT_CAMPAIGN.md; - for stdout)");
 DEFINE_string(layouts, "nominal,five_in,six_in", "layouts (data/layouts/ic9254_<name>.json)");
+DEFINE_bool(inclinometer, false,
+            "declare a 0.1 deg inclinometer in each layout and feed it the level machine's "
+            "attitude with that noise (the attitude modelled, not taken as flat)");
 DEFINE_string(replay, "",
               "replay one case and print its rows: \"LAYOUT MANEUVER KIND CABLE ONSET SIZE "
               "[KIND CABLE ONSET SIZE] seed N [paper]\" (sizes in ft or ft/s)");
@@ -94,6 +97,7 @@ wp::campaign::RunOptions BaseRunOptions() {
   if (FLAGS_false_alarm_probability > 0)
     run.estimator.false_alarm_probability = FLAGS_false_alarm_probability;
   run.tell_whiteness = FLAGS_tell_whiteness;
+  run.inclinometer = FLAGS_inclinometer;
   return run;
 }
 
@@ -317,8 +321,8 @@ int main(int argc, char** argv) {
           const std::string text = setup.name + " crosscut jump T3 15 1.0 seed " +
                                    std::to_string(c) + (paper ? " paper" : "");
           const wp::Status ps = wp::campaign::ParseCase(text, setup.layout, &spec);
-          const CaseResult r = ps.ok() ? wp::campaign::RunCase(setup, spec, BaseRunOptions())
-                                       : CaseResult{};
+          const CaseResult r =
+              ps.ok() ? wp::campaign::RunCase(setup, spec, BaseRunOptions()) : CaseResult{};
           if (!ps.ok() || !r.error.empty()) {
             std::cerr << "fault_campaign_report: " << (ps.ok() ? r.error : ps.message()) << "\n";
             std::exit(1);
@@ -326,7 +330,8 @@ int main(int argc, char** argv) {
           total_rows += r.tally.rows;
           t3.Add(r.tally);
           if (r.worst_ratio > 1.0 || r.worst_sigma >= 5.0)
-            worst.push_back({r.worst_ratio, r.worst_sigma, spec.ToString(setup.layout), r.worst_row});
+            worst.push_back(
+                {r.worst_ratio, r.worst_sigma, spec.ToString(setup.layout), r.worst_row});
         }
         t3_groups.push_back({setup.name + ", crosscut, T3 jumps 1.0 ft at 15 s, " +
                                  (paper ? "paper model" : "white noise"),
@@ -355,6 +360,9 @@ int main(int argc, char** argv) {
     << (FLAGS_tell_whiteness ? ", told how white the errors are (white_error_fraction 1 for "
                                "white noise, 0 for the paper model)"
                              : "")
+    << (FLAGS_inclinometer ? ", each layout with a 0.1 deg inclinometer reading the level "
+                             "machine's attitude"
+                           : "")
     << " (the paper-model rows told the 5 Hz hold). Row by row: trusted = ok or excluded; beyond "
        "HPL: the position error "
        "exceeds the row's HPL; beyond heading PL likewise; beyond 5 sigma: |error| / sigma >= 5 "

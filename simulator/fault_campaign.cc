@@ -109,7 +109,11 @@ CaseResult RunCase(const LayoutSetup& setup, const CaseSpec& spec, const RunOpti
   double first_onset = 1e300;
   for (const FaultSpec& f : spec.faults) first_onset = std::min(first_onset, f.onset_s);
 
-  PoseEstimator estimator(layout, options);
+  Layout estimated = layout;
+  if (run.inclinometer) estimated.inclinometer = Inclinometer{};
+  std::mt19937_64 attitude_rng(spec.seed ^ 0x5eedULL);
+  std::normal_distribution<double> attitude_noise(0.0, Inclinometer{}.sigma_deg);
+  PoseEstimator estimator(estimated, options);
   if (!estimator.status().ok()) {
     result.error = estimator.status().message();
     return result;
@@ -120,7 +124,12 @@ CaseResult RunCase(const LayoutSetup& setup, const CaseSpec& spec, const RunOpti
   bool previous_ok = true;
   bool beyond_pl = false, beyond_5 = false;
   for (size_t k = 0; k < times.size(); ++k) {
-    const PoseReport& r = estimator.Update(times[k], readings[k]);
+    AttitudeReading attitude;
+    if (run.inclinometer) {
+      attitude.roll_deg = attitude_noise(attitude_rng);
+      attitude.pitch_deg = attitude_noise(attitude_rng);
+    }
+    const PoseReport& r = estimator.Update(times[k], readings[k], attitude);
     const bool after = !spec.faults.empty() && times[k] >= first_onset;
     ++t.rows;
     if (after) ++t.rows_after;

@@ -96,6 +96,10 @@ struct RunOptions {
   // white noise, 0 for the paper model's static errors), as a user who knows
   // the sensors would.
   bool tell_whiteness = true;
+  // Declare a 0.1 deg inclinometer in the layout (SCENARIO.md) and feed it
+  // the level machine's attitude with that noise (seeded from the case), so
+  // the estimator models the attitude instead of taking the seam as flat.
+  bool inclinometer = false;
   std::vector<std::string>* rows = nullptr;  // when set: one text line per row (replay)
 };
 

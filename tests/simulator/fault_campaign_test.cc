@@ -169,6 +169,31 @@ TEST(FaultCampaign, EachCableLostInTurn) {
   EXPECT_GE(total.cr_trusted, 0.95 * total.cr_rows);
 }
 
+// A known gap (docs/ERROR_ANALYSIS.md, "The seam"): with the inclinometer
+// declared, the cables' view of the height (SeamAttitude::RefineZ, five or
+// more cables) takes in a drifting cable that sees z before the tests run,
+// and what it absorbed stays in the floor model's reference, so the pose is
+// 27 sigma off (14.3 in, under a 15.2 in HPL) once T5 is excluded. The
+// same case on the planar model (the seam taken as flat) stays within 3.3
+// sigma. When z becomes a state of the tests, exclusion and levels this
+// test's second half should fail, and be turned round.
+TEST(FaultCampaign, InclinometerKnownGapAFaultTheHeightAbsorbs) {
+  const std::string text = "six_in advance drift T5 40.52 -0.07661481166076019 seed 20266074";
+  const LayoutSetup setup = Load("six_in");
+  CaseSpec spec;
+  ASSERT_TRUE(ParseCase(text, setup.layout, &spec).ok());
+  const CaseResult flat = RunCase(setup, spec, RunOptions());
+  ASSERT_TRUE(flat.error.empty()) << flat.error;
+  EXPECT_EQ(flat.tally.beyond_5_sigma, 0) << flat.worst_row;
+  EXPECT_EQ(flat.tally.beyond_hpl, 0) << flat.worst_row;
+  RunOptions with;
+  with.inclinometer = true;
+  const CaseResult tilted = RunCase(setup, spec, with);
+  ASSERT_TRUE(tilted.error.empty()) << tilted.error;
+  EXPECT_GT(tilted.tally.beyond_5_sigma, 0) << tilted.worst_row;
+  EXPECT_GT(tilted.worst_sigma, 20.0) << tilted.worst_row;
+}
+
 TEST(FaultCampaign, CaseTextRoundTripsAndBadTextIsRefused) {
   const LayoutSetup setup = Load("nominal");
   CaseSpec spec;
