@@ -181,7 +181,7 @@ struct Stages {
         tracker(TrackerOptionsFor(layout, options, motion)),
         calibration(layout),
         attitude(base, options),
-        tilt(layout, options) {
+        tilt(layout, options, motion.max_speed) {
     snapshot.Resize(n);
     calibration_residual_variance.setZero(n);
     just_isolated.assign(n, 0);
@@ -292,6 +292,7 @@ void PoseEstimatorImpl::Reset() {
   s_->monitor.Clear();
   s_->hold.Reset();
   s_->attitude.Reset();
+  s_->tilt.Reset();
   if (s_->full_pose) s_->full_pose->Reset();
   has_last_t_ = false;
 }
@@ -793,7 +794,9 @@ bool PoseEstimatorImpl::TiltExplains(const ExclusionResult& exclusion,
                                      const std::vector<uint8_t>& candidates) {
   Stages& s = *s_;
   if (!s.snapshot.ok) return false;
-  const AttitudeExplanation x = s.tilt.Test(s.snapshot, candidates, s.thresholds);
+  const AttitudeExplanation x = s.tilt.Test(s.snapshot, candidates, s.thresholds, report_.t);
+  // Tracked unless the sample isolates a cable (the fault's step stays out).
+  if (exclusion.status != PoseStatus::kExcluded || x.plausible) s.tilt.Track(x, report_.t);
   if (exclusion.status == PoseStatus::kOk) {
     if (!x.detected) return false;
     FormatMessage(&report_.message,

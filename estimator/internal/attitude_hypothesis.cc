@@ -11,6 +11,7 @@
 namespace wirepose {
 namespace internal {
 namespace {
+double Square(double v) { return v * v; }
 constexpr double kMaxSeamAngleDeg = 10.0;  // twice IC 9254's typical 5 deg
 // The seam's attitude 1-sigma that weighs the directions the cables do not
 // tell apart: IC 9254's 5 deg as a 2-sigma bound (the 10 deg above are 4 of
@@ -24,16 +25,20 @@ constexpr double kSeamAngleSigmaDeg = kMaxSeamAngleDeg / kSeamBoundSigmas;
 constexpr double kSeenInformation = 1.0;
 }  // namespace
 
-AttitudeHypothesis::AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options)
+AttitudeHypothesis::AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options,
+                                       double max_speed)
     : layout_(layout),
-      floor_var_(std::pow(options.floor_height_sigma_m / MetersPerUnit(layout.units), 2)) {
+      floor_var_(std::pow(options.floor_height_sigma_m / MetersPerUnit(layout.units), 2)),
+      rate_(max_speed * std::tan(DegToRad(kMaxSeamAngleDeg / 2.0)),
+            DegToRad(options.full_pose_attitude_rate_deg_per_s),
+            DegToRad(options.full_pose_attitude_rate_deg_per_s)) {
   const int n = layout.num_transducers();
   readings_.resize(n);
   J_.resize(n, 6);
 }
 
 AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vector<uint8_t>& used,
-                                             const Thresholds& thresholds) {
+                                             const Thresholds& thresholds, double t) {
   AttitudeExplanation out;
   const int n = layout_.num_transducers();
   int m = 0;
@@ -72,6 +77,7 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   const double chi2 = ete - Ate.dot(P * Ate);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(G);
   Eigen::Vector3d u = Eigen::Vector3d::Zero();
+  Eigen::Vector3d u_var = Eigen::Vector3d::Zero();  // of u's components (seam units)
   double explained = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double lambda = eig.eigenvalues()[k];
@@ -79,9 +85,28 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
     const Eigen::Vector3d v = eig.eigenvectors().col(k);
     const double c = v.dot(g);
     u += (c / lambda) * v;
+    u_var += v.cwiseAbs2() / lambda;
     explained += c * c / lambda;
     ++out.seen;
   }
+  // Against the tracked attitude, on the directions seen: each departs by
+  // the seam's rate over the time since, and both fits' noise.
+  double step_chi2 = 0.0;
+  if (has_track_ && out.seen > 0) {
+    const double dt = std::max(0.0, t - track_t_);
+    const Eigen::Vector3d du = (d.cwiseProduct(u) - track_).cwiseQuotient(d);
+    const Eigen::Vector3d rate = (rate_ * dt).cwiseQuotient(d);
+    const Eigen::Vector3d track_var = track_var_.cwiseQuotient(d.cwiseAbs2());
+    for (int k = 0; k < 3; ++k) {
+      const double lambda = eig.eigenvalues()[k];
+      if (!(lambda >= kSeenInformation)) continue;
+      const Eigen::Vector3d v = eig.eigenvectors().col(k);
+      const double var = 1.0 / lambda + v.cwiseAbs2().dot(track_var + rate.cwiseAbs2());
+      step_chi2 += Square(v.dot(du)) / var;
+    }
+  }
+  out.sudden = thresholds.Inconsistent(step_chi2, out.seen);
+  out.variance = d.cwiseAbs2().cwiseProduct(u_var);
   out.z = d[0] * u[0];
   out.roll_rad = d[1] * u[1];
   out.pitch_rad = d[2] * u[2];
@@ -89,9 +114,18 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   out.chi2_after = chi2 - explained;
   out.dof = m - 3 - out.seen;
   const bool seam_like = u.cwiseAbs().maxCoeff() <= kSeamBoundSigmas;
-  out.plausible = seam_like && out.seen > 0 && !thresholds.Inconsistent(out.chi2_after, out.dof);
+  out.plausible =
+      seam_like && out.seen > 0 && !out.sudden && !thresholds.Inconsistent(out.chi2_after, out.dof);
   out.detected = seam_like && out.seen > 0 && thresholds.Inconsistent(explained, out.seen);
   return out;
+}
+
+void AttitudeHypothesis::Track(const AttitudeExplanation& x, double t) {
+  if (x.seen == 0) return;
+  track_ = Eigen::Vector3d(x.z, x.roll_rad, x.pitch_rad);
+  track_var_ = x.variance;
+  track_t_ = t;
+  has_track_ = true;
 }
 
 }  // namespace internal

@@ -21,7 +21,10 @@
 // it sees a direction, the chi-square left, e^T e - the explained part, is
 // within the consistency threshold on m - 3 - seen dof, and the fitted
 // attitude is within 4 of its prior sigmas (roll and pitch within 10 deg,
-// twice IC 9254's typical 5 deg seam). Then the isolation is not trusted:
+// twice IC 9254's typical 5 deg seam), and it is not a step: a seam tilts the
+// machine slowly, so an attitude departing from the one tracked over the
+// samples before (Track) by more than the seam's rates and the fits' noise
+// allow is a cable's fault. Then the isolation is not trusted:
 // the sample is an alarm naming the tilt. And on a consistent sample the
 // explained part is the generalised likelihood-ratio statistic of "tilted"
 // against "level" (chi-square on the directions B' sees, under a level
@@ -52,24 +55,43 @@ struct AttitudeExplanation {
   int dof = 0;            // of chi2_after
   int seen = 0;           // directions of the attitude B' sees (0-3)
   bool detected = false;  // explained part beyond chi2_seen's threshold
+  // The fitted attitude changed since the tracked one faster than a seam can
+  // (a step, not a seam: the hypothesis is then not plausible).
+  bool sudden = false;
+  Eigen::Vector3d variance = Eigen::Vector3d::Zero();  // the fitted attitude's, per component
 };
 
 class AttitudeHypothesis {
  public:
   // `layout` (the working layout, untilted) must outlive the stage;
   // options.floor_height_sigma_m gives the height's prior.
-  AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options);
+  // `max_speed`: the machine's speed limit (layout units / s).
+  AttitudeHypothesis(const Layout& layout, const PoseEstimatorOptions& options, double max_speed);
 
   // The test above on `fit` (a planar least-squares fit of the `used`
   // cables, its lin valid). Needs >= 5 cables used; fewer: not plausible.
+  // `t`: the sample's time (s), for the tracked attitude's age.
   AttitudeExplanation Test(const CableFit& fit, const std::vector<uint8_t>& used,
-                           const Thresholds& thresholds);
+                           const Thresholds& thresholds, double t);
+  // A seam's attitude changes slowly: the attitude fitted on a sample that
+  // was not an isolation is tracked, and a later fit that departs from it
+  // by more than the seam's rates (the height at max_speed tan 5 deg, the
+  // angles at options.full_pose_attitude_rate_deg_per_s) and both fits'
+  // noise allow, on the directions seen (chi-square on them at the false-
+  // alarm probability), is a step: a cable's fault, not a tilt.
+  void Track(const AttitudeExplanation& x, double t);
+  void Reset() { has_track_ = false; }
 
  private:
   const Layout& layout_;
   Eigen::VectorXd readings_;
   Eigen::MatrixXd J_;
-  double floor_var_;  // layout units^2 (options.floor_height_sigma_m)
+  double floor_var_;      // layout units^2 (options.floor_height_sigma_m)
+  Eigen::Vector3d rate_;  // the seam's (z, roll, pitch) rates per second
+  bool has_track_ = false;
+  double track_t_ = 0.0;
+  Eigen::Vector3d track_ = Eigen::Vector3d::Zero();      // (z, roll, pitch)
+  Eigen::Vector3d track_var_ = Eigen::Vector3d::Zero();  // its fit's variance per component
 };
 
 }  // namespace internal

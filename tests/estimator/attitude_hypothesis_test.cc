@@ -159,5 +159,31 @@ TEST(AttitudeHypothesis, FiveCablesStillIsolateALargeFaultOnALevelMachine) {
   }
 }
 
+// A 2 in step on T5 (8 sigma) of a level machine: a seam tilt of under
+// 2 deg would explain it, but a seam does not tilt the machine by that
+// between two samples (AttitudeHypothesis::Track: the tracked attitude and
+// the seam's rates), so it is a step and T5 is isolated; without the
+// tracked attitude every row after it was an alarm.
+TEST(AttitudeHypothesis, AStepIsNotASeamTilt) {
+  const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;
+  PoseEstimator estimator(layout, options);
+  ASSERT_TRUE(estimator.status().ok());
+  std::mt19937_64 rng(8);
+  int isolated_right = 0, alarms = 0;
+  for (int k = 0; k < 60; ++k) {
+    const Pose3 truth(168.0 + 1.2 * k, 0.0, 0.0, 0.0, 0.0, 0.0);
+    Eigen::VectorXd r = testing_util::NoisyReadings3(layout, truth, &rng);
+    if (k >= 30) r[4] += 2.0;
+    const PoseReport& rep = estimator.Update(0.2 * k, r);
+    if (k < 30) continue;
+    isolated_right += rep.status == PoseStatus::kExcluded && !rep.transducers[4].used;
+    alarms += rep.status == PoseStatus::kAlarm;
+  }
+  EXPECT_GE(isolated_right, 25);
+  EXPECT_LE(alarms, 5);
+}
+
 }  // namespace
 }  // namespace wirepose
