@@ -29,6 +29,14 @@ Eigen::Matrix3d PlanarBlock(const Matrix6d& P) {
   return B;
 }
 
+// B (x, y, heading) in the six states' order, zero elsewhere.
+Matrix6d FromPlanarBlock(const Eigen::Matrix3d& B) {
+  Matrix6d P = Matrix6d::Zero();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) P(kPlanarIndex[r], kPlanarIndex[c]) = B(r, c);
+  return P;
+}
+
 // sqrt of the largest eigenvalue of the xy block (closed form of a 2 x 2).
 double MaxXySigma(const Matrix6d& P) {
   const double a = P(0, 0), b = P(0, 1), d = P(1, 1);
@@ -115,7 +123,12 @@ FullPoseStage::Prediction6 FullPoseStage::Predict(double t_m) const {
   if (!has_attitude_ || !tracker_->Predict(t_m, &planar, &Pp)) return p;
   p.have = true;
   p.prior = tracker_->num_updates() >= options_.tracker_warmup_samples;
-  Compose(planar, Pp, attitude_, attitude_P_, attitude_t_, t_m, &p.pose, &p.covariance);
+  // The sampling-time jitter moves the fit along the track's velocity
+  // (the planar path's term; it enters every test through the sum of the
+  // prediction's covariance and the fit's).
+  const Eigen::Vector3d v = tracker_->state().tail<3>();
+  p.jitter = v * v.transpose() * (options_.reading_time_jitter_s * options_.reading_time_jitter_s);
+  Compose(planar, Pp + p.jitter, attitude_, attitude_P_, attitude_t_, t_m, &p.pose, &p.covariance);
   return p;
 }
 
@@ -328,6 +341,7 @@ bool FullPoseStage::CoastPassageTrack(double t_m, Pose3* pose, Matrix6d* covaria
 }
 
 FullPoseStage::PassageResult FullPoseStage::Passage(double t_m, int num_used, double undetected,
+                                                    const Eigen::Matrix3d& jitter,
                                                     std::string* message) {
   PassageResult r;
   if (num_used <= 6) {  // no redundancy: the levels are unbounded anyway
@@ -351,7 +365,7 @@ FullPoseStage::PassageResult FullPoseStage::Passage(double t_m, int num_used, do
   if (!CoastPassageTrack(t_m, &coasted, &coasted_cov)) return r;  // no track to follow
   Pose3::Vector6d nu = fit_.pose.ToVector() - coasted.ToVector();
   nu[kPoseHeading] = WrapAngle(nu[kPoseHeading]);
-  const Matrix6d S = coasted_cov + fit_.covariance;
+  const Matrix6d S = coasted_cov + fit_.covariance + FromPlanarBlock(jitter);
   if (!(nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(6))) {
     r.ok = false;
     passage_.Left(t_m, options_.alarm_release_max_undetected_sigmas, message);
@@ -477,7 +491,7 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   const bool exclusion_alarm = status == PoseStatus::kAlarm;
   PassageResult passage;
   if (Trusted(status)) {
-    passage = Passage(t_m, num_used, undetected, &report->message);
+    passage = Passage(t_m, num_used, undetected, prediction.jitter, &report->message);
     if (!passage.ok) status = PoseStatus::kAlarm;
   }
   const bool passage_broken = !passage.ok;
@@ -498,6 +512,7 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
   hold.t_m = t_m;
   hold.pose = fit_.pose.Planar();
   hold.covariance = PlanarBlock(fit_.covariance);
+  hold.jitter = prediction.jitter;
   hold.num_used = num_used;
   hold.undetected_error_sigmas = undetected;
   status = hold_->Apply(hold, *tracker_, &report->message, &report->alarm_held);
@@ -539,8 +554,10 @@ void FullPoseStage::Update(double t, const Eigen::VectorXd& readings, PoseReport
           fit_.A, fit_.covariance, used_, thresholds_.Chi2(num_used - 6),
           options_.alarm_release_max_undetected_sigmas, thresholds_.integrity, shift_cap_);
     }
+    // The sampling jitter as in the planar path: the fit is at t_m only to
+    // within it.
     const Pose2 planar = fit_.pose.Planar();
-    tracker_->Update(t_m, planar, PlanarBlock(told));
+    tracker_->Update(t_m, planar, PlanarBlock(told) + prediction.jitter);
     const Eigen::Vector3d z(fit_.pose.z, fit_.pose.roll_rad, fit_.pose.pitch_rad);
     Eigen::Matrix3d R;
     for (int r = 0; r < 3; ++r)

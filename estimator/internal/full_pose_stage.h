@@ -78,7 +78,11 @@
 //   6. the prediction: the planar constant-velocity tracker (tracker.h) on
 //      the fit's (x, y, heading) block, and a random walk on (z, roll,
 //      pitch) whose rates are bounded by the seam (IC 9254: 5 deg over
-//      rolls 20 ft wide, at the machine's speed limit);
+//      rolls 20 ft wide, at the machine's speed limit); as in the planar
+//      path, the sampling-time jitter's v v^T reading_time_jitter_s^2 (v the
+//      track's velocity) is added to the prediction's (x, y, heading) block
+//      (so every test against it, the isolation's prior, the passage and the
+//      hold see it) and to the covariance the tracker is told;
 //   7. the report: pose and covariance (x, y, heading) at the row time
 //      (row_time_report.h), full_pose, full_covariance (6 x 6, Pose3's
 //      order), attitude_source kCables.
@@ -128,7 +132,12 @@ class FullPoseStage {
     bool have = false;   // a track at t_m
     bool prior = false;  // warmed up: usable for tests and isolation
     Pose3 pose;
+    // Includes `jitter` on the (x, y, heading) block.
     Matrix6d covariance = Matrix6d::Zero();
+    // The sampling-time jitter along the track's velocity v (x, y, heading):
+    // v v^T reading_time_jitter_s^2, as in the planar path; zero without a
+    // track.
+    Eigen::Matrix3d jitter = Eigen::Matrix3d::Zero();
   };
   Prediction6 Predict(double t_m) const;
   // Chi-square of `pose` (covariance P) against the prediction (6 dof).
@@ -156,7 +165,9 @@ class FullPoseStage {
     bool in_passage = false;
     double hpl_floor = 0.0, heading_pl_floor = 0.0;
   };
-  PassageResult Passage(double t_m, int num_used, double undetected, std::string* message);
+  // `jitter`: the prediction's sampling-jitter term (x, y, heading).
+  PassageResult Passage(double t_m, int num_used, double undetected, const Eigen::Matrix3d& jitter,
+                        std::string* message);
   // The pre-passage track (planar track + attitude) coasted to t_m; false
   // without one.
   bool CoastPassageTrack(double t_m, Pose3* pose, Matrix6d* covariance) const;
