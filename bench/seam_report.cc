@@ -25,7 +25,8 @@
 // (options.full_pose_from_cables) on the ten-cable 3-D layout and the 5- and
 // 6-cable ones: RMS error over the Cramer-Rao bound per state, the 6-D NEES,
 // protection-level misses, availability, and the delay to exclude a 10-sigma
-// jump on each cable; the six-state undetected-error bound along the
+// jump on each cable, both also under the paper's error model (ten_3d, the
+// estimator told it as the planar rows are); the six-state undetected-error bound along the
 // maneuvers fault-free (ten_3d and its eight-cable subset), and slow faults
 // (ramps on each cable of ten_3d) with the rows trusted beyond 5 sigma or a
 // level.
@@ -140,9 +141,11 @@ struct Config {
   double inclinometer_lag_s = 0.0;  // the simulated sensor's first-order lag
 };
 
-// One run: a maneuver on a seam, one seed.
-void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuver_name, int seed,
-         Stats* st) {
+// The simulated readings of one run of a configuration (a maneuver on a
+// seam, one seed): the paper's error model (static errors, the 5 Hz hold) or
+// the exact 3-D readings (to which Run adds white noise).
+wp::SimulationResult SimulateConfig(const Config& c, const wp::SeamOptions& seam,
+                                    const std::string& maneuver_name, int seed) {
   wp::Maneuver m;
   wp::Maneuver::Reference(maneuver_name, &m);
   const wp::Maneuver mu = m.InUnits(c.layout.units);
@@ -158,12 +161,27 @@ void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuv
   const wp::Trajectory trajectory = wp::Trajectory::FromManeuver(mu);
   wp::Status s = wp::Simulate(c.layout, trajectory, trajectory.SampleTimes(5.0), so, &run);
   CHECK(s.ok()) << s.ToString();
-  wp::Layout layout = c.layout;
-  if (c.inclinometer) layout.inclinometer = wp::Inclinometer{0.1, 0.0, 0.0};
-  wp::PoseEstimatorOptions eo;
+  return run;
+}
+
+// `eo` told the configuration's error model: white_error_fraction 0 for the
+// paper's (its budget is static), 1 for white noise, and the simulated hold
+// (reading delay and sampling jitter).
+wp::PoseEstimatorOptions ErrorModelOptions(const Config& c, const wp::SimulationResult& run,
+                                           wp::PoseEstimatorOptions eo) {
   eo.white_error_fraction = c.paper ? 0.0 : 1.0;
   eo.reading_delay_s = run.reading_delay_s;
   eo.reading_time_jitter_s = run.reading_time_jitter_s;
+  return eo;
+}
+
+// One run: a maneuver on a seam, one seed.
+void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuver_name, int seed,
+         Stats* st) {
+  const wp::SimulationResult run = SimulateConfig(c, seam, maneuver_name, seed);
+  wp::Layout layout = c.layout;
+  if (c.inclinometer) layout.inclinometer = wp::Inclinometer{0.1, 0.0, 0.0};
+  const wp::PoseEstimatorOptions eo = ErrorModelOptions(c, run, wp::PoseEstimatorOptions());
   wp::PoseEstimator estimator(layout, eo);
   CHECK(estimator.status().ok()) << estimator.status().ToString();
   std::mt19937_64 rng(1000003ULL * static_cast<uint64_t>(seed) + 17);
@@ -271,10 +289,16 @@ Eigen::Matrix<double, 6, 1> FullError(const wp::PoseReport& rep, const wp::Pose3
   return e;
 }
 
+// One run of the full pose: white reading noise, or (paper) the paper's
+// error model through the simulator with the estimator told it, exactly as
+// Run's paper configuration.
 void RunFull(const wp::Layout& layout, const wp::SeamOptions& seam,
-             const std::string& maneuver_name, int seed, FullStats* st) {
-  const wp::SimulationResult run = SimulateWhite(layout, seam, maneuver_name, seed);
-  wp::PoseEstimator estimator(layout, FullPoseOptions());
+             const std::string& maneuver_name, int seed, bool paper, FullStats* st) {
+  const Config c{"", layout, false, true};
+  const wp::SimulationResult run = paper ? SimulateConfig(c, seam, maneuver_name, seed)
+                                         : SimulateWhite(layout, seam, maneuver_name, seed);
+  wp::PoseEstimator estimator(
+      layout, paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions());
   CHECK(estimator.status().ok()) << estimator.status().ToString();
   double nees_sum = 0;
   long nees_n = 0;
@@ -345,10 +369,14 @@ struct JumpStats {
   int max_delay = 0;
 };
 
-void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, int seed,
+// paper: the readings and the estimator as in RunFull's paper runs.
+void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, int seed, bool paper,
              JumpStats* st) {
-  wp::SimulationResult run = SimulateWhite(layout, seam, "advance", seed);
-  wp::PoseEstimator estimator(layout, FullPoseOptions());
+  const Config c{"", layout, false, true};
+  wp::SimulationResult run = paper ? SimulateConfig(c, seam, "advance", seed)
+                                   : SimulateWhite(layout, seam, "advance", seed);
+  wp::PoseEstimator estimator(
+      layout, paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions());
   constexpr double kJumpT = 30.0;
   int delay = -1, k = 0;
   bool wrong = false;
@@ -721,9 +749,51 @@ int main(int argc, char** argv) {
     for (const auto& [name, layout] : full_layouts) {
       FullStats st;
       for (const char* m : {"advance", "crosscut"})
-        for (int seed = 1; seed <= FLAGS_runs; ++seed) RunFull(layout, seam.options, m, seed, &st);
+        for (int seed = 1; seed <= FLAGS_runs; ++seed)
+          RunFull(layout, seam.options, m, seed, false, &st);
       md << FullRow(seam.name, name, st);
     }
+  }
+  md << "\n### The full pose from the cables alone under the paper's error model\n\n"
+     << "ten_3d as above, the readings through the simulator's paper error model (static errors "
+        "and the 5 Hz hold, SensorErrorModel::Paper()) and the estimator told it "
+        "(white_error_fraction 0, the hold's reading delay and sampling jitter), exactly as the "
+        "planar rows of \"The paper's error model\" above; both maneuvers, "
+     << FLAGS_runs
+     << " seeds each (the 5- and 6-cable layouts are refused by their geometry whatever the "
+        "errors). Columns as in the table above, but x ... hdg are the RMS error over the "
+        "white-noise Cramer-Rao bound of the same cables at the same true pose (each "
+        "transducer's sigma): the static errors are not white, so this ratio is not 1 by "
+        "construction; it says how far the paper's errors move the full pose compared with "
+        "white noise of the same sigma. The integrity figures are NEES (6 when the reported "
+        "covariance covers the error), >5σ, >HPL and >hdg PL.\n\n"
+     << "| seam | layout | att | trusted pct | x | y | z | roll | pitch | hdg | NEES | >5σ | >HPL "
+        "| >hdg PL | not ok pct | first invalid |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+        "--- | --- |\n";
+  for (const SeamCase& seam : seams) {
+    FullStats st;
+    for (const char* m : {"advance", "crosscut"})
+      for (int seed = 1; seed <= FLAGS_runs; ++seed)
+        RunFull(full_layouts[0].second, seam.options, m, seed, true, &st);
+    md << FullRow(seam.name, full_layouts[0].first, st);
+  }
+  md << "\nA jump of 10 sigma on one cable under the paper's error model: as in the next "
+        "table (the advance on the rolls along the entry and the gradient along +x, "
+     << FLAGS_runs
+     << " seeds per cable, the step from t = 30 s), the readings and the estimator as above; per "
+        "seam, summed over the ten cables. Columns as in the next table.\n\n"
+     << "| seam | runs | 0 | 1 | 2 | later | never | max delay | wrong | >5σ | >PL |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (int si : {1, 3}) {
+    JumpStats js;
+    const wp::Layout& ten = full_layouts[0].second;
+    for (int cable = 0; cable < ten.num_transducers(); ++cable)
+      for (int seed = 1; seed <= FLAGS_runs; ++seed)
+        RunJump(ten, seams[si].options, cable, seed, true, &js);
+    md << "| " << seams[si].name << " | " << js.runs << " | " << js.at[0] << " | " << js.at[1]
+       << " | " << js.at[2] << " | " << js.later << " | " << js.never << " | " << js.max_delay
+       << " | " << js.wrong << " | " << js.beyond_5sigma << " | " << js.beyond_pl << " |\n";
   }
   md << "\n### A jump of 10 sigma on one cable (ten_3d, full pose)\n\n"
      << "The advance on the 5 deg rolls along the entry and on the 5 deg gradient along +x, "
@@ -740,7 +810,7 @@ int main(int argc, char** argv) {
     for (int cable = 0; cable < ten.num_transducers(); ++cable) {
       JumpStats js;
       for (int seed = 1; seed <= FLAGS_runs; ++seed)
-        RunJump(ten, seams[si].options, cable, seed, &js);
+        RunJump(ten, seams[si].options, cable, seed, false, &js);
       md << "| " << seams[si].name << " | " << ten.transducers[cable].id << " | " << js.runs
          << " | " << js.at[0] << " | " << js.at[1] << " | " << js.at[2] << " | " << js.later
          << " | " << js.never << " | " << js.max_delay << " | " << js.wrong << " | "
