@@ -139,6 +139,9 @@ struct Config {
   bool inclinometer = false;
   bool paper = false;
   double inclinometer_lag_s = 0.0;  // the simulated sensor's first-order lag
+  // No inclinometer, the seam's attitude carried instead
+  // (PoseEstimatorOptions::level_seam_attitude_sigma_deg; 0: the flat seam).
+  double level_seam_sigma_deg = 0.0;
 };
 
 // The simulated readings of one run of a configuration (a maneuver on a
@@ -170,6 +173,7 @@ wp::SimulationResult SimulateConfig(const Config& c, const wp::SeamOptions& seam
 wp::PoseEstimatorOptions ErrorModelOptions(const Config& c, const wp::SimulationResult& run,
                                            wp::PoseEstimatorOptions eo) {
   eo.white_error_fraction = c.paper ? 0.0 : 1.0;
+  eo.level_seam_attitude_sigma_deg = c.level_seam_sigma_deg;
   eo.reading_delay_s = run.reading_delay_s;
   eo.reading_time_jitter_s = run.reading_time_jitter_s;
   return eo;
@@ -602,9 +606,10 @@ std::vector<std::string> Cells(const Config& c, const Stats& st, double unit_to_
           Num(st.max_e * unit_to_ft),
           Num(st.max_bound * unit_to_ft),
           Num(wp::RadToDeg(Rms(st.sum_h2, st.trusted))),
-          c.inclinometer ? Num(Rms(st.sum_z2, st.trusted) * unit_to_ft, 2) + " (" +
-                               Num(Rms(st.sum_zvar, st.trusted) * unit_to_ft, 2) + ")"
-                         : std::string("-"),
+          c.inclinometer || c.level_seam_sigma_deg > 0
+              ? Num(Rms(st.sum_z2, st.trusted) * unit_to_ft, 2) + " (" +
+                    Num(Rms(st.sum_zvar, st.trusted) * unit_to_ft, 2) + ")"
+              : std::string("-"),
           Num(nees_mean) + " +/- " + Num(nees_se, 2),
           std::to_string(st.beyond_5sigma) + " (" +
               Num(100.0 * st.beyond_5sigma / std::max(1L, st.trusted), 2) + " pct)",
@@ -615,7 +620,10 @@ std::vector<std::string> Cells(const Config& c, const Stats& st, double unit_to_
 std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
   std::ostringstream o;
   o << "| " << seam << " | " << c.layout_name << " | "
-    << (c.inclinometer ? "inclinometer" : "planar") << " | " << Num(st.max_attitude_deg, 2);
+    << (c.inclinometer               ? std::string("inclinometer")
+        : c.level_seam_sigma_deg > 0 ? "planar, seam " + Num(c.level_seam_sigma_deg) + " deg"
+                                     : std::string("planar"))
+    << " | " << Num(st.max_attitude_deg, 2);
   for (const std::string& cell : Cells(c, st, unit_to_ft)) o << " | " << cell;
   o << " |\n";
   return o.str();
@@ -692,6 +700,32 @@ int main(int argc, char** argv) {
     }
   if (listed == 0 && !FLAGS_full_pose_only) md << "None.\n\n";
   if (listed > 0) md << "\n";
+  // The planar model carrying the seam's attitude instead of detecting it.
+  if (!FLAGS_full_pose_only) {
+    md << "## No inclinometer, the seam's attitude carried (level_seam_attitude_sigma_deg 2.5)\n\n"
+       << "The layouts as shipped (no inclinometer), white reading noise, " << FLAGS_runs
+       << " seeds per maneuver, the estimator told that the machine, taken as level, may be "
+          "tilted by 2.5 deg (1-sigma; IC 9254's 5 deg as a 2-sigma bound): the attitude and "
+          "the floor model's height are carried in the covariance and the protection levels "
+          "(docs/ESTIMATOR.md, \"Seam\"), where the cables see the height it is refined by "
+          "them, and the attitude hypothesis is off. The alternative, for what the cables "
+          "cannot see of a tilt, to the `planar` rows above. Columns as in the first table.\n\n"
+       << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
+          "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const SeamCase& seam : seams) {
+      for (const auto& [name, layout] : layouts) {
+        if (name == "ten_3d") continue;
+        Config c{name, layout, false, false};
+        c.level_seam_sigma_deg = 2.5;
+        Stats st;
+        for (const char* m : {"advance", "crosscut"})
+          for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seam.options, m, seed, &st);
+        md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
+      }
+    }
+    md << "\n";
+  }
   // The inclinometer's lag, which the estimator does not model.
   if (!FLAGS_full_pose_only) {
     md << "## The inclinometer's lag (not modelled by the estimator)\n\n"
