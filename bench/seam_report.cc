@@ -529,11 +529,12 @@ struct SlowStats {
   std::vector<std::string> cases;  // the first few runs with a row beyond a level
 };
 
+// `eo`: the full pose's options (told the error model's whiteness and hold).
 void RunSlow(const wp::Layout& layout, const wp::SimulationResult& clean,
-             const std::string& maneuver_name, int seed, int cable, double rate, SlowStats* st) {
+             const std::string& maneuver_name, int seed, int cable, double rate,
+             const wp::PoseEstimatorOptions& eo, SlowStats* st) {
   std::mt19937_64 rng(7919ULL * static_cast<uint64_t>(seed) + 31ULL * cable + 5);
   const double onset = std::uniform_real_distribution<double>(10.0, 40.0)(rng);
-  const wp::PoseEstimatorOptions eo = FullPoseOptions();
   wp::PoseEstimator estimator(layout, eo);
   bool wrong = false, out = false, beyond = false;
   for (const wp::SimulatedSample& smp : clean.samples) {
@@ -915,35 +916,53 @@ int main(int argc, char** argv) {
         "weak | "
         "wrong | out |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
-  std::vector<std::string> slow_cases;
-  for (int si : {0, 1}) {
-    for (const char* m : {"advance", "crosscut"}) {
-      std::vector<wp::SimulationResult> clean;
-      for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
-        clean.push_back(SimulateWhite(ten, seams[si].options, m, seed));
-      for (double rate : rates) {
-        SlowStats ss;
-        for (int cable = 0; cable < ten.num_transducers(); ++cable)
-          for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
-            RunSlow(ten, clean[seed - 1], m, seed, cable, rate, &ss);
-        md << "| " << seams[si].name << " | " << m << " | " << Num(rate) << " | " << ss.runs
-           << " | " << Num(100.0 * ss.trusted_after / std::max(1L, ss.rows_after), 3) << " | "
-           << ss.beyond_5sigma << " (" << ss.beyond_fault_in << ", " << ss.beyond_weak << ", "
-           << ss.beyond_after_wrong << ") | " << ss.beyond_hpl << " | " << ss.beyond_hdg_pl << " | "
-           << Num(ss.worst_ratio, 2) << " | " << Num(Quantile(ss.hpl, 0.5)) << " / "
-           << Num(Quantile(ss.hpl, 0.99)) << " | " << ss.weak_rows << " | " << ss.wrong_runs
-           << " | " << ss.out_runs << " |\n";
-        for (const std::string& c : ss.cases) slow_cases.push_back(seams[si].name + ": " + c);
+  // One table of slow faults: the white readings or the paper's error model.
+  auto slow_table = [&](bool paper) {
+    std::vector<std::string> slow_cases;
+    const Config c{"ten_3d", ten, false, true};
+    for (int si : {0, 1}) {
+      for (const char* m : {"advance", "crosscut"}) {
+        std::vector<wp::SimulationResult> clean;
+        for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
+          clean.push_back(paper ? SimulateConfig(c, seams[si].options, m, seed)
+                                : SimulateWhite(ten, seams[si].options, m, seed));
+        for (double rate : rates) {
+          SlowStats ss;
+          for (int cable = 0; cable < ten.num_transducers(); ++cable)
+            for (int seed = 1; seed <= FLAGS_slow_runs; ++seed) {
+              const wp::SimulationResult& run = clean[seed - 1];
+              const wp::PoseEstimatorOptions eo =
+                  paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions();
+              RunSlow(ten, run, m, seed, cable, rate, eo, &ss);
+            }
+          md << "| " << seams[si].name << " | " << m << " | " << Num(rate) << " | " << ss.runs
+             << " | " << Num(100.0 * ss.trusted_after / std::max(1L, ss.rows_after), 3) << " | "
+             << ss.beyond_5sigma << " (" << ss.beyond_fault_in << ", " << ss.beyond_weak << ", "
+             << ss.beyond_after_wrong << ") | " << ss.beyond_hpl << " | " << ss.beyond_hdg_pl
+             << " | " << Num(ss.worst_ratio, 2) << " | " << Num(Quantile(ss.hpl, 0.5)) << " / "
+             << Num(Quantile(ss.hpl, 0.99)) << " | " << ss.weak_rows << " | " << ss.wrong_runs
+             << " | " << ss.out_runs << " |\n";
+          for (const std::string& w : ss.cases) slow_cases.push_back(seams[si].name + ": " + w);
+        }
       }
     }
-  }
-  md << "\n";
-  if (!slow_cases.empty()) {
-    md << "Runs with a trusted row beyond a level (the first row of the first three runs of each "
-          "row):\n\n";
-    for (const std::string& c : slow_cases) md << "- " << c << "\n";
     md << "\n";
-  }
+    if (!slow_cases.empty()) {
+      md << "Runs with a trusted row beyond a level (the first row of the first three runs of "
+            "each row):\n\n";
+      for (const std::string& w : slow_cases) md << "- " << w << "\n";
+      md << "\n";
+    }
+  };
+  slow_table(false);
+  md << "### Slow faults under the paper's error model (ten_3d, full pose)\n\n"
+     << "The same ramps on the paper's error model (static transducer and A/D errors, the 5 Hz "
+        "hold; the estimator told the hold and white_error_fraction 0), "
+     << FLAGS_slow_runs << " seeds per cable. Columns as above.\n\n"
+     << "| seam | maneuver | rate | runs | trusted after | >5σ | >HPL | >hdg PL | worst | HPL | "
+        "weak | wrong | out |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  slow_table(true);
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   md << "Run time " << Num(secs, 3) << " s.\n";
