@@ -100,19 +100,25 @@ TEST(AttitudeHypothesis, RecoversASmallTilt) {
   EXPECT_NEAR(pitch, -1.5, 0.3) << rep.message;
 }
 
-// The five-cable layout (inches; T5's attachment 30 in below the others'
-// height difference to its anchor) on IC 9254's 5 deg gradient, falling along
+// The five-cable layout (inches; T5 runs between heights 30 in apart, the
+// other four cables level) on IC 9254's 5 deg gradient, falling along
 // the advance: the level fit of the four cables at one height is exact at a
 // shifted pose, so the whole tilt shows on T5. Isolating T5 and reporting the
 // rest (what the estimator did: every row `excluded`, 0.47 ft off under a
 // 0.13 ft sigma, docs/SEAM.md) is the worst kind of error; the cables see one
 // direction of (z, pitch) and a seam tilt within its prior explains T5 as well
 // as a fault does, so every row is an alarm naming the tilt.
-TEST(AttitudeHypothesis, FiveCablesOnAGradientAlarmInsteadOfExcludingTheCableThatSeesIt) {
-  const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+// Default options told that the readings' errors are white (the tests'
+// Gaussian noise).
+PoseEstimatorOptions WhiteNoiseOptions() {
   PoseEstimatorOptions options;
   options.white_error_fraction = 1.0;
-  PoseEstimator estimator(layout, options);
+  return options;
+}
+
+TEST(AttitudeHypothesis, FiveCablesOnAGradientAlarmInsteadOfExcludingTheCableThatSeesIt) {
+  const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  PoseEstimator estimator(layout, WhiteNoiseOptions());
   ASSERT_TRUE(estimator.status().ok());
   std::mt19937_64 rng(6);
   const double pitch = DegToRad(5.0);
@@ -141,9 +147,7 @@ TEST(AttitudeHypothesis, FiveCablesOnAGradientAlarmInsteadOfExcludingTheCableTha
 TEST(AttitudeHypothesis, FiveCablesStillIsolateALargeFaultOnALevelMachine) {
   const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
   for (int faulty : {0, 4}) {
-    PoseEstimatorOptions options;
-    options.white_error_fraction = 1.0;
-    PoseEstimator estimator(layout, options);
+    PoseEstimator estimator(layout, WhiteNoiseOptions());
     ASSERT_TRUE(estimator.status().ok());
     std::mt19937_64 rng(7);
     int isolated_right = 0;
@@ -166,9 +170,7 @@ TEST(AttitudeHypothesis, FiveCablesStillIsolateALargeFaultOnALevelMachine) {
 // tracked attitude every row after it was an alarm.
 TEST(AttitudeHypothesis, AStepIsNotASeamTilt) {
   const Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
-  PoseEstimatorOptions options;
-  options.white_error_fraction = 1.0;
-  PoseEstimator estimator(layout, options);
+  PoseEstimator estimator(layout, WhiteNoiseOptions());
   ASSERT_TRUE(estimator.status().ok());
   std::mt19937_64 rng(8);
   int isolated_right = 0, alarms = 0;
