@@ -11,7 +11,6 @@
 namespace wirepose {
 namespace internal {
 namespace {
-double Square(double v) { return v * v; }
 constexpr double kMaxSeamAngleDeg = 10.0;  // twice IC 9254's typical 5 deg
 // The seam's attitude 1-sigma that weighs the directions the cables do not
 // tell apart: IC 9254's 5 deg as a 2-sigma bound (the 10 deg above are 4 of
@@ -76,9 +75,15 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   const Eigen::Vector3d g = d.asDiagonal() * (Bte - AtB.transpose() * P * Ate);
   const double chi2 = ete - Ate.dot(P * Ate);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(G);
+  // The tracked attitude in the same units; each seen direction may depart
+  // from it by the seam's rate over the time since, and both fits' noise.
+  const double dt = has_track_ ? std::max(0.0, t - track_t_) : 0.0;
+  const Eigen::Vector3d track_u = track_.cwiseQuotient(d);
+  const Eigen::Vector3d drift_var =
+      track_var_.cwiseQuotient(d.cwiseAbs2()) + (rate_ * dt).cwiseQuotient(d).cwiseAbs2();
   Eigen::Vector3d u = Eigen::Vector3d::Zero();
   Eigen::Vector3d u_var = Eigen::Vector3d::Zero();  // of u's components (seam units)
-  double explained = 0.0;
+  double explained = 0.0, step_chi2 = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double lambda = eig.eigenvalues()[k];
     if (!(lambda >= kSeenInformation)) continue;
@@ -88,21 +93,9 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
     u_var += v.cwiseAbs2() / lambda;
     explained += c * c / lambda;
     ++out.seen;
-  }
-  // Against the tracked attitude, on the directions seen: each departs by
-  // the seam's rate over the time since, and both fits' noise.
-  double step_chi2 = 0.0;
-  if (has_track_ && out.seen > 0) {
-    const double dt = std::max(0.0, t - track_t_);
-    const Eigen::Vector3d du = (d.cwiseProduct(u) - track_).cwiseQuotient(d);
-    const Eigen::Vector3d rate = (rate_ * dt).cwiseQuotient(d);
-    const Eigen::Vector3d track_var = track_var_.cwiseQuotient(d.cwiseAbs2());
-    for (int k = 0; k < 3; ++k) {
-      const double lambda = eig.eigenvalues()[k];
-      if (!(lambda >= kSeenInformation)) continue;
-      const Eigen::Vector3d v = eig.eigenvectors().col(k);
-      const double var = 1.0 / lambda + v.cwiseAbs2().dot(track_var + rate.cwiseAbs2());
-      step_chi2 += Square(v.dot(du)) / var;
+    if (has_track_) {
+      const double step = c / lambda - v.dot(track_u);
+      step_chi2 += step * step / (1.0 / lambda + v.cwiseAbs2().dot(drift_var));
     }
   }
   out.sudden = thresholds.Inconsistent(step_chi2, out.seen);
