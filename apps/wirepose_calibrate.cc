@@ -70,12 +70,19 @@ DEFINE_string(truth, "",
               "reading times; without it the poses are estimated too (self-calibration)");
 DEFINE_string(solve, "",
               "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
-              "zero_length, scale, time_offset; or auto: the candidate list that predicts "
-              "held-out time blocks of the rows best (blocked cross-validation)");
+              "zero_length, scale, endpoint_zero_length, endpoint_scale (a term per anchor "
+              "and per attachment, summed along each transducer), time_offset; or auto: the "
+              "candidate list that predicts held-out time blocks of the rows best (blocked "
+              "cross-validation)");
 DEFINE_string(solve_candidates, "",
               "geometric --solve=auto: the candidate lists, ';' between them, 'none' = the "
               "layout as it is (default: none and zero_length with every combination of "
               "scale, attachments, anchors)");
+DEFINE_bool(endpoint_terms, false,
+            "geometric --solve=auto: the default candidates also with endpoint_zero_length "
+            "(and endpoint_scale) in place of zero_length (and scale), for transducers that are "
+            "ranges between radios (UWB: a range's bias is the sum of both radios' antenna "
+            "delays)");
 DEFINE_int32(cv_folds, 5, "geometric --solve=auto: time blocks of the cross-validation");
 DEFINE_int32(cv_max_rows, 1000, "geometric --solve=auto: rows of each block's fit at most");
 DEFINE_double(max_std_dev_sigmas, 3.0,
@@ -329,6 +336,11 @@ int RunGeometric() {
     s = wirepose::ParseCalibrationParameterSet(FLAGS_solve, &options.solve);
     if (!s.ok()) return Fail(s.message());
   }
+  if (FLAGS_endpoint_terms && !options.solve_auto)
+    return Fail("--endpoint_terms needs --solve=auto (a list names endpoint_zero_length itself)");
+  if (FLAGS_endpoint_terms && !FLAGS_solve_candidates.empty())
+    return Fail("--endpoint_terms adds to the default candidates: not with --solve_candidates");
+  options.endpoint_candidates = FLAGS_endpoint_terms;
   if (FLAGS_cv_folds < 2) return Fail("--cv_folds must be at least 2");
   if (FLAGS_cv_max_rows < 10) return Fail("--cv_max_rows must be at least 10");
   if (!(FLAGS_max_std_dev_sigmas > 0)) return Fail("--max_std_dev_sigmas must be > 0");

@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <sstream>
 
 #include "calibration/internal/calibrator.h"
@@ -64,6 +66,16 @@ class LinearManifold : public ceres::Manifold {
   Eigen::MatrixXd basis_;
 };
 
+// (d - zero_length - scale * reading) / sigma, the zero length and the scale
+// each the sum of the transducer's own number and its anchor's and its
+// attachment's endpoint terms (0 unless solved: then the sums are exact).
+template <typename T>
+T WhitenedResidual(const T& d, const T* const z[3], const T* const s[3], double reading,
+                   double inv_sigma) {
+  return (d - (z[0][0] + z[1][0] + z[2][0]) - (s[0][0] + s[1][0] + s[2][0]) * reading) *
+         inv_sigma;
+}
+
 // One reading at a pose that is a parameter (self-calibration) or a constant
 // (surveyed): (d(pose, anchor, attachment) - zero_length - scale * reading) /
 // sigma.
@@ -71,10 +83,12 @@ struct ReadingCost {
   double reading;
   double inv_sigma;
   template <typename T>
-  bool operator()(const T* pose, const T* anchor, const T* attachment, const T* zero_length,
-                  const T* scale, T* residual) const {
+  bool operator()(const T* pose, const T* anchor, const T* attachment, const T* z0, const T* z1,
+                  const T* z2, const T* s0, const T* s1, const T* s2, T* residual) const {
+    const T* const z[3] = {z0, z1, z2};
+    const T* const s[3] = {s0, s1, s2};
     residual[0] =
-        (CableDistance(pose, anchor, attachment) - zero_length[0] - scale[0] * reading) * inv_sigma;
+        WhitenedResidual(CableDistance(pose, anchor, attachment), z, s, reading, inv_sigma);
     return true;
   }
 };
@@ -88,8 +102,8 @@ struct TimedReadingCost {
   double reading;
   double inv_sigma;
   template <typename T>
-  bool operator()(const T* dt, const T* anchor, const T* attachment, const T* zero_length,
-                  const T* scale, T* residual) const {
+  bool operator()(const T* dt, const T* anchor, const T* attachment, const T* z0, const T* z1,
+                  const T* z2, const T* s0, const T* s1, const T* s2, T* residual) const {
     const std::vector<double>& ts = truth->t;
     T pose[3];
     if (ts.size() == 1) {
@@ -107,14 +121,19 @@ struct TimedReadingCost {
       pose[1] = T(a.y) + u * T(b.y - a.y);
       pose[2] = T(a.heading_rad) + u * T(b.heading_rad - a.heading_rad);
     }
+    const T* const z[3] = {z0, z1, z2};
+    const T* const s[3] = {s0, s1, s2};
     residual[0] =
-        (CableDistance(pose, anchor, attachment) - zero_length[0] - scale[0] * reading) * inv_sigma;
+        WhitenedResidual(CableDistance(pose, anchor, attachment), z, s, reading, inv_sigma);
     return true;
   }
 };
 
-using ReadingCostFunction = ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1>;
-using TimedCostFunction = ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1>;
+using ReadingCostFunction =
+    ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1, 1, 1, 1, 1>;
+using TimedCostFunction =
+    ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1, 1, 1, 1, 1>;
+constexpr int kCostBlocks = 9;  // pose or time offset, anchor, attachment, 3 zero, 3 scale
 
 // A survey prior on the coordinates of one block: w_k (x_k - surveyed_k) for
 // every coordinate k with a weight w_k = 1 / sigma_k (0 elsewhere).
@@ -300,6 +319,33 @@ Status Calibrator::Setup() {
   dt_block_ = static_cast<int>(blocks_.size());
   blocks_.push_back(scalar_block(LayoutParameter::Kind::kTimeOffset, -1, "time_offset_s", "",
                                  layout_.time_offset_s, std::nullopt, solve.time_offset));
+  // Endpoint terms (0 and held unless solved), after every layout number.
+  auto endpoint_block = [&](LayoutParameter::Kind kind, int index, bool of_attachment,
+                            const std::string& id, bool free) {
+    const bool zero = kind == LayoutParameter::Kind::kZeroLength;
+    ParamBlock b = scalar_block(kind, index, id, zero ? "zero_length_term" : "scale_term", 0.0,
+                                std::nullopt, free);
+    b.endpoint = true;
+    b.of_attachment = of_attachment;
+    blocks_.push_back(b);
+    return static_cast<int>(blocks_.size()) - 1;
+  };
+  for (size_t a = 0; a < layout_.anchors.size(); ++a) {
+    const int ai = static_cast<int>(a);
+    const std::string& id = layout_.anchors[a].id;
+    anchor_zero_block_.push_back(endpoint_block(LayoutParameter::Kind::kZeroLength, ai, false, id,
+                                                solve.endpoint_zero_length));
+    anchor_scale_block_.push_back(
+        endpoint_block(LayoutParameter::Kind::kScale, ai, false, id, solve.endpoint_scale));
+  }
+  for (size_t m = 0; m < layout_.attachments.size(); ++m) {
+    const int mi = static_cast<int>(m);
+    const std::string& id = layout_.attachments[m].id;
+    attachment_zero_block_.push_back(endpoint_block(LayoutParameter::Kind::kZeroLength, mi, true,
+                                                    id, solve.endpoint_zero_length));
+    attachment_scale_block_.push_back(
+        endpoint_block(LayoutParameter::Kind::kScale, mi, true, id, solve.endpoint_scale));
+  }
 
   // Gauge (self-calibration). A point on a fixed bearing from the first:
   // basis along the bearing (and z when free). Priors on the x, y of two
@@ -365,8 +411,59 @@ Status Calibrator::Setup() {
                       " keeps its initial z (only height differences reach a cable)");
     }
   }
+  // Endpoint terms: a transducer sees only the sum of its anchor's and its
+  // attachment's, so a term the terms before it (anchors, then attachments,
+  // in the order of use) already span is held at 0: one per connected group.
+  auto fix_endpoint_terms = [&](const std::vector<int>& anchor_term,
+                                const std::vector<int>& attachment_term, const char* what) {
+    const int m = layout_.num_transducers();
+    std::vector<int> order;  // blocks, in the order their rank is tested
+    std::vector<Eigen::VectorXd> incidence;
+    for (int a : anchors_used) {
+      order.push_back(anchor_term[a]);
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(m);
+      for (int i = 0; i < m; ++i) v[i] = layout_.transducers[i].anchor == a;
+      incidence.push_back(v);
+    }
+    for (int b : attachments_used) {
+      order.push_back(attachment_term[b]);
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(m);
+      for (int i = 0; i < m; ++i) v[i] = layout_.transducers[i].attachment == b;
+      incidence.push_back(v);
+    }
+    std::vector<Eigen::VectorXd> spanned;  // orthonormal
+    std::string held;
+    for (size_t k = 0; k < order.size(); ++k) {
+      ParamBlock& b = blocks_[order[k]];
+      if (b.tangent() == 0) continue;
+      Eigen::VectorXd r = incidence[k];
+      for (const Eigen::VectorXd& q : spanned) r -= q.dot(r) * q;
+      if (r.norm() > 1e-9 * incidence[k].norm()) {
+        spanned.push_back(r.normalized());
+        continue;
+      }
+      b.basis = SubsetBasis(1, {false});
+      gauge_fixed[order[k]] = true;
+      held += (held.empty() ? "" : ", ") + b.name;
+    }
+    if (!held.empty())
+      gauge.push_back(std::string(what) + " terms: " + held +
+                      " held at 0 (a transducer sees only the sum of its anchor's and its "
+                      "attachment's)");
+  };
+  if (solve.endpoint_zero_length)
+    fix_endpoint_terms(anchor_zero_block_, attachment_zero_block_, "zero_length");
+  if (solve.endpoint_scale) fix_endpoint_terms(anchor_scale_block_, attachment_scale_block_, "scale");
   for (size_t k = 0; k < gauge.size(); ++k) gauge_ += (k ? "; " : "") + gauge[k];
 
+  for (int a : anchors_used) {
+    blocks_[anchor_zero_block_[a]].used = solve.endpoint_zero_length;
+    blocks_[anchor_scale_block_[a]].used = solve.endpoint_scale;
+  }
+  for (int b : attachments_used) {
+    blocks_[attachment_zero_block_[b]].used = solve.endpoint_zero_length;
+    blocks_[attachment_scale_block_[b]].used = solve.endpoint_scale;
+  }
   for (int a : anchors_used) blocks_[anchor_block_[a]].used = true;
   for (int b : attachments_used) blocks_[attachment_block_[b]].used = true;
   for (int k : zero_block_) blocks_[k].used = true;
@@ -541,15 +638,35 @@ void Calibrator::CurrentPose(const Row& row, double pose[3]) const {
   pose[2] = p.heading_rad;
 }
 
+std::array<int, 3> Calibrator::ZeroBlocks(int transducer) const {
+  const Transducer& t = layout_.transducers[transducer];
+  return {zero_block_[transducer], anchor_zero_block_[t.anchor],
+          attachment_zero_block_[t.attachment]};
+}
+
+std::array<int, 3> Calibrator::ScaleBlocks(int transducer) const {
+  const Transducer& t = layout_.transducers[transducer];
+  return {scale_block_[transducer], anchor_scale_block_[t.anchor],
+          attachment_scale_block_[t.attachment]};
+}
+
+double Calibrator::ZeroLength(int transducer) const {
+  const std::array<int, 3> k = ZeroBlocks(transducer);
+  return blocks_[k[0]].value[0] + blocks_[k[1]].value[0] + blocks_[k[2]].value[0];
+}
+
+double Calibrator::Scale(int transducer) const {
+  const std::array<int, 3> k = ScaleBlocks(transducer);
+  return blocks_[k[0]].value[0] + blocks_[k[1]].value[0] + blocks_[k[2]].value[0];
+}
+
 double Calibrator::NormalizedResidual(const Measurement& m) const {
   const Transducer& t = layout_.transducers[m.transducer];
   double pose[3];
   CurrentPose(rows_[m.row], pose);
   const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
                                  blocks_[attachment_block_[t.attachment]].value.data());
-  return (d - blocks_[zero_block_[m.transducer]].value[0] -
-          blocks_[scale_block_[m.transducer]].value[0] * m.reading) /
-         t.sigma;
+  return (d - ZeroLength(m.transducer) - Scale(m.transducer) * m.reading) / t.sigma;
 }
 
 double Calibrator::PriorChi2(int* num_priors) const {
@@ -579,19 +696,19 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
     if (!m.active) continue;
     const Transducer& t = layout_.transducers[m.transducer];
     Row& row = rows_[m.row];
-    double* anchor = blocks_[anchor_block_[t.anchor]].value.data();
-    double* attachment = blocks_[attachment_block_[t.attachment]].value.data();
-    double* zero = blocks_[zero_block_[m.transducer]].value.data();
-    double* scale = blocks_[scale_block_[m.transducer]].value.data();
+    std::vector<double*> params = {timed_ ? blocks_[dt_block_].value.data() : row.pose,
+                                   blocks_[anchor_block_[t.anchor]].value.data(),
+                                   blocks_[attachment_block_[t.attachment]].value.data()};
+    for (int k : ZeroBlocks(m.transducer)) params.push_back(blocks_[k].value.data());
+    for (int k : ScaleBlocks(m.transducer)) params.push_back(blocks_[k].value.data());
     if (timed_) {
       problem.AddResidualBlock(new TimedCostFunction(new TimedReadingCost{truth_, row.t, m.reading,
                                                                           data_weight_ / t.sigma}),
-                               loss, blocks_[dt_block_].value.data(), anchor, attachment, zero,
-                               scale);
+                               loss, params);
     } else {
       problem.AddResidualBlock(
           new ReadingCostFunction(new ReadingCost{m.reading, data_weight_ / t.sigma}), loss,
-          row.pose, anchor, attachment, zero, scale);
+          params);
     }
     loss_used = loss_used || loss != nullptr;
   }
@@ -666,16 +783,24 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3], doubl
                                      Eigen::RowVectorXd* j_calib, Eigen::RowVector3d* j_pose,
                                      double* residual) const {
   const Transducer& tr = layout_.transducers[transducer];
-  const ParamBlock* parts[5] = {
-      nullptr, &blocks_[anchor_block_[tr.anchor]], &blocks_[attachment_block_[tr.attachment]],
-      &blocks_[zero_block_[transducer]], &blocks_[scale_block_[transducer]]};
+  const std::array<int, 3> zero = ZeroBlocks(transducer), scale = ScaleBlocks(transducer);
+  const ParamBlock* parts[kCostBlocks] = {nullptr,
+                                          &blocks_[anchor_block_[tr.anchor]],
+                                          &blocks_[attachment_block_[tr.attachment]],
+                                          &blocks_[zero[0]],
+                                          &blocks_[zero[1]],
+                                          &blocks_[zero[2]],
+                                          &blocks_[scale[0]],
+                                          &blocks_[scale[1]],
+                                          &blocks_[scale[2]]};
   double pose_copy[3] = {pose[0], pose[1], pose[2]};
-  const double* params[5];
+  const double* params[kCostBlocks];
   params[0] = timed_ ? blocks_[dt_block_].value.data() : pose_copy;
   if (timed_) parts[0] = &blocks_[dt_block_];
-  for (int k = 1; k < 5; ++k) params[k] = parts[k]->value.data();
-  double J0[3], J1[3], J2[3], J3[1], J4[1];
-  double* jac[5] = {J0, J1, J2, J3, J4};
+  for (int k = 1; k < kCostBlocks; ++k) params[k] = parts[k]->value.data();
+  double J0[3], J1[3], J2[3], J3[kCostBlocks - 3];
+  double* jac[kCostBlocks] = {J0, J1, J2};
+  for (int k = 3; k < kCostBlocks; ++k) jac[k] = &J3[k - 3];
   if (timed_) {
     TimedCostFunction cf(new TimedReadingCost{truth_, t, reading, data_weight_ / tr.sigma});
     cf.Evaluate(params, residual, jac);
@@ -684,7 +809,7 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3], doubl
     cf.Evaluate(params, residual, jac);
   }
   j_calib->setZero(num_calib_columns_ + num_consider_columns_);
-  for (int k = 0; k < 5; ++k) {
+  for (int k = 0; k < kCostBlocks; ++k) {
     const ParamBlock* b = parts[k];
     if (b == nullptr) continue;
     const int ambient = static_cast<int>(b->value.size());
@@ -777,6 +902,13 @@ std::string Calibrator::ColumnName(int column) const {
 double Calibrator::LengthEquivalent(int column) const {
   for (const ParamBlock& b : blocks_) {
     if (!b.used || column < b.first_column || column >= b.first_column + b.tangent()) continue;
+    if (b.kind == LayoutParameter::Kind::kScale && b.endpoint) {
+      double range = 0.0;  // the longest of the transducers the term reaches
+      for (const Transducer& t : layout_.transducers)
+        if ((b.of_attachment ? t.attachment : t.anchor) == b.index)
+          range = std::max(range, t.range);
+      return range;
+    }
     if (b.kind == LayoutParameter::Kind::kScale) return layout_.transducers[b.index].range;
     if (b.kind == LayoutParameter::Kind::kTimeOffset) return rms_speed_;
     return 1.0;
@@ -814,8 +946,7 @@ bool Calibrator::Reachable(const Pose2& p) const {
     const double pose[3] = {p.x, p.y, p.heading_rad};
     const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
                                    blocks_[attachment_block_[t.attachment]].value.data());
-    const double reading =
-        (d - blocks_[zero_block_[k]].value[0]) / blocks_[scale_block_[k]].value[0];
+    const double reading = (d - ZeroLength(k)) / Scale(k);
     if (!(reading >= 0 && reading <= t.range)) return false;
   }
   return true;
@@ -1280,9 +1411,10 @@ GeometricCalibrationResult Calibrator::Run() {
       p.value = b.value[i];
       p.std_dev = std::sqrt(std::max(block_cov(i, i), 0.0));
       p.prior_sigma = b.prior_sigma[i];
-      // A limit in the parameter's own units.
-      p.limit =
-          equivalent > 0 ? length_limit / equivalent : std::numeric_limits<double>::infinity();
+      // A limit in the parameter's own units. An endpoint term's share of a
+      // sum is the gauge's choice: the sums are checked below.
+      p.limit = equivalent > 0 && !b.endpoint ? length_limit / equivalent
+                                              : std::numeric_limits<double>::infinity();
       if (p.prior_sigma > 0) p.limit = std::max(p.limit, p.prior_sigma);
       if (!(p.std_dev <= p.limit)) {
         for (int c = 0; c < b.tangent(); ++c)
@@ -1293,6 +1425,32 @@ GeometricCalibrationResult Calibrator::Run() {
       params.push_back(p);
     }
   }
+  // What the layout carries from endpoint terms: each transducer's summed
+  // zero length and scale, under the same limits.
+  for (int i = 0; i < layout_.num_transducers(); ++i) {
+    for (const bool zero : {true, false}) {
+      Eigen::VectorXd sum = Eigen::VectorXd::Zero(C);
+      std::vector<int> columns;
+      bool endpoint = false;
+      for (int k : zero ? ZeroBlocks(i) : ScaleBlocks(i)) {
+        const ParamBlock& b = blocks_[k];
+        if (!b.used || b.tangent() == 0) continue;
+        sum.segment(b.first_column, b.tangent()) += b.basis.row(0).transpose();
+        endpoint = endpoint || b.endpoint;
+        for (int c = 0; c < b.tangent(); ++c) columns.push_back(b.first_column + c);
+      }
+      if (!endpoint) continue;
+      const double sd = std::sqrt(std::max(sum.dot(cov.topLeftCorner(C, C) * sum), 0.0));
+      const double limit = zero ? length_limit : length_limit / layout_.transducers[i].range;
+      if (sd <= limit) continue;
+      too_loose.insert(too_loose.end(), columns.begin(), columns.end());
+      loose_text += (loose_text.empty() ? "" : ", ") + layout_.transducers[i].id +
+                    (zero ? ".zero_length" : ".scale") + " (the sum of its ends' terms) +- " +
+                    Significant(sd, 3) + " (limit " + Significant(limit, 3) + ")";
+    }
+  }
+  std::sort(too_loose.begin(), too_loose.end());
+  too_loose.erase(std::unique(too_loose.begin(), too_loose.end()), too_loose.end());
   if (!too_loose.empty())
     return Refuse(info, too_loose,
                   "standard deviations above their limits: " + loose_text + "; a limit is " +
@@ -1317,22 +1475,33 @@ GeometricCalibrationResult Calibrator::Run() {
     out.attachments[b].xyz_machine = Eigen::Vector3d(v[0], v[1], v[2]);
   }
   for (int i = 0; i < out.num_transducers(); ++i) {
-    out.transducers[i].zero_length = blocks_[zero_block_[i]].value[0];
-    out.transducers[i].scale = blocks_[scale_block_[i]].value[0];
+    out.transducers[i].zero_length = ZeroLength(i);
+    out.transducers[i].scale = Scale(i);
   }
   out.time_offset_s = blocks_[dt_block_].value[0];
   out.calibration_region = Region();
   // Covariance in layout numbers: every coordinate a solved or considered
-  // direction moves.
+  // direction moves (a transducer's zero length and scale through its own
+  // number and its endpoint terms).
   {
     std::vector<LayoutParameter> which;
     std::vector<Eigen::RowVectorXd> map_rows;  // ambient coordinate <- tangent columns
+    auto add_directions = [&](const ParamBlock& b, int i, Eigen::RowVectorXd* m) {
+      if (!b.used) return;
+      if (b.tangent() > 0) m->segment(b.first_column, b.tangent()) += b.basis.row(i);
+      if (b.considered() > 0) m->segment(b.first_consider, b.considered()) += b.consider.row(i);
+    };
     for (const ParamBlock& b : blocks_) {
-      if (!b.used) continue;
+      if (!b.used || b.endpoint) continue;
       for (int i = 0; i < static_cast<int>(b.value.size()); ++i) {
         Eigen::RowVectorXd m = Eigen::RowVectorXd::Zero(C + K);
-        if (b.tangent() > 0) m.segment(b.first_column, b.tangent()) = b.basis.row(i);
-        if (b.considered() > 0) m.segment(b.first_consider, b.considered()) = b.consider.row(i);
+        add_directions(b, i, &m);
+        if (b.kind == LayoutParameter::Kind::kZeroLength)
+          for (int k : {ZeroBlocks(b.index)[1], ZeroBlocks(b.index)[2]})
+            add_directions(blocks_[k], 0, &m);
+        if (b.kind == LayoutParameter::Kind::kScale)
+          for (int k : {ScaleBlocks(b.index)[1], ScaleBlocks(b.index)[2]})
+            add_directions(blocks_[k], 0, &m);
         if (m.norm() == 0.0) continue;
         which.push_back(LayoutParameter{
             b.kind, b.index,
@@ -1383,6 +1552,8 @@ std::string CalibrationParameterSet::ToString() const {
   add(attachments_z, "attachments_z");
   add(zero_length, "zero_length");
   add(scale, "scale");
+  add(endpoint_zero_length, "endpoint_zero_length");
+  add(endpoint_scale, "endpoint_scale");
   add(time_offset, "time_offset");
   return s;
 }
@@ -1405,12 +1576,17 @@ Status ParseCalibrationParameterSet(const std::string& list, CalibrationParamete
       set->zero_length = true;
     else if (item == "scale")
       set->scale = true;
+    else if (item == "endpoint_zero_length")
+      set->endpoint_zero_length = true;
+    else if (item == "endpoint_scale")
+      set->endpoint_scale = true;
     else if (item == "time_offset")
       set->time_offset = true;
     else
       return InvalidArgument("--solve: unknown parameter group '" + item +
                              "' (known: anchors, anchors_z, attachments, attachments_z, "
-                             "zero_length, scale, time_offset; or auto)");
+                             "zero_length, scale, endpoint_zero_length, endpoint_scale, "
+                             "time_offset; or auto)");
   }
   if (set->empty()) return InvalidArgument("--solve: empty list");
   return Status::Ok();
@@ -1425,6 +1601,40 @@ std::vector<CalibrationParameterSet> DefaultCalibrationCandidates() {
     s.scale = mask & 1;
     s.attachments = mask & 2;
     s.anchors = mask & 4;
+    out.push_back(s);
+  }
+  return out;
+}
+
+int NumEndpointTerms(const Layout& layout) {
+  // Connected groups of the bipartite graph anchors - attachments (union-find
+  // over the ends the transducers use).
+  const int na = static_cast<int>(layout.anchors.size());
+  std::vector<int> parent(na + layout.attachments.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> root = [&](int v) { return parent[v] == v ? v : parent[v] = root(parent[v]); };
+  std::vector<bool> used(parent.size(), false);
+  for (const Transducer& t : layout.transducers) {
+    used[t.anchor] = used[na + t.attachment] = true;
+    parent[root(t.anchor)] = root(na + t.attachment);
+  }
+  int ends = 0, groups = 0;
+  for (size_t v = 0; v < parent.size(); ++v) {
+    ends += used[v];
+    groups += used[v] && root(static_cast<int>(v)) == static_cast<int>(v);
+  }
+  return ends - groups;
+}
+
+std::vector<CalibrationParameterSet> DefaultCalibrationCandidates(const Layout& layout,
+                                                                  bool endpoint_terms) {
+  std::vector<CalibrationParameterSet> out = DefaultCalibrationCandidates();
+  if (!endpoint_terms || NumEndpointTerms(layout) >= layout.num_transducers()) return out;
+  const size_t n = out.size();
+  for (size_t k = 1; k < n; ++k) {
+    CalibrationParameterSet s = out[k];
+    std::swap(s.zero_length, s.endpoint_zero_length);
+    std::swap(s.scale, s.endpoint_scale);
     out.push_back(s);
   }
   return out;

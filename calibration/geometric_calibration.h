@@ -26,6 +26,12 @@
 //    frame: any shift or turn of the machine frame is absorbed by the poses);
 //  - anchors_z and attachments_z both solved, no anchor z prior: the first
 //    anchor keeps its z (only height differences reach a cable).
+// Endpoint terms (endpoint_zero_length, endpoint_scale; with or without
+// truth): a transducer sees only the sum of its anchor's and its
+// attachment's terms, so in each connected group of anchors and attachments
+// one term is held at 0 (the first, in the order anchors then attachments,
+// that the others already span). The calibrated layout carries each
+// transducer's summed zero length and scale, and their covariance.
 // With only one anchor solved-for, the first pose keeps its initial heading.
 //
 // The solve is robust: a Huber loss (options.huber_sigmas) first, then
@@ -75,24 +81,44 @@ struct CalibrationParameterSet {
   bool attachments_z = false;  // z of every attachment
   bool zero_length = false;    // per transducer
   bool scale = false;          // per transducer
-  bool time_offset = false;    // readings clock vs truth clock (needs truth)
+  // A zero length / scale term per anchor and per attachment, summed along
+  // every transducer that joins them: the model of a range between two
+  // radios, whose bias is the sum of both radios' antenna delays (UWB), with
+  // far fewer unknowns than a term per transducer when the anchors and
+  // attachments are shared. Exclusive with zero_length / scale (together they
+  // trade off and are refused).
+  bool endpoint_zero_length = false;
+  bool endpoint_scale = false;
+  bool time_offset = false;  // readings clock vs truth clock (needs truth)
 
   bool empty() const {
     return !(anchors || anchors_z || attachments || attachments_z || zero_length || scale ||
-             time_offset);
+             endpoint_zero_length || endpoint_scale || time_offset);
   }
   // "anchors,zero_length".
   std::string ToString() const;
 };
 
 // Parses a comma list of anchors, anchors_z, attachments, attachments_z,
-// zero_length, scale, time_offset.
+// zero_length, scale, endpoint_zero_length, endpoint_scale, time_offset.
 Status ParseCalibrationParameterSet(const std::string& list, CalibrationParameterSet* set);
 
 // The candidates --solve=auto tries when none are given: nothing (the layout
 // as it is), and every list of zero_length with any of scale, attachments
 // and anchors (8 lists).
 std::vector<CalibrationParameterSet> DefaultCalibrationCandidates();
+// With endpoint_terms (ranges between radios), and when the layout's
+// transducers share anchors and attachments so that the endpoint terms have
+// fewer independent unknowns than the transducers (NumEndpointTerms <
+// transducers): the 8 lists again with endpoint_zero_length (and
+// endpoint_scale) in place of zero_length (and scale), 17 candidates.
+// Otherwise the 9 above.
+std::vector<CalibrationParameterSet> DefaultCalibrationCandidates(const Layout& layout,
+                                                                  bool endpoint_terms);
+// Independent combinations of per-anchor and per-attachment terms the
+// transducers see (the rank of their incidence: anchors + attachments - the
+// number of connected groups).
+int NumEndpointTerms(const Layout& layout);
 // Parses "zero_length;zero_length,scale;..." (';' between lists; "none" is
 // the empty list).
 Status ParseCalibrationCandidates(const std::string& text,
@@ -153,8 +179,12 @@ struct GeometricCalibrationOptions {
 
   // --- Model choice (solve_auto) ---
   bool solve_auto = false;
-  // Empty: DefaultCalibrationCandidates().
+  // Empty: DefaultCalibrationCandidates(layout, endpoint_candidates).
   std::vector<CalibrationParameterSet> candidates;
+  // The default candidates include the endpoint lists: for transducers that
+  // are ranges between radios (UWB two-way ranging), whose bias is the sum of
+  // the two radios' antenna delays. A draw-wire's zero length is its own.
+  bool endpoint_candidates = false;
   // Time blocks of the rows; each is held out once.
   int cv_folds = 5;
   // Rows of each fold's fit at most (evenly subsampled).
@@ -173,7 +203,9 @@ struct CandidateScore {
   bool chosen = false;
 };
 struct CalibratedParameter {
-  std::string name;  // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s"
+  // "A1.x", "M9.z", "T3.zero_length", "T2.scale", "time_offset_s", or an
+  // endpoint term "A1.zero_length_term", "M2.scale_term".
+  std::string name;
   double initial = 0.0;
   double value = 0.0;
   double std_dev = 0.0;  // 1-sigma
@@ -185,7 +217,7 @@ struct GeometricCalibrationResult {
   Status status;
   Layout layout;  // the calibrated layout (the initial one on refusal)
   std::vector<CalibratedParameter> parameters;  // empty on refusal
-  std::string gauge;                            // how the frame was fixed ("" with truth poses)
+  std::string gauge;  // how the frame and the endpoint terms were fixed ("": not needed)
   int rows_in_log = 0;
   int rows_used = 0;
   int readings_used = 0;                 // in the final fit

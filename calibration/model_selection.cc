@@ -142,7 +142,7 @@ GeometricCalibrationResult SelectCalibrationModel(const Layout& initial,
   // cross-validated for its held-out residuals.
   std::vector<CalibrationParameterSet> candidates =
       !options.solve_auto          ? std::vector<CalibrationParameterSet>{options.solve}
-      : options.candidates.empty() ? DefaultCalibrationCandidates()
+      : options.candidates.empty() ? DefaultCalibrationCandidates(initial, options.endpoint_candidates)
                                    : options.candidates;
   if (truth == nullptr)
     candidates.erase(std::remove_if(candidates.begin(), candidates.end(),

@@ -15,6 +15,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct ParamBlock {
   std::string name;  // "A1", "T2", "time_offset_s" (report names)
   LayoutParameter::Kind kind = LayoutParameter::Kind::kAnchor;
   int index = -1;                   // anchor / attachment / transducer index
+  // An endpoint term (kind kZeroLength or kScale, index an anchor's or, with
+  // of_attachment, an attachment's): added to the transducers that use it.
+  bool endpoint = false;
+  bool of_attachment = false;
   std::vector<std::string> coords;  // ambient coordinate names ("x", "y", "z" or "")
   std::vector<double> value;
   std::vector<double> initial;
@@ -137,6 +142,12 @@ class Calibrator {
   double CorrelationRows() const;
 
   ParamBlock& AnchorBlock(int a) { return blocks_[anchor_block_[a]]; }
+  // The blocks a transducer's zero length (and scale) is the sum of: its
+  // own, its anchor's term and its attachment's term.
+  std::array<int, 3> ZeroBlocks(int transducer) const;
+  std::array<int, 3> ScaleBlocks(int transducer) const;
+  double ZeroLength(int transducer) const;
+  double Scale(int transducer) const;
 
   Layout layout_;  // a copy: sigmas and heights may be updated
   const ReadingsLog& log_;
@@ -152,6 +163,9 @@ class Calibrator {
 
   std::vector<ParamBlock> blocks_;
   std::vector<int> anchor_block_, attachment_block_, zero_block_, scale_block_;
+  // Endpoint terms per anchor / attachment.
+  std::vector<int> anchor_zero_block_, anchor_scale_block_, attachment_zero_block_,
+      attachment_scale_block_;
   int dt_block_ = -1;
   int num_calib_columns_ = 0;
   int num_consider_columns_ = 0;

@@ -89,6 +89,18 @@ grep -q '"transducers\[T1\].zero_length"' "$TMP/cal.json" || fail "no calibratio
 [ "$(grep -c ' 5 folds' "$TMP/auto.txt")" = 9 ] || fail "not 9 candidates: $(cat "$TMP/auto.txt")"
 [ "$(grep -c '<- chosen' "$TMP/auto.txt")" = 1 ] || fail "not one chosen: $(cat "$TMP/auto.txt")"
 grep -Eq '^  none +[0-9]' "$TMP/auto.txt" || fail "no figure for the layout as it is"
+# --endpoint_terms: the endpoint lists join the default candidates (the
+# nominal layout's 4 cables share 2 anchors and 2 attachments: 3 < 4 terms).
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=auto \
+  --endpoint_terms --out="$TMP/auto_ep.json" > "$TMP/auto_ep.txt" 2> "$TMP/err.txt" \
+  || fail "--endpoint_terms failed: $(cat "$TMP/err.txt")"
+[ "$(grep -c ' 5 folds' "$TMP/auto_ep.txt")" = 17 ] || fail "not 17 candidates: $(cat "$TMP/auto_ep.txt")"
+grep -Eq '^  endpoint_zero_length +[0-9]' "$TMP/auto_ep.txt" || fail "no endpoint list: $(cat "$TMP/auto_ep.txt")"
+if "$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+  --endpoint_terms --out="$TMP/none.json" 2> "$TMP/err.txt"; then fail "--endpoint_terms without auto accepted"; fi
+[ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -q -- "--endpoint_terms needs --solve=auto" "$TMP/err.txt" \
+  || fail "--endpoint_terms without auto: $(cat "$TMP/err.txt")"
+[ ! -e "$TMP/none.json" ] || fail "output written on error"
 # A prior in other units than the layout's: one line naming the key.
 sed 's/"id": "A1", "xyz": \[0.0, -4.0, 4.0\]/"id": "A1", "xyz": [0.0, -4.0, 4.0], "xyz_sigma": [100, 1, 1]/' \
   "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/bad_prior.json"
