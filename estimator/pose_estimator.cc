@@ -548,6 +548,18 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
     const Pose2 start = s.snapshot.pose;
     snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
                                 &robust_pose);
+    // Once the floor model has a reference, the refit with that height and
+    // the height's prior term must be consistent (m - 3 dof: z is one more
+    // unknown, its prior one more equation); otherwise what z took was a
+    // cable's fault, not the floor, and it is left to the tests.
+    if (s.attitude.has_reference() && s.snapshot.ok &&
+        s.thresholds.Inconsistent(s.snapshot.chi2 + s.attitude.FloorPriorChi2(),
+                                  s.snapshot.m - 3)) {
+      s.attitude.UndoRefineZ(&layout_);
+      s.fitter.solver().SetAttachments(layout_);
+      snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
+                                  &robust_pose);
+    }
   }
   if (!SnapshotUsable(t, m, snap.started)) return report_;
   // 4. Consistency tests, the snapshot's chi-square with the residual

@@ -108,9 +108,15 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
   if (var * info < 0.1) return false;
   const double gain = var * info / (1.0 + var * info);
   const double dz = gain * (bte / info);
-  // Not below one sample's information: the cables' errors are static in
-  // IC 9254's budget (white_error_fraction 0), so samples do not average them.
-  N_(0, 0) = std::max(var * (1.0 - gain), std::min(var, 1.0 / info));
+  refine_undo_z_ = z_;
+  refine_undo_N_ = N_;
+  // Not below one sample's information where the cables' view of z is not
+  // white: static reading errors (IC 9254's budget, white_error_fraction 0)
+  // do not average over samples, and neither does a level attitude assumed
+  // for a machine that may be tilted (its error enters every sample alike).
+  // White errors with a measured attitude do average (the Kalman update).
+  const double white = source_ == AttitudeSource::kInclinometer ? white_fraction_ : 0.0;
+  N_(0, 0) = std::max(var * (1.0 - gain), (1.0 - white) * std::min(var, 1.0 / info));
   // The cables' view of z is independent of the attitude's error.
   N_(0, 1) = N_(1, 0) = (1.0 - gain) * N_(0, 1);
   N_(0, 2) = N_(2, 0) = (1.0 - gain) * N_(0, 2);
@@ -118,6 +124,17 @@ bool SeamAttitude::RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A,
   z_ += dz;
   WriteAttachments(working);
   return true;
+}
+
+double SeamAttitude::FloorPriorChi2() const {
+  const double d = z_ - floor_z_;
+  return floor_z_var_ > 0 ? d * d / floor_z_var_ : 0.0;
+}
+
+void SeamAttitude::UndoRefineZ(Layout* working) {
+  z_ = refine_undo_z_;
+  N_ = refine_undo_N_;
+  WriteAttachments(working);
 }
 
 void SeamAttitude::Follow(const Pose2& pose) {

@@ -73,9 +73,15 @@ class SeamAttitude {
   // pose cannot absorb, b' = b - A P A^T b, gives the four-parameter
   // least-squares step in z, (b'.e) / |b'|^2 with variance 1 / |b'|^2, fused
   // with the floor model's z where the cables see it (within ~3x its sigma:
-  // (|b'|^2 var >= 0.1; else nothing changes), its variance not below 1 / |b'|^2: static
-  // cable errors do not average over samples). When it moves z by more than a tenth of its
-  // sigma, the working layout is re-tilted (returns true: refit).
+  // (|b'|^2 var >= 0.1; else nothing changes), its variance not below
+  // (1 - w) / |b'|^2, w = options.white_error_fraction with a measured
+  // attitude, else 0: static cable errors, or a level attitude assumed for a
+  // machine that may be tilted, do not average over samples; white errors do
+  // (the Kalman update), so a cable's slow drift cannot carry the height
+  // with it at a gain of a half each sample. When it moves z by more than a
+  // tenth of its sigma, the working layout is re-tilted (returns true: refit;
+  // the estimator undoes it, UndoRefineZ, when the refit with the height's
+  // prior term fails its chi-square once the floor model has a reference).
   // After the sample's first fit, when Select had no `near` (the first
   // sample, or after a track restart): the floor height and its variance at
   // the fitted pose rather than at the reference (the anchors' foot before
@@ -84,6 +90,13 @@ class SeamAttitude {
   bool Locate(const Pose2& pose, Layout* working);
   bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
                const Eigen::Matrix3d& P, const std::vector<uint8_t>& used, Layout* working);
+  // After a RefineZ that moved z: the floor model's share of the refit's
+  // chi-square, (z - floor z)^2 / its variance (the height's prior term), and
+  // the undo of that RefineZ (z and its covariance as they were; the working
+  // layout re-tilted).
+  bool has_reference() const { return has_reference_; }
+  double FloorPriorChi2() const;
+  void UndoRefineZ(Layout* working);
   // The floor model follows the machine: after a sample whose pose is
   // trusted, that sample's height at that pose becomes the reference the next
   // heights are carried from: the floor model's own (before the cables' view)
@@ -134,6 +147,8 @@ class SeamAttitude {
   // This sample's floor-model height and its variance, before the cables' view.
   double floor_z_ = 0.0, floor_z_var_ = 0.0;
   double white_fraction_ = 0.0;  // options.white_error_fraction
+  double refine_undo_z_ = 0.0;  // z_ and N_ before the last RefineZ
+  Eigen::Matrix3d refine_undo_N_ = Eigen::Matrix3d::Zero();
   double walk_per_unit_ = 0.0;   // floor height variance growth per unit moved
   // Variance of the floor height at (x, y) carried from the reference.
   double FloorVar(double x, double y) const;

@@ -232,8 +232,9 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
 // sigmas (1.6; the worst of all 64 sign patterns of constant or
 // length-proportional one-sigma errors: 2.0); fed back as if the errors were
 // white (white_error_fraction 1, where samples do average) the same readings
-// walk it off by 4.3 sigma (the seam report's five_in rows under the paper's
-// errors had z 28-34 in off under a 4.4 in sigma).
+// walk it off by more than 3 sigma (the seam report's five_in rows under the
+// paper's errors had z 28-34 in off under a 4.4 in sigma); some of those
+// samples are alarms (not counted), the trusted ones still walk.
 TEST(SeamAttitude, StaticErrorsDoNotWalkTheHeight) {
   Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
   layout.inclinometer = Inclinometer{0.1, 0.0, 0.0};
@@ -251,13 +252,53 @@ TEST(SeamAttitude, StaticErrorsDoNotWalkTheHeight) {
       const double sign[5] = {1, -1, 1, -1, -1};
       for (int i = 0; i < 5; ++i) r[i] += sign[i] * layout.transducers[i].sigma;
       const PoseReport& rep = estimator.Update(0.2 * k, r, Attitude(0, 0));
-      ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
+      if (white == 0) ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
+      if (!(rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded)) continue;
       const double sigma_z = std::sqrt(rep.full_covariance(kPoseZ, kPoseZ));
       worst[white] = std::max(worst[white], std::abs(rep.full_pose.z - truth.z) / sigma_z);
     }
   }
   EXPECT_LT(worst[0], 3.0);
   EXPECT_GT(worst[1], 3.0);  // the mechanism this guards against
+}
+
+// With white reading errors (white_error_fraction 1) and the attitude
+// measured, samples average, so the cables' view of the height does too: at
+// a standing machine the height's sigma falls well below one sample's, and
+// it stays honest (the final errors over their sigmas, across 40 runs, have
+// an RMS near 1). Without that averaging the height's gain stays near one
+// half, and a cable's slow drift walks it
+// (FaultCampaign.InclinometerHeightDoesNotFollowADrift).
+TEST(SeamAttitude, WhiteErrorsAverageTheHeight) {
+  Layout layout = testing_util::ShippedLayout("ic9254_five_in.json");
+  layout.inclinometer = Inclinometer{0.1, 0.0, 0.0};
+  PoseEstimatorOptions options;
+  options.white_error_fraction = 1.0;
+  const Pose3 truth(300, 10, 0.0, 0.0, 0.0, DegToRad(20));
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n01(0, 1);
+  double sum_sq = 0.0, first_sigma = 0.0, last_sigma = 0.0;
+  const int runs = 40;
+  for (int run = 0; run < runs; ++run) {
+    PoseEstimator estimator(layout, options);
+    ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+    for (int k = 0; k < 100; ++k) {
+      Eigen::VectorXd r = Readings3(layout, truth);
+      for (int i = 0; i < r.size(); ++i) r[i] += layout.transducers[i].sigma * n01(rng);
+      const PoseReport& rep = estimator.Update(0.2 * k, r, Attitude(0, 0));
+      const double sigma_z = std::sqrt(rep.full_covariance(kPoseZ, kPoseZ));
+      if (k == 0) first_sigma = sigma_z;
+      if (k == 99) {
+        last_sigma = sigma_z;
+        const double e = (rep.full_pose.z - truth.z) / sigma_z;
+        sum_sq += e * e;
+      }
+    }
+  }
+  EXPECT_LT(last_sigma, 0.5 * first_sigma);
+  const double rms = std::sqrt(sum_sq / runs);
+  EXPECT_GT(rms, 0.6);
+  EXPECT_LT(rms, 1.5);
 }
 
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {

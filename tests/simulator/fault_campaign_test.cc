@@ -169,15 +169,17 @@ TEST(FaultCampaign, EachCableLostInTurn) {
   EXPECT_GE(total.cr_trusted, 0.95 * total.cr_rows);
 }
 
-// A known gap (docs/ERROR_ANALYSIS.md, "The seam"): with the inclinometer
-// declared, the cables' view of the height (SeamAttitude::RefineZ, five or
-// more cables) takes in a drifting cable that sees z before the tests run,
-// and what it absorbed stays in the floor model's reference, so the pose is
-// 27 sigma off (14.3 in, under a 15.2 in HPL) once T5 is excluded. The
-// same case on the planar model (the seam taken as flat) stays within 3.3
-// sigma. When z becomes a state of the tests, exclusion and levels this
-// test's second half should fail, and be turned round.
-TEST(FaultCampaign, InclinometerKnownGapAFaultTheHeightAbsorbs) {
+// Was a known gap (docs/ERROR_ANALYSIS.md, "Faults with an inclinometer"):
+// with the inclinometer declared, the cables' view of the height
+// (SeamAttitude::RefineZ, five or more cables) took in a drifting cable that
+// sees z, and with white errors the height, whose variance never fell below
+// one sample's, followed it half way every sample into the floor model's
+// reference: the pose ended 27 sigma off (14.3 in, under a 15.2 in HPL) once
+// T5 was excluded. With white errors and a measured attitude the height's
+// variance now averages over samples (a Kalman update), so a drift shows in
+// the residuals instead: the same case stays within 5 sigma, as on the
+// planar model (3.3 sigma).
+TEST(FaultCampaign, InclinometerHeightDoesNotFollowADrift) {
   const std::string text = "six_in advance drift T5 40.52 -0.07661481166076019 seed 20266074";
   const LayoutSetup setup = Load("six_in");
   CaseSpec spec;
@@ -190,8 +192,29 @@ TEST(FaultCampaign, InclinometerKnownGapAFaultTheHeightAbsorbs) {
   with.inclinometer = true;
   const CaseResult tilted = RunCase(setup, spec, with);
   ASSERT_TRUE(tilted.error.empty()) << tilted.error;
-  EXPECT_GT(tilted.tally.beyond_5_sigma, 0) << tilted.worst_row;
-  EXPECT_GT(tilted.worst_sigma, 20.0) << tilted.worst_row;
+  EXPECT_EQ(tilted.tally.beyond_5_sigma, 0) << tilted.worst_row;
+  EXPECT_EQ(tilted.tally.beyond_hpl, 0) << tilted.worst_row;
+  EXPECT_LT(tilted.worst_sigma, 5.0) << tilted.worst_row;
+}
+
+// A height the refit cannot reconcile with the floor model is undone: under
+// the paper's static errors a stuck T5 (the cable that sees z best) went
+// into the height, then a healthy pair was excluded and the pose ended
+// 20 sigma off, 1.48 x its HPL. Now the refit with that height and the
+// height's prior term fails its chi-square, z is put back, and the stuck
+// cable is left to the tests: within 5 sigma and inside the levels.
+TEST(FaultCampaign, InclinometerHeightIsUndoneWhenTheRefitDisagrees) {
+  const LayoutSetup setup = Load("six_in");
+  CaseSpec spec;
+  ASSERT_TRUE(
+      ParseCase("six_in crosscut stuck T5 55.90 0 seed 20267353 paper", setup.layout, &spec).ok());
+  RunOptions with;
+  with.inclinometer = true;
+  const CaseResult r = RunCase(setup, spec, with);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.tally.beyond_hpl, 0) << r.worst_row;
+  EXPECT_EQ(r.tally.beyond_5_sigma, 0) << r.worst_row;
+  EXPECT_LT(r.worst_sigma, 5.0) << r.worst_row;
 }
 
 TEST(FaultCampaign, CaseTextRoundTripsAndBadTextIsRefused) {
