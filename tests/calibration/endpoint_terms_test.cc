@@ -21,17 +21,7 @@ using testing_util::SurveyOptions;
 // Four anchors and two attachments, every pair joined: 8 transducers whose
 // endpoint terms have 4 + 2 - 1 = 5 independent combinations.
 Layout RadioLayout() {
-  Layout l = testing_util::NominalLayout();
-  l.anchors.push_back({"A3", Eigen::Vector3d(-4, -9, 2)});
-  l.anchors.push_back({"A4", Eigen::Vector3d(-4, 9, 2)});
-  for (int a = 2; a < 4; ++a)
-    for (int b = 0; b < 2; ++b) {
-      Transducer t = l.transducers[0];
-      t.id = "T" + std::to_string(l.transducers.size() + 1);
-      t.anchor = a;
-      t.attachment = b;
-      l.transducers.push_back(t);
-    }
+  const Layout l = testing_util::FourAnchorEightCableLayout(testing_util::NominalLayout());
   EXPECT_TRUE(ValidateLayout(l, "radio layout").ok());
   return l;
 }

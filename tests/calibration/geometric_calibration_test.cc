@@ -8,6 +8,7 @@
 #include <string>
 
 #include "estimator/cable_model.h"
+#include "tests/calibration/simulated_survey.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -141,17 +142,7 @@ TEST(GeometricCalibration, SelfCalibrationWithOutliers) {
 // Four anchors, two attachments, eight cables: self-calibration of every
 // anchor (gauge: A1 fixed, A2 on its bearing) and every zero length.
 TEST(GeometricCalibration, SelfCalibrationOfEightCables) {
-  Layout nominal = testing_util::NominalLayout();
-  nominal.anchors.push_back({"A3", Eigen::Vector3d(-4, -9, 2)});
-  nominal.anchors.push_back({"A4", Eigen::Vector3d(-4, 9, 2)});
-  for (int a = 2; a < 4; ++a)
-    for (int b = 0; b < 2; ++b) {
-      Transducer t = nominal.transducers[0];
-      t.id = "T" + std::to_string(nominal.transducers.size() + 1);
-      t.anchor = a;
-      t.attachment = b;
-      nominal.transducers.push_back(t);
-    }
+  const Layout nominal = testing_util::FourAnchorEightCableLayout(testing_util::NominalLayout());
   ASSERT_TRUE(ValidateLayout(nominal, "eight cables").ok());
   Layout truth = nominal;
   truth.anchors[1].xyz_local.y() += 0.3;  // on its bearing (+y) from A1

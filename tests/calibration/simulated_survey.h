@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "calibration/survey_log.h"
@@ -35,6 +36,24 @@ struct SimulatedSurvey {
   ReadingsLog readings;
   TruthLog truth;
 };
+
+// The nominal layout with two more anchors, A3 (-4, -9, 2) and A4 (-4, 9,
+// 2), each joined to both attachments: four anchors, two attachments, eight
+// cables T1-T8.
+inline Layout FourAnchorEightCableLayout(const Layout& nominal) {
+  Layout l = nominal;
+  l.anchors.push_back({"A3", Eigen::Vector3d(-4, -9, 2)});
+  l.anchors.push_back({"A4", Eigen::Vector3d(-4, 9, 2)});
+  for (int a = 2; a < 4; ++a)
+    for (int b = 0; b < 2; ++b) {
+      Transducer t = l.transducers[0];
+      t.id = "T" + std::to_string(l.transducers.size() + 1);
+      t.anchor = a;
+      t.attachment = b;
+      l.transducers.push_back(t);
+    }
+  return l;
+}
 
 inline SimulatedSurvey SimulateSurvey(const Layout& truth_layout, const SurveyOptions& o,
                                       unsigned seed) {

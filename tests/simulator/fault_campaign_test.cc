@@ -169,6 +169,21 @@ TEST(FaultCampaign, EachCableLostInTurn) {
   EXPECT_GE(total.cr_trusted, 0.95 * total.cr_rows);
 }
 
+// A replayed case on one of the shipped layouts, with or without the
+// inclinometer: it must stay within 5 sigma and inside its levels.
+void ExpectWithinFiveSigmaAndLevels(const std::string& text, bool inclinometer) {
+  const LayoutSetup setup = Load(text.substr(0, text.find(' ')));
+  CaseSpec spec;
+  ASSERT_TRUE(ParseCase(text, setup.layout, &spec).ok()) << text;
+  RunOptions options;
+  options.inclinometer = inclinometer;
+  const CaseResult r = RunCase(setup, spec, options);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.tally.beyond_5_sigma, 0) << r.worst_row;
+  EXPECT_EQ(r.tally.beyond_hpl, 0) << r.worst_row;
+  EXPECT_LT(r.worst_sigma, 5.0) << r.worst_row;
+}
+
 // Was a known gap (docs/ERROR_ANALYSIS.md, "Faults with an inclinometer"):
 // with the inclinometer declared, the cables' view of the height
 // (SeamAttitude::RefineZ, five or more cables) took in a drifting cable that
@@ -181,20 +196,8 @@ TEST(FaultCampaign, EachCableLostInTurn) {
 // planar model (3.3 sigma).
 TEST(FaultCampaign, InclinometerHeightDoesNotFollowADrift) {
   const std::string text = "six_in advance drift T5 40.52 -0.07661481166076019 seed 20266074";
-  const LayoutSetup setup = Load("six_in");
-  CaseSpec spec;
-  ASSERT_TRUE(ParseCase(text, setup.layout, &spec).ok());
-  const CaseResult flat = RunCase(setup, spec, RunOptions());
-  ASSERT_TRUE(flat.error.empty()) << flat.error;
-  EXPECT_EQ(flat.tally.beyond_5_sigma, 0) << flat.worst_row;
-  EXPECT_EQ(flat.tally.beyond_hpl, 0) << flat.worst_row;
-  RunOptions with;
-  with.inclinometer = true;
-  const CaseResult tilted = RunCase(setup, spec, with);
-  ASSERT_TRUE(tilted.error.empty()) << tilted.error;
-  EXPECT_EQ(tilted.tally.beyond_5_sigma, 0) << tilted.worst_row;
-  EXPECT_EQ(tilted.tally.beyond_hpl, 0) << tilted.worst_row;
-  EXPECT_LT(tilted.worst_sigma, 5.0) << tilted.worst_row;
+  ExpectWithinFiveSigmaAndLevels(text, false);
+  ExpectWithinFiveSigmaAndLevels(text, true);
 }
 
 // A height the refit cannot reconcile with the floor model is undone: under
@@ -204,17 +207,7 @@ TEST(FaultCampaign, InclinometerHeightDoesNotFollowADrift) {
 // height's prior term fails its chi-square, z is put back, and the stuck
 // cable is left to the tests: within 5 sigma and inside the levels.
 TEST(FaultCampaign, InclinometerHeightIsUndoneWhenTheRefitDisagrees) {
-  const LayoutSetup setup = Load("six_in");
-  CaseSpec spec;
-  ASSERT_TRUE(
-      ParseCase("six_in crosscut stuck T5 55.90 0 seed 20267353 paper", setup.layout, &spec).ok());
-  RunOptions with;
-  with.inclinometer = true;
-  const CaseResult r = RunCase(setup, spec, with);
-  ASSERT_TRUE(r.error.empty()) << r.error;
-  EXPECT_EQ(r.tally.beyond_hpl, 0) << r.worst_row;
-  EXPECT_EQ(r.tally.beyond_5_sigma, 0) << r.worst_row;
-  EXPECT_LT(r.worst_sigma, 5.0) << r.worst_row;
+  ExpectWithinFiveSigmaAndLevels("six_in crosscut stuck T5 55.90 0 seed 20267353 paper", true);
 }
 
 TEST(FaultCampaign, CaseTextRoundTripsAndBadTextIsRefused) {
