@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <limits>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -158,6 +158,26 @@ class PriorCost : public ceres::CostFunction {
  private:
   std::vector<double> surveyed_, weight_;
 };
+
+// The connected group (a root end) of every end the transducers join, ends
+// numbered anchors first then num_anchors + attachment; -1 for an end no
+// transducer uses. A transducer sees only the sum of its two ends' terms, so
+// a group's terms have one combination fewer than its ends.
+std::vector<int> EndpointGroups(const Layout& layout) {
+  const int na = static_cast<int>(layout.anchors.size());
+  std::vector<int> parent(na + layout.attachments.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> root = [&](int v) { return parent[v] == v ? v : parent[v] = root(parent[v]); };
+  std::vector<bool> used(parent.size(), false);
+  for (const Transducer& t : layout.transducers) {
+    used[t.anchor] = used[na + t.attachment] = true;
+    parent[root(t.anchor)] = root(na + t.attachment);
+  }
+  std::vector<int> group(parent.size(), -1);
+  for (size_t v = 0; v < parent.size(); ++v)
+    if (used[v]) group[v] = root(static_cast<int>(v));
+  return group;
+}
 
 // Whether ambient coordinate i of a block is moved by its solved directions.
 bool Solved(const ParamBlock& b, int i) { return b.basis.rows() > i && b.basis.row(i).norm() > 0; }
@@ -412,36 +432,28 @@ Status Calibrator::Setup() {
     }
   }
   // Endpoint terms: a transducer sees only the sum of its anchor's and its
-  // attachment's, so a term the terms before it (anchors, then attachments,
-  // in the order of use) already span is held at 0: one per connected group.
+  // attachment's, so in each connected group the last term in the order of
+  // use (anchors, then attachments), which the others already span, is held
+  // at 0.
   auto fix_endpoint_terms = [&](const std::vector<int>& anchor_term,
                                 const std::vector<int>& attachment_term, const char* what) {
-    const int m = layout_.num_transducers();
-    std::vector<int> order;  // blocks, in the order their rank is tested
-    std::vector<Eigen::VectorXd> incidence;
+    const std::vector<int> group = EndpointGroups(layout_);
+    const int na = static_cast<int>(layout_.anchors.size());
+    std::vector<int> order, order_group;  // the terms' blocks and groups, in the order of use
     for (int a : anchors_used) {
       order.push_back(anchor_term[a]);
-      Eigen::VectorXd v = Eigen::VectorXd::Zero(m);
-      for (int i = 0; i < m; ++i) v[i] = layout_.transducers[i].anchor == a;
-      incidence.push_back(v);
+      order_group.push_back(group[a]);
     }
     for (int b : attachments_used) {
       order.push_back(attachment_term[b]);
-      Eigen::VectorXd v = Eigen::VectorXd::Zero(m);
-      for (int i = 0; i < m; ++i) v[i] = layout_.transducers[i].attachment == b;
-      incidence.push_back(v);
+      order_group.push_back(group[na + b]);
     }
-    std::vector<Eigen::VectorXd> spanned;  // orthonormal
+    std::vector<size_t> last(group.size(), 0);  // per group: its last term's position
+    for (size_t k = 0; k < order.size(); ++k) last[order_group[k]] = k;
     std::string held;
     for (size_t k = 0; k < order.size(); ++k) {
+      if (last[order_group[k]] != k) continue;
       ParamBlock& b = blocks_[order[k]];
-      if (b.tangent() == 0) continue;
-      Eigen::VectorXd r = incidence[k];
-      for (const Eigen::VectorXd& q : spanned) r -= q.dot(r) * q;
-      if (r.norm() > 1e-9 * incidence[k].norm()) {
-        spanned.push_back(r.normalized());
-        continue;
-      }
       b.basis = SubsetBasis(1, {false});
       gauge_fixed[order[k]] = true;
       held += (held.empty() ? "" : ", ") + b.name;
@@ -457,15 +469,15 @@ Status Calibrator::Setup() {
   for (size_t k = 0; k < gauge.size(); ++k) gauge_ += (k ? "; " : "") + gauge[k];
 
   for (int a : anchors_used) {
+    blocks_[anchor_block_[a]].used = true;
     blocks_[anchor_zero_block_[a]].used = solve.endpoint_zero_length;
     blocks_[anchor_scale_block_[a]].used = solve.endpoint_scale;
   }
   for (int b : attachments_used) {
+    blocks_[attachment_block_[b]].used = true;
     blocks_[attachment_zero_block_[b]].used = solve.endpoint_zero_length;
     blocks_[attachment_scale_block_[b]].used = solve.endpoint_scale;
   }
-  for (int a : anchors_used) blocks_[anchor_block_[a]].used = true;
-  for (int b : attachments_used) blocks_[attachment_block_[b]].used = true;
   for (int k : zero_block_) blocks_[k].used = true;
   for (int k : scale_block_) blocks_[k].used = true;
   blocks_[dt_block_].used = timed_;
@@ -1496,12 +1508,14 @@ GeometricCalibrationResult Calibrator::Run() {
       for (int i = 0; i < static_cast<int>(b.value.size()); ++i) {
         Eigen::RowVectorXd m = Eigen::RowVectorXd::Zero(C + K);
         add_directions(b, i, &m);
-        if (b.kind == LayoutParameter::Kind::kZeroLength)
-          for (int k : {ZeroBlocks(b.index)[1], ZeroBlocks(b.index)[2]})
-            add_directions(blocks_[k], 0, &m);
-        if (b.kind == LayoutParameter::Kind::kScale)
-          for (int k : {ScaleBlocks(b.index)[1], ScaleBlocks(b.index)[2]})
-            add_directions(blocks_[k], 0, &m);
+        if (b.kind == LayoutParameter::Kind::kZeroLength ||
+            b.kind == LayoutParameter::Kind::kScale) {
+          const std::array<int, 3> terms = b.kind == LayoutParameter::Kind::kZeroLength
+                                               ? ZeroBlocks(b.index)
+                                               : ScaleBlocks(b.index);
+          add_directions(blocks_[terms[1]], 0, &m);  // its anchor's and attachment's terms
+          add_directions(blocks_[terms[2]], 0, &m);
+        }
         if (m.norm() == 0.0) continue;
         which.push_back(LayoutParameter{
             b.kind, b.index,
@@ -1607,21 +1621,11 @@ std::vector<CalibrationParameterSet> DefaultCalibrationCandidates() {
 }
 
 int NumEndpointTerms(const Layout& layout) {
-  // Connected groups of the bipartite graph anchors - attachments (union-find
-  // over the ends the transducers use).
-  const int na = static_cast<int>(layout.anchors.size());
-  std::vector<int> parent(na + layout.attachments.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  std::function<int(int)> root = [&](int v) { return parent[v] == v ? v : parent[v] = root(parent[v]); };
-  std::vector<bool> used(parent.size(), false);
-  for (const Transducer& t : layout.transducers) {
-    used[t.anchor] = used[na + t.attachment] = true;
-    parent[root(t.anchor)] = root(na + t.attachment);
-  }
+  const std::vector<int> group = internal::EndpointGroups(layout);
   int ends = 0, groups = 0;
-  for (size_t v = 0; v < parent.size(); ++v) {
-    ends += used[v];
-    groups += used[v] && root(static_cast<int>(v)) == static_cast<int>(v);
+  for (size_t v = 0; v < group.size(); ++v) {
+    ends += group[v] >= 0;
+    groups += group[v] == static_cast<int>(v);
   }
   return ends - groups;
 }
