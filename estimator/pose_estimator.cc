@@ -532,22 +532,23 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   CableFitter::SnapshotResult snap =
       s.fitter.FitSnapshot(readings, candidates, m, prediction.have ? &prediction.pose : nullptr,
                            s.thresholds, &s.snapshot, &robust_pose);
+  // The snapshot again from `start` (a copy: the fit overwrites
+  // s.snapshot.pose) once a stage moved the attachments.
+  auto refit = [&](Pose2 start) {
+    s.fitter.solver().SetAttachments(layout_);
+    snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
+                                &robust_pose);
+  };
   // On a seam without a prediction, the floor under the fitted pose; then
   // the floor height the cables see (seam_attitude.h); the fit again if
   // either moved the attachments.
-  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_)) {
-    s.fitter.solver().SetAttachments(layout_);
-    const Pose2 start = s.snapshot.pose;
-    snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
-                                &robust_pose);
-  }
+  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_))
+    refit(s.snapshot.pose);
   if (snap.started && s.snapshot.ok && s.attitude.modelled() &&
       s.attitude.RefineZ(s.snapshot.pose, s.snapshot.lin.A, s.snapshot.lin.e, s.snapshot.covariance,
                          candidates, &layout_)) {
-    s.fitter.solver().SetAttachments(layout_);
     const Pose2 start = s.snapshot.pose;
-    snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
-                                &robust_pose);
+    refit(start);
     // Once the floor model has a reference, the refit with that height and
     // the height's prior term must be consistent (m - 3 dof: z is one more
     // unknown, its prior one more equation); otherwise what z took was a
@@ -556,9 +557,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
         s.thresholds.Inconsistent(s.snapshot.chi2 + s.attitude.FloorPriorChi2(),
                                   s.snapshot.m - 3)) {
       s.attitude.UndoRefineZ(&layout_);
-      s.fitter.solver().SetAttachments(layout_);
-      snap = s.fitter.FitSnapshot(readings, candidates, m, &start, s.thresholds, &s.snapshot,
-                                  &robust_pose);
+      refit(start);
     }
   }
   if (!SnapshotUsable(t, m, snap.started)) return report_;
