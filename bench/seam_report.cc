@@ -287,6 +287,22 @@ wp::PoseEstimatorOptions FullPoseOptions() {
   return eo;
 }
 
+// The full pose's readings of one run: white noise, or (paper) the paper's
+// error model through the simulator, exactly as Run's paper configuration.
+wp::SimulationResult SimulateFull(const wp::Layout& layout, const wp::SeamOptions& seam,
+                                  const std::string& maneuver_name, int seed, bool paper) {
+  return paper ? SimulateConfig(Config{"", layout, false, true}, seam, maneuver_name, seed)
+               : SimulateWhite(layout, seam, maneuver_name, seed);
+}
+
+// The full pose's options for a run of SimulateFull: (paper) told the error
+// model's whiteness and hold.
+wp::PoseEstimatorOptions FullPoseOptionsFor(const wp::Layout& layout,
+                                            const wp::SimulationResult& run, bool paper) {
+  return paper ? ErrorModelOptions(Config{"", layout, false, true}, run, FullPoseOptions())
+               : FullPoseOptions();
+}
+
 Eigen::Matrix<double, 6, 1> FullError(const wp::PoseReport& rep, const wp::Pose3& truth) {
   Eigen::Matrix<double, 6, 1> e = rep.full_pose.ToVector() - truth.ToVector();
   e[wp::kPoseHeading] = wp::WrapAngle(e[wp::kPoseHeading]);
@@ -298,11 +314,8 @@ Eigen::Matrix<double, 6, 1> FullError(const wp::PoseReport& rep, const wp::Pose3
 // Run's paper configuration.
 void RunFull(const wp::Layout& layout, const wp::SeamOptions& seam,
              const std::string& maneuver_name, int seed, bool paper, FullStats* st) {
-  const Config c{"", layout, false, true};
-  const wp::SimulationResult run = paper ? SimulateConfig(c, seam, maneuver_name, seed)
-                                         : SimulateWhite(layout, seam, maneuver_name, seed);
-  wp::PoseEstimator estimator(
-      layout, paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions());
+  const wp::SimulationResult run = SimulateFull(layout, seam, maneuver_name, seed, paper);
+  wp::PoseEstimator estimator(layout, FullPoseOptionsFor(layout, run, paper));
   CHECK(estimator.status().ok()) << estimator.status().ToString();
   double nees_sum = 0;
   long nees_n = 0;
@@ -376,11 +389,8 @@ struct JumpStats {
 // paper: the readings and the estimator as in RunFull's paper runs.
 void RunJump(const wp::Layout& layout, const wp::SeamOptions& seam, int cable, int seed, bool paper,
              JumpStats* st) {
-  const Config c{"", layout, false, true};
-  wp::SimulationResult run = paper ? SimulateConfig(c, seam, "advance", seed)
-                                   : SimulateWhite(layout, seam, "advance", seed);
-  wp::PoseEstimator estimator(
-      layout, paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions());
+  wp::SimulationResult run = SimulateFull(layout, seam, "advance", seed, paper);
+  wp::PoseEstimator estimator(layout, FullPoseOptionsFor(layout, run, paper));
   constexpr double kJumpT = 30.0;
   int delay = -1, k = 0;
   bool wrong = false;
@@ -919,21 +929,17 @@ int main(int argc, char** argv) {
   // One table of slow faults: the white readings or the paper's error model.
   auto slow_table = [&](bool paper) {
     std::vector<std::string> slow_cases;
-    const Config c{"ten_3d", ten, false, true};
     for (int si : {0, 1}) {
       for (const char* m : {"advance", "crosscut"}) {
         std::vector<wp::SimulationResult> clean;
         for (int seed = 1; seed <= FLAGS_slow_runs; ++seed)
-          clean.push_back(paper ? SimulateConfig(c, seams[si].options, m, seed)
-                                : SimulateWhite(ten, seams[si].options, m, seed));
+          clean.push_back(SimulateFull(ten, seams[si].options, m, seed, paper));
         for (double rate : rates) {
           SlowStats ss;
           for (int cable = 0; cable < ten.num_transducers(); ++cable)
             for (int seed = 1; seed <= FLAGS_slow_runs; ++seed) {
               const wp::SimulationResult& run = clean[seed - 1];
-              const wp::PoseEstimatorOptions eo =
-                  paper ? ErrorModelOptions(c, run, FullPoseOptions()) : FullPoseOptions();
-              RunSlow(ten, run, m, seed, cable, rate, eo, &ss);
+              RunSlow(ten, run, m, seed, cable, rate, FullPoseOptionsFor(ten, run, paper), &ss);
             }
           md << "| " << seams[si].name << " | " << m << " | " << Num(rate) << " | " << ss.runs
              << " | " << Num(100.0 * ss.trusted_after / std::max(1L, ss.rows_after), 3) << " | "
