@@ -142,8 +142,15 @@ void SeamAttitude::Follow(const Pose2& pose) {
   // The cables' view of z goes into the next reference only as far as their
   // errors are white: a static error would enter again every sample (exact at
   // both ends, interpolated between).
+  // The reference is at the trusted pose, at its height on this sample's
+  // plane carried from the last reference: this sample's floor height was
+  // taken at the track's prediction, which leads the fit in a turn (0.06 deg
+  // of heading at 3 deg/s), and placing that height at the fit accumulated
+  // the difference sample by sample.
   const double f = white_fraction_;
-  reference_z_ = f >= 1.0 ? z_ : (f <= 0.0 ? floor_z_ : floor_z_ + f * (z_ - floor_z_));
+  const double floor_z = FloorZ(pose.x, pose.y, pose.heading_rad, nullptr);
+  reference_z_ = f >= 1.0 ? floor_z + (z_ - floor_z_)
+                          : (f <= 0.0 ? floor_z : floor_z + f * (z_ - floor_z_));
   reference_var_ = f >= 1.0   ? N_(0, 0)
                    : f <= 0.0 ? floor_z_var_
                               : floor_z_var_ + f * (N_(0, 0) - floor_z_var_);

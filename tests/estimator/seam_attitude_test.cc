@@ -301,6 +301,43 @@ TEST(SeamAttitude, WhiteErrorsAverageTheHeight) {
   EXPECT_LT(rms, 1.5);
 }
 
+// On a constant 5 deg gradient the floor model is exact (the plane the
+// machine stands on is the floor's), so with exact readings and an exact
+// inclinometer the height stays the truth through a 90 deg turn. Each
+// sample's floor height is taken at the track's prediction, which leads the
+// fit in a turn; the next reference is the trusted pose at its own height on
+// the plane. Placing the prediction's height at the fit instead accumulated
+// the difference: 0.042 ft by the end of this turn, growing with its length.
+TEST(SeamAttitude, GradientHeightStaysExactThroughATurn) {
+  const Layout layout = WithInclinometer();
+  const double slope = DegToRad(5.0);  // falling along +x: z = -tan(slope) x
+  const Eigen::Vector3d n = Eigen::Vector3d(std::sin(slope), 0.0, std::cos(slope));
+  for (int white = 0; white < 2; ++white) {
+    PoseEstimatorOptions options;
+    options.white_error_fraction = white;
+    PoseEstimator estimator(layout, options);
+    ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+    double worst = 0.0;
+    const int samples = 400;  // 80 s at 5 Hz: within 0.54 ft/s and 3.23 deg/s
+    for (int k = 0; k < samples; ++k) {
+      const double u = static_cast<double>(k) / (samples - 1);
+      const double s = u * u * (3.0 - 2.0 * u);  // SCENARIO.md's smoothstep
+      const double x = 14.0 + 26.0 * s, y = -4.0 * s, heading = DegToRad(90.0 * s);
+      // The body's z axis is the plane's normal: in the heading frame
+      // n = (cos r sin p, -sin r, cos r cos p).
+      const double nu = std::cos(heading) * n[0] + std::sin(heading) * n[1];
+      const double nv = -std::sin(heading) * n[0] + std::cos(heading) * n[1];
+      const double roll = std::asin(-nv), pitch = std::atan2(nu, n[2]);
+      const Pose3 truth(x, y, -std::tan(slope) * x, roll, pitch, heading);
+      const PoseReport& rep = estimator.Update(
+          0.2 * k, Readings3(layout, truth), Attitude(RadToDeg(roll), RadToDeg(pitch)));
+      ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
+      worst = std::max(worst, std::abs(rep.full_pose.z - truth.z));
+    }
+    EXPECT_LT(worst, 0.01) << "white " << white;
+  }
+}
+
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
   const Layout planar = testing_util::NominalLayout();
   const Pose3 truth(20, 0, 0, 0, 0, 0);
