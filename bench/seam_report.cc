@@ -765,6 +765,50 @@ int main(int argc, char** argv) {
     }
     md << "\n";
   }
+  // The floor drawn per run: rolls of random phase.
+  if (!FLAGS_full_pose_only) {
+    md << "## Rolls of random phase (the floor drawn per run)\n\n"
+       << "The tables above meet one floor per row: the rolls start at phase 0 at the anchors' "
+          "foot. The floor model's height prior (docs/ESTIMATOR.md, \"Seam\") is a statement "
+          "about any floor of IC 9254's seam, so its consistency is a figure over floors: here "
+          "each run draws the rolls' phase uniformly (seed by seed, the same draws for every "
+          "layout), the layouts with their 0.1 deg inclinometer, white reading noise, "
+       << FLAGS_runs
+       << " seeds per maneuver. bench/floor_carry.py computes the floor model's height error "
+          "on such floors without the estimator. Columns as in the first table.\n\n"
+       << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
+          "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    std::vector<SeamCase> random_seams;
+    for (double wavelength : {35.0, 50.0})
+      for (double direction : {0.0, 90.0}) {
+        wp::SeamOptions o;
+        o.kind = wp::SeamKind::kRolls;
+        o.roll_slope_deg = 5.0;
+        o.roll_direction_deg = direction;
+        o.wavelengths = {wavelength};
+        random_seams.push_back({"rolls 5 deg, " + Num(wavelength) + " ft, " +
+                                    (direction == 0 ? "along" : "across") +
+                                    " the entry, random phase",
+                                o});
+      }
+    for (const SeamCase& seam : random_seams) {
+      for (size_t li = 0; li < 3; ++li) {  // not ten_3d: it sees the height every sample
+        const auto& [name, layout] = layouts[li];
+        Config c{name, layout, true, false};
+        Stats st;
+        for (const char* m : {"advance", "crosscut"})
+          for (int seed = 1; seed <= FLAGS_runs; ++seed) {
+            std::mt19937_64 draw(7919ULL * static_cast<uint64_t>(seed) + 3);
+            wp::SeamOptions o = seam.options;
+            o.phases_deg = {std::uniform_real_distribution<double>(0.0, 360.0)(draw)};
+            Run(c, o, m, seed, &st);
+          }
+        md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
+      }
+    }
+    md << "\n";
+  }
   // The full pose from the cables alone (no inclinometer).
   std::vector<std::pair<std::string, wp::Layout>> full_layouts;
   for (const std::string name : {"ten_3d", "five_in", "six_in"}) {
