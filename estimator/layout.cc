@@ -23,7 +23,8 @@ using json = nlohmann::json;
 const std::vector<std::string> kTopLevelKeys = {
     "name",        "units",       "time_offset_s",      "anchors",
     "attachments", "transducers", "calibration_region", "calibration_covariance",
-    "inclinometer"};
+    "inclinometer", "footprint"};
+const std::vector<std::string> kFootprintKeys = {"x", "y"};
 const std::vector<std::string> kInclinometerKeys = {"sigma_deg", "roll_offset_deg",
                                                     "pitch_offset_deg"};
 const std::vector<std::string> kPointKeys = {"id", "xyz", "xyz_sigma"};
@@ -323,6 +324,19 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
       return s;
     layout->inclinometer = inc;
   }
+  if (auto c = root.find("footprint"); c != root.end() && !c->is_null()) {
+    const std::string where = "footprint";
+    if (!c->is_object()) return InvalidArgument(where + ": must be an object");
+    if (!(s = CheckKnownKeys(*c, where, kFootprintKeys)).ok()) return s;
+    std::vector<double> x, y;
+    for (const char* key : {"x", "y"}) {
+      auto it = c->find(key);
+      if (it == c->end()) return InvalidArgument(where + "." + key + ": missing");
+      if (!(s = GetNumbers(*it, where + "." + key, 2, 2, key[0] == 'x' ? &x : &y)).ok())
+        return s;
+    }
+    layout->footprint = Footprint{x[0], x[1], y[0], y[1]};
+  }
   return ValidateLayout(*layout, "");
 }
 
@@ -527,6 +541,11 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     if (!(std::abs(inc.roll_offset_deg) <= 45) || !(std::abs(inc.pitch_offset_deg) <= 45))
       return fail("inclinometer: roll_offset_deg and pitch_offset_deg must be within +/-45 (deg)");
   }
+  if (layout.footprint) {
+    const Footprint& f = *layout.footprint;
+    if (!(f.x_min < f.x_max) || !(f.y_min < f.y_max))
+      return fail("footprint: x and y must each be [min, max] with min < max (layout units)");
+  }
   if (layout.calibration_region) {
     const CalibrationRegion& r = *layout.calibration_region;
     if (r.hull.empty()) return fail("calibration_region.hull: empty");
@@ -724,6 +743,11 @@ std::string LayoutToJson(const Layout& layout) {
     o << ",\n  \"inclinometer\": {\"sigma_deg\": " << Num(inc.sigma_deg)
       << ", \"roll_offset_deg\": " << Num(inc.roll_offset_deg)
       << ", \"pitch_offset_deg\": " << Num(inc.pitch_offset_deg) << "}";
+  }
+  if (layout.footprint) {
+    const Footprint& f = *layout.footprint;
+    o << ",\n  \"footprint\": {\"x\": [" << Num(f.x_min) << ", " << Num(f.x_max) << "], \"y\": ["
+      << Num(f.y_min) << ", " << Num(f.y_max) << "]}";
   }
   if (layout.calibration_region) {
     const CalibrationRegion& r = *layout.calibration_region;

@@ -122,6 +122,17 @@ struct Inclinometer {
   double pitch_offset_deg = 0.0;
 };
 
+// The rectangle of the machine frame the machine rests on (optional key
+// "footprint", FORMATS.md; SCENARIO.md's body: x in [0, 34], y in [-5.5, 5.5]
+// ft): the floor under it sets the machine's height, roll and pitch. The seam
+// stage's floor prior extrapolates the footprint's plane from its centre back
+// to the anchors' foot (docs/ESTIMATOR.md, "Seam").
+struct Footprint {
+  double x_min = 0.0, x_max = 0.0;  // machine frame, layout units
+  double y_min = 0.0, y_max = 0.0;
+  Eigen::Vector2d centre() const { return {0.5 * (x_min + x_max), 0.5 * (y_min + y_max)}; }
+};
+
 struct Layout {
   std::string name;
   LengthUnit units = LengthUnit::kFeet;
@@ -132,6 +143,7 @@ struct Layout {
   // were taken at t + time_offset_s on the truth clock (geometric calibration).
   double time_offset_s = 0.0;
   std::optional<Inclinometer> inclinometer;
+  std::optional<Footprint> footprint;
   std::optional<CalibrationRegion> calibration_region;
   std::optional<CalibrationCovariance> calibration_covariance;
 

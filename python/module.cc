@@ -420,6 +420,25 @@ transducer_anchor / transducer_attachment give each transducer's indices.
       .def_property(
           "time_offset_s", [](const Layout& l) { return l.time_offset_s; },
           [](Layout& l, double v) { l.time_offset_s = v; })
+      .def_property(
+          "footprint",
+          [](const Layout& l) -> py::object {
+            if (!l.footprint) return py::none();
+            const Footprint& f = *l.footprint;
+            return py::make_tuple(py::make_tuple(f.x_min, f.x_max), py::make_tuple(f.y_min, f.y_max));
+          },
+          [](Layout& l, py::object v) {
+            if (v.is_none()) {
+              l.footprint.reset();
+              return;
+            }
+            auto a = DoubleArray(v, "footprint", 2);
+            if (a.ndim() != 2 || a.shape(0) != 2)
+              ThrowValueError("footprint: expected ((x_min, x_max), (y_min, y_max)) or None");
+            l.footprint = Footprint{a.at(0, 0), a.at(0, 1), a.at(1, 0), a.at(1, 1)};
+          },
+          "The rectangle the machine rests on, ((x_min, x_max), (y_min, y_max)) in the machine "
+          "frame, or None (docs/formats.md: the seam's floor prior); validate() checks it.")
       .def_property_readonly("anchor_ids",
                              [](const Layout& l) {
                                std::vector<std::string> ids;

@@ -29,6 +29,11 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
     inclinometer_var_ = Square(DegToRad(base.inclinometer->sigma_deg));
   }
   modelled_ = has_inclinometer_ || level_var_ > 0;
+  if (base.footprint) {
+    const Eigen::Vector2d c = base.footprint->centre();
+    footprint_u_ = c.x();
+    footprint_v_ = c.y();
+  }
 }
 
 double SeamAttitude::FloorZ(double x, double y, double heading_rad,
@@ -56,7 +61,7 @@ double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
   // lower block: linear propagation, with the cross terms.
   Eigen::Vector2d g;
   const double z = FloorZ(x, y, heading_rad, &g);
-  N_(0, 0) = FloorVar(x, y) + g[0] * g[0] * N_(1, 1) + g[1] * g[1] * N_(2, 2);
+  N_(0, 0) = FloorVar(x, y, heading_rad) + g[0] * g[0] * N_(1, 1) + g[1] * g[1] * N_(2, 2);
   N_(0, 1) = N_(1, 0) = g[0] * N_(1, 1);
   N_(0, 2) = N_(2, 0) = g[1] * N_(2, 2);
   return z;
@@ -66,8 +71,16 @@ double AnchorFootHeightVariance(double floor_var, double x, double y) {
   return floor_var + Square(0.5 * std::tan(DegToRad(5.0)) * std::hypot(x, y));
 }
 
-double SeamAttitude::FloorVar(double x, double y) const {
-  if (!has_reference_) return AnchorFootHeightVariance(floor_var_, x, y);
+double SeamAttitude::FloorVar(double x, double y, double heading_rad) const {
+  if (!has_reference_) {
+    // The footprint's plane carried back to the anchors' foot: its slope is
+    // the floor's under the footprint, whose height it follows at the
+    // footprint's centre, so the slope's error acts over the distance from
+    // the centre (the origin without a footprint) to the anchors' foot.
+    const double c = std::cos(heading_rad), s = std::sin(heading_rad);
+    return AnchorFootHeightVariance(floor_var_, x + c * footprint_u_ - s * footprint_v_,
+                                    y + s * footprint_u_ + c * footprint_v_);
+  }
   return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
 }
 
@@ -210,7 +223,9 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   if (near != nullptr) {
     z = LocateFloor(near->x, near->y, near->heading_rad);
   } else {
-    N_(0, 0) = FloorVar(reference_x_, reference_y_);
+    // At the reference itself (before one, a placeholder until Locate).
+    N_(0, 0) = has_reference_ ? reference_var_
+                              : AnchorFootHeightVariance(floor_var_, reference_x_, reference_y_);
   }
   floor_z_ = z;
   floor_z_var_ = N_(0, 0);

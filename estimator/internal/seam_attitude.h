@@ -21,8 +21,11 @@
 // the reference: the footprint plane the machine stands on is carried back to
 // it (exact on a constant gradient: a machine 14 ft out on a 5 deg gradient
 // is 1.2 ft below the anchors), with 1-sigma options.floor_height_sigma_m and
-// half the rise of a 5 deg slope over that distance (IC 9254: the footprint's
-// slope may be a roll's, not the floor's between). The height
+// half the rise of a 5 deg slope over the distance from the footprint's centre
+// (the layout's footprint; IC 9254: the footprint's slope may be a roll's, not
+// the floor's between, and the footprint's plane follows the floor's height
+// at its centre: on a 50 ft roll of random phase the origin's height carried
+// back is 1.3 ft RMS off 10 ft out, bench/floor_carry.py). The height
 // is a one-state filter: carried along the footprint plane with a random walk
 // (the rolls' curvature the plane does not follow: floor_height_sigma_m^2
 // per 50 ft moved), and updated by the cables where they see z (five or more
@@ -42,11 +45,12 @@
 namespace wirepose {
 namespace internal {
 
-// The floor height's variance (layout units^2) at (x, y) with the anchors'
-// foot (z = 0) as the only reference: the rolls' variance `floor_var` and
-// half a 5 deg slope's rise from the anchors (IC 9254's largest) as a
-// 1-sigma (the footprint's slope carried back to the anchors may be a
-// roll's, not the floor's between).
+// The floor height's variance (layout units^2) with the anchors' foot (z = 0)
+// as the only reference, the footprint's plane carried back to it from
+// (x, y): the rolls' variance `floor_var` and half a 5 deg slope's rise over
+// that distance (IC 9254's largest) as a 1-sigma (the footprint's slope may
+// be a roll's, not the floor's between). The seam stage passes the
+// footprint's centre, where the plane follows the floor's height.
 double AnchorFootHeightVariance(double floor_var, double x, double y);
 
 class SeamAttitude {
@@ -150,8 +154,12 @@ class SeamAttitude {
   double refine_undo_z_ = 0.0;  // z_ and N_ before the last RefineZ
   Eigen::Matrix3d refine_undo_N_ = Eigen::Matrix3d::Zero();
   double walk_per_unit_ = 0.0;   // floor height variance growth per unit moved
-  // Variance of the floor height at (x, y) carried from the reference.
-  double FloorVar(double x, double y) const;
+  // The footprint's centre in the machine frame (the layout's footprint; the
+  // origin without one).
+  double footprint_u_ = 0.0, footprint_v_ = 0.0;
+  // Variance of the floor height under a machine at (x, y, heading) carried
+  // from the reference (before one, from the anchors' foot).
+  double FloorVar(double x, double y, double heading_rad) const;
   // b' = Ry Rx b + (0, 0, z) of every attachment into `working` (the applied
   // attitude and z_).
   void WriteAttachments(Layout* working) const;

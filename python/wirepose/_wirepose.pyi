@@ -36,6 +36,8 @@ class Layout:
     name: str
     units: str
     time_offset_s: float
+    # ((x_min, x_max), (y_min, y_max)) in the machine frame, or None.
+    footprint: Optional[Tuple[Tuple[float, float], Tuple[float, float]]]
     @property
     def anchor_ids(self) -> List[str]: ...
     @property

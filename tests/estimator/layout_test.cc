@@ -279,6 +279,44 @@ TEST(Layout, InclinometerIsReadWrittenAndChecked) {
   ExpectRejected(with("[0.1]"), "inclinometer: must be an object");
 }
 
+// Issue 12: the optional footprint (FORMATS.md) is read, written back and
+// checked; the shipped IC 9254 layouts carry SCENARIO.md's body.
+TEST(Layout, FootprintIsReadWrittenAndChecked) {
+  auto with = [](const std::string& f) {
+    std::string t = Base();
+    return t.substr(0, t.size() - 1) + ", \"footprint\": " + f + "}";
+  };
+  Layout layout;
+  ASSERT_TRUE(ParseLayoutJson(with(R"({"x": [-1, 33], "y": [-5, 6]})"), "f.json", &layout).ok());
+  ASSERT_TRUE(layout.footprint.has_value());
+  EXPECT_EQ(layout.footprint->centre(), Eigen::Vector2d(16.0, 0.5));
+  Layout again;
+  ASSERT_TRUE(ParseLayoutJson(LayoutToJson(layout), "again", &again).ok());
+  ASSERT_TRUE(again.footprint.has_value());
+  EXPECT_EQ(again.footprint->x_min, -1.0);
+  EXPECT_EQ(again.footprint->y_max, 6.0);
+  ASSERT_TRUE(ParseLayoutJson(Base(), "f.json", &layout).ok());
+  EXPECT_FALSE(layout.footprint.has_value());
+  EXPECT_EQ(LayoutToJson(layout).find("footprint"), std::string::npos);
+  ExpectRejected(with(R"({"x": [34, 0], "y": [-5.5, 5.5]})"), "footprint: x and y");
+  ExpectRejected(with(R"({"x": [0, 34], "y": [5.5, 5.5]})"), "footprint: x and y");
+  ExpectRejected(with(R"({"x": [0, 34]})"), "footprint.y: missing");
+  ExpectRejected(with(R"({"x": [0, "nan"], "y": [-5.5, 5.5]})"), "footprint.x[1]");
+  ExpectRejected(with(R"({"x": [0, 34, 1], "y": [-5.5, 5.5]})"), "footprint.x");
+  ExpectRejected(with(R"({"x": [0, 34], "y": [-5.5, 5.5], "z": [0, 1]})"), "footprint");
+  ExpectRejected(with("[0, 34]"), "footprint: must be an object");
+  for (const char* name : {"ic9254_nominal.json", "ic9254_ten_3d.json"}) {
+    const Layout shipped = testing_util::ShippedLayout(name);
+    ASSERT_TRUE(shipped.footprint.has_value()) << name;
+    EXPECT_EQ(shipped.footprint->centre(), Eigen::Vector2d(17.0, 0.0)) << name;
+  }
+  for (const char* name : {"ic9254_five_in.json", "ic9254_six_in.json"}) {
+    const Layout shipped = testing_util::ShippedLayout(name);
+    ASSERT_TRUE(shipped.footprint.has_value()) << name;
+    EXPECT_EQ(shipped.footprint->centre(), Eigen::Vector2d(204.0, 0.0)) << name;  // inches
+  }
+}
+
 // Issue 11: a prior that is negative, not a number or in other units than the
 // layout's is refused in one line naming its key.
 TEST(Layout, BadPriorsNameTheirKey) {

@@ -9,6 +9,7 @@
 
 #include "estimator/cable_model.h"
 #include "estimator/pose_estimator.h"
+#include "simulator/seam.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
@@ -109,10 +110,13 @@ TEST(SeamAttitude, InclinometerRemovesTheTiltBias) {
   }
 }
 
-// The floor model's prior at (x, y) before any reference (seam_attitude.h):
-// the rolls' 0.15 m and half a 5 deg gradient's rise from the anchors.
-double FloorPriorSigmaFt(double x, double y) {
-  return std::hypot(0.15 / 0.3048, 0.5 * std::tan(DegToRad(5)) * std::hypot(x, y));
+// The floor model's prior for a machine at (x, y, heading) before any
+// reference (seam_attitude.h): the rolls' 0.15 m and half a 5 deg gradient's
+// rise from the anchors to the footprint's centre (the shipped layout's: 17 ft
+// ahead of the origin).
+double FloorPriorSigmaFt(double x, double y, double heading_rad) {
+  const double d = std::hypot(x + 17.0 * std::cos(heading_rad), y + 17.0 * std::sin(heading_rad));
+  return std::hypot(0.15 / 0.3048, 0.5 * std::tan(DegToRad(5)) * d);
 }
 
 // The considered covariance against a Monte Carlo of the errors it models:
@@ -128,7 +132,7 @@ TEST(SeamAttitude, ConsideredCovarianceMatchesMonteCarlo) {
   std::mt19937 rng(17);
   std::normal_distribution<double> g(0.0, 1.0);
   const Pose3 truth0(25, 1.0, 0.0, DegToRad(2), DegToRad(-3), DegToRad(20));
-  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y);
+  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y, truth0.heading_rad);
   const int kDraws = 3000;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d predicted = Eigen::Matrix3d::Zero();
@@ -169,7 +173,7 @@ TEST(SeamAttitude, SecondOrderFloorHeightTermMatchesMonteCarlo) {
   std::mt19937 rng(23);
   std::normal_distribution<double> g(0.0, 1.0);
   const Pose3 truth0(25, 0.5, 0.0, 0.0, 0.0, DegToRad(5));
-  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y);
+  const double floor_sigma = FloorPriorSigmaFt(truth0.x, truth0.y, truth0.heading_rad);
   const int kDraws = 3000;
   double scatter = 0, predicted = 0;
   for (int k = 0; k < kDraws; ++k) {
@@ -199,7 +203,7 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   EXPECT_GT(es.eigenvalues().minCoeff(), -1e-15);
   EXPECT_NEAR(F(kPoseRoll, kPoseRoll), std::pow(DegToRad(0.1), 2), 1e-15);
   // The floor model's prior before a reference (seam_attitude.h): the rolls'
-  // 0.15 m and half a 5 deg slope's rise over the 20 ft from the anchors,
+  // 0.15 m and half a 5 deg slope's rise from the anchors to the footprint's centre,
   // and the inclinometer's 0.1 deg carried through the plane back to them
   // (numeric derivatives of PlaneZ); the cables add what they see of z.
   const double h = 1e-6, var_att = std::pow(DegToRad(0.1), 2);
@@ -209,7 +213,7 @@ TEST(SeamAttitude, FullCovarianceIsAConsistentJointCovariance) {
   const double dz_dpitch = (PlaneZ(20, 0, DegToRad(3), DegToRad(2) + h, DegToRad(10)) -
                             PlaneZ(20, 0, DegToRad(3), DegToRad(2) - h, DegToRad(10))) /
                            (2 * h);
-  const double prior = std::pow(0.15 / 0.3048, 2) + std::pow(0.5 * std::tan(DegToRad(5)) * 20, 2) +
+  const double prior = std::pow(FloorPriorSigmaFt(20, 0, DegToRad(10)), 2) +
                        (dz_droll * dz_droll + dz_dpitch * dz_dpitch) * var_att;
   EXPECT_NEAR(F(kPoseZ, kPoseRoll), dz_droll * var_att,
               1e-6 * std::abs(dz_droll) * var_att + 1e-15);
@@ -336,6 +340,45 @@ TEST(SeamAttitude, GradientHeightStaysExactThroughATurn) {
     }
     EXPECT_LT(worst, 0.01) << "white " << white;
   }
+}
+
+// The first height: the footprint's plane carried back to the anchors' foot.
+// On IC 9254's 50 ft rolls (5 deg) the plane follows the floor's height at
+// the footprint's centre, 17 ft ahead of the origin, so the slope's error
+// acts over the distance from there: with the footprint's centre, the height
+// errors of a machine 10 ft out, over 32 phases of the roll, have an RMS of
+// about one sigma; with the origin's 10 ft (the layout without a footprint)
+// nearly two (bench/floor_carry.py: 1.3 ft RMS against 0.66).
+TEST(SeamAttitude, FirstHeightPriorCoversTheRolls) {
+  double rms[2] = {0, 0};
+  for (int with_footprint = 0; with_footprint < 2; ++with_footprint) {
+    Layout layout = WithInclinometer(0.1);  // the shipped layout: SCENARIO.md's body
+    ASSERT_TRUE(layout.footprint.has_value());
+    if (!with_footprint) layout.footprint.reset();
+    double sum = 0.0;
+    const int phases = 32;
+    for (int k = 0; k < phases; ++k) {
+      SeamOptions o;
+      o.kind = SeamKind::kRolls;
+      o.roll_slope_deg = 5.0;
+      o.wavelengths = {50.0};
+      o.phases_deg = {360.0 * k / phases};
+      SeamFloor floor;
+      ASSERT_TRUE(SeamFloor::Create(o, LengthUnit::kFeet, &floor).ok());
+      const Pose3 truth = floor.PoseOn(Pose2(10.0, 0.0, 0.0));
+      PoseEstimator estimator(layout);
+      const PoseReport& rep =
+          estimator.Update(0.0, Readings3(layout, truth),
+                           Attitude(RadToDeg(truth.roll_rad), RadToDeg(truth.pitch_rad)));
+      ASSERT_EQ(rep.status, PoseStatus::kOk) << rep.message;
+      const double e = (rep.full_pose.z - truth.z) / std::sqrt(rep.full_covariance(kPoseZ, kPoseZ));
+      sum += e * e;
+    }
+    rms[with_footprint] = std::sqrt(sum / phases);
+  }
+  EXPECT_GT(rms[0], 1.6);
+  EXPECT_GT(rms[1], 0.7);
+  EXPECT_LT(rms[1], 1.3);
 }
 
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {

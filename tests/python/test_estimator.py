@@ -68,6 +68,9 @@ def test_layout_built_in_code_estimates_like_the_file(nominal):
                               nominal.attachment_ids[nominal.transducer_attachment[i]],
                               range=62.5, sigma=0.0208,
                               calibration=tuple(nominal.calibration[i]))
+    assert layout.footprint is None
+    layout.footprint = nominal.footprint  # SCENARIO.md's body
+    assert layout.footprint == ((0.0, 34.0), (-5.5, 5.5))
     layout.validate()
     assert layout == nominal and layout.to_json() == nominal.to_json()
     run = wirepose.simulate(nominal, "advance", 5.0, 2)
