@@ -543,7 +543,8 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
   }
   if (layout.footprint) {
     const Footprint& f = *layout.footprint;
-    if (!(f.x_min < f.x_max) || !(f.y_min < f.y_max))
+    if (!std::isfinite(f.x_min) || !std::isfinite(f.x_max) || !std::isfinite(f.y_min) ||
+        !std::isfinite(f.y_max) || !(f.x_min < f.x_max) || !(f.y_min < f.y_max))
       return fail("footprint: x and y must each be [min, max] with min < max (layout units)");
   }
   if (layout.calibration_region) {

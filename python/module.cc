@@ -433,7 +433,7 @@ transducer_anchor / transducer_attachment give each transducer's indices.
               return;
             }
             auto a = DoubleArray(v, "footprint", 2);
-            if (a.ndim() != 2 || a.shape(0) != 2)
+            if (a.shape(0) != 2 || a.shape(1) != 2)
               ThrowValueError("footprint: expected ((x_min, x_max), (y_min, y_max)) or None");
             l.footprint = Footprint{a.at(0, 0), a.at(0, 1), a.at(1, 0), a.at(1, 1)};
           },

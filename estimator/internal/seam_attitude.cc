@@ -152,14 +152,13 @@ void SeamAttitude::UndoRefineZ(Layout* working) {
 
 void SeamAttitude::Follow(const Pose2& pose) {
   if (!modelled_) return;
-  // The cables' view of z goes into the next reference only as far as their
-  // errors are white: a static error would enter again every sample (exact at
-  // both ends, interpolated between).
   // The reference is at the trusted pose, at its height on this sample's
   // plane carried from the last reference: this sample's floor height was
   // taken at the track's prediction, which leads the fit in a turn (0.06 deg
   // of heading at 3 deg/s), and placing that height at the fit accumulated
-  // the difference sample by sample.
+  // the difference sample by sample. The cables' view of z goes into it only
+  // as far as their errors are white: a static error would enter again every
+  // sample (exact at both ends, interpolated between).
   const double f = white_fraction_;
   const double floor_z = FloorZ(pose.x, pose.y, pose.heading_rad, nullptr);
   reference_z_ = f >= 1.0 ? floor_z + (z_ - floor_z_)

@@ -71,6 +71,15 @@ def test_layout_built_in_code_estimates_like_the_file(nominal):
     assert layout.footprint is None
     layout.footprint = nominal.footprint  # SCENARIO.md's body
     assert layout.footprint == ((0.0, 34.0), (-5.5, 5.5))
+    bad = layout.copy()
+    with pytest.raises(ValueError, match="footprint"):
+        bad.footprint = ((0.0, 34.0),)
+    bad.footprint = ((34.0, 0.0), (-5.5, 5.5))
+    with pytest.raises(ValueError, match="footprint: x and y"):
+        bad.validate()
+    bad.footprint = ((0.0, math.inf), (-5.5, 5.5))
+    with pytest.raises(ValueError, match="footprint"):
+        bad.validate()
     layout.validate()
     assert layout == nominal and layout.to_json() == nominal.to_json()
     run = wirepose.simulate(nominal, "advance", 5.0, 2)
