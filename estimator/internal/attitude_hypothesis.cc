@@ -68,7 +68,10 @@ AttitudeExplanation AttitudeHypothesis::Test(const CableFit& fit, const std::vec
   // the seam's units u = D^-1 (z, roll, pitch), D its 1-sigmas: where the
   // cables do not tell the height from a tilt (five cables: one direction
   // seen), the least-norm attitude is then the likeliest on the seam, not
-  // the one the units happen to favour.
+  // the one the units happen to favour. The height's scale is the prior at
+  // the origin, not at the footprint's centre as the seam stage's first
+  // height (session 9): a scale for the directions the cables see, kept as
+  // measured (docs/SEAM.md's planar rows, docs/FAULT_CAMPAIGN.md).
   const Eigen::Vector3d d(std::sqrt(AnchorFootHeightVariance(floor_var_, fit.pose.x, fit.pose.y)),
                           DegToRad(kSeamAngleSigmaDeg), DegToRad(kSeamAngleSigmaDeg));
   const Eigen::Matrix3d G = d.asDiagonal() * (BtB - AtB.transpose() * P * AtB) * d.asDiagonal();
