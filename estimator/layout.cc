@@ -106,6 +106,14 @@ Status GetNumbers(const json& value, const std::string& where, size_t min_size, 
   return Status::Ok();
 }
 
+// The pair of finite numbers at obj[key] (named `where`.key); missing is an error.
+Status GetPair(const json& obj, const char* key, const std::string& where,
+               std::vector<double>* out) {
+  auto it = obj.find(key);
+  if (it == obj.end()) return InvalidArgument(where + "." + key + ": missing");
+  return GetNumbers(*it, where + "." + key, 2, 2, out);
+}
+
 Status GetXyz(const json& obj, const std::string& where, Eigen::Vector3d* out) {
   auto it = obj.find("xyz");
   if (it == obj.end()) return InvalidArgument(where + ".xyz: missing");
@@ -161,11 +169,8 @@ Status ParseRegion(const json& r, CalibrationRegion* region) {
     if (!s.ok()) return s;
     region->hull.emplace_back(v[0], v[1]);
   }
-  auto heading = r.find("heading_deg");
-  if (heading == r.end()) return InvalidArgument(where + ".heading_deg: missing");
   std::vector<double> h;
-  s = GetNumbers(*heading, where + ".heading_deg", 2, 2, &h);
-  if (!s.ok()) return s;
+  if (!(s = GetPair(r, "heading_deg", where, &h)).ok()) return s;
   region->heading_from_deg = h[0];
   region->heading_to_deg = h[1];
   double poses = 0;
@@ -329,12 +334,8 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
     if (!c->is_object()) return InvalidArgument(where + ": must be an object");
     if (!(s = CheckKnownKeys(*c, where, kFootprintKeys)).ok()) return s;
     std::vector<double> x, y;
-    for (const char* key : {"x", "y"}) {
-      auto it = c->find(key);
-      if (it == c->end()) return InvalidArgument(where + "." + key + ": missing");
-      if (!(s = GetNumbers(*it, where + "." + key, 2, 2, key[0] == 'x' ? &x : &y)).ok())
-        return s;
-    }
+    if (!(s = GetPair(*c, "x", where, &x)).ok() || !(s = GetPair(*c, "y", where, &y)).ok())
+      return s;
     layout->footprint = Footprint{x[0], x[1], y[0], y[1]};
   }
   return ValidateLayout(*layout, "");
