@@ -21,7 +21,8 @@
 // reported covariance; 3 when consistent) with its Monte Carlo standard error
 // over runs, the trusted rows more than 5 sigma off in x, y or heading (the
 // test suite's rule) and beyond the HPL, and the rows not ok (what the
-// estimator noticed). Then the full pose from the cables alone
+// estimator noticed); the same with the rolls' phase drawn per run (the floor
+// prior's consistency over floors, not one floor). Then the full pose from the cables alone
 // (options.full_pose_from_cables) on the ten-cable 3-D layout and the 5- and
 // 6-cable ones: RMS error over the Cramer-Rao bound per state, the 6-D NEES,
 // protection-level misses, availability, and the delay to exclude a 10-sigma
