@@ -101,6 +101,15 @@ DEFINE_bool(full_pose_from_cables, false,
 DEFINE_double(full_pose_max_angle_sigma_deg, 2.5,
               "with --full_pose_from_cables: refuse (invalid) a pose whose roll, pitch or heading "
               "1-sigma exceeds this (deg)");
+DEFINE_double(surveyed_start_height, 0,
+              "the machine frame origin's surveyed height above the anchors' foot at the first "
+              "located row (layout units), for the floor model (an inclinometer); with "
+              "--surveyed_start_height_sigma");
+DEFINE_double(surveyed_start_height_m, 0, "--surveyed_start_height in metres");
+DEFINE_double(surveyed_start_height_sigma, std::numeric_limits<double>::infinity(),
+              "1-sigma of --surveyed_start_height (layout units); inf: not surveyed");
+DEFINE_double(surveyed_start_height_sigma_m, std::numeric_limits<double>::infinity(),
+              "--surveyed_start_height_sigma in metres");
 DEFINE_bool(report_fused, false,
             "report the tracker's fused pose and covariance instead of the snapshot fit's "
             "(honest for white reading errors only)");
@@ -181,7 +190,13 @@ int main(int argc, char** argv) {
                    FLAGS_accel_sigma_m_per_s2, m_per_unit, &est.accel_sigma_m_per_s2, &error) ||
       !MetricValue("horizontal_alert_limit", FLAGS_horizontal_alert_limit,
                    "horizontal_alert_limit_m", FLAGS_horizontal_alert_limit_m, m_per_unit,
-                   &est.horizontal_alert_limit_m, &error)) {
+                   &est.horizontal_alert_limit_m, &error) ||
+      !MetricValue("surveyed_start_height", FLAGS_surveyed_start_height,
+                   "surveyed_start_height_m", FLAGS_surveyed_start_height_m, m_per_unit,
+                   &est.surveyed_start_height_m, &error) ||
+      !MetricValue("surveyed_start_height_sigma", FLAGS_surveyed_start_height_sigma,
+                   "surveyed_start_height_sigma_m", FLAGS_surveyed_start_height_sigma_m,
+                   m_per_unit, &est.surveyed_start_height_sigma_m, &error)) {
     return Fail(error);
   }
   // Notes while the rows stream (malformed rows, sampling, column typos): the

@@ -64,6 +64,7 @@ DEFINE_string(out, "", "markdown report (default docs/SEAM.md; - for stdout)");
 DEFINE_string(revision, "", "source revision written into the report");
 DEFINE_bool(full_pose_only, false,
             "only the full-pose sections (the planar and inclinometer tables left out)");
+DEFINE_bool(survey_only, false, "only the surveyed start height's table");
 DEFINE_int32(slow_runs, 10, "seeds per cable, rate, maneuver and floor of the slow-fault table");
 
 namespace wp = wirepose;
@@ -143,6 +144,10 @@ struct Config {
   // No inclinometer, the seam's attitude carried instead
   // (PoseEstimatorOptions::level_seam_attitude_sigma_deg; 0: the flat seam).
   double level_seam_sigma_deg = 0.0;
+  // The machine's start height surveyed with this 1-sigma (ft; 0: not
+  // surveyed): the estimator told the first sample's true height plus an
+  // error drawn with this sigma (PoseEstimatorOptions::surveyed_start_height_m).
+  double survey_sigma_ft = 0.0;
 };
 
 // The simulated readings of one run of a configuration (a maneuver on a
@@ -186,7 +191,14 @@ void Run(const Config& c, const wp::SeamOptions& seam, const std::string& maneuv
   const wp::SimulationResult run = SimulateConfig(c, seam, maneuver_name, seed);
   wp::Layout layout = c.layout;
   if (c.inclinometer) layout.inclinometer = wp::Inclinometer{0.1, 0.0, 0.0};
-  const wp::PoseEstimatorOptions eo = ErrorModelOptions(c, run, wp::PoseEstimatorOptions());
+  wp::PoseEstimatorOptions eo = ErrorModelOptions(c, run, wp::PoseEstimatorOptions());
+  if (c.survey_sigma_ft > 0 && !run.samples.empty()) {
+    std::mt19937_64 survey_rng(104729ULL * static_cast<uint64_t>(seed) + 11);
+    const double sigma_m = c.survey_sigma_ft * 0.3048;
+    eo.surveyed_start_height_m = run.samples.front().truth3.z * wp::MetersPerUnit(layout.units) +
+                                 sigma_m * std::normal_distribution<double>(0.0, 1.0)(survey_rng);
+    eo.surveyed_start_height_sigma_m = sigma_m;
+  }
   wp::PoseEstimator estimator(layout, eo);
   CHECK(estimator.status().ok()) << estimator.status().ToString();
   std::mt19937_64 rng(1000003ULL * static_cast<uint64_t>(seed) + 17);
@@ -632,13 +644,101 @@ std::vector<std::string> Cells(const Config& c, const Stats& st, double unit_to_
 std::string Row(const std::string& seam, const Config& c, const Stats& st, double unit_to_ft) {
   std::ostringstream o;
   o << "| " << seam << " | " << c.layout_name << " | "
-    << (c.inclinometer               ? std::string("inclinometer")
+    << (c.inclinometer && c.survey_sigma_ft > 0
+            ? "inclinometer, start surveyed " + Num(c.survey_sigma_ft) + " ft"
+        : c.inclinometer             ? std::string("inclinometer")
         : c.level_seam_sigma_deg > 0 ? "planar, seam " + Num(c.level_seam_sigma_deg) + " deg"
                                      : std::string("planar"))
     << " | " << Num(st.max_attitude_deg, 2);
   for (const std::string& cell : Cells(c, st, unit_to_ft)) o << " | " << cell;
   o << " |\n";
   return o.str();
+}
+
+// The rolls whose phase each run draws ("random phase" in the name).
+std::vector<SeamCase> RandomPhaseSeams() {
+  std::vector<SeamCase> seams;
+  for (double wavelength : {35.0, 50.0})
+    for (double direction : {0.0, 90.0}) {
+      wp::SeamOptions o;
+      o.kind = wp::SeamKind::kRolls;
+      o.roll_slope_deg = 5.0;
+      o.roll_direction_deg = direction;
+      o.wavelengths = {wavelength};
+      seams.push_back({"rolls 5 deg, " + Num(wavelength) + " ft, " +
+                           (direction == 0 ? "along" : "across") + " the entry, random phase",
+                       o});
+    }
+  return seams;
+}
+
+// Both maneuvers, FLAGS_runs seeds each; a random-phase seam draws its phase
+// per seed (the same draws for every configuration).
+Stats RunAll(const Config& c, const SeamCase& seam) {
+  Stats st;
+  const bool random_phase = seam.name.find("random phase") != std::string::npos;
+  for (const char* m : {"advance", "crosscut"})
+    for (int seed = 1; seed <= FLAGS_runs; ++seed) {
+      wp::SeamOptions o = seam.options;
+      if (random_phase) {
+        std::mt19937_64 draw(7919ULL * static_cast<uint64_t>(seed) + 3);
+        o.phases_deg = {std::uniform_real_distribution<double>(0.0, 360.0)(draw)};
+      }
+      Run(c, o, m, seed, &st);
+    }
+  return st;
+}
+
+// The start height surveyed: every floor, fixed and random phase.
+void SurveyTable(const std::vector<std::pair<std::string, wp::Layout>>& layouts,
+                 const std::vector<SeamCase>& seams, std::ostringstream* md) {
+  constexpr double kSurveySigmaFt = 0.1;
+  *md << "## The start height surveyed\n\n"
+      << "The machine frame origin's height above the anchors' foot surveyed at the first "
+         "sample, 1-sigma "
+      << Num(kSurveySigmaFt)
+      << " ft (a tape or level to about an inch; the estimator told the true height plus an "
+         "error drawn with that sigma per run, PoseEstimatorOptions::surveyed_start_height_m): "
+         "the floor model starts from it and carries the footprint centre's height "
+         "(docs/ESTIMATOR.md, \"Seam\"). The layouts with their 0.1 deg inclinometer, white "
+         "reading noise, "
+      << FLAGS_runs
+      << " seeds per maneuver, every floor of the first table and the random-phase rolls "
+         "(phases drawn as in the table above). Columns as in the first table.\n\n"
+      << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
+         "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
+      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  std::vector<SeamCase> all = seams;
+  for (const SeamCase& r : RandomPhaseSeams()) all.push_back(r);
+  for (const SeamCase& seam : all) {
+    for (size_t li = 0; li < 3; ++li) {  // not ten_3d: it sees the height every sample
+      const auto& [name, layout] = layouts[li];
+      Config c{name, layout, true, false};
+      c.survey_sigma_ft = kSurveySigmaFt;
+      *md << Row(seam.name, c, RunAll(c, seam), wp::MetersPerUnit(layout.units) / 0.3048);
+    }
+  }
+  *md << "\n";
+}
+
+// Writes the report (FLAGS_out; - for stdout); the exit code.
+int Write(std::ostringstream& md, std::chrono::steady_clock::time_point start,
+          const std::string& root) {
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  md << "Run time " << Num(secs, 3) << " s.\n";
+  const std::string out = FLAGS_out.empty() ? root + "/docs/SEAM.md" : FLAGS_out;
+  if (out == "-") {
+    std::cout << md.str();
+    return 0;
+  }
+  const wp::Status s = wp::WriteFileAtomically(out, md.str());
+  if (!s.ok()) {
+    std::cerr << s.ToString() << "\n";
+    return 1;
+  }
+  std::cerr << "wrote " << out << " (" << Num(secs, 3) << " s)\n";
+  return 0;
 }
 
 }  // namespace
@@ -657,6 +757,7 @@ int main(int argc, char** argv) {
     layouts.push_back({name, l});
   }
   const std::vector<SeamCase> seams = Seams();
+  const bool planar_tables = !FLAGS_full_pose_only && !FLAGS_survey_only;
   std::vector<std::string> worst;  // "table row: case" of trusted rows beyond 5 sigma
   std::ostringstream md;
   md << "# The seam: the estimator when the floor is not flat\n\n"
@@ -680,7 +781,7 @@ int main(int argc, char** argv) {
         "Carlo standard error over runs; >5σ = trusted rows more than 5 sigma off in x, y or "
         "heading; >HPL = trusted rows beyond the protection level; not ok = rows the estimator "
         "did not report ok (pct).\n\n";
-  for (int paper = 0; paper < (FLAGS_full_pose_only ? 0 : 2); ++paper) {
+  for (int paper = 0; paper < (planar_tables ? 2 : 0); ++paper) {
     md << (paper ? "## The paper's error model (static errors, 5 Hz hold)\n\n"
                  : "## White reading noise (each transducer's sigma)\n\n");
     md << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
@@ -702,7 +803,7 @@ int main(int argc, char** argv) {
     }
     md << "\n";
   }
-  if (!FLAGS_full_pose_only)
+  if (planar_tables)
     md << "## Trusted rows beyond 5 sigma with an inclinometer (the first three of each row)\n\n";
   int listed = 0;
   for (const std::string& w : worst)
@@ -710,10 +811,10 @@ int main(int argc, char** argv) {
       md << "- " << w << "\n";
       ++listed;
     }
-  if (listed == 0 && !FLAGS_full_pose_only) md << "None.\n\n";
+  if (listed == 0 && planar_tables) md << "None.\n\n";
   if (listed > 0) md << "\n";
   // The planar model carrying the seam's attitude instead of detecting it.
-  if (!FLAGS_full_pose_only) {
+  if (planar_tables) {
     md << "## No inclinometer, the seam's attitude carried (level_seam_attitude_sigma_deg 2.5)\n\n"
        << "The layouts as shipped (no inclinometer), white reading noise, " << FLAGS_runs
        << " seeds per maneuver, the estimator told that the machine, taken as level, may be "
@@ -739,7 +840,7 @@ int main(int argc, char** argv) {
     md << "\n";
   }
   // The inclinometer's lag, which the estimator does not model.
-  if (!FLAGS_full_pose_only) {
+  if (planar_tables) {
     md << "## The inclinometer's lag (not modelled by the estimator)\n\n"
        << "The nominal layout with its 0.1 deg inclinometer as above (white reading noise, "
        << FLAGS_runs
@@ -767,7 +868,7 @@ int main(int argc, char** argv) {
     md << "\n";
   }
   // The floor drawn per run: rolls of random phase.
-  if (!FLAGS_full_pose_only) {
+  if (planar_tables) {
     md << "## Rolls of random phase (the floor drawn per run)\n\n"
        << "The tables above meet one floor per row: the rolls start at phase 0 at the anchors' "
           "foot. The floor model's height prior (docs/ESTIMATOR.md, \"Seam\") is a statement "
@@ -780,36 +881,17 @@ int main(int argc, char** argv) {
        << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
           "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
        << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
-    std::vector<SeamCase> random_seams;
-    for (double wavelength : {35.0, 50.0})
-      for (double direction : {0.0, 90.0}) {
-        wp::SeamOptions o;
-        o.kind = wp::SeamKind::kRolls;
-        o.roll_slope_deg = 5.0;
-        o.roll_direction_deg = direction;
-        o.wavelengths = {wavelength};
-        random_seams.push_back({"rolls 5 deg, " + Num(wavelength) + " ft, " +
-                                    (direction == 0 ? "along" : "across") +
-                                    " the entry, random phase",
-                                o});
-      }
-    for (const SeamCase& seam : random_seams) {
+    for (const SeamCase& seam : RandomPhaseSeams()) {
       for (size_t li = 0; li < 3; ++li) {  // not ten_3d: it sees the height every sample
         const auto& [name, layout] = layouts[li];
         Config c{name, layout, true, false};
-        Stats st;
-        for (const char* m : {"advance", "crosscut"})
-          for (int seed = 1; seed <= FLAGS_runs; ++seed) {
-            std::mt19937_64 draw(7919ULL * static_cast<uint64_t>(seed) + 3);
-            wp::SeamOptions o = seam.options;
-            o.phases_deg = {std::uniform_real_distribution<double>(0.0, 360.0)(draw)};
-            Run(c, o, m, seed, &st);
-          }
-        md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
+        md << Row(seam.name, c, RunAll(c, seam), wp::MetersPerUnit(layout.units) / 0.3048);
       }
     }
     md << "\n";
   }
+  if (!FLAGS_full_pose_only) SurveyTable(layouts, seams, &md);
+  if (FLAGS_survey_only) return Write(md, start, root);
   // The full pose from the cables alone (no inclinometer).
   std::vector<std::pair<std::string, wp::Layout>> full_layouts;
   for (const std::string name : {"ten_3d", "five_in", "six_in"}) {
@@ -1014,19 +1096,5 @@ int main(int argc, char** argv) {
         "weak | wrong | out |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   slow_table(true);
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  md << "Run time " << Num(secs, 3) << " s.\n";
-  const std::string out = FLAGS_out.empty() ? root + "/docs/SEAM.md" : FLAGS_out;
-  if (out == "-") {
-    std::cout << md.str();
-    return 0;
-  }
-  const wp::Status s = wp::WriteFileAtomically(out, md.str());
-  if (!s.ok()) {
-    std::cerr << s.ToString() << "\n";
-    return 1;
-  }
-  std::cerr << "wrote " << out << " (" << Num(secs, 3) << " s)\n";
-  return 0;
+  return Write(md, start, root);
 }

@@ -114,6 +114,10 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad("machine_side_local must be a finite non-zero vector");
   if (!(o.floor_height_sigma_m >= 0) || !std::isfinite(o.floor_height_sigma_m))
     return bad("floor_height_sigma_m must be finite and >= 0");
+  if (!std::isfinite(o.surveyed_start_height_m) || !(o.surveyed_start_height_sigma_m >= 0))
+    return bad(
+        "surveyed_start_height_m must be finite and surveyed_start_height_sigma_m >= 0 (inf: "
+        "not surveyed)");
   if (!(o.missing_inclinometer_attitude_sigma_deg >= 0 &&
         o.missing_inclinometer_attitude_sigma_deg <= 45) ||
       !(o.level_seam_attitude_sigma_deg >= 0 && o.level_seam_attitude_sigma_deg <= 45))

@@ -325,6 +325,17 @@ struct PoseEstimatorOptions {
   // Default: IC 9254's rolls (5 deg slope, up to 50 ft wide) rise and fall
   // by 50 tan(5 deg) / (2 pi) = 0.70 ft, an RMS of 0.49 ft = 0.15 m.
   double floor_height_sigma_m = 0.15;
+  // A surveyed height (m) of the machine frame's origin above the anchors'
+  // foot at the first sample the estimator locates, with its 1-sigma (m;
+  // inf, the default: not surveyed). The floor model then starts from it
+  // instead of carrying the footprint's plane back to the anchors' foot, and
+  // carries the footprint centre's height along the plane (the height the
+  // plane follows on a roll: docs/ESTIMATOR.md, "Seam"). Used where the floor
+  // model is (an inclinometer, or level_seam_attitude_sigma_deg > 0), for the
+  // first location only (after PoseEstimator::Reset the floor model starts
+  // again from the anchors' foot).
+  double surveyed_start_height_m = 0.0;
+  double surveyed_start_height_sigma_m = std::numeric_limits<double>::infinity();
   // The attitude's 1-sigma (deg) carried when the layout's inclinometer gives
   // no usable reading (the machine taken as level): IC 9254's 5 deg seam
   // gradient as a 2-sigma bound.

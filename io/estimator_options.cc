@@ -132,6 +132,11 @@ std::vector<EstimatorOptionField>* MakeFields() {
   v->push_back(D("floor_height_sigma_m", &O::floor_height_sigma_m,
                  "with an inclinometer: 1-sigma (m) of the floor model's height under the "
                  "machine, carried in the covariance (>= 0)"));
+  v->push_back(D("surveyed_start_height_m", &O::surveyed_start_height_m,
+                 "the machine frame origin's surveyed height (m) above the anchors' foot at the "
+                 "first located sample, for the floor model"));
+  v->push_back(D("surveyed_start_height_sigma_m", &O::surveyed_start_height_sigma_m,
+                 "1-sigma (m, >= 0) of surveyed_start_height_m; inf: not surveyed"));
   v->push_back(D("missing_inclinometer_attitude_sigma_deg",
                  &O::missing_inclinometer_attitude_sigma_deg,
                  "attitude 1-sigma (deg) carried when the inclinometer gives no usable reading "

@@ -29,6 +29,11 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
     inclinometer_var_ = Square(DegToRad(base.inclinometer->sigma_deg));
   }
   modelled_ = has_inclinometer_ || level_var_ > 0;
+  survey_pending_ = std::isfinite(options.surveyed_start_height_sigma_m);
+  if (survey_pending_) {
+    survey_z_ = options.surveyed_start_height_m / MetersPerUnit(base.units);
+    survey_var_ = Square(options.surveyed_start_height_sigma_m / MetersPerUnit(base.units));
+  }
   if (base.footprint) {
     const Eigen::Vector2d c = base.footprint->centre();
     footprint_u_ = c.x();
@@ -57,6 +62,17 @@ double SeamAttitude::FloorZ(double x, double y, double heading_rad,
 }
 
 double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
+  if (!has_reference_ && survey_pending_) {
+    // The surveyed start: the first reference, at the machine's origin.
+    survey_pending_ = false;
+    from_survey_ = true;
+    has_reference_ = true;
+    reference_centre_ = false;
+    reference_x_ = x;
+    reference_y_ = y;
+    reference_z_ = survey_z_;
+    reference_var_ = survey_var_;
+  }
   // z's error from this sample's attitude error, whose covariance is N's
   // lower block: linear propagation, with the cross terms.
   Eigen::Vector2d g;
@@ -77,11 +93,20 @@ double SeamAttitude::FloorVar(double x, double y, double heading_rad) const {
     // the floor's under the footprint, whose height it follows at the
     // footprint's centre, so the slope's error acts over the distance from
     // the centre (the origin without a footprint) to the anchors' foot.
-    const double c = std::cos(heading_rad), s = std::sin(heading_rad);
-    return AnchorFootHeightVariance(floor_var_, x + c * footprint_u_ - s * footprint_v_,
-                                    y + s * footprint_u_ + c * footprint_v_);
+    double cx = 0.0, cy = 0.0;
+    FootprintCentre(x, y, heading_rad, &cx, &cy);
+    return AnchorFootHeightVariance(floor_var_, cx, cy);
   }
-  return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
+  double px = x, py = y;
+  if (reference_centre_) FootprintCentre(x, y, heading_rad, &px, &py);
+  return reference_var_ + walk_per_unit_ * std::hypot(px - reference_x_, py - reference_y_);
+}
+
+void SeamAttitude::FootprintCentre(double x, double y, double heading_rad, double* cx,
+                                   double* cy) const {
+  const double c = std::cos(heading_rad), s = std::sin(heading_rad);
+  *cx = x + c * footprint_u_ - s * footprint_v_;
+  *cy = y + s * footprint_u_ + c * footprint_v_;
 }
 
 bool SeamAttitude::Locate(const Pose2& pose, Layout* working) {
@@ -160,6 +185,25 @@ void SeamAttitude::Follow(const Pose2& pose) {
   // as far as their errors are white: a static error would enter again every
   // sample (exact at both ends, interpolated between).
   const double f = white_fraction_;
+  if (from_survey_ && (f <= 0.0 || N_(0, 0) == floor_z_var_)) {
+    // From a surveyed start, where this height is the floor model's own: the
+    // reference is the footprint's centre, whose height the plane follows on
+    // a roll (the origin's, carried, drifts by the slope's change times the
+    // 17 ft between them: bench/floor_carry.py), at its height on this
+    // sample's plane, with what this sample's attitude error adds there.
+    double cx = 0.0, cy = 0.0;
+    FootprintCentre(pose.x, pose.y, pose.heading_rad, &cx, &cy);
+    Eigen::Vector2d g;
+    const double zc = FloorZ(cx, cy, pose.heading_rad, &g);
+    reference_var_ = FloorVar(pose.x, pose.y, pose.heading_rad) + g[0] * g[0] * N_(1, 1) +
+                     g[1] * g[1] * N_(2, 2);
+    reference_z_ = zc;
+    reference_x_ = cx;
+    reference_y_ = cy;
+    reference_centre_ = true;
+    has_reference_ = true;
+    return;
+  }
   const double floor_z = FloorZ(pose.x, pose.y, pose.heading_rad, nullptr);
   reference_z_ = f >= 1.0 ? floor_z + (z_ - floor_z_)
                           : (f <= 0.0 ? floor_z : floor_z + f * (z_ - floor_z_));
@@ -168,6 +212,7 @@ void SeamAttitude::Follow(const Pose2& pose) {
                               : floor_z_var_ + f * (N_(0, 0) - floor_z_var_);
   reference_x_ = pose.x;
   reference_y_ = pose.y;
+  reference_centre_ = false;
   has_reference_ = true;
 }
 
@@ -221,6 +266,10 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   double z = has_reference_ ? reference_z_ : 0.0;
   if (near != nullptr) {
     z = LocateFloor(near->x, near->y, near->heading_rad);
+  } else if (!has_reference_ && survey_pending_) {
+    // The surveyed start, a placeholder until Locate places it.
+    z = survey_z_;
+    N_(0, 0) = survey_var_;
   } else {
     // At the reference itself (before one, a placeholder until Locate).
     N_(0, 0) = has_reference_ ? reference_var_

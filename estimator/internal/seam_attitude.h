@@ -110,7 +110,11 @@ class SeamAttitude {
   // refined one when they are white (1: samples average), that fraction of
   // the way between otherwise. Reset forgets it.
   void Follow(const Pose2& pose);
-  void Reset() { has_reference_ = false; }
+  // Reset forgets the reference (a surveyed start is not used again).
+  void Reset() {
+    has_reference_ = false;
+    from_survey_ = false;
+  }
 
   AttitudeSource source() const { return source_; }
   double z() const { return z_; }
@@ -148,6 +152,12 @@ class SeamAttitude {
   bool has_reference_ = false;
   double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
   double reference_var_ = 0.0;  // of reference_z_ (layout units^2)
+  // The reference is the footprint's centre (else the machine's origin).
+  bool reference_centre_ = false;
+  // options.surveyed_start_height_*: not yet used (pending), and whether the
+  // reference descends from it (Follow then carries the footprint's centre).
+  bool survey_pending_ = false, from_survey_ = false;
+  double survey_z_ = 0.0, survey_var_ = 0.0;  // layout units, units^2
   // This sample's floor-model height and its variance, before the cables' view.
   double floor_z_ = 0.0, floor_z_var_ = 0.0;
   double white_fraction_ = 0.0;  // options.white_error_fraction
@@ -160,6 +170,9 @@ class SeamAttitude {
   // Variance of the floor height under a machine at (x, y, heading) carried
   // from the reference (before one, from the anchors' foot).
   double FloorVar(double x, double y, double heading_rad) const;
+  // The footprint's centre of a machine at (x, y, heading) (the origin
+  // without a footprint).
+  void FootprintCentre(double x, double y, double heading_rad, double* cx, double* cy) const;
   // b' = Ry Rx b + (0, 0, z) of every attachment into `working` (the applied
   // attitude and z_).
   void WriteAttachments(Layout* working) const;

@@ -381,6 +381,65 @@ TEST(SeamAttitude, FirstHeightPriorCoversTheRolls) {
   EXPECT_LT(rms[1], 1.3);
 }
 
+// A surveyed start height: the floor model starts from it and carries the
+// footprint centre's height, whose the footprint's plane follows on a roll.
+// The 40 ft advance on IC 9254's 50 ft rolls (5 deg) along the entry, exact
+// readings and attitude, over 8 phases: bench/floor_carry.py computes the
+// centre's carry from an exact start to within 0.31 ft of the truth on any
+// phase, the origin's to 1.8 ft; the anchors' foot start (no survey) is
+// further still. The first height is the survey's, and PoseEstimator::Reset
+// forgets it.
+TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
+  const Layout layout = WithInclinometer(0.1);
+  double worst[2] = {0, 0};
+  for (int surveyed = 0; surveyed < 2; ++surveyed) {
+    for (int k = 0; k < 8; ++k) {
+      SeamOptions o;
+      o.kind = SeamKind::kRolls;
+      o.roll_slope_deg = 5.0;
+      o.wavelengths = {50.0};
+      o.phases_deg = {45.0 * k};
+      SeamFloor floor;
+      ASSERT_TRUE(SeamFloor::Create(o, LengthUnit::kFeet, &floor).ok());
+      const Pose3 start = floor.PoseOn(Pose2(10.0, 0.0, 0.0));
+      PoseEstimatorOptions options;
+      if (surveyed) {
+        options.surveyed_start_height_m = start.z * 0.3048;
+        options.surveyed_start_height_sigma_m = 0.03;
+      }
+      PoseEstimator estimator(layout, options);
+      ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+      const int samples = 556;  // SCENARIO.md: 1.5 x 40 ft / 0.54 ft/s at 5 Hz
+      for (int i = 0; i < samples; ++i) {
+        const double u = static_cast<double>(i) / (samples - 1);
+        const double x = 10.0 + 40.0 * u * u * (3.0 - 2.0 * u);
+        const Pose3 truth = floor.PoseOn(Pose2(x, 0.0, 0.0));
+        const PoseReport& rep =
+            estimator.Update(0.2 * i, Readings3(layout, truth),
+                             Attitude(RadToDeg(truth.roll_rad), RadToDeg(truth.pitch_rad)));
+        ASSERT_EQ(rep.status, PoseStatus::kOk) << "phase " << k << ", sample " << i;
+        const double e = rep.full_pose.z - truth.z;
+        if (surveyed && i == 0) EXPECT_NEAR(e, 0.0, 1e-9);
+        // Within its reported 3 sigma all the way.
+        EXPECT_LT(std::abs(e), 3.0 * std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)))
+            << "phase " << k << ", sample " << i << ", surveyed " << surveyed;
+        worst[surveyed] = std::max(worst[surveyed], std::abs(e));
+      }
+      if (surveyed) {
+        // Reset: the anchors' foot again (its sigma is the floor's, 0.49 ft and more).
+        estimator.Reset();
+        const PoseReport& rep = estimator.Update(0.0, Readings3(layout, start),
+                                                 Attitude(RadToDeg(start.roll_rad),
+                                                          RadToDeg(start.pitch_rad)));
+        ASSERT_EQ(rep.status, PoseStatus::kOk);
+        EXPECT_GT(std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)), 0.49);
+      }
+    }
+  }
+  EXPECT_LT(worst[1], 0.35);
+  EXPECT_GT(worst[0], 0.6);
+}
+
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
   const Layout planar = testing_util::NominalLayout();
   const Pose3 truth(20, 0, 0, 0, 0, 0);
@@ -419,6 +478,16 @@ TEST(SeamAttitude, OptionsAreChecked) {
   o = {};
   o.level_seam_attitude_sigma_deg = 50;
   EXPECT_FALSE(ValidateOptions(o).ok());
+  o = {};
+  o.surveyed_start_height_m = kNaN;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o = {};
+  o.surveyed_start_height_sigma_m = -0.01;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o.surveyed_start_height_sigma_m = kNaN;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o.surveyed_start_height_sigma_m = 0.03;
+  EXPECT_TRUE(ValidateOptions(o).ok());
 }
 
 }  // namespace
