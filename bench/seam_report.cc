@@ -710,12 +710,23 @@ void SurveyTable(const std::vector<std::pair<std::string, wp::Layout>>& layouts,
       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   std::vector<SeamCase> all = seams;
   for (const SeamCase& r : RandomPhaseSeams()) all.push_back(r);
-  for (const SeamCase& seam : all) {
-    for (size_t li = 0; li < 3; ++li) {  // not ten_3d: it sees the height every sample
-      const auto& [name, layout] = layouts[li];
-      Config c{name, layout, true, false};
-      c.survey_sigma_ft = kSurveySigmaFt;
-      *md << Row(seam.name, c, RunAll(c, seam), wp::MetersPerUnit(layout.units) / 0.3048);
+  for (int paper = 0; paper < 2; ++paper) {
+    if (paper)
+      *md << "\n### The start height surveyed, the paper's error model\n\n"
+          << "As above, the readings through the paper's error model (static errors, the 5 Hz "
+             "hold; the estimator told it, as in \"The paper's error model\"), the floors of "
+             "the first table.\n\n"
+          << "| seam | layout | estimator | att | trusted pct | RMS | max | 2σ max | hdg RMS | "
+             "z RMS (σ) | NEES | >5σ | >HPL | not ok pct |\n"
+          << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+             "--- |\n";
+    for (const SeamCase& seam : paper ? seams : all) {
+      for (size_t li = 0; li < 3; ++li) {  // not ten_3d: it sees the height every sample
+        const auto& [name, layout] = layouts[li];
+        Config c{name, layout, true, paper == 1};
+        c.survey_sigma_ft = kSurveySigmaFt;
+        *md << Row(seam.name, c, RunAll(c, seam), wp::MetersPerUnit(layout.units) / 0.3048);
+      }
     }
   }
   *md << "\n";

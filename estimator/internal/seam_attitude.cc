@@ -14,6 +14,37 @@ namespace {
 constexpr double kMaxAttitudeDeg = 45.0;
 
 double Square(double v) { return v * v; }
+
+// How far the footprint centre's height, carried along the footprint's plane,
+// drifts from the floor's on sinusoidal rolls: the plane's height at the
+// centre is the floor's mean over the footprint, whose rate along a roll of
+// wavenumber k is the slope's times sin(x) / x (x = k L / 2, L the
+// footprint's length along the roll), while the plane's slope is the
+// least-squares one, 3 (sin x - x cos x) / x^3 of it; the difference d
+// integrates to A d (sin(k s + phase) - sin(phase)), A the roll's amplitude.
+// So the drift grows at most at slope * d per unit moved and is at most
+// 2 A d. Returns both, the largest over IC 9254's rolls (20 to 50 ft wide,
+// amplitude scaled from `floor_sigma`, the rolls' RMS of a 50 ft roll) and
+// the footprint's length and width (`lengths`, layout units).
+void CentreDriftBounds(double floor_sigma, double feet, const double lengths[2], double* rate,
+                       double* bound) {
+  *rate = 0.0;
+  *bound = 0.0;
+  for (int k = 0; k < 2; ++k) {
+    if (!(lengths[k] > 0)) continue;
+    for (double wavelength_ft = 20.0; wavelength_ft <= 50.0; wavelength_ft += 0.5) {
+      const double wavelength = wavelength_ft * feet;
+      const double amplitude = std::sqrt(2.0) * floor_sigma * wavelength_ft / 50.0;
+      const double slope = amplitude * 2.0 * M_PI / wavelength;
+      const double x = M_PI * lengths[k] / wavelength;
+      const double mean = std::sin(x) / x;
+      const double least_squares = 3.0 * (std::sin(x) - x * std::cos(x)) / (x * x * x);
+      const double d = std::abs(least_squares - mean);
+      *rate = std::max(*rate, slope * d);
+      *bound = std::max(*bound, 2.0 * amplitude * d);
+    }
+  }
+}
 }  // namespace
 
 SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& options) : base_(base) {
@@ -38,6 +69,10 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
     const Eigen::Vector2d c = base.footprint->centre();
     footprint_u_ = c.x();
     footprint_v_ = c.y();
+    const double lengths[2] = {base.footprint->x_max - base.footprint->x_min,
+                               base.footprint->y_max - base.footprint->y_min};
+    CentreDriftBounds(std::sqrt(floor_var_), 0.3048 / MetersPerUnit(base.units), lengths,
+                      &drift_rate_, &drift_bound_);
   }
 }
 
@@ -67,11 +102,11 @@ double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
     survey_pending_ = false;
     from_survey_ = true;
     has_reference_ = true;
-    reference_centre_ = false;
     reference_x_ = x;
     reference_y_ = y;
     reference_z_ = survey_z_;
     reference_var_ = survey_var_;
+    FootprintCentre(x, y, heading_rad, &survey_cx_, &survey_cy_);
   }
   // z's error from this sample's attitude error, whose covariance is N's
   // lower block: linear propagation, with the cross terms.
@@ -97,9 +132,15 @@ double SeamAttitude::FloorVar(double x, double y, double heading_rad) const {
     FootprintCentre(x, y, heading_rad, &cx, &cy);
     return AnchorFootHeightVariance(floor_var_, cx, cy);
   }
-  double px = x, py = y;
-  if (reference_centre_) FootprintCentre(x, y, heading_rad, &px, &py);
-  return reference_var_ + walk_per_unit_ * std::hypot(px - reference_x_, py - reference_y_);
+  if (from_survey_) {
+    // From a surveyed start: the centre's drift on the rolls, half its bound
+    // as the 1-sigma (IC 9254's largest as a 2-sigma bound).
+    double cx = 0.0, cy = 0.0;
+    FootprintCentre(x, y, heading_rad, &cx, &cy);
+    const double moved = std::hypot(cx - survey_cx_, cy - survey_cy_);
+    return reference_var_ + Square(0.5 * std::min(drift_rate_ * moved, drift_bound_));
+  }
+  return reference_var_ + walk_per_unit_ * std::hypot(x - reference_x_, y - reference_y_);
 }
 
 void SeamAttitude::FootprintCentre(double x, double y, double heading_rad, double* cx,
@@ -193,17 +234,17 @@ void SeamAttitude::Follow(const Pose2& pose) {
     // sample's plane, with what this sample's attitude error adds there.
     double cx = 0.0, cy = 0.0;
     FootprintCentre(pose.x, pose.y, pose.heading_rad, &cx, &cy);
+    // The drift is counted from the survey (FloorVar), not in the reference.
     Eigen::Vector2d g;
-    const double zc = FloorZ(cx, cy, pose.heading_rad, &g);
-    reference_var_ = FloorVar(pose.x, pose.y, pose.heading_rad) + g[0] * g[0] * N_(1, 1) +
-                     g[1] * g[1] * N_(2, 2);
-    reference_z_ = zc;
+    reference_z_ = FloorZ(cx, cy, pose.heading_rad, &g);
+    reference_var_ += g[0] * g[0] * N_(1, 1) + g[1] * g[1] * N_(2, 2);
     reference_x_ = cx;
     reference_y_ = cy;
-    reference_centre_ = true;
-    has_reference_ = true;
     return;
   }
+  // The cables' view of z goes into the reference: from here on the floor
+  // model carries the origin with its random walk, as without a survey.
+  from_survey_ = false;
   const double floor_z = FloorZ(pose.x, pose.y, pose.heading_rad, nullptr);
   reference_z_ = f >= 1.0 ? floor_z + (z_ - floor_z_)
                           : (f <= 0.0 ? floor_z : floor_z + f * (z_ - floor_z_));
@@ -212,7 +253,6 @@ void SeamAttitude::Follow(const Pose2& pose) {
                               : floor_z_var_ + f * (N_(0, 0) - floor_z_var_);
   reference_x_ = pose.x;
   reference_y_ = pose.y;
-  reference_centre_ = false;
   has_reference_ = true;
 }
 

@@ -152,12 +152,15 @@ class SeamAttitude {
   bool has_reference_ = false;
   double reference_x_ = 0.0, reference_y_ = 0.0, reference_z_ = 0.0;
   double reference_var_ = 0.0;  // of reference_z_ (layout units^2)
-  // The reference is the footprint's centre (else the machine's origin).
-  bool reference_centre_ = false;
   // options.surveyed_start_height_*: not yet used (pending), and whether the
-  // reference descends from it (Follow then carries the footprint's centre).
+  // reference descends from it with the floor model's own heights (Follow
+  // then carries the footprint's centre, whose drift on the rolls FloorVar
+  // counts from the survey's centre, at most drift_rate_ per unit moved and
+  // drift_bound_ in all); the reference's variance then excludes that drift.
   bool survey_pending_ = false, from_survey_ = false;
   double survey_z_ = 0.0, survey_var_ = 0.0;  // layout units, units^2
+  double survey_cx_ = 0.0, survey_cy_ = 0.0;
+  double drift_rate_ = 0.0, drift_bound_ = 0.0;
   // This sample's floor-model height and its variance, before the cables' view.
   double floor_z_ = 0.0, floor_z_var_ = 0.0;
   double white_fraction_ = 0.0;  // options.white_error_fraction

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <random>
 
@@ -387,11 +388,16 @@ TEST(SeamAttitude, FirstHeightPriorCoversTheRolls) {
 // readings and attitude, over 8 phases: bench/floor_carry.py computes the
 // centre's carry from an exact start to within 0.31 ft of the truth on any
 // phase, the origin's to 1.8 ft; the anchors' foot start (no survey) is
-// further still. The first height is the survey's, and PoseEstimator::Reset
+// further still. The reported sigma (the survey's and the centre's drift, at
+// most half of 2 A d: docs/ESTIMATOR.md, "Seam") covers every error within
+// 3 sigma and is not a blanket: the normalised errors' RMS is 0.5-1.3 with
+// the survey. The first height is the survey's, and PoseEstimator::Reset
 // forgets it.
 TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
   const Layout layout = WithInclinometer(0.1);
   double worst[2] = {0, 0};
+  double sum_normalised = 0.0;
+  long count = 0;
   for (int surveyed = 0; surveyed < 2; ++surveyed) {
     for (int k = 0; k < 8; ++k) {
       SeamOptions o;
@@ -421,8 +427,13 @@ TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
         const double e = rep.full_pose.z - truth.z;
         if (surveyed && i == 0) EXPECT_NEAR(e, 0.0, 1e-9);
         // Within its reported 3 sigma all the way.
-        EXPECT_LT(std::abs(e), 3.0 * std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)))
+        const double sigma = std::sqrt(rep.full_covariance(kPoseZ, kPoseZ));
+        EXPECT_LT(std::abs(e), 3.0 * sigma)
             << "phase " << k << ", sample " << i << ", surveyed " << surveyed;
+        if (surveyed) {
+          sum_normalised += (e / sigma) * (e / sigma);
+          ++count;
+        }
         worst[surveyed] = std::max(worst[surveyed], std::abs(e));
       }
       if (surveyed) {
@@ -438,6 +449,11 @@ TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
   }
   EXPECT_LT(worst[1], 0.35);
   EXPECT_GT(worst[0], 0.6);
+  const double rms = std::sqrt(sum_normalised / count);
+  EXPECT_GT(rms, 0.5);
+  EXPECT_LT(rms, 1.3);
+  std::cout << "surveyed: worst " << worst[1] << " ft, normalised RMS " << rms
+            << "; anchors' foot: worst " << worst[0] << " ft\n";
 }
 
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
