@@ -68,6 +68,10 @@ DEFINE_string(layouts, "nominal,five_in,six_in", "layouts (data/layouts/ic9254_<
 DEFINE_bool(inclinometer, false,
             "declare a 0.1 deg inclinometer in each layout and feed it the level machine's "
             "attitude with that noise (the attitude modelled, not taken as flat)");
+DEFINE_double(survey_sigma_ft, 0,
+              "with --inclinometer: the machine's start height surveyed with this 1-sigma (ft; "
+              "the level floor's 0 exactly; 0: not surveyed; "
+              "PoseEstimatorOptions::surveyed_start_height_m)");
 DEFINE_string(replay, "",
               "replay one case and print its rows: \"LAYOUT MANEUVER KIND CABLE ONSET SIZE "
               "[KIND CABLE ONSET SIZE] seed N [paper]\" (sizes in ft or ft/s)");
@@ -98,6 +102,10 @@ wp::campaign::RunOptions BaseRunOptions() {
     run.estimator.false_alarm_probability = FLAGS_false_alarm_probability;
   run.tell_whiteness = FLAGS_tell_whiteness;
   run.inclinometer = FLAGS_inclinometer;
+  if (FLAGS_survey_sigma_ft > 0) {
+    run.estimator.surveyed_start_height_m = 0.0;  // the level floor's
+    run.estimator.surveyed_start_height_sigma_m = FLAGS_survey_sigma_ft * 0.3048;
+  }
   return run;
 }
 
@@ -363,6 +371,9 @@ int main(int argc, char** argv) {
     << (FLAGS_inclinometer ? ", each layout with a 0.1 deg inclinometer reading the level "
                              "machine's attitude"
                            : "")
+    << (FLAGS_survey_sigma_ft > 0 ? ", the start height surveyed (1-sigma " +
+                                        wp::ShortestRoundTrip(FLAGS_survey_sigma_ft) + " ft)"
+                                  : std::string())
     << " (the paper-model rows told the 5 Hz hold). Row by row: trusted = ok or excluded; beyond "
        "HPL: the position error "
        "exceeds the row's HPL; beyond heading PL likewise; beyond 5 sigma: |error| / sigma >= 5 "

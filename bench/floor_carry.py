@@ -16,6 +16,12 @@ slope, along the 40 ft advance (x 10 -> 50 ft), over 16 phases: the RMS height
 error over the advance, and the reported sigma to compare (the floor prior at
 the start, docs/ESTIMATOR.md "Seam": 0.15 m and half a 5 deg rise over 10 ft).
 
+The second table starts from the true height (a surveyed start,
+PoseEstimatorOptions::surveyed_start_height_m, without its error): the
+centre's drift against the estimator's bound for it (seam_attitude.cc,
+CentreDriftBounds: 2 A d, d the least-squares slope's mismatch with the
+footprint mean's, whose half is the reported 1-sigma).
+
   /usr/bin/python3 bench/floor_carry.py
 """
 import numpy as np
@@ -29,14 +35,15 @@ def plane(floor, s):
     return c0, cu  # origin height, slope (-tan pitch)
 
 
-def run(wavelength, phase, centre, x0=10.0, x1=50.0, step=0.1):
+def run(wavelength, phase, centre, x0=10.0, x1=50.0, step=0.1, surveyed=False):
     k = 2 * np.pi / wavelength
     amplitude = np.tan(np.radians(5.0)) / k
     floor = lambda x: amplitude * (np.sin(k * x + phase) - np.sin(phase))
     s = np.arange(x0, x1 + 1e-9, step)
     truth = np.array([plane(floor, v) for v in s])
     z = np.empty(len(s))
-    z[0] = truth[0, 1] * x0  # the plane carried from the anchors' foot
+    # the plane carried from the anchors' foot, or the surveyed start
+    z[0] = truth[0, 0] if surveyed else truth[0, 1] * x0
     for i in range(1, len(s)):
         ds = s[i] - s[i - 1]
         if centre:  # the centre's height on the last plane, then this plane back to the origin
@@ -58,6 +65,20 @@ def main():
                                 for p in np.linspace(0, 2 * np.pi, 16, endpoint=False)])
             row.append("%.2f / %.2f" % (np.sqrt(np.mean(e * e)), np.max(np.abs(e))))
         print("| %g | %s | %s | %.2f |" % (wavelength, row[0], row[1], sigma))
+    print()
+    print("| roll wavelength ft | surveyed, origin carried: RMS / worst ft "
+          "| surveyed, centre carried: RMS / worst ft | centre's drift bound 2 A d ft |")
+    print("| --- | --- | --- | --- |")
+    for wavelength in (20.0, 35.0, 50.0):
+        row = []
+        for centre in (False, True):
+            e = np.concatenate([run(wavelength, p, centre, surveyed=True)
+                                for p in np.linspace(0, 2 * np.pi, 16, endpoint=False)])
+            row.append("%.2f / %.2f" % (np.sqrt(np.mean(e * e)), np.max(np.abs(e))))
+        x = np.pi * 34.0 / wavelength
+        d = abs(3 * (np.sin(x) - x * np.cos(x)) / x**3 - np.sin(x) / x)
+        bound = 2 * np.tan(np.radians(5.0)) * wavelength / (2 * np.pi) * d
+        print("| %g | %s | %s | %.2f |" % (wavelength, row[0], row[1], bound))
 
 
 if __name__ == "__main__":
