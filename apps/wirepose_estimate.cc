@@ -22,13 +22,16 @@
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "apps/internal/app_init.h"
+#include "common/csv_table.h"
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/layout.h"
@@ -110,6 +113,12 @@ DEFINE_double(surveyed_start_height_sigma, std::numeric_limits<double>::infinity
               "1-sigma of --surveyed_start_height (layout units); inf: not surveyed");
 DEFINE_double(surveyed_start_height_sigma_m, std::numeric_limits<double>::infinity(),
               "--surveyed_start_height_sigma in metres");
+DEFINE_string(surveyed_start_position, "",
+              "\"x,y\" (layout units): where the machine frame origin stood when its start height "
+              "was surveyed; with --surveyed_start_radius the survey is used only if the first "
+              "located pose is that close (else the report says it was not used)");
+DEFINE_double(surveyed_start_radius, std::numeric_limits<double>::infinity(),
+              "see --surveyed_start_position (layout units; inf: not checked)");
 DEFINE_bool(report_fused, false,
             "report the tracker's fused pose and covariance instead of the snapshot fit's "
             "(honest for white reading errors only)");
@@ -134,7 +143,7 @@ bool MetricValue(const char* layout_flag, double layout_value, const char* metri
                  double metric_value, double meters_per_unit, double* out, std::string* error) {
   if (Given(layout_flag) && Given(metric_flag)) {
     *error = std::string("--") + layout_flag + " and --" + metric_flag +
-             " give the same limit twice (one is in layout units, the other in metres): give one";
+             " give the same value twice (one is in layout units, the other in metres): give one";
     return false;
   }
   *out = Given(layout_flag) ? layout_value * meters_per_unit : metric_value;
@@ -199,6 +208,17 @@ int main(int argc, char** argv) {
                    m_per_unit, &est.surveyed_start_height_sigma_m, &error)) {
     return Fail(error);
   }
+  if (!FLAGS_surveyed_start_position.empty()) {
+    std::vector<std::string> xy;
+    wirepose::SplitCsvLine(FLAGS_surveyed_start_position, &xy);
+    double x = 0, y = 0;
+    if (xy.size() != 2 || !wirepose::ParseDouble(xy[0], &x) || !wirepose::ParseDouble(xy[1], &y) ||
+        !std::isfinite(x) || !std::isfinite(y))
+      return Fail("--surveyed_start_position=" + FLAGS_surveyed_start_position +
+                  ": expected two finite numbers \"x,y\" (layout units)");
+    est.surveyed_start_position_m = Eigen::Vector2d(x, y) * m_per_unit;
+  }
+  est.surveyed_start_radius_m = FLAGS_surveyed_start_radius * m_per_unit;
   // Notes while the rows stream (malformed rows, sampling, column typos): the
   // first 20, then a count in the summary.
   int notes = 0;

@@ -118,6 +118,10 @@ Status ValidateOptions(const PoseEstimatorOptions& o) {
     return bad(
         "surveyed_start_height_m must be finite and surveyed_start_height_sigma_m >= 0 (inf: "
         "not surveyed)");
+  if (!o.surveyed_start_position_m.allFinite() || !(o.surveyed_start_radius_m >= 0))
+    return bad(
+        "surveyed_start_position_m must be finite and surveyed_start_radius_m >= 0 (inf: not "
+        "checked)");
   if (!(o.missing_inclinometer_attitude_sigma_deg >= 0 &&
         o.missing_inclinometer_attitude_sigma_deg <= 45) ||
       !(o.level_seam_attitude_sigma_deg >= 0 && o.level_seam_attitude_sigma_deg <= 45))
@@ -546,7 +550,7 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // On a seam without a prediction, the floor under the fitted pose; then
   // the floor height the cables see (seam_attitude.h); the fit again if
   // either moved the attachments.
-  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_))
+  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_, &attitude_note_))
     refit(s.snapshot.pose);
   if (snap.started && s.snapshot.ok && s.attitude.modelled() &&
       s.attitude.RefineZ(s.snapshot.pose, s.snapshot.lin.A, s.snapshot.lin.e, s.snapshot.covariance,

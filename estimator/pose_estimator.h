@@ -336,6 +336,12 @@ struct PoseEstimatorOptions {
   // again from the anchors' foot).
   double surveyed_start_height_m = 0.0;
   double surveyed_start_height_sigma_m = std::numeric_limits<double>::infinity();
+  // Where the height was surveyed (local x, y of the machine frame origin,
+  // m) and how far from there the first located pose may be for the survey
+  // to be used (m; inf, the default: not checked). Farther (a restart after
+  // the machine moved), the survey is not used and the report says so.
+  Eigen::Vector2d surveyed_start_position_m = Eigen::Vector2d::Zero();
+  double surveyed_start_radius_m = std::numeric_limits<double>::infinity();
   // The attitude's 1-sigma (deg) carried when the layout's inclinometer gives
   // no usable reading (the machine taken as level): IC 9254's 5 deg seam
   // gradient as a 2-sigma bound.

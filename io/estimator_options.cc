@@ -137,6 +137,14 @@ std::vector<EstimatorOptionField>* MakeFields() {
                  "first located sample, for the floor model"));
   v->push_back(D("surveyed_start_height_sigma_m", &O::surveyed_start_height_sigma_m,
                  "1-sigma (m, >= 0) of surveyed_start_height_m; inf: not surveyed"));
+  EstimatorOptionField survey_at{"surveyed_start_position_m", OptionType::kVector2,
+                                 "local (x, y) of the machine frame origin (m) where "
+                                 "surveyed_start_height_m was measured"};
+  survey_at.vector_member = &O::surveyed_start_position_m;
+  v->push_back(survey_at);
+  v->push_back(D("surveyed_start_radius_m", &O::surveyed_start_radius_m,
+                 "the survey is used only if the first located pose is within this distance "
+                 "(m, >= 0) of surveyed_start_position_m; inf: not checked"));
   v->push_back(D("missing_inclinometer_attitude_sigma_deg",
                  &O::missing_inclinometer_attitude_sigma_deg,
                  "attitude 1-sigma (deg) carried when the inclinometer gives no usable reading "

@@ -64,6 +64,9 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
   if (survey_pending_) {
     survey_z_ = options.surveyed_start_height_m / MetersPerUnit(base.units);
     survey_var_ = Square(options.surveyed_start_height_sigma_m / MetersPerUnit(base.units));
+    survey_x_ = options.surveyed_start_position_m.x() / MetersPerUnit(base.units);
+    survey_y_ = options.surveyed_start_position_m.y() / MetersPerUnit(base.units);
+    survey_radius_ = options.surveyed_start_radius_m / MetersPerUnit(base.units);
   }
   if (base.footprint) {
     const Eigen::Vector2d c = base.footprint->centre();
@@ -96,10 +99,25 @@ double SeamAttitude::FloorZ(double x, double y, double heading_rad,
   return rz - std::tan(pitch_) * du + std::tan(roll_) * dv / cos_p;
 }
 
-double SeamAttitude::LocateFloor(double x, double y, double heading_rad) {
+double SeamAttitude::LocateFloor(double x, double y, double heading_rad, std::string* note) {
   if (!has_reference_ && survey_pending_) {
-    // The surveyed start: the first reference, at the machine's origin.
     survey_pending_ = false;
+    const double off = std::hypot(x - survey_x_, y - survey_y_);
+    if (!(off <= survey_radius_)) {
+      // Not where it was surveyed (a restart after the machine moved): the
+      // anchors' foot, as without a survey.
+      if (note != nullptr) {
+        std::string why;
+        FormatMessage(&why,
+                      "surveyed start height not used: the first pose is %.3g from where it was "
+                      "surveyed (more than %.3g, layout units)",
+                      off, survey_radius_);
+        if (!note->empty()) note->append("; ");
+        note->append(why);
+      }
+      return LocateFloor(x, y, heading_rad, note);
+    }
+    // The surveyed start: the first reference, at the machine's origin.
     from_survey_ = true;
     has_reference_ = true;
     reference_x_ = x;
@@ -150,10 +168,10 @@ void SeamAttitude::FootprintCentre(double x, double y, double heading_rad, doubl
   *cy = y + s * footprint_u_ + c * footprint_v_;
 }
 
-bool SeamAttitude::Locate(const Pose2& pose, Layout* working) {
+bool SeamAttitude::Locate(const Pose2& pose, Layout* working, std::string* note) {
   if (!modelled_ || located_) return false;
   located_ = true;
-  const double z = LocateFloor(pose.x, pose.y, pose.heading_rad);
+  const double z = LocateFloor(pose.x, pose.y, pose.heading_rad, note);
   floor_z_ = z;
   floor_z_var_ = N_(0, 0);
   if (z == z_) return false;
@@ -305,7 +323,7 @@ bool SeamAttitude::Select(const AttitudeReading& reading, const Pose2* near, Lay
   pitch_ = pitch;
   double z = has_reference_ ? reference_z_ : 0.0;
   if (near != nullptr) {
-    z = LocateFloor(near->x, near->y, near->heading_rad);
+    z = LocateFloor(near->x, near->y, near->heading_rad, note);
   } else if (!has_reference_ && survey_pending_) {
     // The surveyed start, a placeholder until Locate places it.
     z = survey_z_;

@@ -91,7 +91,10 @@ class SeamAttitude {
   // the fitted pose rather than at the reference (the anchors' foot before
   // any): a machine 14 ft out on a 5 deg gradient is 1.2 ft below it. Returns
   // true when z moved (the working layout re-tilted: refit).
-  bool Locate(const Pose2& pose, Layout* working);
+  // A surveyed start (options.surveyed_start_height_*) is placed at the
+  // first location, by Select or Locate; farther than its radius from where
+  // it was surveyed it is not used, and *note (may be null) says so.
+  bool Locate(const Pose2& pose, Layout* working, std::string* note = nullptr);
   bool RefineZ(const Pose2& pose, const Eigen::MatrixXd& lin_A, const Eigen::VectorXd& lin_e,
                const Eigen::Matrix3d& P, const std::vector<uint8_t>& used, Layout* working);
   // After a RefineZ that moved z: the floor model's share of the refit's
@@ -160,6 +163,7 @@ class SeamAttitude {
   bool survey_pending_ = false, from_survey_ = false;
   double survey_z_ = 0.0, survey_var_ = 0.0;  // layout units, units^2
   double survey_cx_ = 0.0, survey_cy_ = 0.0;
+  double survey_x_ = 0.0, survey_y_ = 0.0, survey_radius_ = 0.0;  // layout units
   double drift_rate_ = 0.0, drift_bound_ = 0.0;
   // This sample's floor-model height and its variance, before the cables' view.
   double floor_z_ = 0.0, floor_z_var_ = 0.0;
@@ -184,7 +188,7 @@ class SeamAttitude {
   double FloorZ(double x, double y, double heading_rad, Eigen::Vector2d* dz_dattitude) const;
   // FloorZ at (x, y), and N's first row: the floor's variance there plus what
   // the attitude's error (N's lower block) adds through the plane.
-  double LocateFloor(double x, double y, double heading_rad);
+  double LocateFloor(double x, double y, double heading_rad, std::string* note);
 };
 
 }  // namespace internal

@@ -456,6 +456,42 @@ TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
             << "; anchors' foot: worst " << worst[0] << " ft\n";
 }
 
+// The survey is used only near where it was taken: a start 1.1 m from the
+// surveyed position, with a 0.3 m radius, is refused with a note (a daemon
+// restarted after the machine moved), and the floor model starts from the
+// anchors' foot instead; within the radius the first height is the survey's.
+TEST(SeamAttitude, SurveyedStartOnlyWhereItWasSurveyed) {
+  const Layout layout = WithInclinometer(0.1);
+  const Pose3 truth(20.0, 0.0, 0.0, 0.0, 0.0, 0.0);  // level, on the anchors' floor
+  for (double surveyed_x_m : {20.0 * 0.3048, 5.0}) {
+    PoseEstimatorOptions options;
+    options.surveyed_start_height_m = 0.3;  // 0.98 ft: not this floor's, to tell them apart
+    options.surveyed_start_height_sigma_m = 0.03;
+    options.surveyed_start_position_m = Eigen::Vector2d(surveyed_x_m, 0.0);
+    options.surveyed_start_radius_m = 0.3;
+    PoseEstimator estimator(layout, options);
+    ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
+    const PoseReport& rep =
+        estimator.Update(0.0, Readings3(layout, truth), Attitude(0.0, 0.0));
+    const bool near = surveyed_x_m > 6.0;
+    EXPECT_EQ(rep.message.find("surveyed start height not used") != std::string::npos, !near)
+        << rep.message;
+    if (near) {
+      EXPECT_NEAR(rep.full_pose.z, 0.3 / 0.3048, 1e-9);
+      EXPECT_NEAR(std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)), 0.03 / 0.3048, 1e-6);
+    } else {
+      EXPECT_NEAR(rep.full_pose.z, 0.0, 1e-9);
+      EXPECT_GT(std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)), 0.49);
+    }
+  }
+  PoseEstimatorOptions o;
+  o.surveyed_start_radius_m = -1;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+  o = {};
+  o.surveyed_start_position_m = Eigen::Vector2d(kNaN, 0);
+  EXPECT_FALSE(ValidateOptions(o).ok());
+}
+
 TEST(SeamAttitude, BadAttitudeInputHasADefinedStatus) {
   const Layout planar = testing_util::NominalLayout();
   const Pose3 truth(20, 0, 0, 0, 0, 0);
