@@ -53,32 +53,30 @@ def run(wavelength, phase, centre, x0=10.0, x1=50.0, step=0.1, surveyed=False):
     return z - truth[:, 0]
 
 
+def rms_worst(wavelength, centre, surveyed):
+    e = np.concatenate([run(wavelength, p, centre, surveyed=surveyed)
+                        for p in np.linspace(0, 2 * np.pi, 16, endpoint=False)])
+    return "%.2f / %.2f" % (np.sqrt(np.mean(e * e)), np.max(np.abs(e)))
+
+
 def main():
     sigma = np.hypot(0.15 / 0.3048, 0.5 * np.tan(np.radians(5.0)) * 10.0)
     print("| roll wavelength ft | origin carried: RMS / worst ft | centre carried: RMS / worst ft "
           "| floor prior sigma ft |")
     print("| --- | --- | --- | --- |")
     for wavelength in (20.0, 35.0, 50.0):
-        row = []
-        for centre in (False, True):
-            e = np.concatenate([run(wavelength, p, centre)
-                                for p in np.linspace(0, 2 * np.pi, 16, endpoint=False)])
-            row.append("%.2f / %.2f" % (np.sqrt(np.mean(e * e)), np.max(np.abs(e))))
-        print("| %g | %s | %s | %.2f |" % (wavelength, row[0], row[1], sigma))
+        print("| %g | %s | %s | %.2f |" % (wavelength, rms_worst(wavelength, False, False),
+                                          rms_worst(wavelength, True, False), sigma))
     print()
     print("| roll wavelength ft | surveyed, origin carried: RMS / worst ft "
           "| surveyed, centre carried: RMS / worst ft | centre's drift bound 2 A d ft |")
     print("| --- | --- | --- | --- |")
     for wavelength in (20.0, 35.0, 50.0):
-        row = []
-        for centre in (False, True):
-            e = np.concatenate([run(wavelength, p, centre, surveyed=True)
-                                for p in np.linspace(0, 2 * np.pi, 16, endpoint=False)])
-            row.append("%.2f / %.2f" % (np.sqrt(np.mean(e * e)), np.max(np.abs(e))))
         x = np.pi * 34.0 / wavelength
         d = abs(3 * (np.sin(x) - x * np.cos(x)) / x**3 - np.sin(x) / x)
         bound = 2 * np.tan(np.radians(5.0)) * wavelength / (2 * np.pi) * d
-        print("| %g | %s | %s | %.2f |" % (wavelength, row[0], row[1], bound))
+        print("| %g | %s | %s | %.2f |" % (wavelength, rms_worst(wavelength, False, True),
+                                          rms_worst(wavelength, True, True), bound))
 
 
 if __name__ == "__main__":
