@@ -200,12 +200,12 @@ int main(int argc, char** argv) {
       !MetricValue("horizontal_alert_limit", FLAGS_horizontal_alert_limit,
                    "horizontal_alert_limit_m", FLAGS_horizontal_alert_limit_m, m_per_unit,
                    &est.horizontal_alert_limit_m, &error) ||
-      !MetricValue("surveyed_start_height", FLAGS_surveyed_start_height,
-                   "surveyed_start_height_m", FLAGS_surveyed_start_height_m, m_per_unit,
-                   &est.surveyed_start_height_m, &error) ||
+      !MetricValue("surveyed_start_height", FLAGS_surveyed_start_height, "surveyed_start_height_m",
+                   FLAGS_surveyed_start_height_m, m_per_unit, &est.surveyed_start_height_m,
+                   &error) ||
       !MetricValue("surveyed_start_height_sigma", FLAGS_surveyed_start_height_sigma,
-                   "surveyed_start_height_sigma_m", FLAGS_surveyed_start_height_sigma_m,
-                   m_per_unit, &est.surveyed_start_height_sigma_m, &error)) {
+                   "surveyed_start_height_sigma_m", FLAGS_surveyed_start_height_sigma_m, m_per_unit,
+                   &est.surveyed_start_height_sigma_m, &error)) {
     return Fail(error);
   }
   if (!FLAGS_surveyed_start_position.empty()) {

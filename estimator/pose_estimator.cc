@@ -550,7 +550,8 @@ const PoseReport& PoseEstimatorImpl::Update(double t, const Eigen::VectorXd& rea
   // On a seam without a prediction, the floor under the fitted pose; then
   // the floor height the cables see (seam_attitude.h); the fit again if
   // either moved the attachments.
-  if (snap.started && s.snapshot.ok && s.attitude.Locate(s.snapshot.pose, &layout_, &attitude_note_))
+  if (snap.started && s.snapshot.ok &&
+      s.attitude.Locate(s.snapshot.pose, &layout_, &attitude_note_))
     refit(s.snapshot.pose);
   if (snap.started && s.snapshot.ok && s.attitude.modelled() &&
       s.attitude.RefineZ(s.snapshot.pose, s.snapshot.lin.A, s.snapshot.lin.e, s.snapshot.covariance,

@@ -334,8 +334,8 @@ TEST(SeamAttitude, GradientHeightStaysExactThroughATurn) {
       const double nv = -std::sin(heading) * n[0] + std::cos(heading) * n[1];
       const double roll = std::asin(-nv), pitch = std::atan2(nu, n[2]);
       const Pose3 truth(x, y, -std::tan(slope) * x, roll, pitch, heading);
-      const PoseReport& rep = estimator.Update(
-          0.2 * k, Readings3(layout, truth), Attitude(RadToDeg(roll), RadToDeg(pitch)));
+      const PoseReport& rep = estimator.Update(0.2 * k, Readings3(layout, truth),
+                                               Attitude(RadToDeg(roll), RadToDeg(pitch)));
       ASSERT_EQ(rep.status, PoseStatus::kOk) << "k " << k << ": " << rep.message;
       worst = std::max(worst, std::abs(rep.full_pose.z - truth.z));
     }
@@ -439,9 +439,9 @@ TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
       if (surveyed) {
         // Reset: the anchors' foot again (its sigma is the floor's, 0.49 ft and more).
         estimator.Reset();
-        const PoseReport& rep = estimator.Update(0.0, Readings3(layout, start),
-                                                 Attitude(RadToDeg(start.roll_rad),
-                                                          RadToDeg(start.pitch_rad)));
+        const PoseReport& rep =
+            estimator.Update(0.0, Readings3(layout, start),
+                             Attitude(RadToDeg(start.roll_rad), RadToDeg(start.pitch_rad)));
         ASSERT_EQ(rep.status, PoseStatus::kOk);
         EXPECT_GT(std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)), 0.49);
       }
@@ -471,8 +471,7 @@ TEST(SeamAttitude, SurveyedStartOnlyWhereItWasSurveyed) {
     options.surveyed_start_radius_m = 0.3;
     PoseEstimator estimator(layout, options);
     ASSERT_TRUE(estimator.status().ok()) << estimator.status().message();
-    const PoseReport& rep =
-        estimator.Update(0.0, Readings3(layout, truth), Attitude(0.0, 0.0));
+    const PoseReport& rep = estimator.Update(0.0, Readings3(layout, truth), Attitude(0.0, 0.0));
     const bool near = surveyed_x_m > 6.0;
     EXPECT_EQ(rep.message.find("surveyed start height not used") != std::string::npos, !near)
         << rep.message;
