@@ -383,9 +383,10 @@ TEST(SeamAttitude, FirstHeightPriorCoversTheRolls) {
 }
 
 // A surveyed start height: the floor model starts from it and carries the
-// footprint centre's height, whose the footprint's plane follows on a roll.
-// The 40 ft advance on IC 9254's 50 ft rolls (5 deg) along the entry, exact
-// readings and attitude, over 8 phases: bench/floor_carry.py computes the
+// footprint centre's height, the height the footprint's plane follows on a
+// roll. The 40 ft advance on IC 9254's 50 ft rolls (5 deg) along the entry,
+// exact readings and attitude, over 8 phases (with a survey, also as white
+// errors): bench/floor_carry.py computes the
 // centre's carry from an exact start to within 0.31 ft of the truth on any
 // phase, the origin's to 1.8 ft; the anchors' foot start (no survey) is
 // further still. The reported sigma (the survey's and the centre's drift, at
@@ -399,16 +400,20 @@ TEST(SeamAttitude, SurveyedStartFollowsTheRolls) {
   double sum_normalised = 0.0;
   long count = 0;
   for (int surveyed = 0; surveyed < 2; ++surveyed) {
-    for (int k = 0; k < 8; ++k) {
+    // Phases 0-7 with the default static errors; with a survey, again as
+    // white errors (white_error_fraction 1: the cables' view, which the
+    // nominal layout's equal heights do not give, could enter the reference).
+    for (int k = 0; k < (surveyed ? 16 : 8); ++k) {
       SeamOptions o;
       o.kind = SeamKind::kRolls;
       o.roll_slope_deg = 5.0;
       o.wavelengths = {50.0};
-      o.phases_deg = {45.0 * k};
+      o.phases_deg = {45.0 * (k % 8)};
       SeamFloor floor;
       ASSERT_TRUE(SeamFloor::Create(o, LengthUnit::kFeet, &floor).ok());
       const Pose3 start = floor.PoseOn(Pose2(10.0, 0.0, 0.0));
       PoseEstimatorOptions options;
+      options.white_error_fraction = k < 8 ? 0.0 : 1.0;
       if (surveyed) {
         options.surveyed_start_height_m = start.z * 0.3048;
         options.surveyed_start_height_sigma_m = 0.03;
