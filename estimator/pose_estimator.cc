@@ -279,6 +279,14 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
         "estimator options: full_pose_from_cables takes the attitude from the cables alone; the "
         "layout's inclinometer and calibration covariance are not combined with it");
   }
+  if (status_.ok() && std::isfinite(options_.surveyed_start_height_sigma_m) &&
+      !layout_.footprint.has_value()) {
+    // From a survey the floor model carries the footprint's centre, and its
+    // height's drift on the rolls is the footprint's (seam_attitude.h).
+    status_ = InvalidArgument(
+        "estimator options: surveyed_start_height_m needs the layout's footprint (FORMATS.md: "
+        "\"footprint\"): the height carried from a survey is the footprint centre's");
+  }
   const int n = layout_.num_transducers();
   report_.transducers.resize(n);
   report_.message.reserve(512);

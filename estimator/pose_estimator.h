@@ -333,7 +333,8 @@ struct PoseEstimatorOptions {
   // plane follows on a roll: docs/ESTIMATOR.md, "Seam"). Used where the floor
   // model is (an inclinometer, or level_seam_attitude_sigma_deg > 0), for the
   // first location only (after PoseEstimator::Reset the floor model starts
-  // again from the anchors' foot).
+  // again from the anchors' foot). Needs the layout's footprint (else the
+  // estimator's status is an error).
   double surveyed_start_height_m = 0.0;
   double surveyed_start_height_sigma_m = std::numeric_limits<double>::infinity();
   // Where the height was surveyed (local x, y of the machine frame origin,

@@ -488,6 +488,15 @@ TEST(SeamAttitude, SurveyedStartOnlyWhereItWasSurveyed) {
       EXPECT_GT(std::sqrt(rep.full_covariance(kPoseZ, kPoseZ)), 0.49);
     }
   }
+  // A survey needs the footprint, whose centre it carries.
+  Layout bare = layout;
+  bare.footprint.reset();
+  PoseEstimatorOptions surveyed;
+  surveyed.surveyed_start_height_sigma_m = 0.03;
+  PoseEstimator refused(bare, surveyed);
+  EXPECT_FALSE(refused.status().ok());
+  EXPECT_NE(refused.status().message().find("footprint"), std::string::npos)
+      << refused.status().message();
   PoseEstimatorOptions o;
   o.surveyed_start_radius_m = -1;
   EXPECT_FALSE(ValidateOptions(o).ok());
