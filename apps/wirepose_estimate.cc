@@ -22,20 +22,18 @@
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
-#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <string>
-#include <vector>
 
 #include "apps/internal/app_init.h"
-#include "common/csv_table.h"
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/layout.h"
 #include "io/estimate_run.h"
+#include "io/estimator_options.h"
 
 DEFINE_string(layout, "", "layout JSON file (FORMATS.md)");
 DEFINE_string(readings, "-", "readings CSV file, or - for standard input");
@@ -209,14 +207,13 @@ int main(int argc, char** argv) {
     return Fail(error);
   }
   if (!FLAGS_surveyed_start_position.empty()) {
-    std::vector<std::string> xy;
-    wirepose::SplitCsvLine(FLAGS_surveyed_start_position, &xy);
-    double x = 0, y = 0;
-    if (xy.size() != 2 || !wirepose::ParseDouble(xy[0], &x) || !wirepose::ParseDouble(xy[1], &y) ||
-        !std::isfinite(x) || !std::isfinite(y))
-      return Fail("--surveyed_start_position=" + FLAGS_surveyed_start_position +
-                  ": expected two finite numbers \"x,y\" (layout units)");
-    est.surveyed_start_position_m = Eigen::Vector2d(x, y) * m_per_unit;
+    // The option table's "x,y" parse, then layout units to metres (the
+    // estimator's checks refuse what is not finite).
+    const wirepose::Status p = wirepose::SetEstimatorOption(
+        "surveyed_start_position_m", wirepose::OptionValue::Text(FLAGS_surveyed_start_position),
+        &est);
+    if (!p.ok()) return Fail("--surveyed_start_position (layout units): " + p.message());
+    est.surveyed_start_position_m *= m_per_unit;
   }
   est.surveyed_start_radius_m = FLAGS_surveyed_start_radius * m_per_unit;
   // Notes while the rows stream (malformed rows, sampling, column typos): the

@@ -802,9 +802,7 @@ int main(int argc, char** argv) {
       for (const auto& [name, layout] : layouts) {
         for (int inc = 0; inc < 2; ++inc) {
           Config c{name, layout, inc == 1, paper == 1};
-          Stats st;
-          for (const char* m : {"advance", "crosscut"})
-            for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seam.options, m, seed, &st);
+          const Stats st = RunAll(c, seam);
           md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
           for (const std::string& w : st.worst)
             worst.push_back(seam.name + ", " + name + ", " + (inc ? "inclinometer" : "planar") +
@@ -842,10 +840,7 @@ int main(int argc, char** argv) {
         if (name == "ten_3d") continue;
         Config c{name, layout, false, false};
         c.level_seam_sigma_deg = 2.5;
-        Stats st;
-        for (const char* m : {"advance", "crosscut"})
-          for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seam.options, m, seed, &st);
-        md << Row(seam.name, c, st, wp::MetersPerUnit(layout.units) / 0.3048);
+        md << Row(seam.name, c, RunAll(c, seam), wp::MetersPerUnit(layout.units) / 0.3048);
       }
     }
     md << "\n";
@@ -865,9 +860,7 @@ int main(int argc, char** argv) {
     for (int si : {1, 2, 3}) {
       for (double lag : {0.0, 0.5, 1.0, 2.0}) {
         Config c{"nominal", layouts[0].second, true, false, lag};
-        Stats st;
-        for (const char* m : {"advance", "crosscut"})
-          for (int seed = 1; seed <= FLAGS_runs; ++seed) Run(c, seams[si].options, m, seed, &st);
+        const Stats st = RunAll(c, seams[si]);
         const std::vector<std::string> cells =
             Cells(c, st, wp::MetersPerUnit(c.layout.units) / 0.3048);
         md << "| " << seams[si].name << " | " << Num(lag, 2);

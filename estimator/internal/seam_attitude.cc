@@ -103,28 +103,26 @@ double SeamAttitude::LocateFloor(double x, double y, double heading_rad, std::st
   if (!has_reference_ && survey_pending_) {
     survey_pending_ = false;
     const double off = std::hypot(x - survey_x_, y - survey_y_);
-    if (!(off <= survey_radius_)) {
+    if (off <= survey_radius_) {
+      // The surveyed start: the first reference, at the machine's origin.
+      from_survey_ = true;
+      has_reference_ = true;
+      reference_x_ = x;
+      reference_y_ = y;
+      reference_z_ = survey_z_;
+      reference_var_ = survey_var_;
+      FootprintCentre(x, y, heading_rad, &survey_cx_, &survey_cy_);
+    } else if (note != nullptr) {
       // Not where it was surveyed (a restart after the machine moved): the
       // anchors' foot, as without a survey.
-      if (note != nullptr) {
-        std::string why;
-        FormatMessage(&why,
-                      "surveyed start height not used: the first pose is %.3g from where it was "
-                      "surveyed (more than %.3g, layout units)",
-                      off, survey_radius_);
-        if (!note->empty()) note->append("; ");
-        note->append(why);
-      }
-      return LocateFloor(x, y, heading_rad, note);
+      std::string why;
+      FormatMessage(&why,
+                    "surveyed start height not used: the first pose is %.3g from where it was "
+                    "surveyed (more than %.3g, layout units)",
+                    off, survey_radius_);
+      if (!note->empty()) note->append("; ");
+      note->append(why);
     }
-    // The surveyed start: the first reference, at the machine's origin.
-    from_survey_ = true;
-    has_reference_ = true;
-    reference_x_ = x;
-    reference_y_ = y;
-    reference_z_ = survey_z_;
-    reference_var_ = survey_var_;
-    FootprintCentre(x, y, heading_rad, &survey_cx_, &survey_cy_);
   }
   // z's error from this sample's attitude error, whose covariance is N's
   // lower block: linear propagation, with the cross terms.
