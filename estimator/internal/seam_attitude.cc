@@ -72,10 +72,12 @@ SeamAttitude::SeamAttitude(const Layout& base, const PoseEstimatorOptions& optio
     const Eigen::Vector2d c = base.footprint->centre();
     footprint_u_ = c.x();
     footprint_v_ = c.y();
-    const double lengths[2] = {base.footprint->x_max - base.footprint->x_min,
-                               base.footprint->y_max - base.footprint->y_min};
-    CentreDriftBounds(std::sqrt(floor_var_), 0.3048 / MetersPerUnit(base.units), lengths,
-                      &drift_rate_, &drift_bound_);
+    if (survey_pending_) {  // the drift is used from a surveyed start only
+      const double lengths[2] = {base.footprint->x_max - base.footprint->x_min,
+                                 base.footprint->y_max - base.footprint->y_min};
+      CentreDriftBounds(std::sqrt(floor_var_), 0.3048 / MetersPerUnit(base.units), lengths,
+                        &drift_rate_, &drift_bound_);
+    }
   }
 }
 
