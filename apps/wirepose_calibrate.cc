@@ -7,6 +7,7 @@
 //       [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,2:T2]]
 // Geometric: estimate anchors, attachments, zero lengths, scales, time offset:
 //   wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]
+//       [--unsurveyed_readings=U.csv]
 //       --solve=anchors,zero_length|auto --out=CALIBRATED.json
 //       [--report_json=R.json] [--poses_out=P.csv]
 //       [--estimate_sigma] [--height_from_truth]
@@ -68,6 +69,11 @@ DEFINE_string(readings, "", "geometric: readings CSV (t,<transducer ids>, layout
 DEFINE_string(truth, "",
               "geometric: surveyed poses CSV (t,x,y,heading_deg), interpolated at the "
               "reading times; without it the poses are estimated too (self-calibration)");
+DEFINE_string(unsurveyed_readings, "",
+              "geometric, with --truth: more readings (same columns) whose poses nobody "
+              "surveyed, e.g. logged while the machine worked beyond the survey; their poses "
+              "are solved with the layout, so they add what the readings say there (at most "
+              "--max_rows of them, 300 by default; not with time_offset)");
 DEFINE_string(solve, "",
               "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
               "zero_length, scale, endpoint_zero_length, endpoint_scale (a term per anchor "
@@ -137,7 +143,7 @@ const char kUsage[] =
     "             [--merge_into=LAYOUT.json [--merged_out=NEW.json] "
     "[--map=1:T1,...]]\n"
     "  geometric: wirepose_calibrate --layout=INITIAL.json --readings=R.csv "
-    "[--truth=T.csv]\n"
+    "[--truth=T.csv [--unsurveyed_readings=U.csv]]\n"
     "             --solve=anchors,zero_length,... --out=CALIBRATED.json\n"
     "             (--solve=auto: the list that predicts held-out rows best)\n"
     "  plan:      wirepose_calibrate --layout=L.json --solve=LIST "
@@ -380,9 +386,22 @@ int RunGeometric() {
     s = wirepose::LoadTruthLog(FLAGS_truth, &truth);
     if (!s.ok()) return Fail(s.message());
   }
+  wirepose::ReadingsLog unsurveyed;
+  if (!FLAGS_unsurveyed_readings.empty()) {
+    if (FLAGS_truth.empty())
+      return Fail(
+          "--unsurveyed_readings needs --truth (without surveyed rows every row is unsurveyed: "
+          "pass them as --readings for a self-calibration)");
+    s = wirepose::LoadReadingsLog(FLAGS_unsurveyed_readings, initial, &unsurveyed);
+    if (!s.ok()) return Fail(s.message());
+    options.unsurveyed = &unsurveyed;
+  }
   LOG(INFO) << "calibrating " << (options.solve_auto ? "(--solve=auto)" : options.solve.ToString())
             << " from " << readings.num_rows() << " rows"
-            << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses");
+            << (FLAGS_truth.empty() ? " (self-calibration)" : " with truth poses")
+            << (options.unsurveyed ? " and " + std::to_string(unsurveyed.num_rows()) +
+                                         " unsurveyed rows"
+                                   : std::string());
   const wirepose::GeometricCalibrationResult r = wirepose::CalibrateGeometry(
       initial, readings, FLAGS_truth.empty() ? nullptr : &truth, options);
   if (!FLAGS_report_json.empty()) {
@@ -398,7 +417,8 @@ int RunGeometric() {
   }
   std::cout << r.Report();
   if (!FLAGS_poses_out.empty()) {
-    if (r.poses.empty()) return Fail("--poses_out: only self-calibration estimates poses");
+    if (r.poses.empty())
+      return Fail("--poses_out: only self-calibration or --unsurveyed_readings estimates poses");
     std::ostringstream o;
     o << "t,x,y,heading_deg\n";
     o.precision(10);

@@ -269,6 +269,19 @@ Status Calibrator::Setup() {
   for (const Eigen::VectorXd& r : log_.readings)
     if (r.size() != layout_.num_transducers())
       return InvalidArgument(log_.source + ": readings do not match the layout's transducers");
+  if (const ReadingsLog* u = options_.unsurveyed) {
+    if (self_calibration_)
+      return InvalidArgument(
+          "unsurveyed readings need surveyed rows (a truth log): without one every row is "
+          "unsurveyed, which is self-calibration");
+    if (solve.time_offset)
+      return InvalidArgument(
+          "time_offset with unsurveyed readings: their free poses would absorb any time shift");
+    for (const Eigen::VectorXd& r : u->readings)
+      if (r.size() != layout_.num_transducers())
+        return InvalidArgument(u->source + ": readings do not match the layout's transducers");
+    mixed_ = true;
+  }
 
   // Which anchors / attachments the transducers use, in transducer order.
   std::vector<int> anchors_used, attachments_used;
@@ -530,20 +543,42 @@ Status Calibrator::SelectRows() {
                       ")");
   const int max_rows =
       self_calibration_ ? options_.max_rows_self_calibration : options_.max_rows_with_truth;
-  std::vector<int> chosen;
-  if (static_cast<int>(eligible.size()) <= max_rows || max_rows < 2) {
-    chosen = eligible;
-  } else {
-    for (int j = 0; j < max_rows; ++j)
-      chosen.push_back(eligible[static_cast<size_t>(
-          std::llround(static_cast<double>(j) * (eligible.size() - 1) / (max_rows - 1)))]);
+  auto subsample = [](const std::vector<int>& rows, int most) {
+    if (static_cast<int>(rows.size()) <= most || most < 2) return rows;
+    std::vector<int> out;
+    for (int j = 0; j < most; ++j)
+      out.push_back(rows[static_cast<size_t>(
+          std::llround(static_cast<double>(j) * (rows.size() - 1) / (most - 1)))]);
+    return out;
+  };
+  // (unsurveyed, index): the surveyed rows, then in time order among them the
+  // unsurveyed ones (the correlation time reads the rows as one time series).
+  std::vector<std::pair<bool, int>> chosen;
+  for (int r : subsample(eligible, max_rows)) chosen.emplace_back(false, r);
+  if (mixed_) {
+    const ReadingsLog& u = *options_.unsurveyed;
+    std::vector<int> free_rows;
+    for (int r = 0; r < u.num_rows(); ++r) {
+      int valid = 0;
+      for (int i = 0; i < m; ++i) valid += std::isfinite(u.readings[r][i]);
+      if (valid >= 3) free_rows.push_back(r);
+    }
+    for (int r : subsample(free_rows, options_.max_rows_self_calibration))
+      chosen.emplace_back(true, r);
+    std::stable_sort(chosen.begin(), chosen.end(), [&](const auto& a, const auto& b) {
+      return (a.first ? u.t[a.second] : log_.t[a.second]) <
+             (b.first ? u.t[b.second] : log_.t[b.second]);
+    });
   }
-  for (int r : chosen) {
+  for (const auto& [unsurveyed, r] : chosen) {
     Row row;
     row.log_index = r;
-    row.t = log_.t[r];
-    row.pose_basis = self_calibration_ ? Eigen::MatrixXd::Identity(3, 3) : Eigen::MatrixXd(3, 0);
-    if (!self_calibration_ && !timed_) {
+    row.unsurveyed = unsurveyed;
+    const ReadingsLog& log = LogOf(row);
+    row.t = log.t[r];
+    row.pose_basis = self_calibration_ || unsurveyed ? Eigen::MatrixXd::Identity(3, 3)
+                                                     : Eigen::MatrixXd(3, 0);
+    if (!self_calibration_ && !unsurveyed && !timed_) {
       Pose2 p;
       InterpolateTruth(*truth_, row.t + layout_.time_offset_s, &p);
       row.pose[0] = p.x;
@@ -552,9 +587,10 @@ Status Calibrator::SelectRows() {
     }
     const int row_index = static_cast<int>(rows_.size());
     rows_.push_back(row);
+    result_.unsurveyed_rows_used += unsurveyed;
     for (int i = 0; i < m; ++i)
-      if (std::isfinite(log_.readings[r][i]))
-        measurements_.push_back({row_index, i, log_.readings[r][i], true});
+      if (std::isfinite(log.readings[r][i]))
+        measurements_.push_back({row_index, i, log.readings[r][i], true});
   }
   // One anchor solved in self-calibration: fix the first pose's heading.
   if (self_calibration_ && options_.solve.anchors) {
@@ -586,7 +622,7 @@ Status Calibrator::SelectRows() {
     }
     rms_speed_ = n ? std::sqrt(sum / n) : 0.0;
   }
-  result_.rows_in_log = log_.num_rows();
+  result_.rows_in_log = log_.num_rows() + (mixed_ ? options_.unsurveyed->num_rows() : 0);
   result_.rows_used = static_cast<int>(rows_.size());
   return Status::Ok();
 }
@@ -614,7 +650,8 @@ Status Calibrator::InitialSelfCalibrationPoses() {
   // robust cost wins.
   std::optional<Pose2> start = options_.initial_pose;
   for (Row& row : rows_) {
-    const Eigen::VectorXd& readings = log_.readings[row.log_index];
+    if (!self_calibration_ && !row.unsurveyed) continue;  // surveyed: the truth's pose
+    const Eigen::VectorXd& readings = LogOf(row).readings[row.log_index];
     for (int i = 0; i < readings.size(); ++i) used[i] = std::isfinite(readings[i]);
     RobustFit::Result r = fit.SolveGlobal(readings, used, fit_options, right);
     if (start) {
@@ -624,7 +661,7 @@ Status Calibrator::InitialSelfCalibrationPoses() {
     if (!r.ok)
       return Status(
           StatusCode::kNotConverged,
-          log_.source + ": no initial pose fits the readings at t=" + Significant(row.t, 6));
+          LogOf(row).source + ": no initial pose fits the readings at t=" + Significant(row.t, 6));
     row.pose[0] = r.pose.x;
     row.pose[1] = r.pose.y;
     row.pose[2] = r.pose.heading_rad;
@@ -755,7 +792,7 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   ceres::Solver::Options solver_options;
   solver_options.max_num_iterations = options_.max_iterations;
   solver_options.linear_solver_type =
-      self_calibration_ ? ceres::DENSE_SCHUR : ceres::DENSE_NORMAL_CHOLESKY;
+      self_calibration_ || mixed_ ? ceres::DENSE_SCHUR : ceres::DENSE_NORMAL_CHOLESKY;
   solver_options.num_threads = 1;
   solver_options.logging_type = ceres::SILENT;
   solver_options.function_tolerance = 1e-10;
@@ -776,12 +813,12 @@ void Calibrator::SolveWithOutlierRejection(ceres::Solver::Summary* summary) {
       if (inlier != m.active) changed = true;
       m.active = inlier;
     }
-    // A self-calibration row needs three readings for its pose.
-    if (self_calibration_) {
+    // A row whose pose is solved needs three readings for it.
+    if (self_calibration_ || mixed_) {
       std::vector<int> count(rows_.size(), 0);
       for (const Measurement& m : measurements_) count[m.row] += m.active;
       for (Measurement& m : measurements_)
-        if (count[m.row] < 3 && m.active) {
+        if (count[m.row] < 3 && m.active && (self_calibration_ || rows_[m.row].unsurveyed)) {
           m.active = false;
           changed = true;
         }
@@ -1083,7 +1120,7 @@ GeometricCalibrationResult Calibrator::Refuse(const Information& info,
   return r;
 }
 
-int Calibrator::CountDistinctPoses() {
+int Calibrator::CountDistinctPoses(bool free_only) {
   std::vector<double> sigmas;
   for (const Transducer& t : layout_.transducers) sigmas.push_back(t.sigma);
   std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
@@ -1095,6 +1132,7 @@ int Calibrator::CountDistinctPoses() {
   if (lever <= 0) lever = 1.0;
   std::vector<Eigen::Vector3d> centers;
   for (const Row& row : rows_) {
+    if (free_only && !self_calibration_ && !row.unsurveyed) continue;
     double p[3];
     CurrentPose(row, p);
     const Eigen::Vector3d v(p[0], p[1], p[2] * lever);
@@ -1162,6 +1200,7 @@ CalibrationRegion Calibrator::Region() const {
   std::vector<Eigen::Vector2d> points;
   std::vector<double> headings_deg;
   for (const Row& row : rows_) {
+    if (row.unsurveyed && row.pose_basis.cols() == 0) continue;  // every reading dropped
     double p[3];
     CurrentPose(row, p);
     points.emplace_back(p[0], p[1]);
@@ -1193,7 +1232,7 @@ GeometricCalibrationResult Calibrator::Run() {
   if (s.ok() && options_.solve.empty() && !allow_no_unknowns_)
     s = InvalidArgument("nothing to solve for (empty --solve list)");
   if (s.ok()) s = SelectRows();
-  if (s.ok() && self_calibration_) s = InitialSelfCalibrationPoses();
+  if (s.ok() && (self_calibration_ || mixed_)) s = InitialSelfCalibrationPoses();
   if (!s.ok()) {
     result_.status = s;
     return result_;
@@ -1219,7 +1258,9 @@ GeometricCalibrationResult Calibrator::Run() {
   const int distinct_equations = static_cast<int>(std::llround(static_cast<double>(active_count()) *
                                                                distinct / std::max(rows, 1))) +
                                  num_priors;
-  const int distinct_unknowns = num_calib_columns_ + (self_calibration_ ? 3 * distinct : 0);
+  const int distinct_unknowns =
+      num_calib_columns_ +
+      (self_calibration_ ? 3 * distinct : mixed_ ? 3 * CountDistinctPoses(true) : 0);
   std::vector<int> all_columns;
   for (int c = 0; c < num_calib_columns_; ++c) all_columns.push_back(c);
   if (distinct < rows && distinct_equations <= distinct_unknowns) {
@@ -1540,8 +1581,9 @@ GeometricCalibrationResult Calibrator::Run() {
       out.calibration_covariance.reset();
     }
   }
-  if (self_calibration_) {
+  if (self_calibration_ || mixed_) {
     for (const Row& row : rows_) {
+      if (!self_calibration_ && !row.unsurveyed) continue;
       r.pose_times.push_back(row.t);
       r.poses.emplace_back(row.pose[0], row.pose[1], WrapAngle(row.pose[2]));
     }
@@ -1688,7 +1730,10 @@ std::string GeometricCalibrationResult::Report() const {
                   p.value, p.std_dev);
     o << line;
   }
-  o << "rows used " << rows_used << " of " << rows_in_log << ", readings " << readings_used
+  o << "rows used " << rows_used << " of " << rows_in_log;
+  if (unsurveyed_rows_used > 0)
+    o << " (" << unsurveyed_rows_used << " unsurveyed, their poses solved)";
+  o << ", readings " << readings_used
     << ", outliers dropped " << outliers << ", rms residual "
     << Fmt("%.3f", rms_normalized_residual) << " sigma, variance factor "
     << Fmt("%.3f", variance_factor) << "\n";
@@ -1725,6 +1770,7 @@ std::string GeometricCalibrationResult::ToJson() const {
   j["units"] = LengthUnitName(layout.units);
   j["rows_in_log"] = rows_in_log;
   j["rows_used"] = rows_used;
+  if (unsurveyed_rows_used > 0) j["unsurveyed_rows_used"] = unsurveyed_rows_used;
   j["readings_used"] = readings_used;
   j["outliers"] = outliers;
   j["rms_normalized_residual"] = rms_normalized_residual;

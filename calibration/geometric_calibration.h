@@ -151,6 +151,14 @@ struct GeometricCalibrationOptions {
   // With truth: rows whose time is closer than this to either end of the
   // truth log are not used, so that t + time_offset stays inside it.
   double max_time_offset_s = 1.0;
+  // With truth: rows whose poses nobody surveyed (readings logged while the
+  // machine worked beyond the survey), each adding its pose (x, y, heading) as
+  // unknowns beside the surveyed rows, which fix the frame. They carry what the
+  // readings say about the layout where the truth does not reach. At most
+  // max_rows_self_calibration of them (evenly subsampled); in the model choice
+  // every time block's fit has all of them, and only surveyed rows are scored.
+  // Not owned; null: none. Not with time_offset.
+  const ReadingsLog* unsurveyed = nullptr;
   // Self-calibration: start of the first row's pose (otherwise the pose
   // solver's global fit, robust_fit.h SolveGlobal; a mirror tie goes to the
   // right of the first-to-second anchor line, where IC 9254 puts the machine).
@@ -218,8 +226,9 @@ struct GeometricCalibrationResult {
   Layout layout;  // the calibrated layout (the initial one on refusal)
   std::vector<CalibratedParameter> parameters;  // empty on refusal
   std::string gauge;  // how the frame and the endpoint terms were fixed ("": not needed)
-  int rows_in_log = 0;
+  int rows_in_log = 0;  // options.unsurveyed's rows included
   int rows_used = 0;
+  int unsurveyed_rows_used = 0;  // of rows_used: options.unsurveyed's
   int readings_used = 0;                 // in the final fit
   int outliers = 0;                      // readings dropped as outliers
   double rms_normalized_residual = 0.0;  // final fit, in sigmas
@@ -239,7 +248,8 @@ struct GeometricCalibrationResult {
   // frame) that would add the missing information, best first.
   std::vector<std::string> unidentified;
   std::vector<Pose2> suggested_poses;
-  // Self-calibration: the estimated pose of every row used.
+  // Self-calibration: the estimated pose of every row used; with
+  // options.unsurveyed, of every unsurveyed row used.
   std::vector<double> pose_times;
   std::vector<Pose2> poses;
 
@@ -247,7 +257,8 @@ struct GeometricCalibrationResult {
   // the candidates of a model choice first.
   std::string Report() const;
   // {"status": "ok"|"not_identifiable"|..., "message": ..., "parameters":
-  //  [{"name", "initial", "value", "std_dev"}], "rows_used", "readings_used",
+  //  [{"name", "initial", "value", "std_dev"}], "rows_used",
+  //  "unsurveyed_rows_used" (when > 0), "readings_used",
   //  "outliers", "rms_normalized_residual", "variance_factor", "gauge",
   //  "unidentified": [...], "suggested_poses": [{"x", "y", "heading_deg"}],
   //  "candidates": [{"solve", "held_out_rms", "folds_fitted", "chosen"}], ...}

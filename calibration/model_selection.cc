@@ -144,12 +144,13 @@ GeometricCalibrationResult SelectCalibrationModel(const Layout& initial,
       !options.solve_auto          ? std::vector<CalibrationParameterSet>{options.solve}
       : options.candidates.empty() ? DefaultCalibrationCandidates(initial, options.endpoint_candidates)
                                    : options.candidates;
-  if (truth == nullptr)
+  if (truth == nullptr || options.unsurveyed != nullptr)
     candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                     [](const CalibrationParameterSet& c) { return c.time_offset; }),
                      candidates.end());
   if (candidates.empty()) {
-    failed.status = InvalidArgument("--solve=auto: no candidate (time_offset needs a truth log)");
+    failed.status = InvalidArgument(
+        "--solve=auto: no candidate (time_offset needs a truth log and no unsurveyed rows)");
     return failed;
   }
   const int K = options.cv_folds;

@@ -53,6 +53,7 @@ struct ParamBlock {
 
 struct Row {
   int log_index = 0;
+  bool unsurveyed = false;  // from options.unsurveyed (log_index into it): a free pose
   double t = 0.0;
   double pose[3] = {0, 0, 0};
   Eigen::MatrixXd pose_basis;  // 3 x (0, 2 or 3)
@@ -130,7 +131,11 @@ class Calibrator {
   GeometricCalibrationResult Refuse(const Information& info, const std::vector<int>& bad_columns,
                                     const std::string& why);
   std::vector<Pose2> SuggestPoses(const Eigen::MatrixXd& S) const;
-  int CountDistinctPoses();
+  // Over every row, or (free_only) the rows whose pose is solved.
+  int CountDistinctPoses(bool free_only = false);
+  const ReadingsLog& LogOf(const Row& row) const {
+    return row.unsurveyed ? *options_.unsurveyed : log_;
+  }
   // Applies the options' machine height from the truth's z column.
   Status ApplyHeightFromTruth();
   // One robust solve, outlier rejection and the plain refits.
@@ -154,6 +159,8 @@ class Calibrator {
   const TruthLog* truth_;
   const GeometricCalibrationOptions& options_;
   bool self_calibration_ = false;
+  // Surveyed rows and options.unsurveyed's rows with free poses.
+  bool mixed_ = false;
   bool timed_ = false;
   bool allow_no_unknowns_ = false;
   bool solver_called_ = false;
