@@ -78,6 +78,8 @@ int main(int argc, char** argv) {
   }
   LOG(INFO) << "converted " << run.t_s.size() << " of " << run.num_uwb_rows << " UWB rows ("
             << run.num_rows_without_truth << " without truth left out, " << run.num_dropouts
-            << " dropouts kept as empty readings); t = 0 at " << run.epoch_stamp;
+            << " dropouts kept as empty readings; " << run.num_held_mocap_rows
+            << " held mocap rows, each repeating the previous pose exactly, left out); t = 0 at "
+            << run.epoch_stamp;
   return 0;
 }

@@ -167,6 +167,8 @@ Status ParseMocapCsv(const std::string& text, const std::string& source, MocapTr
   std::vector<std::string> fields;
   int line_number = 0;
   bool first = true;
+  double previous[7] = {0, 0, 0, 0, 0, 0, 0};
+  bool have_previous = false;
   while (std::getline(in, line)) {
     ++line_number;
     if (IsBlankLine(line)) continue;
@@ -198,6 +200,13 @@ Status ParseMocapCsv(const std::string& text, const std::string& source, MocapTr
     }
     if (!track->stamp_ns.empty() && ns < track->stamp_ns.back()) {
       return InvalidArgument(where + ": time goes backwards");
+    }
+    const bool held = have_previous && std::equal(v, v + 7, previous);
+    std::copy(v, v + 7, previous);
+    have_previous = true;
+    if (held) {
+      ++track->num_held;
+      continue;
     }
     track->stamp_ns.push_back(ns);
     track->x.push_back(v[0]);
@@ -256,6 +265,7 @@ Status ConvertUwbRun(const UwbRecords& uwb, const MocapTrack& mocap, const Layou
   const int64_t epoch_ns = uwb.stamp_ns.front();
   run->epoch_stamp = uwb.stamps.front();
   run->num_uwb_rows = rows;
+  run->num_held_mocap_rows = mocap.num_held;
   std::vector<int> kept;
   for (int i = 0; i < rows; ++i) {
     Pose2 pose;

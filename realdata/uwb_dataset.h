@@ -62,10 +62,16 @@ Status ParseUwbCsv(const std::string& text, const std::string& source, int num_r
 
 // The samples of mocap_RUN.csv. Rows repeating the previous row's stamp are
 // kept (the dataset has some); interpolation skips the zero-length interval.
+// A row whose seven values (position and rotation) are exactly the previous
+// row's is a held sample, not a measurement: a tracker that lost the body
+// repeats its last pose (the fast run holds one for 54 rows, 0.45 s, while
+// the trolley drives on). Held rows are left out, so a hold longer than the
+// gap limit leaves the UWB rows inside it without truth, like any gap.
 struct MocapTrack {
   std::vector<int64_t> stamp_ns;
   std::vector<double> x, y, z;      // body-frame origin, local frame (m)
   std::vector<double> heading_rad;  // MocapHeadingRad
+  int num_held = 0;                 // held rows left out
 };
 
 // An optional first line that does not start with a stamp is the header.
@@ -99,6 +105,7 @@ struct UwbConversion {
   int num_uwb_rows = 0;             // rows in the UWB file
   int num_rows_without_truth = 0;   // left out: outside the mocap span or a gap
   int num_dropouts = 0;             // empty range fields in the kept rows
+  int num_held_mocap_rows = 0;      // MocapTrack::num_held
 };
 
 // Fails when the layout does not have one transducer per range column, when

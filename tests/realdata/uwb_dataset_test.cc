@@ -125,7 +125,7 @@ const char kMocap[] =
     "time,x,y,z,rotation,,,\n"
     "2022-08-15 9:42:24.000,0.0,1.0,0.96,0.0,0.99984769,0.01745241,0.0\n"  // 2 deg
     "2022-08-15 9:42:24.010,0.1,1.2,0.98,0.0,0.99984769,0.01745241,0.0\n"
-    "2022-08-15 9:42:24.010,0.1,1.2,0.98,0.0,0.99984769,0.01745241,0.0\n"   // repeated stamp
+    "2022-08-15 9:42:24.010,0.1,1.2,0.97,0.0,0.99984769,0.01745241,0.0\n"   // repeated stamp
     "2022-08-15 9:42:24.020,0.2,1.0,0.96,0.0,-0.00872654,0.99996192,0.0\n"  // 181 deg
     "2022-08-15 9:42:24.030,0.3,1.0,0.96,0.0,0.00872654,0.99996192,0.0\n"   // 179 deg
     "2022-08-15 9:42:24.500,0.4,1.0,0.96,0.0,0.00872654,0.99996192,0.0\n";  // after a gap
@@ -164,6 +164,43 @@ TEST(UwbDataset, InterpolatesPositionLinearlyAndHeadingByAngle) {
   EXPECT_FALSE(InterpolateMocap(m, t0 + 501 * ms, gap, &p));
   EXPECT_FALSE(InterpolateMocap(m, t0 + 100 * ms, gap, &p));
   EXPECT_TRUE(InterpolateMocap(m, t0 + 100 * ms, 500 * ms, &p));
+}
+
+// A tracker that lost the body repeats its last pose: the repeats are left
+// out, and a hold longer than the gap limit is a gap (no truth), while a
+// short one is interpolated across to the next real sample.
+TEST(UwbDataset, HeldMocapSamplesAreNotTruth) {
+  std::string text = "time,x,y,z,rotation,,,\n";
+  auto row = [&](int ms, double x) {
+    char line[160];
+    std::snprintf(line, sizeof(line),
+                  "2022-08-15 9:42:24.%03d,%.3f,1.0,0.96,0.0,0.99984769,0.01745241,0.0\n", ms, x);
+    text += line;
+  };
+  row(0, 0.00);
+  row(10, 0.01);
+  row(20, 0.02);  // held for 30 ms: rows 30, 40 repeat it
+  row(30, 0.02);
+  row(40, 0.02);
+  row(50, 0.05);  // held for 200 ms: rows 60 .. 250 repeat it
+  for (int ms = 60; ms <= 250; ms += 10) row(ms, 0.05);
+  row(260, 0.26);
+  row(270, 0.27);
+  MocapTrack m;
+  ASSERT_TRUE(ParseMocapCsv(text, "m.csv", &m).ok());
+  EXPECT_EQ(m.num_held, 2 + 20);
+  ASSERT_EQ(m.stamp_ns.size(), 6u);  // 0, 10, 20, 50, 260, 270 ms
+  const int64_t t0 = m.stamp_ns[0], ms = 1000000, gap = 100 * ms;
+  Pose2 p;
+  // Inside the short hold: between the held pose (20 ms) and the next real
+  // one (50 ms), not the stair the repeats draw.
+  ASSERT_TRUE(InterpolateMocap(m, t0 + 35 * ms, gap, &p));
+  EXPECT_NEAR(p.x, 0.035, 1e-12);
+  // Inside the long hold: no truth, though the file has a row every 10 ms.
+  EXPECT_FALSE(InterpolateMocap(m, t0 + 150 * ms, gap, &p));
+  EXPECT_FALSE(InterpolateMocap(m, t0 + 255 * ms, gap, &p));
+  ASSERT_TRUE(InterpolateMocap(m, t0 + 265 * ms, gap, &p));
+  EXPECT_NEAR(p.x, 0.265, 1e-12);
 }
 
 TEST(UwbDataset, MalformedMocapLinesAreStatuses) {
