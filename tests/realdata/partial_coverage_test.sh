@@ -2,11 +2,13 @@
 # scripts/realdata on the partial-coverage split of the shipped fast run
 # (issue 11): calibrate on the rows of the first 30 pct whose truth x > 0.3 m
 # (2118 rows), score the rows of the last 70 pct whose truth x < -0.3 m
-# (3589 rows), every row after the window estimated. Skipped (PASS with a
+# (3549 rows: issue 11's 3589 less the 40 inside the mocap's held samples,
+# which have no truth), every row after the window estimated. Skipped (PASS with a
 # note) when ../shared/datasets/uwb_planar_rbl is not beside the source tree.
 #
 # What it asserts, and where each number comes from:
-#  - the split itself: 2118 calibration rows, 3589 scored epochs (issue 11);
+#  - the split itself: 2118 calibration rows of the first 4026, 3549 scored
+#    epochs (issue 11's, less the rows without truth);
 #  - flagged <= 2 pct (issue 11's target); translation below the 7.55 cm and
 #    flagged below the 6.77 pct the previous pipeline gave on this split
 #    (issue 11's measurement);
@@ -14,7 +16,7 @@
 #    sigmas and protection levels): <= 0.5 pct of the trusted epochs beyond 5
 #    sigma and none beyond the protection levels (issue 11's targets);
 #  - every candidate unknown list has a held-out figure, one is chosen.
-# The issue's <= 3.0 cm and <= 5.5 deg are not met (docs/REAL_DATA.md: 4.5 cm,
+# The issue's <= 3.0 cm and <= 5.5 deg are not met (docs/REAL_DATA.md: 4.4 cm,
 # 6.6 deg): not asserted.
 # Usage: bash partial_coverage_test.sh <bin_dir> <source_root>
 set -uo pipefail
@@ -41,8 +43,8 @@ echo "last line: $LAST"
 CM="${BASH_REMATCH[1]}"
 EPOCHS="${BASH_REMATCH[3]}"
 FLAGGED="${BASH_REMATCH[4]}"
-grep -q "calibrating on 2118 of the first 4044 (xgt:0.3)" "$TMP/stderr" || fail "not the issue's 2118 calibration rows"
-[ "$EPOCHS" = 3589 ] || fail "epochs=$EPOCHS, want the issue's 3589"
+grep -q "calibrating on 2118 of the first 4026 (xgt:0.3)" "$TMP/stderr" || fail "not the issue's 2118 calibration rows"
+[ "$EPOCHS" = 3549 ] || fail "epochs=$EPOCHS, want 3549"
 awk -v f="$FLAGGED" 'BEGIN { exit !(f <= 2.0) }' || fail "flagged $FLAGGED pct > 2"
 awk -v c="$CM" 'BEGIN { exit !(c < 7.55) }' || fail "translation $CM cm, the old pipeline gave 7.55"
 # The model choice: 9 candidates with figures, one chosen.

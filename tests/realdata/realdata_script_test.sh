@@ -91,6 +91,27 @@ grep -q "calibrating on 240 of the first 240 (first30,ygt:-5)" "$TMP/err6" || fa
 if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --calibrate_on=zgt:1 --out="$TMP/e" "$DATA" short \
   >/dev/null 2>"$TMP/err7"; then fail "an unknown condition was accepted"; fi
 grep -q "realdata: --calibrate_on: unknown condition 'zgt:1'" "$TMP/err7" || fail "unclear message: $(cat "$TMP/err7")"
+# The window's rows that miss the condition join as unsurveyed rows (their
+# ranges, each pose solved), only when asked.
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
+  --unsurveyed=window --out="$TMP/u" "$DATA" short >"$TMP/out8" 2>"$TMP/err8" || fail "unsurveyed run failed: $(tail -n 3 "$TMP/err8")"
+[[ "$(grep -o 'calibrating on [0-9]* of the first 240' "$TMP/err8")" =~ on\ ([0-9]+)\ of ]] || fail "no calibration rows line"
+N_CAL="${BASH_REMATCH[1]}"
+N_UNS=$((240 - N_CAL))
+[ "$N_CAL" -gt 50 ] && [ "$N_UNS" -gt 50 ] || fail "the condition should split the window: $N_CAL calibrate"
+grep -q "the other $N_UNS rows of the window join as unsurveyed rows" "$TMP/err8" || fail "no unsurveyed line: $(grep -c unsurveyed "$TMP/err8")"
+grep -q "rows used 240 of 240 ($N_UNS unsurveyed, their poses solved)" "$TMP/err8" ||
+  fail "the calibration did not use them: $(grep 'rows used' "$TMP/err8")"
+# By default they are left out; the surveyed rows alone (about a second of
+# driving) are then too few distinct poses, and the calibration is refused.
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
+  --out="$TMP/v" "$DATA" short >"$TMP/out9" 2>"$TMP/err9"; then fail "the short survey was accepted alone"; fi
+grep -q "wirepose_calibrate --solve=zero_length" "$TMP/err9" || fail "default run did not calibrate: $(tail -n 2 "$TMP/err9")"
+grep -q "unsurveyed" "$TMP/err9" && fail "unsurveyed rows used without --unsurveyed=window"
+grep -q "realdata: calibration failed for every unknown list" "$TMP/err9" || fail "unclear refusal: $(tail -n 1 "$TMP/err9")"
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --unsurveyed=all --out="$TMP/w" "$DATA" short \
+  >/dev/null 2>"$TMP/err10"; then fail "--unsurveyed=all was accepted"; fi
+grep -q "realdata: --unsurveyed: 'all' (want window or none)" "$TMP/err10" || fail "unclear message: $(cat "$TMP/err10")"
 
 # 5. Bad input: one clear line, non-zero.
 if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" "$DATA" nosuch >/dev/null 2>"$TMP/err4"; then
