@@ -2,6 +2,7 @@
 // report honest sigmas everywhere else? (issue 11, docs/CALIBRATION.md)
 //
 //   build/bin/calibration_window_report [--seeds=20] [--window_ft=10] [--errors=white|paper]
+//       [--unsurveyed]
 //
 // For each seed: the surveyed layout is the nominal one (SCENARIO.md) with
 // survey priors (anchors and attachments xyz_sigma, zero_length_sigma); the
@@ -16,11 +17,15 @@
 // samples beyond 5 sigma and beyond the protection levels, as the estimator
 // reports them (the calibration's covariance included,
 // estimator/calibration_uncertainty.h) and without the calibration's share
-// for comparison. Seeds are fixed: the same command gives the same numbers.
+// for comparison. With --unsurveyed the rest of the advance joins the
+// calibration as unsurveyed rows (their readings, each pose solved:
+// GeometricCalibrationOptions::unsurveyed). Seeds are fixed: the same command
+// gives the same numbers.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -46,6 +51,8 @@ DEFINE_double(anchor_sigma_ft, 0.05, "survey prior of every anchor coordinate (f
 DEFINE_double(attachment_sigma_ft, 0.05, "survey prior of every attachment coordinate (ft)");
 DEFINE_double(zero_length_sigma_ft, 0.05, "survey prior of every zero length (ft)");
 DEFINE_uint64(seed, 20261215, "base seed");
+DEFINE_bool(unsurveyed, false,
+            "the advance's rows beyond the window join the calibration as unsurveyed rows");
 DEFINE_bool(estimate_with_truth, false,
             "diagnosis: estimate with the true layout (the calibration only reports)");
 
@@ -54,7 +61,7 @@ namespace wp = wirepose;
 namespace {
 
 struct Accumulator {
-  double sx = 0, sy = 0, sh = 0;
+  double sx = 0, sy = 0, sh = 0, position_sq = 0, heading_sq = 0;
   int n = 0, beyond5 = 0, beyond_hpl = 0, beyond_hdg = 0;
   void Add(const Eigen::Vector3d& e, const Eigen::Matrix3d& P, double hpl, double hdg_pl) {
     const double zx = e[0] / std::sqrt(P(0, 0)), zy = e[1] / std::sqrt(P(1, 1)),
@@ -62,6 +69,8 @@ struct Accumulator {
     sx += zx * zx;
     sy += zy * zy;
     sh += zh * zh;
+    position_sq += e.head<2>().squaredNorm();
+    heading_sq += e[2] * e[2];
     ++n;
     if (std::fabs(zx) > 5 || std::fabs(zy) > 5 || std::fabs(zh) > 5) ++beyond5;
     if (std::hypot(e[0], e[1]) > hpl) ++beyond_hpl;
@@ -138,13 +147,18 @@ int main(int argc, char** argv) {
     CHECK(wp::Simulate(truth, wp::Trajectory::FromManeuver(advance), advance.SampleTimes(5.0), so,
                        &run)
               .ok());
-    wp::ReadingsLog log;
+    wp::ReadingsLog log, beyond;
     wp::TruthLog truth_log;
     log.source = "advance";
+    beyond.source = "advance beyond the window";
     truth_log.source = "advance truth";
     const double x0 = run.samples.front().truth.x;
     for (const wp::SimulatedSample& s : run.samples) {
-      if (s.truth.x > x0 + FLAGS_window_ft) continue;
+      if (s.truth.x > x0 + FLAGS_window_ft) {
+        beyond.t.push_back(s.t);
+        beyond.readings.push_back(s.readings);
+        continue;
+      }
       log.t.push_back(s.t);
       log.readings.push_back(s.readings);
       truth_log.t.push_back(s.t);
@@ -152,6 +166,7 @@ int main(int argc, char** argv) {
     }
     wp::GeometricCalibrationOptions co;
     co.solve_auto = true;
+    if (FLAGS_unsurveyed) co.unsurveyed = &beyond;
     // The 5 Hz hold: a row stamped t holds readings taken 0.1 s earlier on
     // average (the estimator is told the same, reading_delay_s).
     wp::Layout initial = surveyed;
@@ -189,10 +204,10 @@ int main(int argc, char** argv) {
     }
   }
   std::printf(
-      "calibration_window_report --seeds=%d --window_ft=%g --errors=%s (priors: anchors %g, "
+      "calibration_window_report --seeds=%d --window_ft=%g --errors=%s%s (priors: anchors %g, "
       "attachments %g, zero lengths %g ft)\n\n",
-      FLAGS_seeds, FLAGS_window_ft, FLAGS_errors.c_str(), FLAGS_anchor_sigma_ft,
-      FLAGS_attachment_sigma_ft, FLAGS_zero_length_sigma_ft);
+      FLAGS_seeds, FLAGS_window_ft, FLAGS_errors.c_str(), FLAGS_unsurveyed ? " --unsurveyed" : "",
+      FLAGS_anchor_sigma_ft, FLAGS_attachment_sigma_ft, FLAGS_zero_length_sigma_ft);
   std::printf(
       "| covariance | trusted samples | e/sigma RMS x | y | heading | beyond 5 sigma pct | "
       "beyond HPL | beyond heading PL |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n");
@@ -205,6 +220,8 @@ int main(int argc, char** argv) {
   for (const auto& [list, count] : chosen) std::printf(" %s x%d", list.c_str(), count);
   std::printf("; crosscut statuses:");
   for (const auto& [status, count] : statuses) std::printf(" %s %d", status.c_str(), count);
-  std::printf("\n");
+  std::printf("\ntrusted samples' error RMS: position %.4f ft, heading %.4f deg\n",
+              std::sqrt(with_cal.position_sq / std::max(with_cal.n, 1)),
+              wp::RadToDeg(std::sqrt(with_cal.heading_sq / std::max(with_cal.n, 1))));
   return 0;
 }
