@@ -101,6 +101,27 @@ if "$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv"
 [ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -q -- "--endpoint_terms needs --solve=auto" "$TMP/err.txt" \
   || fail "--endpoint_terms without auto: $(cat "$TMP/err.txt")"
 [ ! -e "$TMP/none.json" ] || fail "output written on error"
+# Unsurveyed readings: the second half of the crosscut without its truth;
+# their poses solved and written; refused without --truth, one line.
+ROWS=$(($(wc -l < "$TMP/r.csv") - 1))
+HALF=$((ROWS / 2))
+head -n $((HALF + 1)) "$TMP/r.csv" > "$TMP/r_surveyed.csv"
+{ head -n 1 "$TMP/r.csv"; tail -n +$((HALF + 2)) "$TMP/r.csv"; } > "$TMP/r_unsurveyed.csv"
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r_surveyed.csv" --truth="$TMP/t.csv" \
+  --unsurveyed_readings="$TMP/r_unsurveyed.csv" --solve=zero_length --out="$TMP/uns.json" \
+  --poses_out="$TMP/uns_poses.csv" --report_json="$TMP/uns_report.json" > "$TMP/uns.txt" 2> "$TMP/err.txt" \
+  || fail "unsurveyed run failed: $(cat "$TMP/err.txt")"
+grep -q "($((ROWS - HALF)) unsurveyed, their poses solved)" "$TMP/uns.txt" || fail "unsurveyed rows: $(grep 'rows used' "$TMP/uns.txt")"
+grep -q "\"unsurveyed_rows_used\": $((ROWS - HALF))" "$TMP/uns_report.json" || fail "report JSON: no unsurveyed_rows_used"
+[ "$(($(wc -l < "$TMP/uns_poses.csv") - 1))" = $((ROWS - HALF)) ] || fail "poses_out: $(wc -l < "$TMP/uns_poses.csv") lines"
+grep -q unsurveyed_rows_used "$TMP/report.json" && fail "unsurveyed_rows_used in a report without them"
+if "$APP" --layout="$TMP/init.json" --readings="$TMP/r_surveyed.csv" \
+  --unsurveyed_readings="$TMP/r_unsurveyed.csv" --solve=zero_length --out="$TMP/none.json" 2> "$TMP/err.txt"; then
+  fail "--unsurveyed_readings without --truth accepted"
+fi
+[ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -q -- "--unsurveyed_readings needs --truth" "$TMP/err.txt" \
+  || fail "--unsurveyed_readings without --truth: $(cat "$TMP/err.txt")"
+[ ! -e "$TMP/none.json" ] || fail "output written on error"
 # A prior in other units than the layout's: one line naming the key.
 sed 's/"id": "A1", "xyz": \[0.0, -4.0, 4.0\]/"id": "A1", "xyz": [0.0, -4.0, 4.0], "xyz_sigma": [100, 1, 1]/' \
   "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/bad_prior.json"
