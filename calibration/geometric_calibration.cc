@@ -551,8 +551,8 @@ Status Calibrator::SelectRows() {
           std::llround(static_cast<double>(j) * (rows.size() - 1) / (most - 1)))]);
     return out;
   };
-  // (unsurveyed, index): the surveyed rows, then in time order among them the
-  // unsurveyed ones (the correlation time reads the rows as one time series).
+  // (unsurveyed, index) of every row used; with unsurveyed rows all of them
+  // in time order (the correlation time reads the rows as one time series).
   std::vector<std::pair<bool, int>> chosen;
   for (int r : subsample(eligible, max_rows)) chosen.emplace_back(false, r);
   if (mixed_) {
