@@ -526,14 +526,19 @@ Status Calibrator::SelectRows() {
     t_lo = truth_->t.front() + margin - layout_.time_offset_s;
     t_hi = truth_->t.back() - margin - layout_.time_offset_s;
   }
-  std::vector<int> eligible;
-  for (int r = 0; r < log_.num_rows(); ++r) {
-    int valid = 0;
-    for (int i = 0; i < m; ++i) valid += std::isfinite(log_.readings[r][i]);
-    if (valid < min_readings) continue;
-    if (log_.t[r] < t_lo || log_.t[r] > t_hi) continue;
-    eligible.push_back(r);
-  }
+  // The rows of a log with enough readings, inside [lo, hi].
+  auto usable = [m](const ReadingsLog& log, int least, double lo, double hi) {
+    std::vector<int> rows;
+    for (int r = 0; r < log.num_rows(); ++r) {
+      int valid = 0;
+      for (int i = 0; i < m; ++i) valid += std::isfinite(log.readings[r][i]);
+      if (valid < least) continue;
+      if (log.t[r] < lo || log.t[r] > hi) continue;
+      rows.push_back(r);
+    }
+    return rows;
+  };
+  const std::vector<int> eligible = usable(log_, min_readings, t_lo, t_hi);
   if (eligible.empty())
     return Status(StatusCode::kNotIdentifiable,
                   log_.source + ": no usable rows (" +
@@ -557,13 +562,8 @@ Status Calibrator::SelectRows() {
   for (int r : subsample(eligible, max_rows)) chosen.emplace_back(false, r);
   if (mixed_) {
     const ReadingsLog& u = *options_.unsurveyed;
-    std::vector<int> free_rows;
-    for (int r = 0; r < u.num_rows(); ++r) {
-      int valid = 0;
-      for (int i = 0; i < m; ++i) valid += std::isfinite(u.readings[r][i]);
-      if (valid >= 3) free_rows.push_back(r);
-    }
-    for (int r : subsample(free_rows, options_.max_rows_self_calibration))
+    const double inf = std::numeric_limits<double>::infinity();
+    for (int r : subsample(usable(u, 3, -inf, inf), options_.max_rows_self_calibration))
       chosen.emplace_back(true, r);
     std::stable_sort(chosen.begin(), chosen.end(), [&](const auto& a, const auto& b) {
       return (a.first ? u.t[a.second] : log_.t[a.second]) <

@@ -117,6 +117,7 @@ TEST(UnsurveyedRows, CarryTheScalesBeyondTheSurvey) {
     // The unsurveyed rows' poses, matched by time, against the poses the true
     // layout gives the same readings.
     const std::vector<uint8_t> used(truth.num_transducers(), 1);
+    RobustFit calibrated(b.layout);
     for (size_t k = 0; k < b.poses.size(); ++k) {
       ASSERT_NEAR(b.pose_times[k], unsurveyed.truth.t[k] + 0.1, 1e-9);
       const Pose2& p = unsurveyed.truth.poses[k];
@@ -127,7 +128,7 @@ TEST(UnsurveyedRows, CarryTheScalesBeyondTheSurvey) {
       reference_sq += (f.pose.Translation() - p.Translation()).squaredNorm();
       // Each solved pose is its row's own fit under the calibrated layout.
       const RobustFit::Result g =
-          RobustFit(b.layout).Solve(unsurveyed.readings.readings[k], used, b.poses[k], fit_options);
+          calibrated.Solve(unsurveyed.readings.readings[k], used, b.poses[k], fit_options);
       ASSERT_TRUE(g.ok);
       refit_max = std::max(refit_max, (g.pose.Translation() - b.poses[k].Translation()).norm());
     }
