@@ -167,8 +167,7 @@ Status ParseMocapCsv(const std::string& text, const std::string& source, MocapTr
   std::vector<std::string> fields;
   int line_number = 0;
   bool first = true;
-  double previous[7] = {0, 0, 0, 0, 0, 0, 0};
-  bool have_previous = false;
+  double previous[7] = {0, 0, 0, 0, 0, 0, 0};  // the last row's values (a kept row's or its repeat)
   while (std::getline(in, line)) {
     ++line_number;
     if (IsBlankLine(line)) continue;
@@ -201,9 +200,8 @@ Status ParseMocapCsv(const std::string& text, const std::string& source, MocapTr
     if (!track->stamp_ns.empty() && ns < track->stamp_ns.back()) {
       return InvalidArgument(where + ": time goes backwards");
     }
-    const bool held = have_previous && std::equal(v, v + 7, previous);
+    const bool held = !track->stamp_ns.empty() && std::equal(v, v + 7, previous);
     std::copy(v, v + 7, previous);
-    have_previous = true;
     if (held) {
       ++track->num_held;
       continue;
