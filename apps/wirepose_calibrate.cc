@@ -7,7 +7,7 @@
 //       [--merge_into=LAYOUT.json [--merged_out=NEW.json] [--map=1:T1,2:T2]]
 // Geometric: estimate anchors, attachments, zero lengths, scales, time offset:
 //   wirepose_calibrate --layout=INITIAL.json --readings=R.csv [--truth=T.csv]
-//       [--unsurveyed_readings=U.csv]
+//       [--unsurveyed_readings=U.csv] [--transducer_priors=ELSEWHERE.json]
 //       --solve=anchors,zero_length|auto --out=CALIBRATED.json
 //       [--report_json=R.json] [--poses_out=P.csv]
 //       [--estimate_sigma] [--height_from_truth]
@@ -32,6 +32,7 @@
 #include "calibration/geometric_calibration.h"
 #include "calibration/inclinometer_calibration.h"
 #include "calibration/survey_log.h"
+#include "calibration/transducer_priors.h"
 #include "common/file_util.h"
 #include "common/text_format.h"
 #include "estimator/layout.h"
@@ -69,6 +70,12 @@ DEFINE_string(readings, "", "geometric: readings CSV (t,<transducer ids>, layout
 DEFINE_string(truth, "",
               "geometric: surveyed poses CSV (t,x,y,heading_deg), interpolated at the "
               "reading times; without it the poses are estimated too (self-calibration)");
+DEFINE_string(transducer_priors, "",
+              "geometric: a layout calibrated elsewhere (a bench, an earlier survey of the same "
+              "installation): every transducer starts at its zero_length and scale, with their "
+              "std devs as priors (docs/CALIBRATION.md, \"Transducer priors\")");
+DEFINE_string(transducer_prior_terms, "zero_length,scale",
+              "geometric --transducer_priors: the terms taken (zero_length, scale or both)");
 DEFINE_string(unsurveyed_readings, "",
               "geometric, with --truth: more readings (same columns) whose poses nobody "
               "surveyed, e.g. logged while the machine worked beyond the survey; their poses "
@@ -144,7 +151,8 @@ const char kUsage[] =
     "[--map=1:T1,...]]\n"
     "  geometric: wirepose_calibrate --layout=INITIAL.json --readings=R.csv "
     "[--truth=T.csv [--unsurveyed_readings=U.csv]]\n"
-    "             --solve=anchors,zero_length,... --out=CALIBRATED.json\n"
+    "             [--transducer_priors=ELSEWHERE.json] --solve=anchors,zero_length,... "
+    "--out=CALIBRATED.json\n"
     "             (--solve=auto: the list that predicts held-out rows best)\n"
     "  plan:      wirepose_calibrate --layout=L.json --solve=LIST "
     "--plan_out=POSES.csv\n"
@@ -378,6 +386,20 @@ int RunGeometric() {
   wirepose::Layout initial;
   s = wirepose::LoadLayout(FLAGS_layout, &initial);
   if (!s.ok()) return Fail(s.message());
+  std::string priors_line;
+  if (!FLAGS_transducer_priors.empty()) {
+    wirepose::Layout elsewhere;
+    s = wirepose::LoadLayout(FLAGS_transducer_priors, &elsewhere);
+    if (!s.ok()) return Fail("--transducer_priors: " + s.message());
+    wirepose::TransducerPriorTerms terms;
+    s = wirepose::ParseTransducerPriorTerms(FLAGS_transducer_prior_terms, &terms);
+    if (!s.ok()) return Fail("--transducer_prior_terms: " + s.message());
+    wirepose::TransducerPriorsSummary summary;
+    s = wirepose::ApplyTransducerPriors(elsewhere, FLAGS_transducer_priors, &initial, &summary,
+                                        terms);
+    if (!s.ok()) return Fail("--transducer_priors: " + s.message());
+    priors_line = "transducer priors from " + FLAGS_transducer_priors + ": " + summary.ToString();
+  }
   wirepose::ReadingsLog readings;
   s = wirepose::LoadReadingsLog(FLAGS_readings, initial, &readings);
   if (!s.ok()) return Fail(s.message());
@@ -415,6 +437,7 @@ int RunGeometric() {
     if (!r.candidates.empty()) std::cerr << r.Report();
     return Fail(r.status.ToString());
   }
+  if (!priors_line.empty()) std::cout << priors_line << "\n";
   std::cout << r.Report();
   if (!FLAGS_poses_out.empty()) {
     if (r.poses.empty())

@@ -122,6 +122,29 @@ fi
 [ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -q -- "--unsurveyed_readings needs --truth" "$TMP/err.txt" \
   || fail "--unsurveyed_readings without --truth: $(cat "$TMP/err.txt")"
 [ ! -e "$TMP/none.json" ] || fail "output written on error"
+# Transducer priors from a layout calibrated elsewhere (cal.json, zero lengths
+# solved on the whole crosscut): printed, written as priors of the new
+# calibration, which reports them; refusals in one line, nothing written.
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r_surveyed.csv" --truth="$TMP/t.csv" \
+  --transducer_priors="$TMP/cal.json" --solve=zero_length --out="$TMP/tp.json" > "$TMP/tp.txt" 2> "$TMP/err.txt" \
+  || fail "--transducer_priors run failed: $(cat "$TMP/err.txt")"
+grep -q "^transducer priors from $TMP/cal.json: 4 zero lengths and 0 scales with priors (std devs x [0-9.]* for their correlation), 4 values without$" "$TMP/tp.txt" \
+  || fail "priors line: $(grep 'transducer priors' "$TMP/tp.txt")"
+grep -q "survey priors in the fit 4" "$TMP/tp.txt" || fail "the priors are not in the fit: $(grep 'priors' "$TMP/tp.txt")"
+"$APP" --layout="$TMP/init.json" --readings="$TMP/r_surveyed.csv" --truth="$TMP/t.csv" \
+  --transducer_priors="$TMP/cal.json" --transducer_prior_terms=scale --solve=zero_length --out="$TMP/tp2.json" \
+  > "$TMP/tp2.txt" 2> "$TMP/err.txt" || fail "--transducer_prior_terms=scale failed: $(cat "$TMP/err.txt")"
+grep -q "0 zero lengths and 0 scales with priors (std devs x 1.000 for their correlation), 4 values without" "$TMP/tp2.txt" \
+  || fail "scale-only priors line: $(grep 'transducer priors' "$TMP/tp2.txt")"
+for bad in "--transducer_priors=$TMP/missing.json:--transducer_priors: " \
+  "--transducer_priors=$TMP/cal.json --transducer_prior_terms=anchors:--transducer_prior_terms: transducer prior terms: 'anchors'" \
+  "--transducer_priors=$SRC/data/layouts/uwb_planar_rbl.json:--transducer_priors: $SRC/data/layouts/uwb_planar_rbl.json: units m, the layout's are ft"; do
+  read -r -a flags <<<"${bad%%:*}"
+  if "$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+    "${flags[@]}" --out="$TMP/none.json" 2> "$TMP/err.txt" > /dev/null; then fail "accepted: ${flags[*]}"; fi
+  [ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -qF -- "${bad#*:}" "$TMP/err.txt" || fail "${flags[*]}: $(cat "$TMP/err.txt")"
+  [ ! -e "$TMP/none.json" ] || fail "output written on error"
+done
 # A prior in other units than the layout's: one line naming the key.
 sed 's/"id": "A1", "xyz": \[0.0, -4.0, 4.0\]/"id": "A1", "xyz": [0.0, -4.0, 4.0], "xyz_sigma": [100, 1, 1]/' \
   "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/bad_prior.json"
