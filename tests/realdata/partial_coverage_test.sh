@@ -9,15 +9,15 @@
 # What it asserts, and where each number comes from:
 #  - the split itself: 2118 calibration rows of the first 4026, 3549 scored
 #    epochs (issue 11's, less the rows without truth);
-#  - flagged <= 2 pct (issue 11's target); translation below the 7.55 cm and
-#    flagged below the 6.77 pct the previous pipeline gave on this split
+#  - translation <= 3.0 cm and flagged <= 2 pct (issue 11's targets), with the
+#    static survey's scales as the window's priors (the script's default);
+#    heading below the 8.25 deg the previous pipeline gave on this split
 #    (issue 11's measurement);
 #  - as the estimator reports them (the calibrated layout's covariance in its
 #    sigmas and protection levels): <= 0.5 pct of the trusted epochs beyond 5
 #    sigma and none beyond the protection levels (issue 11's targets);
 #  - every candidate unknown list has a held-out figure, one is chosen.
-# The issue's <= 3.0 cm and <= 5.5 deg are not met (docs/REAL_DATA.md: 4.4 cm,
-# 6.6 deg): not asserted.
+# The issue's <= 5.5 deg is not met (docs/REAL_DATA.md: 5.58 deg): not asserted.
 # Usage: bash partial_coverage_test.sh <bin_dir> <source_root>
 set -uo pipefail
 BIN="$1"
@@ -41,16 +41,20 @@ echo "last line: $LAST"
 [[ "$LAST" =~ ^translation_rmse_cm=([0-9.]+)\ heading_rmse_deg=([0-9.]+)\ epochs=([0-9]+)\ flagged_pct=([0-9.]+)$ ]] ||
   fail "last line: '$LAST'"
 CM="${BASH_REMATCH[1]}"
+DEG="${BASH_REMATCH[2]}"
 EPOCHS="${BASH_REMATCH[3]}"
 FLAGGED="${BASH_REMATCH[4]}"
 grep -q "calibrating on 2118 of the first 4026 (xgt:0.3)" "$TMP/stderr" || fail "not the issue's 2118 calibration rows"
 [ "$EPOCHS" = 3549 ] || fail "epochs=$EPOCHS, want 3549"
 awk -v f="$FLAGGED" 'BEGIN { exit !(f <= 2.0) }' || fail "flagged $FLAGGED pct > 2"
-awk -v c="$CM" 'BEGIN { exit !(c < 7.55) }' || fail "translation $CM cm, the old pipeline gave 7.55"
+awk -v c="$CM" 'BEGIN { exit !(c <= 3.0) }' || fail "translation $CM cm > 3.0 (issue 11's target)"
+awk -v d="$DEG" 'BEGIN { exit !(d < 8.25) }' || fail "heading $DEG deg, the old pipeline gave 8.25"
+grep -q "transducer priors from .*: 0 zero lengths and 24 scales with priors" "$TMP/stderr" ||
+  fail "the survey's scales are not the window's priors"
 # The model choice: 9 candidates with figures, one chosen.
 [ "$(grep -cE 'realdata:     [a-z_,]+ +[0-9]+\.[0-9]+ +5 folds' "$TMP/stderr")" = 9 ] ||
   fail "not 9 cross-validated candidates: $(grep folds "$TMP/stderr")"
-[ "$(grep -c '<- chosen' "$TMP/stderr")" = 1 ] || fail "not one list chosen"
+[ "$(grep -v 'survey:' "$TMP/stderr" | grep -c '<- chosen')" = 1 ] || fail "not one list chosen"
 grep -q 'realdata: wirepose_estimate ' "$TMP/stderr" || fail "the estimate command is not printed"
 # Consistency of the reported sigmas and levels.
 LINE="$(grep 'consistency (reported)' "$TMP/stderr")" || fail "no consistency line"

@@ -59,6 +59,13 @@ SVG="$DATA/realdata_short.svg"
 head -c 5 "$SVG" | grep -q '<svg' || fail "no SVG at $SVG"
 grep -q '<polyline' "$SVG" || fail "SVG has no trajectory"
 [ -f "$DATA/calibrated_short.json" ] || fail "no calibrated layout"
+# The static survey (data/uwb_static_0814) is calibrated first by default and
+# its scales are the window's priors.
+grep -q "realdata: survey .*uwb_static_0814: 30 poses, 1200 rows, tags' height 0\.9[0-9]* m" "$TMP/err" ||
+  fail "no survey line: $(grep survey "$TMP/err")"
+grep -q "transducer priors from .*: 0 zero lengths and 24 scales with priors" "$TMP/err" ||
+  fail "the survey's scales are not the priors: $(grep 'transducer priors' "$TMP/err")"
+grep -q '"calibration_covariance"' "$DATA/survey_calibrated_short.json" || fail "no survey layout written"
 
 # 3. A read-only data directory is refused (not written to, even as root),
 # and --out sends the outputs elsewhere.
@@ -93,7 +100,7 @@ if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --calibrate_on=zgt:1 --o
 grep -q "realdata: --calibrate_on: unknown condition 'zgt:1'" "$TMP/err7" || fail "unclear message: $(cat "$TMP/err7")"
 # The window's rows that miss the condition join as unsurveyed rows (their
 # ranges, each pose solved), only when asked.
-WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --survey=none --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
   --unsurveyed=window --out="$TMP/u" "$DATA" short >"$TMP/out8" 2>"$TMP/err8" || fail "unsurveyed run failed: $(tail -n 3 "$TMP/err8")"
 [[ "$(grep -o 'calibrating on [0-9]* of the first 240' "$TMP/err8")" =~ on\ ([0-9]+)\ of ]] || fail "no calibration rows line"
 N_CAL="${BASH_REMATCH[1]}"
@@ -104,7 +111,7 @@ grep -q "rows used 240 of 240 ($N_UNS unsurveyed, their poses solved)" "$TMP/err
   fail "the calibration did not use them: $(grep 'rows used' "$TMP/err8")"
 # By default they are left out; the surveyed rows alone (about a second of
 # driving) are then too few distinct poses, and the calibration is refused.
-if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
+if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --survey=none --solve=zero_length --calibrate_on=first30,xgt:-1.88 \
   --out="$TMP/v" "$DATA" short >"$TMP/out9" 2>"$TMP/err9"; then fail "the short survey was accepted alone"; fi
 grep -q "wirepose_calibrate --solve=zero_length" "$TMP/err9" || fail "default run did not calibrate: $(tail -n 2 "$TMP/err9")"
 grep -q "unsurveyed" "$TMP/err9" && fail "unsurveyed rows used without --unsurveyed=window"
@@ -112,6 +119,21 @@ grep -q "realdata: calibration failed for every unknown list" "$TMP/err9" || fai
 if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --unsurveyed=all --out="$TMP/w" "$DATA" short \
   >/dev/null 2>"$TMP/err10"; then fail "--unsurveyed=all was accepted"; fi
 grep -q "realdata: --unsurveyed: 'all' (want window or none)" "$TMP/err10" || fail "unclear message: $(cat "$TMP/err10")"
+
+# Without the survey: no survey step, no priors, another result.
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --survey=none --solve=zero_length --out="$TMP/n" \
+  "$DATA" short >"$TMP/out11" 2>"$TMP/err11" || fail "--survey=none run failed: $(tail -n 3 "$TMP/err11")"
+grep -qE "realdata: survey|transducer priors" "$TMP/err11" && fail "--survey=none still used the survey"
+[ ! -e "$TMP/n/survey_calibrated_short.json" ] || fail "--survey=none wrote a survey layout"
+[ "$(tail -n 1 "$TMP/out11")" != "$LAST" ] || fail "the survey's priors changed nothing"
+for bad in "--survey=$TMP/nosuch:--survey: no $TMP/nosuch/poses.csv" "--survey_terms=anchors:--survey_terms: 'anchors'" \
+  "--survey=$SRC/data/uwb_static_0814 --calibrated=$DATA/calibrated_short.json:--survey calibrates: give no --calibrated"; do
+  read -r -a flags <<<"${bad%%:*}"
+  want="${bad#*:}"
+  if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" "${flags[@]}" --out="$TMP/x" "$DATA" short \
+    >/dev/null 2>"$TMP/err12"; then fail "accepted: ${flags[*]}"; fi
+  grep -qF -- "realdata: $want" "$TMP/err12" || fail "unclear message for ${flags[*]}: $(cat "$TMP/err12")"
+done
 
 # 5. Bad input: one clear line, non-zero.
 if WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" "$DATA" nosuch >/dev/null 2>"$TMP/err4"; then
