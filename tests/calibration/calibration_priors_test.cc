@@ -9,6 +9,7 @@
 
 #include "calibration/geometric_calibration.h"
 #include "estimator/calibration_uncertainty.h"
+#include "tests/calibration/calibration_result.h"
 #include "tests/calibration/simulated_survey.h"
 #include "tests/estimator/test_util.h"
 
@@ -25,10 +26,7 @@ GeometricCalibrationOptions Solve(const std::string& list) {
 }
 
 const CalibratedParameter* Find(const GeometricCalibrationResult& r, const std::string& name) {
-  for (const CalibratedParameter& p : r.parameters)
-    if (p.name == name) return &p;
-  ADD_FAILURE() << "no parameter " << name;
-  return nullptr;
+  return testing_util::FindParameter(r, name);
 }
 
 // A prior on a zero length and the data's own estimate combine as two

@@ -55,6 +55,37 @@ inline Layout FourAnchorEightCableLayout(const Layout& nominal) {
   return l;
 }
 
+// An installation of `nominal`: every cable's zero length and scale off
+// nominal (-0.1 .. 0.1 ft, -0.3 .. 0.3 pct).
+inline Layout InstalledOffNominal(const Layout& nominal) {
+  Layout t = nominal;
+  for (int i = 0; i < t.num_transducers(); ++i) {
+    t.transducers[i].zero_length = 0.05 * ((i * 7) % 5 - 2);
+    t.transducers[i].scale = 1.0 + 1e-3 * ((i * 3) % 7 - 3);
+  }
+  return t;
+}
+
+// A survey of the first 5 ft of the advance, near-straight (60 poses at x
+// 10-15 ft, y within 1 ft, heading within 5 deg), and one of the whole
+// crosscut (120 poses, SCENARIO.md's region).
+inline SurveyOptions CornerSurvey() {
+  SurveyOptions o;
+  o.num_poses = 60;
+  o.x_min = 10;
+  o.x_max = 15;
+  o.y_min = -1;
+  o.y_max = 1;
+  o.h_min_deg = -5;
+  o.h_max_deg = 5;
+  return o;
+}
+inline SurveyOptions CrosscutSurvey() {
+  SurveyOptions o;
+  o.num_poses = 120;
+  return o;
+}
+
 inline SimulatedSurvey SimulateSurvey(const Layout& truth_layout, const SurveyOptions& o,
                                       unsigned seed) {
   std::mt19937 rng(seed);

@@ -16,60 +16,22 @@
 #include <vector>
 
 #include "calibration/geometric_calibration.h"
+#include "tests/calibration/calibration_result.h"
 #include "tests/calibration/simulated_survey.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
 namespace {
 
+using testing_util::CornerSurvey;
+using testing_util::CrosscutSurvey;
+using testing_util::FindParameter;
+using testing_util::InstalledOffNominal;
 using testing_util::SimulateSurvey;
-using testing_util::SurveyOptions;
+using testing_util::SolveWithoutLimit;
 
 Layout EightCables() {
   return testing_util::FourAnchorEightCableLayout(testing_util::NominalLayout());
-}
-
-// The installation: every cable's zero length and scale off nominal.
-Layout Installed(const Layout& nominal) {
-  Layout t = nominal;
-  for (int i = 0; i < t.num_transducers(); ++i) {
-    t.transducers[i].zero_length = 0.05 * ((i * 7) % 5 - 2);  // -0.1 .. 0.1 ft
-    t.transducers[i].scale = 1.0 + 1e-3 * ((i * 3) % 7 - 3);  // -0.3 .. 0.3 pct
-  }
-  return t;
-}
-
-// The field survey: the first 5 ft of the advance; the bench survey: the
-// whole crosscut (SCENARIO.md's region).
-SurveyOptions Corner() {
-  SurveyOptions o;
-  o.num_poses = 60;
-  o.x_min = 10;
-  o.x_max = 15;
-  o.y_min = -1;
-  o.y_max = 1;
-  o.h_min_deg = -5;
-  o.h_max_deg = 5;
-  return o;
-}
-SurveyOptions Everywhere() {
-  SurveyOptions o;
-  o.num_poses = 120;
-  return o;
-}
-
-GeometricCalibrationOptions Solve(const std::string& list) {
-  GeometricCalibrationOptions o;
-  EXPECT_TRUE(ParseCalibrationParameterSet(list, &o.solve).ok());
-  o.max_std_dev_sigmas = std::numeric_limits<double>::infinity();  // compare, do not refuse
-  return o;
-}
-
-const CalibratedParameter* Find(const GeometricCalibrationResult& r, const std::string& name) {
-  for (const CalibratedParameter& p : r.parameters)
-    if (p.name == name) return &p;
-  ADD_FAILURE() << "no parameter " << name;
-  return nullptr;
 }
 
 // The covariance diagonal entry of one layout number, read by name.
@@ -83,12 +45,13 @@ double Variance(const Layout& l, const std::string& name) {
 }
 
 GeometricCalibrationResult BenchCalibration(const Layout& truth, unsigned seed) {
-  const auto bench = SimulateSurvey(truth, Everywhere(), seed);
-  return CalibrateGeometry(EightCables(), bench.readings, &bench.truth, Solve("zero_length,scale"));
+  const auto bench = SimulateSurvey(truth, CrosscutSurvey(), seed);
+  return CalibrateGeometry(EightCables(), bench.readings, &bench.truth,
+                           SolveWithoutLimit("zero_length,scale"));
 }
 
 TEST(TransducerPriors, CopiesValuesAndStandardDeviations) {
-  const GeometricCalibrationResult bench = BenchCalibration(Installed(EightCables()), 1);
+  const GeometricCalibrationResult bench = BenchCalibration(InstalledOffNominal(EightCables()), 1);
   ASSERT_TRUE(bench.status.ok()) << bench.status.ToString();
   ASSERT_TRUE(bench.layout.calibration_covariance.has_value());
   const Layout nominal = EightCables();
@@ -154,9 +117,9 @@ TEST(TransducerPriors, CopiesValuesAndStandardDeviations) {
                 inflation * std::sqrt(Variance(bench.layout, "transducers[" + t.id + "].scale")),
                 1e-12);
     // The std devs the bench calibration reported, times the inflation.
-    EXPECT_NEAR(*t.scale_sigma, inflation * Find(bench, t.id + ".scale")->std_dev, 1e-12);
-    EXPECT_NEAR(*t.zero_length_sigma, inflation * Find(bench, t.id + ".zero_length")->std_dev,
-                1e-12);
+    EXPECT_NEAR(*t.scale_sigma, inflation * FindParameter(bench, t.id + ".scale")->std_dev, 1e-12);
+    EXPECT_NEAR(*t.zero_length_sigma,
+                inflation * FindParameter(bench, t.id + ".zero_length")->std_dev, 1e-12);
     // Nothing but the two terms: the sigma stays the layout's.
     EXPECT_EQ(t.sigma, nominal.transducers[i].sigma);
   }
@@ -198,7 +161,7 @@ TEST(TransducerPriors, CopiesValuesAndStandardDeviations) {
 }
 
 TEST(TransducerPriors, RefusalsLeaveTheLayoutUnchanged) {
-  const GeometricCalibrationResult bench = BenchCalibration(Installed(EightCables()), 2);
+  const GeometricCalibrationResult bench = BenchCalibration(InstalledOffNominal(EightCables()), 2);
   ASSERT_TRUE(bench.status.ok()) << bench.status.ToString();
   const Layout nominal = EightCables();
   auto refused = [&](const Layout& elsewhere, const std::string& want) {
@@ -252,16 +215,16 @@ TEST(TransducerPriors, RefusalsLeaveTheLayoutUnchanged) {
 // and the corner's calibration passes the std-dev limit that refuses it alone.
 TEST(TransducerPriors, ABenchSurveyCarriesTheScalesBeyondTheCorner) {
   const Layout nominal = EightCables();
-  const Layout truth = Installed(nominal);
+  const Layout truth = InstalledOffNominal(nominal);
   double sum_sq = 0.0, err_alone_sq = 0.0, err_with_sq = 0.0, ratio_max = 0.0;
   int n = 0, refused_alone = 0;
   for (unsigned seed = 1; seed <= 12; ++seed) {
     const GeometricCalibrationResult bench = BenchCalibration(truth, seed);
     ASSERT_TRUE(bench.status.ok()) << bench.status.ToString();
-    const auto corner = SimulateSurvey(truth, Corner(), 100 + seed);
+    const auto corner = SimulateSurvey(truth, CornerSurvey(), 100 + seed);
     Layout with_priors = nominal;
     ASSERT_TRUE(ApplyTransducerPriors(bench.layout, "bench", &with_priors, nullptr).ok());
-    const GeometricCalibrationOptions o = Solve("zero_length,scale");
+    const GeometricCalibrationOptions o = SolveWithoutLimit("zero_length,scale");
     const GeometricCalibrationResult a =
         CalibrateGeometry(nominal, corner.readings, &corner.truth, o);
     const GeometricCalibrationResult b =
@@ -270,11 +233,11 @@ TEST(TransducerPriors, ABenchSurveyCarriesTheScalesBeyondTheCorner) {
     ASSERT_TRUE(b.status.ok()) << b.status.ToString();
     for (int i = 0; i < truth.num_transducers(); ++i) {
       const std::string name = truth.transducers[i].id + ".scale";
-      const double sd_a = Find(a, name)->std_dev, sd_b = Find(b, name)->std_dev;
+      const double sd_a = FindParameter(a, name)->std_dev, sd_b = FindParameter(b, name)->std_dev;
       const double sd_bench = *with_priors.transducers[i].scale_sigma;
       ratio_max = std::max(ratio_max, sd_b / std::min(sd_a, sd_bench));
-      const double e_b = Find(b, name)->value - truth.transducers[i].scale;
-      const double e_a = Find(a, name)->value - truth.transducers[i].scale;
+      const double e_b = FindParameter(b, name)->value - truth.transducers[i].scale;
+      const double e_a = FindParameter(a, name)->value - truth.transducers[i].scale;
       sum_sq += e_b * e_b / (sd_b * sd_b);
       err_with_sq += e_b * e_b;
       err_alone_sq += e_a * e_a;

@@ -10,55 +10,23 @@
 
 #include "calibration/geometric_calibration.h"
 #include "estimator/robust_fit.h"
+#include "tests/calibration/calibration_result.h"
 #include "tests/calibration/simulated_survey.h"
 #include "tests/estimator/test_util.h"
 
 namespace wirepose {
 namespace {
 
+using testing_util::CornerSurvey;
+using testing_util::CrosscutSurvey;
+using testing_util::InstalledOffNominal;
 using testing_util::SimulateSurvey;
-using testing_util::SurveyOptions;
+using testing_util::SolveWithoutLimit;
 
 // Eight cables (four anchors, two attachments): four readings more than a
 // pose needs, so unsurveyed rows carry information about the layout.
 Layout EightCables() {
   return testing_util::FourAnchorEightCableLayout(testing_util::NominalLayout());
-}
-
-// The installation: every cable's zero length and scale off nominal.
-Layout Installed(const Layout& nominal) {
-  Layout t = nominal;
-  for (int i = 0; i < t.num_transducers(); ++i) {
-    t.transducers[i].zero_length = 0.05 * ((i * 7) % 5 - 2);  // -0.1 .. 0.1 ft
-    t.transducers[i].scale = 1.0 + 1e-3 * ((i * 3) % 7 - 3);  // -0.3 .. 0.3 pct
-  }
-  return t;
-}
-
-// The survey: the first 5 ft of the advance, near-straight; the unsurveyed
-// rows: the whole crosscut (SCENARIO.md's region), other times.
-SurveyOptions Corner() {
-  SurveyOptions o;
-  o.num_poses = 60;
-  o.x_min = 10;
-  o.x_max = 15;
-  o.y_min = -1;
-  o.y_max = 1;
-  o.h_min_deg = -5;
-  o.h_max_deg = 5;
-  return o;
-}
-SurveyOptions Everywhere() {
-  SurveyOptions o;
-  o.num_poses = 120;
-  return o;
-}
-
-GeometricCalibrationOptions Solve(const std::string& list) {
-  GeometricCalibrationOptions o;
-  EXPECT_TRUE(ParseCalibrationParameterSet(list, &o.solve).ok());
-  o.max_std_dev_sigmas = std::numeric_limits<double>::infinity();  // compare, do not refuse
-  return o;
 }
 
 double StdDev(const GeometricCalibrationResult& r, const std::string& name) {
@@ -81,17 +49,17 @@ double Value(const GeometricCalibrationResult& r, const std::string& name) {
 // where the simulation put them.
 TEST(UnsurveyedRows, CarryTheScalesBeyondTheSurvey) {
   const Layout nominal = EightCables();
-  const Layout truth = Installed(nominal);
+  const Layout truth = InstalledOffNominal(nominal);
   double sum_sq = 0.0, sd_ratio_max = 0.0, pose_sq = 0.0, reference_sq = 0.0, refit_max = 0.0;
   int n = 0;
   RobustFit reference(truth);  // each row's pose from the true layout
   RobustFit::Options fit_options;
   fit_options.loss = RobustLoss::kNone;  // the calibration's last fits are plain least squares
   for (unsigned seed = 1; seed <= 20; ++seed) {
-    const auto survey = SimulateSurvey(truth, Corner(), seed);
-    auto unsurveyed = SimulateSurvey(truth, Everywhere(), 1000 + seed);
+    const auto survey = SimulateSurvey(truth, CornerSurvey(), seed);
+    auto unsurveyed = SimulateSurvey(truth, CrosscutSurvey(), 1000 + seed);
     for (double& t : unsurveyed.readings.t) t += 0.1;  // between the survey's rows
-    GeometricCalibrationOptions alone = Solve("zero_length,scale");
+    GeometricCalibrationOptions alone = SolveWithoutLimit("zero_length,scale");
     GeometricCalibrationOptions with = alone;
     with.unsurveyed = &unsurveyed.readings;
     const GeometricCalibrationResult a =
@@ -156,17 +124,17 @@ TEST(UnsurveyedRows, CarryTheScalesBeyondTheSurvey) {
 // refused with a message.
 TEST(UnsurveyedRows, RefusalsAndTheDefaultPath) {
   const Layout nominal = EightCables();
-  const Layout truth = Installed(nominal);
-  const auto survey = SimulateSurvey(truth, Corner(), 3);
-  auto unsurveyed = SimulateSurvey(truth, Everywhere(), 4);
-  GeometricCalibrationOptions o = Solve("zero_length");
+  const Layout truth = InstalledOffNominal(nominal);
+  const auto survey = SimulateSurvey(truth, CornerSurvey(), 3);
+  auto unsurveyed = SimulateSurvey(truth, CrosscutSurvey(), 4);
+  GeometricCalibrationOptions o = SolveWithoutLimit("zero_length");
   o.unsurveyed = &unsurveyed.readings;
   // No truth: every row would be unsurveyed (that is self-calibration).
   GeometricCalibrationResult r = CalibrateGeometry(nominal, survey.readings, nullptr, o);
   EXPECT_EQ(r.status.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(r.status.message().find("self-calibration"), std::string::npos) << r.status.message();
   // A time offset: the free poses would absorb it.
-  GeometricCalibrationOptions timed = Solve("zero_length,time_offset");
+  GeometricCalibrationOptions timed = SolveWithoutLimit("zero_length,time_offset");
   timed.unsurveyed = &unsurveyed.readings;
   r = CalibrateGeometry(nominal, survey.readings, &survey.truth, timed);
   EXPECT_EQ(r.status.code(), StatusCode::kInvalidArgument);
