@@ -473,6 +473,12 @@ int main(int argc, char** argv) {
     const wirepose::Status s = wirepose::CheckOutputPath(*out);
     if (!s.ok()) return Fail(s.message());
   }
+  if (!gflags::GetCommandLineFlagInfoOrDie("transducer_prior_terms").is_default &&
+      FLAGS_transducer_priors.empty())
+    return Fail("--transducer_prior_terms needs --transducer_priors=ELSEWHERE.json");
+  const bool geometric_run = geometric && FLAGS_plan_out.empty() && !FLAGS_inclinometer;
+  if (!FLAGS_transducer_priors.empty() && !geometric_run)
+    return Fail("--transducer_priors is for a geometric calibration (--layout with --readings)");
   if (bench) return RunBench();
   if (geometric && !FLAGS_plan_out.empty()) {
     if (!FLAGS_readings.empty()) return Fail("--plan_out plans a survey: give no --readings");

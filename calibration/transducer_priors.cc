@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <utility>
 #include <vector>
 
 namespace wirepose {
@@ -37,8 +38,17 @@ Status ParseTransducerPriorTerms(const std::string& list, TransducerPriorTerms* 
   return Status::Ok();
 }
 
+std::string TransducerPriorTermsToString(const TransducerPriorTerms& terms) {
+  if (terms.zero_length && terms.scale) return "zero_length,scale";
+  if (terms.zero_length) return "zero_length";
+  if (terms.scale) return "scale";
+  return "";
+}
+
 Status ApplyTransducerPriors(const Layout& calibrated, const std::string& source, Layout* layout,
                              TransducerPriorsSummary* summary, const TransducerPriorTerms& terms) {
+  const Status valid = ValidateLayout(calibrated, source);
+  if (!valid.ok()) return valid;
   if (calibrated.units != layout->units)
     return InvalidArgument(source + ": units " + LengthUnitName(calibrated.units) +
                            ", the layout's are " + LengthUnitName(layout->units));
@@ -55,6 +65,8 @@ Status ApplyTransducerPriors(const Layout& calibrated, const std::string& source
       const bool zero = p.kind == LayoutParameter::Kind::kZeroLength;
       if (!(zero && terms.zero_length) && !(p.kind == LayoutParameter::Kind::kScale && terms.scale))
         continue;
+      // Only the layout's transducers: the others' terms are not taken.
+      if (layout->TransducerIndex(calibrated.transducers[p.index].id) < 0) continue;
       const double var = c.matrix(k, k);
       if (!std::isfinite(var) || !(var > 0.0))
         return InvalidArgument(source + ": calibration_covariance: " + c.parameters[k] +

@@ -40,8 +40,10 @@ struct TransducerPriorTerms {
   bool zero_length = true;
   bool scale = true;
 };
-// Parses "zero_length,scale", "scale" or "zero_length".
+// Parses "zero_length,scale" (either order), "scale" or "zero_length"; and
+// back ("zero_length,scale", "zero_length", "scale"; "" for neither).
 Status ParseTransducerPriorTerms(const std::string& list, TransducerPriorTerms* terms);
+std::string TransducerPriorTermsToString(const TransducerPriorTerms& terms);
 
 struct TransducerPriorsSummary {
   int zero_length_priors = 0;  // zero lengths that got a prior
@@ -50,14 +52,15 @@ struct TransducerPriorsSummary {
   // The factor on every std dev taken from the covariance: sqrt of the
   // largest eigenvalue of the terms' correlation matrix (1 when uncorrelated).
   double inflation = 1.0;
-  // One line: "24 zero lengths and 24 scales with priors (std devs x 1.210
-  // for their correlation), 0 values without".
+  // One line, e.g. (the UWB survey's scales, docs/REAL_DATA.md) "0 zero
+  // lengths and 24 scales with priors (std devs x 1.208 for their
+  // correlation), 0 values without".
   std::string ToString() const;
 };
 
-// On failure (a unit or transducer mismatch, a non-positive or non-finite
-// standard deviation) `layout` is unchanged and the message starts with
-// `source`.
+// On failure (`calibrated` breaking the layout rules, a unit or transducer
+// mismatch, a non-positive or non-finite variance of a term taken) `layout`
+// is unchanged and the message starts with `source`.
 Status ApplyTransducerPriors(const Layout& calibrated, const std::string& source, Layout* layout,
                              TransducerPriorsSummary* summary,
                              const TransducerPriorTerms& terms = TransducerPriorTerms());

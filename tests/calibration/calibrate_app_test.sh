@@ -145,6 +145,15 @@ for bad in "--transducer_priors=$TMP/missing.json:--transducer_priors: " \
   [ "$(wc -l < "$TMP/err.txt")" = 1 ] && grep -qF -- "${bad#*:}" "$TMP/err.txt" || fail "${flags[*]}: $(cat "$TMP/err.txt")"
   [ ! -e "$TMP/none.json" ] || fail "output written on error"
 done
+# The flags outside a geometric calibration: refused, not ignored.
+if "$APP" --layout="$TMP/init.json" --readings="$TMP/r.csv" --truth="$TMP/t.csv" --solve=zero_length \
+  --transducer_prior_terms=scale --out="$TMP/none.json" 2> "$TMP/err.txt" > /dev/null; then
+  fail "--transducer_prior_terms without --transducer_priors accepted"; fi
+grep -q -- "--transducer_prior_terms needs --transducer_priors" "$TMP/err.txt" || fail "$(cat "$TMP/err.txt")"
+if "$APP" --bench="$SRC/data/calibration/ic9254_appendix_a.csv" --transducer_priors="$TMP/cal.json" \
+  --out="$TMP/none.json" 2> "$TMP/err.txt" > /dev/null; then fail "--transducer_priors in bench mode accepted"; fi
+grep -q -- "--transducer_priors is for a geometric calibration" "$TMP/err.txt" || fail "$(cat "$TMP/err.txt")"
+[ ! -e "$TMP/none.json" ] || fail "output written on error"
 # A prior in other units than the layout's: one line naming the key.
 sed 's/"id": "A1", "xyz": \[0.0, -4.0, 4.0\]/"id": "A1", "xyz": [0.0, -4.0, 4.0], "xyz_sigma": [100, 1, 1]/' \
   "$SRC/data/layouts/ic9254_nominal.json" > "$TMP/bad_prior.json"

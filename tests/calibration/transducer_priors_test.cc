@@ -137,6 +137,8 @@ TEST(TransducerPriors, CopiesValuesAndStandardDeviations) {
       ApplyTransducerPriors(bench.layout, "bench.json", &scales_only, &summary, terms).ok());
   EXPECT_EQ(summary.zero_length_priors, 0);
   EXPECT_EQ(summary.scale_priors, 8);
+  EXPECT_EQ(summary.values_only, 0);
+  EXPECT_EQ(TransducerPriorTermsToString(terms), "scale");
   EXPECT_GE(summary.inflation, 1.0);
   // A principal block's largest eigenvalue is at most the whole matrix's
   // (Cauchy interlacing).
@@ -180,19 +182,27 @@ TEST(TransducerPriors, RefusalsLeaveTheLayoutUnchanged) {
   inches.units = LengthUnit::kInches;
   refused(inches, "units in");
   Layout missing = bench.layout;
+  missing.calibration_covariance.reset();  // its names would no longer resolve
   missing.transducers.pop_back();
   refused(missing, "no transducer 'T8'");
   Layout rewired = bench.layout;
   rewired.transducers[0].anchor = 1;  // T1 on the other anchor
   refused(rewired, "transducer 'T1' joins");
+  // A zero variance (its row and column zero) passes the layout rules but is
+  // no prior; a negative or NaN one breaks the rules (the covariance must be
+  // finite and positive semi-definite) and is refused by them.
   for (double bad : {0.0, -1e-6, std::numeric_limits<double>::quiet_NaN()}) {
     Layout broken = bench.layout;
     CalibrationCovariance& c = *broken.calibration_covariance;
     const auto k = std::find(c.parameters.begin(), c.parameters.end(), "transducers[T3].scale") -
                    c.parameters.begin();
     ASSERT_LT(static_cast<size_t>(k), c.parameters.size());
+    if (bad == 0.0) {  // its whole row and column: still positive semi-definite
+      c.matrix.row(k).setZero();
+      c.matrix.col(k).setZero();
+    }
     c.matrix(k, k) = bad;
-    refused(broken, "transducers[T3].scale has variance");
+    refused(broken, bad == 0.0 ? "transducers[T3].scale has variance" : "calibration_covariance");
   }
   // A prior the layout rules refuse (a scale's sigma must stay below 0.5).
   Layout loose = nominal;
@@ -200,8 +210,9 @@ TEST(TransducerPriors, RefusalsLeaveTheLayoutUnchanged) {
   refused(loose, "scale_sigma");
 
   TransducerPriorTerms terms;
-  EXPECT_TRUE(ParseTransducerPriorTerms("zero_length,scale", &terms).ok());
+  EXPECT_TRUE(ParseTransducerPriorTerms("scale,zero_length", &terms).ok());
   EXPECT_TRUE(terms.zero_length && terms.scale);
+  EXPECT_EQ(TransducerPriorTermsToString(terms), "zero_length,scale");
   EXPECT_FALSE(ParseTransducerPriorTerms("anchors", &terms).ok());
   EXPECT_FALSE(ParseTransducerPriorTerms("", &terms).ok());
   EXPECT_FALSE(ParseTransducerPriorTerms("scale,", &terms).ok());
@@ -258,10 +269,11 @@ TEST(TransducerPriors, ABenchSurveyCarriesTheScalesBeyondTheCorner) {
       "sd ratio max %.3f, normalised rms %.3f, scale error rms %.2e with, %.2e alone, "
       "%d of 12 refused alone\n",
       ratio_max, rms, std::sqrt(err_with_sq / n), std::sqrt(err_alone_sq / n), refused_alone);
-  // Measured: ratio max 0.93, normalised RMS 0.91 (96 scales: the inflated
-  // priors are conservative, so at most 1 is expected, within about 0.07 of
-  // Monte Carlo error; 1.26 before the inflation), scale errors 2.3e-4 with
-  // the priors against 2.1e-3 alone.
+  // Measured (seeded, so the same every run): ratio max 0.93, normalised RMS
+  // 0.91 over 96 scales, 1.26 without the inflation. Conservative priors give
+  // at most 1 in expectation; the bounds allow 3 x the Monte Carlo error of
+  // an RMS of 96 (about 0.07) around [0.8, 1], and the upper one fails the
+  // uninflated priors. Scale errors 2.3e-4 with the priors, 2.1e-3 alone.
   EXPECT_LT(ratio_max, 1.0);
   EXPECT_GT(rms, 0.6);
   EXPECT_LT(rms, 1.2);

@@ -61,7 +61,9 @@ grep -q '<polyline' "$SVG" || fail "SVG has no trajectory"
 [ -f "$DATA/calibrated_short.json" ] || fail "no calibrated layout"
 # The static survey (data/uwb_static_0814) is calibrated first by default and
 # its scales are the window's priors.
-grep -q "realdata: survey .*uwb_static_0814: 30 poses, 1200 rows, tags' height 0\.9[0-9]* m" "$TMP/err" ||
+# The height: the calibration rows' mean truth z (the tags ride about 0.97 m
+# up: 0.9688 over the first 30 pct, docs/REAL_DATA.md).
+grep -q "realdata: survey .*uwb_static_0814: 30 poses, 1200 rows (tags' height 0\.9[5-9][0-9]* m" "$TMP/err" ||
   fail "no survey line: $(grep survey "$TMP/err")"
 grep -q "transducer priors from .*: 0 zero lengths and 24 scales with priors" "$TMP/err" ||
   fail "the survey's scales are not the priors: $(grep 'transducer priors' "$TMP/err")"
@@ -125,8 +127,13 @@ WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --survey=none --solve=zero_
   "$DATA" short >"$TMP/out11" 2>"$TMP/err11" || fail "--survey=none run failed: $(tail -n 3 "$TMP/err11")"
 grep -qE "realdata: survey|transducer priors" "$TMP/err11" && fail "--survey=none still used the survey"
 [ ! -e "$TMP/n/survey_calibrated_short.json" ] || fail "--survey=none wrote a survey layout"
+# Over an earlier run's outputs: its survey layout does not stay behind.
+cp "$DATA/survey_calibrated_short.json" "$TMP/n/"
+WIREPOSE_BIN_DIR="$BIN" bash "$SRC/scripts/realdata" --survey=none --solve=zero_length --out="$TMP/n" \
+  "$DATA" short >/dev/null 2>&1 || fail "second --survey=none run failed"
+[ ! -e "$TMP/n/survey_calibrated_short.json" ] || fail "an old survey layout stayed in OUT"
 [ "$(tail -n 1 "$TMP/out11")" != "$LAST" ] || fail "the survey's priors changed nothing"
-for bad in "--survey=$TMP/nosuch:--survey: no $TMP/nosuch/poses.csv" "--survey_terms=anchors:--survey_terms: 'anchors'" \
+for bad in "--survey=:--survey: empty" "--survey=$TMP/nosuch:--survey: no $TMP/nosuch/poses.csv" "--survey_terms=anchors:--survey_terms: 'anchors'" \
   "--survey=$SRC/data/uwb_static_0814 --calibrated=$DATA/calibrated_short.json:--survey calibrates: give no --calibrated"; do
   read -r -a flags <<<"${bad%%:*}"
   want="${bad#*:}"

@@ -7,9 +7,12 @@
 #    readings header in the layout's transducer order, every range as the raw
 #    file prints it (compared field by field with the raw rows);
 #  - each row's truth is its pose's line of poses.csv, with z = --z;
-#  - the poses follow each other 10 s apart and keep their counters' spacing;
+#  - each pose starts 10 s after the previous pose's last row (the
+#    converter's stated gap) and keeps its counters' spacing;
 #  - a bad table, a short row, a non-number, a negative range, a counter going
-#    back, a missing file: exit 2, one line naming the file, no output left.
+#    back, a blank line, a pose listed twice or not a whole number, a missing
+#    file, an unwritable output: exit 2, one line naming the file, no output
+#    left (not even the other file).
 # Usage: bash uwb_static_survey_test.sh <bin_dir> <source_root>
 set -uo pipefail
 SRC="$2"
@@ -44,11 +47,17 @@ tail -n +2 "$TMP/r.csv" | cut -d, -f2- >"$TMP/got_ranges"
 cmp -s "$TMP/want_ranges" "$TMP/got_ranges" || fail "ranges differ from the raw files"
 tail -n +2 "$TMP/t.csv" | cut -d, -f2- >"$TMP/got_truth"
 cmp -s "$TMP/want_truth" "$TMP/got_truth" || fail "truth differs from poses.csv"
-# Times: pose i's first row at 10 i s; within a pose the counter's spacing.
-awk -F, 'NR > 1 { t[NR - 1] = $1 } END {
-    for (i = 0; i < 30; i++) if (t[40 * i + 1] != sprintf("%.3f", 10 * i)) { print "pose " i " starts at " t[40 * i + 1]; exit 1 }
-    for (k = 2; k <= 1200; k++) if (!(t[k] > t[k - 1])) { print "row " k " time does not increase"; exit 1 } }' \
-  "$TMP/r.csv" || fail "times"
+# Times: pose 0 starts at 0, every other pose 10 s after the previous one's
+# last row; within a pose the counter's spacing (ms).
+paste -d, <(tail -n +2 "$TMP/r.csv" | cut -d, -f1) \
+  <(tail -n +2 "$SURVEY/poses.csv" | while IFS=, read -r pose deg rest; do
+      cut -d, -f1 "$SURVEY/raw/pos${pose}_deg_${deg}.csv"; done) |
+  awk -F, '{ t = $1 + 0; c = $2 + 0; k = NR - 1; p = int(k / 40) }
+    k % 40 == 0 { want = (k == 0) ? 0 : last + 10; c0 = c }
+    k % 40 != 0 { want = s0 + (c - c0) / 1000 }
+    k % 40 == 0 { s0 = want }
+    { if (sprintf("%.3f", want) != $1) { print "row " k ": t " $1 ", want " sprintf("%.3f", want); exit 1 }; last = want }' ||
+  fail "times"
 [ "$(sed -n 3p "$TMP/r.csv" | cut -d, -f1)" = "0.010" ] || fail "second row not 10 ms after the first"
 cmp -s <(cut -d, -f1 "$TMP/r.csv") <(cut -d, -f1 "$TMP/t.csv") || fail "readings and truth times differ"
 # Without --z: no z column.
@@ -93,8 +102,27 @@ fresh
 rm "$TMP/s/raw/pos5_deg_300.csv"
 refused "$TMP/s" "pos5_deg_300.csv: No such file"
 fresh
-"${CONVERT[@]}" --bogus "$TMP/s" a b 2>"$TMP/bad_err"
+fresh
+sed -i '4s/^1,/1x,/' "$TMP/s/poses.csv"
+refused "$TMP/s" "poses.csv:4: pose '1x' is not a whole number"
+fresh
+sed -n 2p "$TMP/s/poses.csv" >>"$TMP/s/poses.csv"
+refused "$TMP/s" "poses.csv:32: pose 1 deg 0 listed twice"
+fresh
+sed -i '12s/.*//' "$TMP/s/raw/pos4_deg_60.csv"
+refused "$TMP/s" "pos4_deg_60.csv:12: blank line"
+# An unwritable truth file (its directory does not exist): the readings are
+# not written either, and no temporary file is left.
+fresh
+rm -f "$TMP/bad_r.csv"
+"${CONVERT[@]}" "$TMP/s" "$TMP/bad_r.csv" "$TMP/no_dir/t.csv" 2>"$TMP/bad_err"
+[ $? = 2 ] || fail "unwritable output accepted"
+grep -q "no_dir/t.csv" "$TMP/bad_err" || fail "unwritable output: $(cat "$TMP/bad_err")"
+[ ! -e "$TMP/bad_r.csv" ] || fail "the readings were written though the truth failed"
+ls "$TMP" | grep -q 'tmp[0-9]' && fail "temporary file left behind"
+"${CONVERT[@]}" --bogus "$TMP/s" "$TMP/a.csv" "$TMP/b.csv" 2>"$TMP/bad_err"
 [ $? = 2 ] && grep -q "unknown option --bogus" "$TMP/bad_err" || fail "unknown option not refused"
-"${CONVERT[@]}" "$TMP/s" a 2>"$TMP/bad_err"
+"${CONVERT[@]}" "$TMP/s" "$TMP/a.csv" 2>"$TMP/bad_err"
 [ $? = 2 ] && grep -q "usage" "$TMP/bad_err" || fail "missing argument not refused"
+[ ! -e "$TMP/a.csv" ] && [ ! -e "$TMP/b.csv" ] || fail "output written on a usage error"
 echo PASS
