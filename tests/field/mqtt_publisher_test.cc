@@ -212,6 +212,9 @@ TEST(MqttPublisher, UsernamePasswordOverTls) {
   MqttPublisher pub(config, 1000);
   ASSERT_TRUE(pub.Start().ok());
   ASSERT_TRUE(WaitFor([&] { return pub.stats().connected; }, 5000)) << pub.stats().last_error;
+  // The subscriber has subscribed once it holds the retained status: a pose
+  // published before that would reach nobody (seen under load in CI).
+  ASSERT_TRUE(WaitFor([&] { return !sub.On("test/m1/status").empty(); }, 5000));
   pub.PublishPose("{\"tls\":true}");
   ASSERT_TRUE(WaitFor([&] { return !sub.On("test/m1/pose").empty(); }, 5000));
   pub.Stop();
