@@ -16,6 +16,7 @@
 #include "calibration/bench_calibration.h"
 #include "calibration/geometric_calibration.h"
 #include "calibration/survey_log.h"
+#include "calibration/transducer_priors.h"
 #include "estimator/layout.h"
 #include "estimator/pose2.h"
 #include "layout_opt/layout_problem.h"
@@ -298,6 +299,24 @@ py::dict CalibrateBench(py::object bench, py::object step_travel, const std::str
 
 // ---------------------------------------------------------------- geometric calibration
 
+py::dict ApplyPriors(const Layout& elsewhere, const Layout& layout, const std::string& terms) {
+  // As wirepose_calibrate --transducer_priors --transducer_prior_terms.
+  TransducerPriorTerms t;
+  ThrowIfError(ParseTransducerPriorTerms(terms, &t));
+  Layout out = layout;
+  TransducerPriorsSummary summary;
+  ThrowIfError(ApplyTransducerPriors(elsewhere, "elsewhere", &out, &summary, t));
+  py::dict d;
+  d["layout"] = out;
+  d["zero_length_priors"] = summary.zero_length_priors;
+  d["scale_priors"] = summary.scale_priors;
+  d["values_only"] = summary.values_only;
+  d["inflation"] = summary.inflation;
+  d["summary"] = summary.ToString();
+  return d;
+}
+
+
 py::dict CalibrateGeometric(const Layout& initial, py::object readings, py::object t,
                             py::object truth, const std::string& solve, int max_rows,
                             double huber_sigmas, double outlier_sigmas, double max_time_offset_s,
@@ -571,6 +590,22 @@ rms_normalized_residual, variance_factor, pose_times and poses (n x 3: x, y,
 heading_deg; self-calibration), report (the app's table), json (its
 --report_json). When the data cannot identify the request: RuntimeError
 naming the parameters and the poses that would add the information.
+)doc");
+  m.def("apply_transducer_priors", &ApplyPriors, py::arg("elsewhere"), py::arg("layout"),
+        py::kw_only(), py::arg("terms") = "zero_length,scale",
+        R"doc(
+Transducer priors from a layout calibrated elsewhere, as wirepose_calibrate
+--transducer_priors (docs/CALIBRATION.md, "Transducer priors").
+
+elsewhere: the calibrated Layout (its calibration_covariance gives the std
+devs); layout: the Layout to start a calibration from (not changed); terms:
+'zero_length,scale', 'zero_length' or 'scale'.
+
+Returns a dict: layout (a copy with each transducer's zero_length / scale and
+their std devs, times inflation, as zero_length_sigma / scale_sigma),
+zero_length_priors, scale_priors, values_only, inflation (sqrt of the largest
+eigenvalue of the terms' correlation matrix) and summary (the app's line).
+ValueError on other units, a missing or rewired transducer, a bad variance.
 )doc");
   m.def("design_layout", &DesignLayout, py::arg("problem"), py::kw_only(), py::arg("seed") = 1,
         py::arg("max_evals") = 20000, py::arg("global_algorithm") = "crs2",

@@ -5,6 +5,7 @@ from ._wirepose import (
     Layout as Layout,
     PoseEstimator as PoseEstimator,
     PoseReport as PoseReport,
+    apply_transducer_priors as apply_transducer_priors,
     calibrate_bench as calibrate_bench,
     calibrate_geometry as calibrate_geometry,
     design_layout as design_layout,

@@ -158,6 +158,12 @@ def calibrate_bench(
     merge_into: Optional[Layout] = None,
     map: Union[None, str, Mapping[str, str]] = None,
 ) -> Dict[str, Any]: ...
+def apply_transducer_priors(
+    elsewhere: Layout,
+    layout: Layout,
+    *,
+    terms: str = "zero_length,scale",
+) -> Dict[str, Any]: ...
 def calibrate_geometry(
     layout: Layout,
     readings: Union[_Path, npt.ArrayLike],

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import wirepose
-from conftest import NOMINAL, SOURCE_DIR, run_app
+from conftest import NOMINAL, SOURCE_DIR, UWB, run_app
 
 APPENDIX_A = os.path.join(SOURCE_DIR, "data", "calibration", "ic9254_appendix_a.csv")
 PROBLEM = os.path.join(SOURCE_DIR, "data", "layout_problems", "ic9254_reference.json")
@@ -145,6 +145,46 @@ def crosscut_run(tmp_path, nominal):
     initial.zero_length = [0.3] * 4
     initial.save(tmp_path / "init.json")
     return r, t, initial
+
+
+def test_apply_transducer_priors_equals_the_app(tmp_path, crosscut_run):
+    r, t, initial = crosscut_run
+    # Elsewhere: the zero lengths calibrated on the whole crosscut.
+    run_app("wirepose_calibrate", f"--layout={tmp_path / 'init.json'}", f"--readings={r}",
+            f"--truth={t}", "--solve=zero_length", f"--out={tmp_path / 'cal.json'}")
+    elsewhere = wirepose.Layout.from_json((tmp_path / "cal.json").read_text())
+    res = wirepose.apply_transducer_priors(elsewhere, initial)
+    assert (res["zero_length_priors"], res["scale_priors"], res["values_only"]) == (4, 0, 4)
+    # The std devs: the covariance diagonal's square roots times the inflation,
+    # sqrt of the largest eigenvalue of the zero lengths' correlation matrix.
+    cal = json.loads((tmp_path / "cal.json").read_text())
+    names = cal["calibration_covariance"]["parameters"]
+    cov = np.array(cal["calibration_covariance"]["matrix"])
+    rows = [names.index("transducers[%s].zero_length" % i) for i in initial.transducer_ids]
+    block = cov[np.ix_(rows, rows)]
+    sd = np.sqrt(np.diag(block))
+    inflation = math.sqrt(np.linalg.eigvalsh(block / np.outer(sd, sd)).max())
+    assert res["inflation"] == pytest.approx(inflation, rel=1e-9)
+    got = json.loads(res["layout"].to_json())["transducers"]
+    for k, tr in enumerate(got):
+        assert tr["zero_length"] == cal["transducers"][k]["zero_length"]
+        assert tr["zero_length_sigma"] == pytest.approx(inflation * sd[k], rel=1e-9)
+    assert list(initial.zero_length) == [0.3] * 4  # the layout given is not changed
+    # Calibrating from it gives what the app gives with --transducer_priors.
+    out = run_app("wirepose_calibrate", f"--layout={tmp_path / 'init.json'}", f"--readings={r}",
+                  f"--truth={t}", f"--transducer_priors={tmp_path / 'cal.json'}",
+                  "--solve=zero_length", f"--out={tmp_path / 'cal2.json'}")
+    assert res["summary"] in out.stdout
+    py_cal = wirepose.calibrate_geometry(res["layout"], str(r), truth=str(t), solve="zero_length")
+    assert py_cal["layout"].to_json() == (tmp_path / "cal2.json").read_text()
+    assert wirepose.apply_transducer_priors(elsewhere, initial, terms="scale")["summary"] == (
+        "0 zero lengths and 0 scales with priors (std devs x 1.000 for their correlation), "
+        "4 values without")
+    with pytest.raises(ValueError, match="transducer prior terms: 'anchors'"):
+        wirepose.apply_transducer_priors(elsewhere, initial, terms="anchors")
+    uwb = wirepose.load_layout(UWB)
+    with pytest.raises(ValueError, match="units m, the layout's are ft"):
+        wirepose.apply_transducer_priors(uwb, initial)
 
 
 def test_calibrate_geometry_with_truth_equals_the_app(tmp_path, crosscut_run):
