@@ -316,7 +316,6 @@ py::dict ApplyPriors(const Layout& elsewhere, const Layout& layout, const std::s
   return d;
 }
 
-
 py::dict CalibrateGeometric(const Layout& initial, py::object readings, py::object t,
                             py::object truth, const std::string& solve, int max_rows,
                             double huber_sigmas, double outlier_sigmas, double max_time_offset_s,
