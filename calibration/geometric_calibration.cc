@@ -576,9 +576,8 @@ Status Calibrator::SelectRows() {
     row.unsurveyed = unsurveyed;
     const ReadingsLog& log = LogOf(row);
     row.t = log.t[r];
-    row.pose_basis = self_calibration_ || unsurveyed ? Eigen::MatrixXd::Identity(3, 3)
-                                                     : Eigen::MatrixXd(3, 0);
-    if (!self_calibration_ && !unsurveyed && !timed_) {
+    row.pose_basis = FreePose(row) ? Eigen::MatrixXd::Identity(3, 3) : Eigen::MatrixXd(3, 0);
+    if (!FreePose(row) && !timed_) {
       Pose2 p;
       InterpolateTruth(*truth_, row.t + layout_.time_offset_s, &p);
       row.pose[0] = p.x;
@@ -650,7 +649,7 @@ Status Calibrator::InitialSelfCalibrationPoses() {
   // robust cost wins.
   std::optional<Pose2> start = options_.initial_pose;
   for (Row& row : rows_) {
-    if (!self_calibration_ && !row.unsurveyed) continue;  // surveyed: the truth's pose
+    if (!FreePose(row)) continue;  // surveyed: the truth's pose
     const Eigen::VectorXd& readings = LogOf(row).readings[row.log_index];
     for (int i = 0; i < readings.size(); ++i) used[i] = std::isfinite(readings[i]);
     RobustFit::Result r = fit.SolveGlobal(readings, used, fit_options, right);
@@ -792,7 +791,7 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
   ceres::Solver::Options solver_options;
   solver_options.max_num_iterations = options_.max_iterations;
   solver_options.linear_solver_type =
-      self_calibration_ || mixed_ ? ceres::DENSE_SCHUR : ceres::DENSE_NORMAL_CHOLESKY;
+      AnyFreePoses() ? ceres::DENSE_SCHUR : ceres::DENSE_NORMAL_CHOLESKY;
   solver_options.num_threads = 1;
   solver_options.logging_type = ceres::SILENT;
   solver_options.function_tolerance = 1e-10;
@@ -814,11 +813,11 @@ void Calibrator::SolveWithOutlierRejection(ceres::Solver::Summary* summary) {
       m.active = inlier;
     }
     // A row whose pose is solved needs three readings for it.
-    if (self_calibration_ || mixed_) {
+    if (AnyFreePoses()) {
       std::vector<int> count(rows_.size(), 0);
       for (const Measurement& m : measurements_) count[m.row] += m.active;
       for (Measurement& m : measurements_)
-        if (count[m.row] < 3 && m.active && (self_calibration_ || rows_[m.row].unsurveyed)) {
+        if (count[m.row] < 3 && m.active && FreePose(rows_[m.row])) {
           m.active = false;
           changed = true;
         }
@@ -1132,7 +1131,7 @@ int Calibrator::CountDistinctPoses(bool free_only) {
   if (lever <= 0) lever = 1.0;
   std::vector<Eigen::Vector3d> centers;
   for (const Row& row : rows_) {
-    if (free_only && !self_calibration_ && !row.unsurveyed) continue;
+    if (free_only && !FreePose(row)) continue;
     double p[3];
     CurrentPose(row, p);
     const Eigen::Vector3d v(p[0], p[1], p[2] * lever);
@@ -1232,7 +1231,7 @@ GeometricCalibrationResult Calibrator::Run() {
   if (s.ok() && options_.solve.empty() && !allow_no_unknowns_)
     s = InvalidArgument("nothing to solve for (empty --solve list)");
   if (s.ok()) s = SelectRows();
-  if (s.ok() && (self_calibration_ || mixed_)) s = InitialSelfCalibrationPoses();
+  if (s.ok() && AnyFreePoses()) s = InitialSelfCalibrationPoses();
   if (!s.ok()) {
     result_.status = s;
     return result_;
@@ -1581,9 +1580,9 @@ GeometricCalibrationResult Calibrator::Run() {
       out.calibration_covariance.reset();
     }
   }
-  if (self_calibration_ || mixed_) {
+  if (AnyFreePoses()) {
     for (const Row& row : rows_) {
-      if (!self_calibration_ && !row.unsurveyed) continue;
+      if (!FreePose(row)) continue;
       r.pose_times.push_back(row.t);
       r.poses.emplace_back(row.pose[0], row.pose[1], WrapAngle(row.pose[2]));
     }

@@ -136,6 +136,10 @@ class Calibrator {
   const ReadingsLog& LogOf(const Row& row) const {
     return row.unsurveyed ? *options_.unsurveyed : log_;
   }
+  // Whether the row's pose is solved (self-calibration, or an unsurveyed
+  // row), and whether any row's is.
+  bool FreePose(const Row& row) const { return self_calibration_ || row.unsurveyed; }
+  bool AnyFreePoses() const { return self_calibration_ || mixed_; }
   // Applies the options' machine height from the truth's z column.
   Status ApplyHeightFromTruth();
   // One robust solve, outlier rejection and the plain refits.
