@@ -63,17 +63,31 @@ void ReadingParameterJacobian(const Layout& layout, const Pose2& pose,
     const Eigen::Vector3d& b = layout.attachments[t.attachment].xyz_machine;
     const Eigen::Vector3d q(pose.x + c * b.x() - s * b.y(), pose.y + s * b.x() + c * b.y(), b.z());
     const Eigen::Vector3d delta = q - a;
-    const double d = delta.norm();
-    if (!(d > 0)) continue;
-    const Eigen::Vector3d u = delta / d;
-    // d q / d b = Rz(heading): u^T Rz.
-    const Eigen::Vector3d u_machine(u.x() * c + u.y() * s, -u.x() * s + u.y() * c, u.z());
+    const double d_geometric = delta.norm();
+    if (!(d_geometric > 0)) continue;
+    const Eigen::Vector3d u = delta / d_geometric;
+    // The bearing bias (cable_model.h) and its derivative along q (a moves
+    // it the other way); its terms' own derivatives are cos(2 psi), sin(2 psi).
+    const Attachment& m = layout.attachments[t.attachment];
+    double jb[3] = {0.0, 0.0, 0.0};
+    const double dqx = -s * b.x() - c * b.y(), dqy = c * b.x() - s * b.y();
+    const double bias = AddBearingBias(m.bearing_bias, -delta.x(), -delta.y(), c, s, dqx, dqy, jb);
+    const Eigen::Vector2d trig(
+        AddBearingBias({1.0, 0.0}, -delta.x(), -delta.y(), c, s, 0, 0, nullptr),
+        AddBearingBias({0.0, 1.0}, -delta.x(), -delta.y(), c, s, 0, 0, nullptr));
+    const Eigen::Vector3d ub = u + Eigen::Vector3d(jb[0], jb[1], 0.0);  // dd/dq
+    const double d = d_geometric + bias;
+    // d q / d b = Rz(heading): ub^T Rz.
+    const Eigen::Vector3d u_machine(ub.x() * c + ub.y() * s, -ub.x() * s + ub.y() * c, ub.z());
     for (int j = 0; j < p; ++j) {
       const LayoutParameter& q_param = parameters[j];
       double v = 0.0;
       switch (q_param.kind) {
         case LayoutParameter::Kind::kAnchor:
-          if (q_param.index == t.anchor) v = -u[q_param.axis];
+          if (q_param.index == t.anchor) v = -ub[q_param.axis];
+          break;
+        case LayoutParameter::Kind::kBearingBias:
+          if (q_param.index == t.attachment) v = trig[q_param.axis];
           break;
         case LayoutParameter::Kind::kAttachment:
           if (q_param.index == t.attachment) v = u_machine[q_param.axis];
@@ -140,12 +154,13 @@ CalibrationUncertainty::CalibrationUncertainty(const Layout& layout) : layout_(l
     const LayoutParameter& q = parameters_[j];
     for (int i = 0; i < n; ++i) {
       const Transducer& t = layout_.transducers[i];
-      const bool reaches =
-          (q.kind == LayoutParameter::Kind::kAnchor && q.index == t.anchor) ||
-          (q.kind == LayoutParameter::Kind::kAttachment && q.index == t.attachment) ||
-          ((q.kind == LayoutParameter::Kind::kZeroLength ||
-            q.kind == LayoutParameter::Kind::kScale) &&
-           q.index == i);
+      const bool reaches = (q.kind == LayoutParameter::Kind::kAnchor && q.index == t.anchor) ||
+                           ((q.kind == LayoutParameter::Kind::kAttachment ||
+                             q.kind == LayoutParameter::Kind::kBearingBias) &&
+                            q.index == t.attachment) ||
+                           ((q.kind == LayoutParameter::Kind::kZeroLength ||
+                             q.kind == LayoutParameter::Kind::kScale) &&
+                            q.index == i);
       if (reaches) reaches_[i].push_back(j);
     }
   }
@@ -165,8 +180,7 @@ bool CalibrationUncertainty::Whitened(const Pose2& pose, const std::vector<uint8
       B_.row(i).setZero();
       continue;
     }
-    CableDistance(layout_.anchors[t.anchor].xyz_local,
-                  layout_.attachments[t.attachment].xyz_machine, pose, &J);
+    CableDistance(layout_, i, pose, &J);
     A_.row(i) = J / (t.scale * t.sigma);
     B_.row(i) /= t.sigma;
   }

@@ -58,8 +58,8 @@ double DistanceOutsideHull(const std::vector<Eigen::Vector2d>& hull, const Eigen
 
 // d reading_i / d parameter_j for every layout transducer i at `pose` (B of
 // the header, all transducers: n x parameters.size()), the reading model of
-// estimator/cable_model.h: reading = (|anchor - attachment(pose)| -
-// zero_length) / scale. Time offset columns are zero (see the header).
+// estimator/cable_model.h: reading = (|anchor - attachment(pose)| + bearing
+// bias - zero_length) / scale. Time offset columns are zero (see the header).
 void ReadingParameterJacobian(const Layout& layout, const Pose2& pose,
                               const std::vector<LayoutParameter>& parameters, Eigen::MatrixXd* B);
 

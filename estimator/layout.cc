@@ -28,6 +28,7 @@ const std::vector<std::string> kFootprintKeys = {"x", "y"};
 const std::vector<std::string> kInclinometerKeys = {"sigma_deg", "roll_offset_deg",
                                                     "pitch_offset_deg"};
 const std::vector<std::string> kPointKeys = {"id", "xyz", "xyz_sigma"};
+const std::vector<std::string> kAttachmentKeys = {"id", "xyz", "xyz_sigma", "bearing_bias"};
 const std::vector<std::string> kTransducerKeys = {
     "id",          "anchor", "attachment",        "range",       "sigma",
     "zero_length", "scale",  "zero_length_sigma", "scale_sigma", "calibration"};
@@ -251,11 +252,16 @@ Status ParseLayoutImpl(const json& root, Layout* layout) {
     const std::string where = "attachments[" + std::to_string(i) + "]";
     const json& a = (*attachments)[i];
     if (!a.is_object()) return InvalidArgument(where + ": must be an object");
-    if (!(s = CheckKnownKeys(a, where, kPointKeys)).ok()) return s;
+    if (!(s = CheckKnownKeys(a, where, kAttachmentKeys)).ok()) return s;
     Attachment att;
     if (!(s = GetString(a, "id", where, &att.id)).ok()) return s;
     if (!(s = GetXyz(a, where, &att.xyz_machine)).ok()) return s;
     if (!(s = GetXyzSigma(a, where, &att.xyz_sigma)).ok()) return s;
+    if (auto it = a.find("bearing_bias"); it != a.end() && !it->is_null()) {
+      std::vector<double> v;
+      if (!(s = GetNumbers(*it, where + ".bearing_bias", 2, 2, &v)).ok()) return s;
+      att.bearing_bias = Eigen::Vector2d(v[0], v[1]);
+    }
     layout->attachments.push_back(att);
   }
   // Ids must be unique before transducers are resolved against them.
@@ -451,6 +457,11 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     if (a.id.empty()) return fail(where + ".id: empty");
     if (!ids.insert(a.id).second) return fail(where + ".id: duplicate id \"" + a.id + "\"");
     if (!a.xyz_machine.allFinite()) return fail(where + ".xyz: must be finite");
+    if (!a.bearing_bias.allFinite()) return fail(where + ".bearing_bias: must be finite");
+    if (a.has_bearing_bias() && layout.inclinometer)
+      return fail(where +
+                  ".bearing_bias: not with an inclinometer (the seam stage's attitude does not "
+                  "model it)");
     for (size_t j = 0; j < i; ++j) {
       if ((layout.attachments[j].xyz_machine - a.xyz_machine).norm() <= tol) {
         return fail(where + ".xyz: attachment \"" + a.id + "\" coincides with attachment \"" +
@@ -573,7 +584,8 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
       if (!ParseLayoutParameterName(layout, c.parameters[k], &p))
         return fail(where + ": \"" + c.parameters[k] +
                     "\" names no layout number (anchors[ID].x|y|z, attachments[ID].x|y|z, "
-                    "transducers[ID].zero_length|scale, time_offset_s)");
+                    "attachments[ID].bearing_c2|bearing_s2, transducers[ID].zero_length|scale, "
+                    "time_offset_s)");
       if (!names.insert(c.parameters[k]).second)
         return fail(where + ": \"" + c.parameters[k] + "\" appears twice");
     }
@@ -615,6 +627,9 @@ std::string LayoutParameterName(const Layout& layout, const LayoutParameter& p) 
       return "transducers[" + layout.transducers[p.index].id + "].scale";
     case LayoutParameter::Kind::kTimeOffset:
       return "time_offset_s";
+    case LayoutParameter::Kind::kBearingBias:
+      return "attachments[" + layout.attachments[p.index].id + "]." +
+             (p.axis == 0 ? "bearing_c2" : "bearing_s2");
   }
   return "?";
 }
@@ -632,6 +647,8 @@ auto LayoutParameterSlot(L* layout, const LayoutParameter& p) -> decltype(&layou
       return &layout->transducers[p.index].zero_length;
     case LayoutParameter::Kind::kScale:
       return &layout->transducers[p.index].scale;
+    case LayoutParameter::Kind::kBearingBias:
+      return &layout->attachments[p.index].bearing_bias[p.axis];
     case LayoutParameter::Kind::kTimeOffset:
       break;
   }
@@ -660,6 +677,12 @@ bool ParseLayoutParameterName(const Layout& layout, const std::string& name, Lay
   const std::string list = name.substr(0, open);
   const std::string id = name.substr(open + 1, close - open - 1);
   const std::string field = name.substr(close + 2);
+  if (list == "attachments" && (field == "bearing_c2" || field == "bearing_s2")) {
+    const int index = layout.AttachmentIndex(id);
+    if (index < 0) return false;
+    *p = LayoutParameter{LayoutParameter::Kind::kBearingBias, index, field == "bearing_c2" ? 0 : 1};
+    return true;
+  }
   if (list == "anchors" || list == "attachments") {
     const int index = list == "anchors" ? layout.AnchorIndex(id) : layout.AttachmentIndex(id);
     if (index < 0 || field.size() != 1 || field[0] < 'x' || field[0] > 'z') return false;
@@ -720,6 +743,7 @@ std::string LayoutToJson(const Layout& layout) {
     const Attachment& a = layout.attachments[i];
     o << "    {\"id\": " << json(a.id).dump() << ", \"xyz\": " << xyz(a.xyz_machine);
     if (a.xyz_sigma) o << ", \"xyz_sigma\": " << xyz(*a.xyz_sigma);
+    if (a.has_bearing_bias()) o << ", \"bearing_bias\": " << NumberArray(a.bearing_bias.data(), 2);
     o << "}" << (i + 1 < layout.attachments.size() ? ",\n" : "\n");
   }
   o << "  ],\n  \"transducers\": [\n";

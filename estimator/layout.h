@@ -48,6 +48,17 @@ struct Anchor {
   Eigen::Vector3d xyz_local = Eigen::Vector3d::Zero();
   // Survey prior (optional key "xyz_sigma"): 1-sigma of x, y, z (layout units).
   std::optional<Eigen::Vector3d> xyz_sigma = std::nullopt;
+  // Extension (optional key "bearing_bias": [c2, s2], layout units, default
+  // 0): a length every cable of this attachment reads on top of its distance,
+  // depending on the direction of its anchor seen from the machine,
+  //   c2 cos(2 psi) + s2 sin(2 psi),
+  // psi the anchor's bearing from the attachment in the machine frame (0 on
+  // the machine's +x, counter-clockwise). A UWB tag's antenna delay varies so
+  // with the direction of the other radio (docs/CALIBRATION.md, "Bearing
+  // bias"); the first harmonic is the attachment's own x, y. Planar: not with
+  // an inclinometer (the seam and full-pose stages do not model it).
+  Eigen::Vector2d bearing_bias = Eigen::Vector2d::Zero();
+  bool has_bearing_bias() const { return bearing_bias[0] != 0.0 || bearing_bias[1] != 0.0; }
 };
 
 struct Attachment {
@@ -55,6 +66,17 @@ struct Attachment {
   Eigen::Vector3d xyz_machine = Eigen::Vector3d::Zero();
   // Survey prior (optional key "xyz_sigma"): 1-sigma of x, y, z (layout units).
   std::optional<Eigen::Vector3d> xyz_sigma = std::nullopt;
+  // Extension (optional key "bearing_bias": [c2, s2], layout units, default
+  // 0): a length every cable of this attachment reads on top of its distance,
+  // depending on the direction of its anchor seen from the machine,
+  //   c2 cos(2 psi) + s2 sin(2 psi),
+  // psi the anchor's bearing from the attachment in the machine frame (0 on
+  // the machine's +x, counter-clockwise). A UWB tag's antenna delay varies so
+  // with the direction of the other radio (docs/CALIBRATION.md, "Bearing
+  // bias"); the first harmonic is the attachment's own x, y. Planar: not with
+  // an inclinometer (the seam and full-pose stages do not model it).
+  Eigen::Vector2d bearing_bias = Eigen::Vector2d::Zero();
+  bool has_bearing_bias() const { return bearing_bias[0] != 0.0 || bearing_bias[1] != 0.0; }
 };
 
 // reading = (volts - offset_v) / slope_v_per_unit.
@@ -97,7 +119,8 @@ struct CalibrationRegion {
 // Covariance of the calibrated parameters (optional key
 // "calibration_covariance"). Parameter names address layout numbers:
 //   "anchors[ID].x" (.y, .z), "attachments[ID].x" (.y, .z),
-//   "transducers[ID].zero_length", "transducers[ID].scale", "time_offset_s".
+//   "transducers[ID].zero_length", "transducers[ID].scale", "time_offset_s",
+//   "attachments[ID].bearing_c2" (.bearing_s2: the bearing bias's terms).
 // Units: layout units for lengths, unitless for scale, seconds for the time
 // offset. Symmetric, positive semi-definite.
 struct CalibrationCovariance {
@@ -107,10 +130,10 @@ struct CalibrationCovariance {
 
 // Where a calibration parameter name points (LayoutParameter::kind).
 struct LayoutParameter {
-  enum class Kind { kAnchor, kAttachment, kZeroLength, kScale, kTimeOffset };
+  enum class Kind { kAnchor, kAttachment, kZeroLength, kScale, kTimeOffset, kBearingBias };
   Kind kind = Kind::kAnchor;
   int index = -1;  // anchor, attachment or transducer index (-1 for the time offset)
-  int axis = 0;    // 0, 1, 2 = x, y, z for points
+  int axis = 0;    // 0, 1, 2 = x, y, z for points; 0, 1 = c2, s2 for a bearing bias
 };
 
 // An inclinometer on the machine (optional key "inclinometer", FORMATS.md):

@@ -279,6 +279,13 @@ PoseEstimatorImpl::PoseEstimatorImpl(const Layout& layout, const PoseEstimatorOp
         "estimator options: full_pose_from_cables takes the attitude from the cables alone; the "
         "layout's inclinometer and calibration covariance are not combined with it");
   }
+  if (status_.ok() && options_.full_pose_from_cables &&
+      std::any_of(layout_.attachments.begin(), layout_.attachments.end(),
+                  [](const Attachment& a) { return a.has_bearing_bias(); })) {
+    status_ = InvalidArgument(
+        "estimator options: full_pose_from_cables does not model the layout's bearing_bias "
+        "(a planar term, layout.h)");
+  }
   if (status_.ok() && std::isfinite(options_.surveyed_start_height_sigma_m) &&
       !layout_.footprint.has_value()) {
     // From a survey the floor model carries the footprint's centre, and its

@@ -10,6 +10,8 @@
 #include <cstring>
 #include <limits>
 
+#include "estimator/cable_model.h"
+
 namespace wirepose {
 
 const char* RobustLossName(RobustLoss loss) {
@@ -69,9 +71,13 @@ class PoseGeometry {
     dz2.assign(n, 0.0);
     bx.assign(num_attachments, 0.0);
     by.assign(num_attachments, 0.0);
+    bias.assign(num_attachments, Eigen::Vector2d::Zero());
+    has_bias.assign(num_attachments, 0);
     for (int k = 0; k < num_attachments; ++k) {
       bx[k] = layout.attachments[k].xyz_machine[0];
       by[k] = layout.attachments[k].xyz_machine[1];
+      bias[k] = layout.attachments[k].bearing_bias;
+      has_bias[k] = layout.attachments[k].has_bearing_bias();
     }
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d& a = layout.AnchorOf(i);
@@ -93,6 +99,8 @@ class PoseGeometry {
   void SetPose(double x, double y, double heading) {
     if (valid && Same(x, x_) && Same(y, y_) && Same(heading, h_)) return;
     const double c = std::cos(heading), s = std::sin(heading);
+    c_ = c;
+    s_ = s;
     for (size_t k = 0; k < bx.size(); ++k) {
       px[k] = x + c * bx[k] - s * by[k];
       py[k] = y + s * bx[k] + c * by[k];
@@ -106,10 +114,20 @@ class PoseGeometry {
     valid = true;
   }
 
-  // Cable distance of transducer i at the current pose; J (3 values, may be
-  // null) its derivative along (x, y, heading), zero at d == 0; h (6 values,
-  // may be null; needs J) its second derivatives xx, xy, xh, yy, yh, hh.
+  // Cable distance of transducer i at the current pose (with its
+  // attachment's bearing bias, cable_model.h); J (3 values, may be null) its
+  // derivative along (x, y, heading), zero at d == 0; h (6 values, may be
+  // null; needs J) its second derivatives xx, xy, xh, yy, yh, hh.
   double Distance(int i, double* J, double* h = nullptr) const {
+    const double d = GeometricDistance(i, J, h);
+    const int k = slot_of[i];
+    if (!has_bias[k]) return d;
+    return d + AddBearingBias(bias[k], -(px[k] - ax[i]), -(py[k] - ay[i]), c_, s_, dpx[k], dpy[k],
+                              J, h);
+  }
+
+  // The distance alone (CableDistance's).
+  double GeometricDistance(int i, double* J, double* h) const {
     const int k = slot_of[i];
     const double dx = px[k] - ax[i];
     const double dy = py[k] - ay[i];
@@ -156,9 +174,11 @@ class PoseGeometry {
   std::vector<int> slot_of;  // transducer -> attachment
   std::vector<double> ax, ay, dz2;
   std::vector<double> bx, by;
+  std::vector<Eigen::Vector2d> bias;  // by attachment (layout.h)
+  std::vector<uint8_t> has_bias;
   std::vector<double> px, py, dpx, dpy;  // by attachment, at the current pose
   bool valid = false;
-  double x_ = 0.0, y_ = 0.0, h_ = 0.0;
+  double x_ = 0.0, y_ = 0.0, h_ = 0.0, c_ = 1.0, s_ = 0.0;
 };
 
 // The cost functor ceres::TinySolver minimises: n whitened cable residuals
