@@ -84,13 +84,16 @@ DEFINE_string(unsurveyed_readings, "",
 DEFINE_string(solve, "",
               "geometric: comma list of anchors, anchors_z, attachments, attachments_z, "
               "zero_length, scale, endpoint_zero_length, endpoint_scale (a term per anchor "
-              "and per attachment, summed along each transducer), time_offset; or auto: the "
+              "and per attachment, summed along each transducer), time_offset, bearing_bias (per "
+              "attachment: c2 cos 2psi + s2 sin 2psi with psi the anchor's bearing in the "
+              "machine frame, a tag antenna's delay); or auto: the "
               "candidate list that predicts held-out time blocks of the rows best (blocked "
               "cross-validation)");
 DEFINE_string(solve_candidates, "",
               "geometric --solve=auto: the candidate lists, ';' between them, 'none' = the "
               "layout as it is (default: none and zero_length with every combination of "
-              "scale, attachments, anchors)");
+              "scale, attachments, anchors; and each list with attachments again with "
+              "bearing_bias where every attachment's cables reach 3 anchors or more)");
 DEFINE_bool(endpoint_terms, false,
             "geometric --solve=auto: the default candidates also with endpoint_zero_length "
             "(and endpoint_scale) in place of zero_length (and scale), for transducers that are "

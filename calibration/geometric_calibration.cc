@@ -76,6 +76,13 @@ T WhitenedResidual(const T& d, const T* const z[3], const T* const s[3], double 
          inv_sigma;
 }
 
+// The modelled distance (cable_model.h): the geometry and the attachment's
+// bearing bias.
+template <typename T>
+T ModelDistance(const T* pose, const T* anchor, const T* attachment, const T* bias) {
+  return CableDistance(pose, anchor, attachment) + BearingBias(pose, anchor, attachment, bias);
+}
+
 // One reading at a pose that is a parameter (self-calibration) or a constant
 // (surveyed): (d(pose, anchor, attachment) - zero_length - scale * reading) /
 // sigma.
@@ -84,11 +91,12 @@ struct ReadingCost {
   double inv_sigma;
   template <typename T>
   bool operator()(const T* pose, const T* anchor, const T* attachment, const T* z0, const T* z1,
-                  const T* z2, const T* s0, const T* s1, const T* s2, T* residual) const {
+                  const T* z2, const T* s0, const T* s1, const T* s2, const T* bias,
+                  T* residual) const {
     const T* const z[3] = {z0, z1, z2};
     const T* const s[3] = {s0, s1, s2};
     residual[0] =
-        WhitenedResidual(CableDistance(pose, anchor, attachment), z, s, reading, inv_sigma);
+        WhitenedResidual(ModelDistance(pose, anchor, attachment, bias), z, s, reading, inv_sigma);
     return true;
   }
 };
@@ -103,7 +111,8 @@ struct TimedReadingCost {
   double inv_sigma;
   template <typename T>
   bool operator()(const T* dt, const T* anchor, const T* attachment, const T* z0, const T* z1,
-                  const T* z2, const T* s0, const T* s1, const T* s2, T* residual) const {
+                  const T* z2, const T* s0, const T* s1, const T* s2, const T* bias,
+                  T* residual) const {
     const std::vector<double>& ts = truth->t;
     T pose[3];
     if (ts.size() == 1) {
@@ -124,16 +133,17 @@ struct TimedReadingCost {
     const T* const z[3] = {z0, z1, z2};
     const T* const s[3] = {s0, s1, s2};
     residual[0] =
-        WhitenedResidual(CableDistance(pose, anchor, attachment), z, s, reading, inv_sigma);
+        WhitenedResidual(ModelDistance(pose, anchor, attachment, bias), z, s, reading, inv_sigma);
     return true;
   }
 };
 
 using ReadingCostFunction =
-    ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1, 1, 1, 1, 1>;
+    ceres::AutoDiffCostFunction<ReadingCost, 1, 3, 3, 3, 1, 1, 1, 1, 1, 1, 2>;
 using TimedCostFunction =
-    ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1, 1, 1, 1, 1>;
-constexpr int kCostBlocks = 9;  // pose or time offset, anchor, attachment, 3 zero, 3 scale
+    ceres::AutoDiffCostFunction<TimedReadingCost, 1, 1, 3, 3, 1, 1, 1, 1, 1, 1, 2>;
+// pose or time offset, anchor, attachment, 3 zero, 3 scale, bearing bias.
+constexpr int kCostBlocks = 10;
 
 // A survey prior on the coordinates of one block: w_k (x_k - surveyed_k) for
 // every coordinate k with a weight w_k = 1 / sigma_k (0 elsewhere).
@@ -352,6 +362,21 @@ Status Calibrator::Setup() {
   dt_block_ = static_cast<int>(blocks_.size());
   blocks_.push_back(scalar_block(LayoutParameter::Kind::kTimeOffset, -1, "time_offset_s", "",
                                  layout_.time_offset_s, std::nullopt, solve.time_offset));
+  // Bearing biases (cable_model.h), one pair per attachment, held unless
+  // solved; no survey prior.
+  for (size_t m = 0; m < layout_.attachments.size(); ++m) {
+    ParamBlock b;
+    b.name = layout_.attachments[m].id;
+    b.kind = LayoutParameter::Kind::kBearingBias;
+    b.index = static_cast<int>(m);
+    b.coords = {"bearing_c2", "bearing_s2"};
+    b.value = b.initial = {layout_.attachments[m].bearing_bias[0],
+                           layout_.attachments[m].bearing_bias[1]};
+    b.prior_sigma = {-1.0, -1.0};
+    b.basis = SubsetBasis(2, {solve.bearing_bias, solve.bearing_bias});
+    bias_block_.push_back(static_cast<int>(blocks_.size()));
+    blocks_.push_back(b);
+  }
   // Endpoint terms (0 and held unless solved), after every layout number.
   auto endpoint_block = [&](LayoutParameter::Kind kind, int index, bool of_attachment,
                             const std::string& id, bool free) {
@@ -488,6 +513,7 @@ Status Calibrator::Setup() {
   }
   for (int b : attachments_used) {
     blocks_[attachment_block_[b]].used = true;
+    blocks_[bias_block_[b]].used = true;
     blocks_[attachment_zero_block_[b]].used = solve.endpoint_zero_length;
     blocks_[attachment_scale_block_[b]].used = solve.endpoint_scale;
   }
@@ -708,12 +734,18 @@ double Calibrator::Scale(int transducer) const {
   return blocks_[k[0]].value[0] + blocks_[k[1]].value[0] + blocks_[k[2]].value[0];
 }
 
+double Calibrator::Distance(int transducer, const double pose[3]) const {
+  const Transducer& t = layout_.transducers[transducer];
+  return ModelDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
+                       blocks_[attachment_block_[t.attachment]].value.data(),
+                       blocks_[bias_block_[t.attachment]].value.data());
+}
+
 double Calibrator::NormalizedResidual(const Measurement& m) const {
   const Transducer& t = layout_.transducers[m.transducer];
   double pose[3];
   CurrentPose(rows_[m.row], pose);
-  const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
-                                 blocks_[attachment_block_[t.attachment]].value.data());
+  const double d = Distance(m.transducer, pose);
   return (d - ZeroLength(m.transducer) - Scale(m.transducer) * m.reading) / t.sigma;
 }
 
@@ -749,6 +781,7 @@ void Calibrator::SolvePass(bool robust, ceres::Solver::Summary* summary) {
                                    blocks_[attachment_block_[t.attachment]].value.data()};
     for (int k : ZeroBlocks(m.transducer)) params.push_back(blocks_[k].value.data());
     for (int k : ScaleBlocks(m.transducer)) params.push_back(blocks_[k].value.data());
+    params.push_back(blocks_[bias_block_[t.attachment]].value.data());
     if (timed_) {
       problem.AddResidualBlock(new TimedCostFunction(new TimedReadingCost{truth_, row.t, m.reading,
                                                                           data_weight_ / t.sigma}),
@@ -840,15 +873,17 @@ void Calibrator::MeasurementJacobian(int transducer, const double pose[3], doubl
                                           &blocks_[zero[2]],
                                           &blocks_[scale[0]],
                                           &blocks_[scale[1]],
-                                          &blocks_[scale[2]]};
+                                          &blocks_[scale[2]],
+                                          &blocks_[bias_block_[tr.attachment]]};
   double pose_copy[3] = {pose[0], pose[1], pose[2]};
   const double* params[kCostBlocks];
   params[0] = timed_ ? blocks_[dt_block_].value.data() : pose_copy;
   if (timed_) parts[0] = &blocks_[dt_block_];
   for (int k = 1; k < kCostBlocks; ++k) params[k] = parts[k]->value.data();
-  double J0[3], J1[3], J2[3], J3[kCostBlocks - 3];
+  double J0[3], J1[3], J2[3], J3[kCostBlocks - 4], J9[2];
   double* jac[kCostBlocks] = {J0, J1, J2};
-  for (int k = 3; k < kCostBlocks; ++k) jac[k] = &J3[k - 3];
+  for (int k = 3; k < kCostBlocks - 1; ++k) jac[k] = &J3[k - 3];
+  jac[kCostBlocks - 1] = J9;
   if (timed_) {
     TimedCostFunction cf(new TimedReadingCost{truth_, t, reading, data_weight_ / tr.sigma});
     cf.Evaluate(params, residual, jac);
@@ -992,9 +1027,7 @@ bool Calibrator::Reachable(const Pose2& p) const {
   for (int k = 0; k < layout_.num_transducers(); ++k) {
     const Transducer& t = layout_.transducers[k];
     const double pose[3] = {p.x, p.y, p.heading_rad};
-    const double d = CableDistance(pose, blocks_[anchor_block_[t.anchor]].value.data(),
-                                   blocks_[attachment_block_[t.attachment]].value.data());
-    const double reading = (d - ZeroLength(k)) / Scale(k);
+    const double reading = (Distance(k, pose) - ZeroLength(k)) / Scale(k);
     if (!(reading >= 0 && reading <= t.range)) return false;
   }
   return true;
@@ -1525,6 +1558,8 @@ GeometricCalibrationResult Calibrator::Run() {
   for (size_t b = 0; b < out.attachments.size(); ++b) {
     const std::vector<double>& v = blocks_[attachment_block_[b]].value;
     out.attachments[b].xyz_machine = Eigen::Vector3d(v[0], v[1], v[2]);
+    const std::vector<double>& w = blocks_[bias_block_[b]].value;
+    out.attachments[b].bearing_bias = Eigen::Vector2d(w[0], w[1]);
   }
   for (int i = 0; i < out.num_transducers(); ++i) {
     out.transducers[i].zero_length = ZeroLength(i);
@@ -1557,11 +1592,12 @@ GeometricCalibrationResult Calibrator::Run() {
           add_directions(blocks_[terms[2]], 0, &m);
         }
         if (m.norm() == 0.0) continue;
-        which.push_back(LayoutParameter{
-            b.kind, b.index,
-            b.kind == LayoutParameter::Kind::kAnchor || b.kind == LayoutParameter::Kind::kAttachment
-                ? i
-                : 0});
+        which.push_back(LayoutParameter{b.kind, b.index,
+                                        b.kind == LayoutParameter::Kind::kAnchor ||
+                                                b.kind == LayoutParameter::Kind::kAttachment ||
+                                                b.kind == LayoutParameter::Kind::kBearingBias
+                                            ? i
+                                            : 0});
         map_rows.push_back(m);
       }
     }
@@ -1610,6 +1646,7 @@ std::string CalibrationParameterSet::ToString() const {
   add(endpoint_zero_length, "endpoint_zero_length");
   add(endpoint_scale, "endpoint_scale");
   add(time_offset, "time_offset");
+  add(bearing_bias, "bearing_bias");
   return s;
 }
 
@@ -1637,11 +1674,13 @@ Status ParseCalibrationParameterSet(const std::string& list, CalibrationParamete
       set->endpoint_scale = true;
     else if (item == "time_offset")
       set->time_offset = true;
+    else if (item == "bearing_bias")
+      set->bearing_bias = true;
     else
       return InvalidArgument("--solve: unknown parameter group '" + item +
                              "' (known: anchors, anchors_z, attachments, attachments_z, "
                              "zero_length, scale, endpoint_zero_length, endpoint_scale, "
-                             "time_offset; or auto)");
+                             "time_offset, bearing_bias; or auto)");
   }
   if (set->empty()) return InvalidArgument("--solve: empty list");
   return Status::Ok();
@@ -1674,13 +1713,35 @@ int NumEndpointTerms(const Layout& layout) {
 std::vector<CalibrationParameterSet> DefaultCalibrationCandidates(const Layout& layout,
                                                                   bool endpoint_terms) {
   std::vector<CalibrationParameterSet> out = DefaultCalibrationCandidates();
-  if (!endpoint_terms || NumEndpointTerms(layout) >= layout.num_transducers()) return out;
-  const size_t n = out.size();
-  for (size_t k = 1; k < n; ++k) {
-    CalibrationParameterSet s = out[k];
-    std::swap(s.zero_length, s.endpoint_zero_length);
-    std::swap(s.scale, s.endpoint_scale);
-    out.push_back(s);
+  if (endpoint_terms && NumEndpointTerms(layout) < layout.num_transducers()) {
+    const size_t n = out.size();
+    for (size_t k = 1; k < n; ++k) {
+      CalibrationParameterSet s = out[k];
+      std::swap(s.zero_length, s.endpoint_zero_length);
+      std::swap(s.scale, s.endpoint_scale);
+      out.push_back(s);
+    }
+  }
+  // The bearing bias, with the attachments (its first harmonic), where every
+  // attachment's cables reach at least three anchors (with two, its bias and
+  // its transducers' zero lengths trade off as the heading varies little).
+  std::vector<std::vector<int>> anchors_of(layout.attachments.size());
+  for (const Transducer& t : layout.transducers) {
+    std::vector<int>& a = anchors_of[t.attachment];
+    if (std::find(a.begin(), a.end(), t.anchor) == a.end()) a.push_back(t.anchor);
+  }
+  const bool bias_identifiable =
+      !layout.attachments.empty() &&
+      std::all_of(anchors_of.begin(), anchors_of.end(),
+                  [](const std::vector<int>& a) { return a.empty() || a.size() >= 3; });
+  if (bias_identifiable) {
+    const size_t n = out.size();
+    for (size_t k = 0; k < n; ++k) {
+      if (!out[k].attachments) continue;
+      CalibrationParameterSet s = out[k];
+      s.bearing_bias = true;
+      out.push_back(s);
+    }
   }
   return out;
 }

@@ -90,17 +90,20 @@ struct CalibrationParameterSet {
   bool endpoint_zero_length = false;
   bool endpoint_scale = false;
   bool time_offset = false;  // readings clock vs truth clock (needs truth)
+  // Every attachment's bearing bias (layout.h, cable_model.h): c2, s2.
+  bool bearing_bias = false;
 
   bool empty() const {
     return !(anchors || anchors_z || attachments || attachments_z || zero_length || scale ||
-             endpoint_zero_length || endpoint_scale || time_offset);
+             endpoint_zero_length || endpoint_scale || time_offset || bearing_bias);
   }
   // "anchors,zero_length".
   std::string ToString() const;
 };
 
 // Parses a comma list of anchors, anchors_z, attachments, attachments_z,
-// zero_length, scale, endpoint_zero_length, endpoint_scale, time_offset.
+// zero_length, scale, endpoint_zero_length, endpoint_scale, time_offset,
+// bearing_bias.
 Status ParseCalibrationParameterSet(const std::string& list, CalibrationParameterSet* set);
 
 // The candidates --solve=auto tries when none are given: nothing (the layout
@@ -112,7 +115,9 @@ std::vector<CalibrationParameterSet> DefaultCalibrationCandidates();
 // fewer independent unknowns than the transducers (NumEndpointTerms <
 // transducers): the 8 lists again with endpoint_zero_length (and
 // endpoint_scale) in place of zero_length (and scale), 17 candidates.
-// Otherwise the 9 above.
+// Otherwise the 9 above. Then, when every attachment's cables reach three
+// anchors or more, each list with attachments again with bearing_bias (4
+// more of the 9, 8 more of the 17).
 std::vector<CalibrationParameterSet> DefaultCalibrationCandidates(const Layout& layout,
                                                                   bool endpoint_terms);
 // Independent combinations of per-anchor and per-attachment terms the

@@ -95,7 +95,7 @@ void HeldOutResiduals(const Layout& layout, const Layout& sigma_layout, const Re
     for (int i = 0; i < m; ++i) {
       if (!used[i]) continue;
       const Transducer& t = layout.transducers[i];
-      const double d = CableDistance(layout.AnchorOf(i), layout.AttachmentOf(i), pose);
+      const double d = CableDistance(layout, i, pose);
       residuals->push_back((d - t.zero_length - t.scale * z[i]) /
                            sigma_layout.transducers[i].sigma);
     }

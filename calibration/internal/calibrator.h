@@ -120,6 +120,8 @@ class Calibrator {
   Status SelectRows();
   Status InitialSelfCalibrationPoses();
   void SolvePass(bool robust, ceres::Solver::Summary* summary);
+  // A transducer's modelled distance at a pose (the current blocks).
+  double Distance(int transducer, const double pose[3]) const;
   double NormalizedResidual(const Measurement& m) const;
   void CurrentPose(const Row& row, double pose[3]) const;
   // Jacobian of one whitened measurement: calibration columns (solved, then
@@ -177,6 +179,7 @@ class Calibrator {
   // Endpoint terms per anchor / attachment.
   std::vector<int> anchor_zero_block_, anchor_scale_block_, attachment_zero_block_,
       attachment_scale_block_;
+  std::vector<int> bias_block_;  // bearing bias per attachment
   int dt_block_ = -1;
   int num_calib_columns_ = 0;
   int num_consider_columns_ = 0;

@@ -70,9 +70,11 @@ TEST(EndpointTerms, CountsTheIndependentCombinations) {
   own.transducers[3].anchor = 3;
   EXPECT_EQ(NumEndpointTerms(own), 4);
   // The default candidates gain the endpoint lists only when asked and only
-  // where they are fewer unknowns.
-  EXPECT_EQ(DefaultCalibrationCandidates(RadioLayout(), false).size(), 9u);
-  EXPECT_EQ(DefaultCalibrationCandidates(RadioLayout(), true).size(), 17u);
+  // where they are fewer unknowns; the bearing-bias lists (each list with
+  // attachments again) where every attachment reaches 3 anchors or more, as
+  // the radio layout's reach 4, the nominal's 2.
+  EXPECT_EQ(DefaultCalibrationCandidates(RadioLayout(), false).size(), 9u + 4u);
+  EXPECT_EQ(DefaultCalibrationCandidates(RadioLayout(), true).size(), 17u + 8u);
   EXPECT_EQ(DefaultCalibrationCandidates(own, true).size(), 9u);
   CalibrationParameterSet s;
   ASSERT_TRUE(ParseCalibrationParameterSet("anchors,endpoint_zero_length,endpoint_scale", &s).ok());
@@ -190,7 +192,7 @@ TEST(EndpointTerms, ModelChoicePrefersTheEndpointModelWhenItIsTheTruth) {
   o.endpoint_candidates = true;
   const GeometricCalibrationResult r = CalibrateGeometry(nominal, s.readings, &s.truth, o);
   ASSERT_TRUE(r.status.ok()) << r.status.ToString();
-  ASSERT_EQ(r.candidates.size(), 17u);
+  ASSERT_EQ(r.candidates.size(), 17u + 8u);  // and the bearing-bias lists (4 anchors each)
   std::string chosen;
   for (const CandidateScore& c : r.candidates)
     if (c.chosen) chosen = c.solve;
