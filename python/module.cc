@@ -481,6 +481,28 @@ transducer_anchor / transducer_attachment give each transducer's indices.
             for (size_t i = 0; i < p.size(); ++i) l.attachments[i].xyz_machine = p[i];
           },
           "Attachment positions, machine frame (n_attachments x 3).")
+      .def_property(
+          "bearing_biases",
+          [](const Layout& l) {
+            py::array_t<double> a({static_cast<py::ssize_t>(l.attachments.size()), py::ssize_t{2}});
+            auto m = a.mutable_unchecked<2>();
+            for (size_t i = 0; i < l.attachments.size(); ++i)
+              for (int k = 0; k < 2; ++k) m(i, k) = l.attachments[i].bearing_bias[k];
+            return a;
+          },
+          [](Layout& l, py::object v) {
+            auto a = DoubleArray(v, "bearing_biases", 2);
+            if (static_cast<size_t>(a.shape(0)) != l.attachments.size() || a.shape(1) != 2)
+              ThrowValueError("bearing_biases: expected shape (" +
+                              std::to_string(l.attachments.size()) + ", 2), got (" +
+                              std::to_string(a.shape(0)) + ", " + std::to_string(a.shape(1)) + ")");
+            auto r = a.unchecked<2>();
+            for (size_t i = 0; i < l.attachments.size(); ++i)
+              l.attachments[i].bearing_bias = Eigen::Vector2d(r(i, 0), r(i, 1));
+          },
+          "Each attachment's bearing bias [c2, s2] (layout units; n_attachments x 2): its "
+          "cables read c2 cos 2psi + s2 sin 2psi more, psi the anchor's bearing in the machine "
+          "frame (docs/CALIBRATION.md, 'Bearing bias').")
       .def_property_readonly(
           "transducer_anchor",
           [](const Layout& l) {

@@ -46,6 +46,7 @@ class Layout:
     def transducer_ids(self) -> List[str]: ...
     anchors: npt.NDArray[np.float64]
     attachments: npt.NDArray[np.float64]
+    bearing_biases: npt.NDArray[np.float64]
     @property
     def transducer_anchor(self) -> npt.NDArray[np.int32]: ...
     @property

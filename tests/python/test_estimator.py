@@ -268,3 +268,38 @@ def test_type_stubs_name_everything_the_module_has():
         have = {m for m in vars(cls) if not m.startswith("_")}
         assert have - members == set(), (name, have - members)
         assert {m for m in members if not m.startswith("_")} - have == set(), name
+
+
+def test_bearing_bias_pose_to_lengths_to_pose():
+    """A tag's bearing bias (layout.h): set from NumPy, written to JSON and
+    read back, and part of the estimator's model: readings computed here with
+    the bias (c2 cos 2psi + s2 sin 2psi, psi the anchor's bearing in the
+    machine frame) give the pose back; the same readings without it do not."""
+    from conftest import UWB
+    layout = wirepose.load_layout(UWB)
+    np.testing.assert_array_equal(layout.bearing_biases, np.zeros((3, 2)))
+    bias = np.array([[0.012, -0.032], [-0.013, 0.037], [0.027, -0.018]])
+    layout.bearing_biases = bias
+    np.testing.assert_array_equal(wirepose.Layout.from_json(layout.to_json()).bearing_biases, bias)
+    with pytest.raises(ValueError, match="bearing_biases"):
+        layout.bearing_biases = np.zeros((2, 2))
+    x, y, h = 0.4, -0.7, math.radians(130)
+    c, s = math.cos(h), math.sin(h)
+    readings = []
+    for i in range(layout.num_transducers):
+        a = layout.anchors[layout.transducer_anchor[i]]
+        k = layout.transducer_attachment[i]
+        b = layout.attachments[k]
+        p = np.array([x + c * b[0] - s * b[1], y + s * b[0] + c * b[1], b[2]])
+        psi = math.atan2(a[1] - p[1], a[0] - p[0]) - h
+        d = np.linalg.norm(a - p) + bias[k, 0] * math.cos(2 * psi) + bias[k, 1] * math.sin(2 * psi)
+        readings.append((d - layout.zero_length[i]) / layout.scale[i])
+    r = wirepose.PoseEstimator(layout).update(0.0, np.array(readings))
+    assert r.status == "ok", r.message
+    np.testing.assert_allclose(r.pose, [x, y, h], atol=1e-7)
+    bare = wirepose.load_layout(UWB)
+    r_bare = wirepose.PoseEstimator(bare).update(0.0, np.array(readings))
+    # Without the bias the same readings have no exact pose: residuals of
+    # centimetres (the biases are 2-4 cm) and a pose off the truth.
+    assert np.abs(r_bare.residuals).max() > 0.01
+    assert abs(r_bare.pose[2] - h) > 1e-4
