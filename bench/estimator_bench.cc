@@ -265,6 +265,19 @@ Layout UwbCalibratedLayout() {
 void BM_Update24UwbCalibrated(benchmark::State& state) {
   RunUpdate(state, UwbCalibratedLayout(), -1, TruePoseUwb);
 }
+// The UWB layout with a bearing bias on every tag (layout.h), of the size the
+// fast run's calibration finds (docs/REAL_DATA.md): the fit's distance,
+// Jacobian and Hessian gain the bias term of every cable.
+Layout UwbBearingBiasLayout() {
+  Layout layout = UwbLayout();
+  const double c2[3] = {0.012, -0.013, 0.027}, s2[3] = {-0.032, 0.037, -0.018};
+  for (int b = 0; b < 3 && b < static_cast<int>(layout.attachments.size()); ++b)
+    layout.attachments[b].bearing_bias = Eigen::Vector2d(c2[b], s2[b]);
+  return layout;
+}
+void BM_Update24UwbBearingBias(benchmark::State& state) {
+  RunUpdate(state, UwbBearingBiasLayout(), -1, TruePoseUwb);
+}
 
 // The full pose from the cables (issue 12 item 3): the ten-cable 3-D layout
 // (data/layouts/ic9254_ten_3d.json, no inclinometer) on the tilted seam,
@@ -357,6 +370,7 @@ BENCHMARK(BM_Update8)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24Uwb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24UwbOutlier)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update24UwbCalibrated)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Update24UwbBearingBias)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10Planar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10FullPose)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Update10FullPoseOutlier)->Unit(benchmark::kMicrosecond);
