@@ -9,15 +9,16 @@
 # What it asserts, and where each number comes from:
 #  - the split itself: 2118 calibration rows of the first 4026, 3549 scored
 #    epochs (issue 11's, less the rows without truth);
-#  - translation <= 3.0 cm and flagged <= 2 pct (issue 11's targets), with the
-#    static survey's scales as the window's priors (the script's default);
-#    heading below the 8.25 deg the previous pipeline gave on this split
-#    (issue 11's measurement);
+#  - translation <= 3.0 cm, heading <= 5.5 deg and flagged <= 2 pct (issue
+#    11's targets), with the static survey's scales as the window's priors
+#    (the script's default) and the model choice's bearing bias;
 #  - as the estimator reports them (the calibrated layout's covariance in its
 #    sigmas and protection levels): <= 0.5 pct of the trusted epochs beyond 5
 #    sigma and none beyond the protection levels (issue 11's targets);
-#  - every candidate unknown list has a held-out figure, one is chosen.
-# The issue's <= 5.5 deg is not met (docs/REAL_DATA.md: 5.58 deg): not asserted.
+#  - every candidate unknown list has a held-out figure (13: the 9 and the 4
+#    with bearing_bias, calibration/geometric_calibration.h), one is chosen,
+#    and it has the bearing bias (docs/REAL_DATA.md: it predicts the held-out
+#    blocks best on every split).
 # Usage: bash partial_coverage_test.sh <bin_dir> <source_root>
 set -uo pipefail
 BIN="$1"
@@ -48,13 +49,16 @@ grep -q "calibrating on 2118 of the first 4026 (xgt:0.3)" "$TMP/stderr" || fail 
 [ "$EPOCHS" = 3549 ] || fail "epochs=$EPOCHS, want 3549"
 awk -v f="$FLAGGED" 'BEGIN { exit !(f <= 2.0) }' || fail "flagged $FLAGGED pct > 2"
 awk -v c="$CM" 'BEGIN { exit !(c <= 3.0) }' || fail "translation $CM cm > 3.0 (issue 11's target)"
-awk -v d="$DEG" 'BEGIN { exit !(d < 8.25) }' || fail "heading $DEG deg, the old pipeline gave 8.25"
+awk -v d="$DEG" 'BEGIN { exit !(d <= 5.5) }' || fail "heading $DEG deg > 5.5 (issue 11's target)"
 grep -q "transducer priors from .*: 0 zero lengths and 24 scales with priors" "$TMP/stderr" ||
   fail "the survey's scales are not the window's priors"
-# The model choice: 9 candidates with figures, one chosen.
-[ "$(grep -cE 'realdata:     [a-z_,]+ +[0-9]+\.[0-9]+ +5 folds' "$TMP/stderr")" = 9 ] ||
-  fail "not 9 cross-validated candidates: $(grep folds "$TMP/stderr")"
+# The model choice: 13 candidates with figures, one chosen, with the bias.
+[ "$(grep -cE 'realdata:     [a-z_,]+ +[0-9]+\.[0-9]+ +5 folds' "$TMP/stderr")" = 13 ] ||
+  fail "not 13 cross-validated candidates: $(grep folds "$TMP/stderr")"
 [ "$(grep -v 'survey:' "$TMP/stderr" | grep -c '<- chosen')" = 1 ] || fail "not one list chosen"
+grep -qE 'realdata: calibrated \(auto: [a-z_,]*bearing_bias\)' "$TMP/stderr" ||
+  fail "the chosen list has no bearing bias: $(grep 'calibrated (' "$TMP/stderr")"
+grep -q '"bearing_bias"' "$TMP/out/calibrated_fast.json" || fail "no bearing_bias in the layout"
 grep -q 'realdata: wirepose_estimate ' "$TMP/stderr" || fail "the estimate command is not printed"
 # Consistency of the reported sigmas and levels.
 LINE="$(grep 'consistency (reported)' "$TMP/stderr")" || fail "no consistency line"
