@@ -528,6 +528,12 @@ Status ValidateLayout(const Layout& layout, const std::string& source) {
     Status s = check_point_sigma(layout.attachments[i].xyz_sigma,
                                  "attachments[" + std::to_string(i) + "]");
     if (!s.ok()) return fail(s.message());
+    // A bearing bias as long as the longest cable's range is not a delay in
+    // these units.
+    const double amplitude = layout.attachments[i].bearing_bias.norm();
+    if (amplitude > max_range)
+      return fail("attachments[" + std::to_string(i) + "].bearing_bias: amplitude " +
+                  Significant(amplitude, 4) + " is " + too_big_point);
   }
   for (size_t i = 0; i < layout.transducers.size(); ++i) {
     const Transducer& t = layout.transducers[i];

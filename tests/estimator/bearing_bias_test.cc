@@ -208,6 +208,16 @@ TEST(BearingBias, LayoutFileRoundTripAndRefusals) {
   not_finite.attachments[0].bearing_bias[1] = std::nan("");
   EXPECT_EQ(ValidateLayout(not_finite, "nan").message(),
             "nan: attachments[0].bearing_bias: must be finite");
+  Layout huge = layout;
+  huge.attachments[2].bearing_bias = Eigen::Vector2d(12.0, 9.0);  // 15 m: the longest range
+  EXPECT_TRUE(ValidateLayout(huge, "huge").ok());
+  huge.attachments[2].bearing_bias = Eigen::Vector2d(12.0, 9.5);
+  EXPECT_NE(ValidateLayout(huge, "huge")
+                .message()
+                .find("attachments[2].bearing_bias: amplitude 15.31 is larger than the longest "
+                      "range (15 m)"),
+            std::string::npos)
+      << ValidateLayout(huge, "huge").message();
   Layout inclined = layout;
   inclined.inclinometer = Inclinometer();
   const Status s = ValidateLayout(inclined, "inclined");
