@@ -6,7 +6,10 @@
 // omega the yaw rate), and a cable's length changes no faster than its end
 // moves, so
 //   |d reading / dt| <= (v_max + omega_max |b_xy|) / scale,
-// times a margin, plus the noise of two readings (sqrt 2 sigma each).
+// times a margin, plus the noise of two readings (sqrt 2 sigma each). An
+// attachment's bearing bias (layout.h) of amplitude A adds up to
+// 2 A |d psi / dt| <= 2 A (omega_max + (v_max + omega_max |b_xy|) / rho),
+// rho the cable's horizontal length at the shorter of the two readings.
 //
 //   ReadingChecker checker(layout, limits);
 //   ReadingCheck c = checker.Check(i, reading, last_accepted_reading, dt);
@@ -40,12 +43,17 @@ class ReadingChecker {
   // Checks reading i; `last_reading` / `dt` (s) refer to the last reading of i
   // that was accepted (dt <= 0 or a NaN last_reading skips the rate check).
   ReadingCheck Check(int i, double reading, double last_reading, double dt) const;
-  // The bound on |d reading / dt| of transducer i (layout units / s).
+  // The bound on |d reading / dt| of transducer i (layout units / s), without
+  // a bearing bias's share (which depends on the distance).
   double MaxRate(int i) const { return max_rate_[i]; }
 
  private:
   ReadingCheckLimits limits_;
   std::vector<double> range_, sigma_, max_rate_;
+  // The bearing bias's share: its amplitude, the attachment's fastest speed
+  // (v_max + omega_max |b_xy|), the cable's height difference, zero length
+  // and scale.
+  std::vector<double> bias_amplitude_, point_speed_, dz_, zero_length_, scale_;
 };
 
 }  // namespace wirepose

@@ -11,6 +11,7 @@
 #include "estimator/calibration_uncertainty.h"
 #include "estimator/layout.h"
 #include "estimator/pose_estimator.h"
+#include "estimator/reading_checks.h"
 #include "estimator/robust_fit.h"
 #include "tests/estimator/room_layout.h"
 #include "tests/estimator/test_util.h"
@@ -268,6 +269,37 @@ TEST(BearingBias, ReadingParameterJacobianMatchesNumericDifferentiation) {
       EXPECT_NEAR(B(i, j), (rp[i] - rm[i]) / (2 * step), 1e-7)
           << LayoutParameterName(layout, params[j]) << " " << layout.transducers[i].id;
   }
+}
+
+// The rate check's bound covers the bias's change: a machine turning in place
+// at the yaw-rate limit (speed limit 0, margin 1, no noise allowance) never
+// fails it, bias included; the bound without the bias's share is exceeded
+// by some cable, so the share is needed.
+TEST(BearingBias, RateCheckAllowsForTheBiasChange) {
+  Layout layout = RoomLayout();
+  for (Transducer& t : layout.transducers) t.sigma = 1e-9;
+  ReadingCheckLimits limits;
+  limits.max_speed = 0.0;
+  limits.max_yaw_rate_rad_per_s = DegToRad(30.0);
+  limits.rate_margin = 1.0;
+  limits.rate_tolerance_sigmas = 0.0;
+  const ReadingChecker checker(layout, limits);
+  const double dt = 0.01;
+  double worst_without_share = 0.0;  // largest change over the bound without the bias's share
+  Eigen::VectorXd last, now;
+  for (int k = 0; k <= 1200; ++k) {
+    const Pose2 pose(0.5, -0.8, DegToRad(-180.0 + 0.3 * k));  // 30 deg/s at dt
+    PredictReadings(layout, pose, &now);
+    if (k > 0) {
+      for (int i = 0; i < layout.num_transducers(); ++i) {
+        ASSERT_EQ(checker.Check(i, now[i], last[i], dt), ReadingCheck::kPass) << k << " " << i;
+        worst_without_share =
+            std::max(worst_without_share, std::abs(now[i] - last[i]) / (checker.MaxRate(i) * dt));
+      }
+    }
+    last = now;
+  }
+  EXPECT_GT(worst_without_share, 1.05);
 }
 
 // The full-pose path does not model the bias: refused, not ignored.
