@@ -68,15 +68,16 @@ void ReadingParameterJacobian(const Layout& layout, const Pose2& pose,
     const Eigen::Vector3d u = delta / d_geometric;
     // The bearing bias (cable_model.h) and its derivative along q (a moves
     // it the other way); its terms' own derivatives are cos(2 psi), sin(2 psi).
+    // Without a bias, the geometry's alone.
     const Attachment& m = layout.attachments[t.attachment];
-    double jb[3] = {0.0, 0.0, 0.0};
-    const double dqx = -s * b.x() - c * b.y(), dqy = c * b.x() - s * b.y();
-    const double bias = AddBearingBias(m.bearing_bias, -delta.x(), -delta.y(), c, s, dqx, dqy, jb);
-    const Eigen::Vector2d trig(
-        AddBearingBias({1.0, 0.0}, -delta.x(), -delta.y(), c, s, 0, 0, nullptr),
-        AddBearingBias({0.0, 1.0}, -delta.x(), -delta.y(), c, s, 0, 0, nullptr));
-    const Eigen::Vector3d ub = u + Eigen::Vector3d(jb[0], jb[1], 0.0);  // dd/dq
-    const double d = d_geometric + bias;
+    Eigen::Vector3d ub = u;  // dd/dq
+    double d = d_geometric;
+    if (m.has_bearing_bias()) {
+      double jb[3] = {0.0, 0.0, 0.0};
+      const double dqx = -s * b.x() - c * b.y(), dqy = c * b.x() - s * b.y();
+      d += AddBearingBias(m.bearing_bias, -delta.x(), -delta.y(), c, s, dqx, dqy, jb);
+      ub += Eigen::Vector3d(jb[0], jb[1], 0.0);
+    }
     // d q / d b = Rz(heading): ub^T Rz.
     const Eigen::Vector3d u_machine(ub.x() * c + ub.y() * s, -ub.x() * s + ub.y() * c, ub.z());
     for (int j = 0; j < p; ++j) {
@@ -87,7 +88,12 @@ void ReadingParameterJacobian(const Layout& layout, const Pose2& pose,
           if (q_param.index == t.anchor) v = -ub[q_param.axis];
           break;
         case LayoutParameter::Kind::kBearingBias:
-          if (q_param.index == t.attachment) v = trig[q_param.axis];
+          // The term's own derivative: cos(2 psi) or sin(2 psi), the bias of
+          // a unit term.
+          if (q_param.index == t.attachment)
+            v = AddBearingBias(
+                q_param.axis == 0 ? Eigen::Vector2d(1.0, 0.0) : Eigen::Vector2d(0.0, 1.0),
+                -delta.x(), -delta.y(), c, s, 0.0, 0.0, nullptr);
           break;
         case LayoutParameter::Kind::kAttachment:
           if (q_param.index == t.attachment) v = u_machine[q_param.axis];
