@@ -248,24 +248,30 @@ std::string OptionsDoc() {
 
 // ---------------------------------------------------------------- layout
 
-py::array_t<double> Points(const std::vector<Eigen::Vector3d>& p) {
-  py::array_t<double> a({static_cast<py::ssize_t>(p.size()), py::ssize_t{3}});
+// Rows of N numbers (points: N = 3; bearing biases: N = 2) to and from an
+// (n x N) array.
+template <int N>
+py::array_t<double> Points(const std::vector<Eigen::Matrix<double, N, 1>>& p) {
+  py::array_t<double> a({static_cast<py::ssize_t>(p.size()), py::ssize_t{N}});
   auto m = a.mutable_unchecked<2>();
   for (size_t i = 0; i < p.size(); ++i)
-    for (int k = 0; k < 3; ++k) m(i, k) = p[i][k];
+    for (int k = 0; k < N; ++k) m(i, k) = p[i][k];
   return a;
 }
 
-std::vector<Eigen::Vector3d> PointsFrom(py::handle obj, const char* what, size_t count) {
+template <int N = 3>
+std::vector<Eigen::Matrix<double, N, 1>> PointsFrom(py::handle obj, const char* what,
+                                                    size_t count) {
   auto a = DoubleArray(obj, what, 2);
-  if (static_cast<size_t>(a.shape(0)) != count || a.shape(1) != 3) {
-    ThrowValueError(std::string(what) + ": expected shape (" + std::to_string(count) +
-                    ", 3), got (" + std::to_string(a.shape(0)) + ", " + std::to_string(a.shape(1)) +
-                    ")");
+  if (static_cast<size_t>(a.shape(0)) != count || a.shape(1) != N) {
+    ThrowValueError(std::string(what) + ": expected shape (" + std::to_string(count) + ", " +
+                    std::to_string(N) + "), got (" + std::to_string(a.shape(0)) + ", " +
+                    std::to_string(a.shape(1)) + ")");
   }
-  std::vector<Eigen::Vector3d> out(count);
+  std::vector<Eigen::Matrix<double, N, 1>> out(count);
   auto r = a.unchecked<2>();
-  for (size_t i = 0; i < count; ++i) out[i] = Eigen::Vector3d(r(i, 0), r(i, 1), r(i, 2));
+  for (size_t i = 0; i < count; ++i)
+    for (int k = 0; k < N; ++k) out[i][k] = r(i, k);
   return out;
 }
 
@@ -484,21 +490,13 @@ transducer_anchor / transducer_attachment give each transducer's indices.
       .def_property(
           "bearing_biases",
           [](const Layout& l) {
-            py::array_t<double> a({static_cast<py::ssize_t>(l.attachments.size()), py::ssize_t{2}});
-            auto m = a.mutable_unchecked<2>();
-            for (size_t i = 0; i < l.attachments.size(); ++i)
-              for (int k = 0; k < 2; ++k) m(i, k) = l.attachments[i].bearing_bias[k];
-            return a;
+            std::vector<Eigen::Vector2d> p;
+            for (const Attachment& a : l.attachments) p.push_back(a.bearing_bias);
+            return Points(p);
           },
           [](Layout& l, py::object v) {
-            auto a = DoubleArray(v, "bearing_biases", 2);
-            if (static_cast<size_t>(a.shape(0)) != l.attachments.size() || a.shape(1) != 2)
-              ThrowValueError("bearing_biases: expected shape (" +
-                              std::to_string(l.attachments.size()) + ", 2), got (" +
-                              std::to_string(a.shape(0)) + ", " + std::to_string(a.shape(1)) + ")");
-            auto r = a.unchecked<2>();
-            for (size_t i = 0; i < l.attachments.size(); ++i)
-              l.attachments[i].bearing_bias = Eigen::Vector2d(r(i, 0), r(i, 1));
+            const auto p = PointsFrom<2>(v, "bearing_biases", l.attachments.size());
+            for (size_t i = 0; i < p.size(); ++i) l.attachments[i].bearing_bias = p[i];
           },
           "Each attachment's bearing bias [c2, s2] (layout units; n_attachments x 2): its "
           "cables read c2 cos 2psi + s2 sin 2psi more, psi the anchor's bearing in the machine "
