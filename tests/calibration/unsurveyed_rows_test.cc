@@ -30,16 +30,13 @@ Layout EightCables() {
 }
 
 double StdDev(const GeometricCalibrationResult& r, const std::string& name) {
-  for (const CalibratedParameter& p : r.parameters)
-    if (p.name == name) return p.std_dev;
-  ADD_FAILURE() << "no " << name;
-  return NAN;
+  const CalibratedParameter* p = testing_util::FindParameter(r, name);
+  return p != nullptr ? p->std_dev : NAN;
 }
 
 double Value(const GeometricCalibrationResult& r, const std::string& name) {
-  for (const CalibratedParameter& p : r.parameters)
-    if (p.name == name) return p.value;
-  return NAN;
+  const CalibratedParameter* p = testing_util::FindParameter(r, name);
+  return p != nullptr ? p->value : NAN;
 }
 
 // Over 20 installations' surveys: with the unsurveyed rows every scale's
