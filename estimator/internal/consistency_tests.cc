@@ -19,6 +19,7 @@ ConsistencyTests::ConsistencyTests(const Layout& layout, const PoseEstimatorOpti
       n_(layout.num_transducers()) {
   ewma_.assign(n_, 0.0);
   scaled_e_.setZero(n_);
+  innovation_failed_.assign(n_, 0);
   ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
   ring_dof_.assign(options_.consistency_window_samples - 1, 0);
 }
@@ -69,6 +70,8 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
   const int dof = m - 3;
   const double chi2 = chi2_scale == 1.0 ? snapshot.chi2 : snapshot.chi2 / chi2_scale;
   window_stat_ = kNaN;
+  std::fill(innovation_failed_.begin(), innovation_failed_.end(), 0);
+  r.innovation_failed = &innovation_failed_;
   // Cable i's separation is proportional to its residual e_i, whose variance
   // the calibration raises from r_i to r_i + S_ii.
   const bool calibrated = calibration_variance != nullptr && calibration_variance->size() == n_;
@@ -97,7 +100,7 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
                              WrapAngle(snapshot.pose.heading_rad - pred.heading_rad));
     const Eigen::Matrix3d S = snapshot.covariance + P_pred;
     const double nis = nu.dot(S.ldlt().solve(nu));
-    r.prior_disagrees =
+    r.prior_pose_disagrees =
         !(nis <= thresholds_.Chi2(3)) || (dof >= 1 && !(chi2 + nis <= thresholds_.Chi2(dof + 3)));
     // Cable by cable: one cable's fault shows here at full size (1 dof) while
     // the pose-level tests see only its projection.
@@ -111,8 +114,10 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       // part the pose absorbed.
       double var = sigma * sigma + J * P_pred * J.transpose();
       if (calibrated) var += sigma * sigma * (*calibration_variance)[i];
-      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var)))
-        r.prior_disagrees = true;
+      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var))) {
+        innovation_failed_[i] = 1;
+        ++r.innovation_failures;
+      }
     }
     // Over a window: under the model a Kalman filter's innovations are white
     // and the snapshots' residuals independent, so the sum over the last W
@@ -122,8 +127,10 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
     window_dof_ = dof + 3;
     if (window_count_ > 0 && window_dof_ + window_sum_dof_ <= thresholds_.max_window_dof()) {
       const double sum = window_stat_ + window_sum_;
-      if (!(sum <= thresholds_.WindowChi2(window_dof_ + window_sum_dof_))) r.prior_disagrees = true;
+      if (!(sum <= thresholds_.WindowChi2(window_dof_ + window_sum_dof_)))
+        r.prior_pose_disagrees = true;
     }
+    r.prior_disagrees = r.prior_pose_disagrees || r.innovation_failures > 0;
   }
 
   // Persistent bias: each used cable's EWMA of its standardised residual; a

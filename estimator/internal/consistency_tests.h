@@ -46,6 +46,12 @@ struct ConsistencyResult {
   bool snapshot_inconsistent = false;  // chi-square or separation test failed
   ProtectionLevelResult separation;    // the snapshot's solution separation
   bool prior_disagrees = false;        // a test against the prediction failed
+  // ... of which those of the pose (NIS, snapshot chi-square + NIS, the
+  // window), and the cables whose own reading failed its test (1 in the
+  // tests' mask, owned by ConsistencyTests until its next Test).
+  bool prior_pose_disagrees = false;
+  int innovation_failures = 0;
+  const std::vector<uint8_t>* innovation_failed = nullptr;
   int bias_suspect = -1;               // the cable whose EWMA is beyond its limit, or -1
   double bias_mean_w = 0.0;            // that cable's EWMA (mean standardised residual)
   bool bias_ambiguous = false;         // several cables' EWMAs alike: not isolable
@@ -90,6 +96,7 @@ class ConsistencyTests {
   int n_ = 0;
   std::vector<double> ewma_;
   Eigen::VectorXd scaled_e_;  // the snapshot's residuals with the calibration's allowance
+  std::vector<uint8_t> innovation_failed_;
   // This sample's chi2 + NIS and dof, and the last (window - 1) consistent
   // samples' in a ring.
   double window_stat_ = 0.0;

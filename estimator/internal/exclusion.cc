@@ -93,6 +93,40 @@ int Exclusion::PlausibleWithPrediction(const Eigen::VectorXd& readings,
   return plausible;
 }
 
+bool Exclusion::FlaggedByPrediction(const Eigen::VectorXd& readings,
+                                    const std::vector<uint8_t>& candidates, int m,
+                                    const ConsistencyResult& tests, const Prediction& prediction,
+                                    const Pose2& robust_pose) {
+  // The cables whose own reading disagrees with the prediction, while the
+  // snapshot's pose agrees with it: a fault on another cable cannot move
+  // their innovations (the prediction is the track's), so they are the
+  // suspects, and the rest, more than half of the cables and at least four,
+  // verifies itself as in SeveralAtOnce (a fault the prediction missed
+  // leaves the rest inconsistent).
+  const int k = tests.innovation_failures;
+  if (k < 1 || k > options_.max_exclusions_per_sample || m - k < std::max(4, m / 2 + 1) ||
+      tests.innovation_failed == nullptr)
+    return false;
+  const std::vector<uint8_t>& flagged = *tests.innovation_failed;
+  for (int i = 0; i < n_; ++i) sub_[i] = candidates[i] && !flagged[i];
+  CableFit& f = final_;
+  fitter_->FitSet(readings, sub_, robust_pose, nullptr, &f);
+  if (!f.ok || thresholds_.Inconsistent(f.chi2, m - k - 3)) return false;
+  // The rest's pose agrees with the prediction (the track did not pull it) ...
+  const Eigen::Vector3d nu(f.pose.x - prediction.pose.x, f.pose.y - prediction.pose.y,
+                           WrapAngle(f.pose.heading_rad - prediction.pose.heading_rad));
+  const Eigen::Matrix3d S = f.covariance + prediction.covariance;
+  if (!(nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(3))) return false;
+  // ... and each suspect disagrees with the rest on its own: the snapshot
+  // confirms what the prediction saw.
+  for (int i = 0; i < n_; ++i) {
+    if (candidates[i] && flagged[i] &&
+        !(std::abs(PredictiveResidual(f.lin, f.covariance, i)) > thresholds_.w))
+      return false;
+  }
+  return true;
+}
+
 bool Exclusion::SeveralAtOnce(const Eigen::VectorXd& readings,
                               const std::vector<uint8_t>& candidates, int m,
                               const CableFit& snapshot, int* removed) {
@@ -171,8 +205,22 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
     passing = 1;
     candidate = tests.bias_suspect;
   }
-  // 3. With the prediction: a sound exclusion only.
-  if (passing != 1 && prediction.prior && (tests.snapshot_inconsistent || tests.prior_disagrees)) {
+  // 3. Cables the prediction flags and the others confirm.
+  if (passing != 1 && prediction.prior && !tests.prior_pose_disagrees &&
+      m >= options_.min_transducers_for_snapshot_isolation &&
+      FlaggedByPrediction(readings, candidates, m, tests, prediction, robust_pose)) {
+    std::copy(sub_.begin(), sub_.end(), used_.begin());
+    fit_ = &final_;
+    for (int i = 0; i < n_; ++i) {
+      if (candidates[i] && !used_[i] && result.isolated < 0) result.isolated = i;
+    }
+    result.num_isolated_together = tests.innovation_failures;
+    result.prior_used = true;
+    result.status = PoseStatus::kExcluded;
+  }
+  // 4. With the prediction: a sound exclusion only.
+  if (result.isolated < 0 && passing != 1 && prediction.prior &&
+      (tests.snapshot_inconsistent || tests.prior_disagrees)) {
     result.plausible = PlausibleWithPrediction(readings, candidates, m, snapshot, robust_pose,
                                                prediction, &candidate);
     passing = result.plausible;
@@ -189,7 +237,7 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
       std::copy(candidates.begin(), candidates.end(), used_.begin());
     }
   }
-  // 4. Several at once.
+  // 5. Several at once.
   if (result.isolated < 0 && tests.snapshot_inconsistent &&
       options_.max_exclusions_per_sample >= 2 && m >= 6) {
     int removed = 0;
@@ -216,6 +264,18 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
                     "isolable",
                     snapshot.chi2, thresholds_.Chi2(dof), dof,
                     tests.separation.separation_alarm ? ", solution separation exceeded" : "");
+    } else if (!tests.prior_pose_disagrees && tests.innovation_failures > 0 &&
+               tests.innovation_failed != nullptr) {
+      // Only readings disagree with the prediction: name them.
+      FormatMessage(message, "the reading%s of ", tests.innovation_failures > 1 ? "s" : "");
+      int named = 0;
+      for (int i = 0; i < n_; ++i) {
+        if (!candidates[i] || !(*tests.innovation_failed)[i]) continue;
+        if (named++ > 0) message->append(", ");
+        message->append(layout_.transducers[i].id);
+      }
+      message->append(tests.innovation_failures > 1 ? " disagree" : " disagrees");
+      message->append(" with the prediction and the other cables do not confirm it");
     } else {
       FormatMessage(message,
                     "the pose disagrees with the prediction and no single cable explains it");

@@ -9,7 +9,19 @@
 //    from every other cable's;
 // 2. the persistent-bias suspect, when only the EWMA test fired and it is
 //    isolable (>= 5 cables, a clear margin);
-// 3. with the tracker's prediction (4 cables: one parity direction, every
+// 3. the cables whose readings alone disagree with the prediction (the
+//    per-cable innovation test) while the snapshot's pose agrees with it
+//    (every pose-level test against the prediction passed), with
+//    >= min_transducers_for_snapshot_isolation candidates, when step 1 did
+//    not isolate (a snapshot inconsistent by solution separation only, whose
+//    leave-one-out fits all pass): a fault elsewhere cannot move those innovations,
+//    so they are left out (at most max_exclusions_per_sample) when the rest,
+//    more than half of the cables and at least four, is consistent, agrees
+//    with the prediction (NIS), and each one left out disagrees with it on
+//    its own (|w| beyond the single-residual threshold): the prediction
+//    detects, the snapshot confirms. A single outlying range among 24 is
+//    caught by its innovation long before the snapshot's chi-square;
+// 4. with the tracker's prediction (4 cables: one parity direction, every
 //    signature parallel), a sound exclusion only: for each cable j, the pose
 //    x_j of the others (consistent on its own when it has redundancy) is
 //    compared with the prediction x_p allowing for a fault on j that the
@@ -24,7 +36,7 @@
 //    cable is isolated; none or several: kAlarm (a slow fault that pulled
 //    the track leaves several plausible). The probability of leaving out a
 //    healthy cable is then below false_exclusion_probability;
-// 4. several cables at once (>= 6 candidates, max_exclusions_per_sample): the
+// 5. several cables at once (>= 6 candidates, max_exclusions_per_sample): the
 //    largest w first, refit, while more than half of the cables and at least
 //    four remain (the rest verifies itself), accepted when the rest is
 //    consistent and every cable left out disagrees with it on its own.
@@ -59,8 +71,8 @@ struct ExclusionResult {
   PoseStatus status = PoseStatus::kOk;  // kOk (nothing to do), kExcluded or kAlarm
   int isolated = -1;                    // the (first) cable isolated now, or -1
   int num_isolated_together = 0;        // > 0: several left out together (step 4)
-  bool prior_used = false;              // step 3 was tried
-  int plausible = 0;                    // step 3: cables whose hypothesis fits
+  bool prior_used = false;              // step 3 isolated or step 4 was tried
+  int plausible = 0;                    // step 4: cables whose hypothesis fits
 };
 
 class Exclusion {
@@ -86,12 +98,19 @@ class Exclusion {
   int LeaveOneOut(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
                   int dof_without, const Pose2& start, const RobustFit::Prior* prior,
                   int* candidate);
-  // Step 3: the cables whose hypothesis the prediction cannot rule out (the
+  // Step 4: the cables whose hypothesis the prediction cannot rule out (the
   // last one in *candidate); returns how many.
   int PlausibleWithPrediction(const Eigen::VectorXd& readings,
                               const std::vector<uint8_t>& candidates, int m,
                               const CableFit& snapshot, const Pose2& robust_pose,
                               const Prediction& prediction, int* candidate);
+  // Step 3: leaves out the cables whose readings alone failed the
+  // innovation test (sub_, the rest's fit in final_) when the rest is
+  // consistent, agrees with the prediction and each one left out disagrees
+  // with it on its own.
+  bool FlaggedByPrediction(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
+                           int m, const ConsistencyResult& tests, const Prediction& prediction,
+                           const Pose2& robust_pose);
   bool SeveralAtOnce(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates, int m,
                      const CableFit& snapshot, int* removed);
 

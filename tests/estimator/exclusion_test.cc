@@ -532,6 +532,108 @@ TEST(Exclusion, SeveralAtOnceStaysWithinItsLimits) {
   }
 }
 
+// Step 3, a reading only the prediction flags, at its boundary. True
+// readings, the prediction at the truth, one cable k sigma long, k just over
+// the innovation threshold: the snapshot is consistent (chi-square r_i k^2)
+// and its pose agrees with the prediction, so only the cable's own test
+// fails. The others' fit is then the truth, and the cable's w against it is
+// k sqrt(r_i) (r_i its redundancy number, from the Jacobian here): it is left
+// out exactly when that is beyond the single-residual threshold. 24 UWB
+// ranges (r_i ~ 0.9): every cable; five cables (r_i ~ 0.4): an alarm that
+// names the cable for those the others cannot confirm.
+TEST(Exclusion, AReadingOnlyThePredictionFlagsIsLeftOutWhenTheOthersConfirmIt) {
+  int excluded = 0, alarmed = 0, separation = 0;
+  for (const Layout& layout : {UwbLayout(), FiveCableLayout()}) {
+    const int n = layout.num_transducers();
+    const Pose2 truth = n == 24 ? Pose2(0.4, -0.2, 0.6) : Pose2(26, 1, DegToRad(-5));
+    Eigen::VectorXd exact;
+    Eigen::MatrixXd J;
+    PredictReadings(layout, truth, &exact, &J);
+    Eigen::MatrixXd A = J;
+    for (int i = 0; i < n; ++i) A.row(i) /= layout.transducers[i].sigma;
+    const Eigen::Matrix3d P = (A.transpose() * A).inverse();
+    Prediction p;
+    p.have = p.prior = true;
+    p.pose = truth;
+    p.covariance = 1e-4 * P;
+    for (int i = 0; i < n; ++i) {
+      Stage s(layout);
+      const double sigma = layout.transducers[i].sigma;
+      const double sd = std::sqrt(sigma * sigma + J.row(i) * p.covariance * J.row(i).transpose());
+      const double k = s.thresholds.innovation * sd / sigma + 0.2;
+      Eigen::VectorXd r = exact;
+      r[i] += k * sigma;
+      const ExclusionResult x = s.Run(r, truth, p);
+      ASSERT_FALSE(s.thresholds.Inconsistent(s.snapshot.chi2, n - 3)) << i;
+      separation += s.result.separation.separation_alarm;
+      ASSERT_FALSE(s.result.prior_pose_disagrees) << i;
+      ASSERT_EQ(s.result.innovation_failures, 1) << i;
+      const double r_i = 1.0 - A.row(i) * P * A.row(i).transpose();
+      std::vector<uint8_t> rest = All(n);
+      rest[i] = 0;
+      if (k * std::sqrt(r_i) > s.thresholds.w) {
+        ASSERT_EQ(x.status, PoseStatus::kExcluded) << i << " " << s.message;
+        EXPECT_EQ(x.isolated, i);
+        EXPECT_TRUE(x.prior_used);
+        EXPECT_EQ(s.exclusion.used(), rest);
+        EXPECT_NEAR(s.exclusion.fit().pose.x, truth.x, 1e-6);
+        EXPECT_NEAR(s.exclusion.fit().pose.y, truth.y, 1e-6);
+        EXPECT_NEAR(s.exclusion.fit().pose.heading_rad, truth.heading_rad, 1e-6);
+        ++excluded;
+      } else {
+        EXPECT_EQ(x.status, PoseStatus::kAlarm) << i;
+        EXPECT_EQ(s.exclusion.used(), All(n));
+        EXPECT_EQ(s.message.rfind("the reading of " + layout.transducers[i].id +
+                                      " disagrees with the prediction and the other cables do "
+                                      "not confirm it",
+                                  0),
+                  0u)
+            << s.message;
+        ++alarmed;
+      }
+      if (n == 24) EXPECT_EQ(x.status, PoseStatus::kExcluded) << i;
+    }
+  }
+  std::printf("flagged by the prediction: %d left out, %d alarms, %d separation alarms\n", excluded,
+              alarmed, separation);
+  EXPECT_EQ(excluded + alarmed, 29);
+  EXPECT_GE(alarmed, 1);
+}
+
+// Step 3 leaves out several flagged readings together, within
+// max_exclusions_per_sample; over the cap it alarms.
+TEST(Exclusion, FlaggedReadingsAreLeftOutTogetherWithinTheCap) {
+  const Layout uwb = UwbLayout();
+  const int n = uwb.num_transducers();
+  const Pose2 truth(-0.5, 0.3, -2.0);
+  Eigen::VectorXd r = testing_util::TrueReadings(uwb, truth);
+  r[3] += 5 * 0.07;
+  r[16] += 5 * 0.07;
+  Prediction p;
+  p.have = p.prior = true;
+  p.pose = truth;
+  p.covariance = Eigen::Vector3d(1e-6, 1e-6, 1e-6).asDiagonal();
+  std::vector<uint8_t> rest = All(n);
+  rest[3] = rest[16] = 0;
+  {
+    Stage s(uwb);
+    const ExclusionResult x = s.Run(r, truth, p);
+    ASSERT_FALSE(s.thresholds.Inconsistent(s.snapshot.chi2, n - 3));
+    ASSERT_EQ(s.result.innovation_failures, 2);
+    ASSERT_EQ(x.status, PoseStatus::kExcluded) << s.message;
+    EXPECT_EQ(x.isolated, 3);
+    EXPECT_EQ(x.num_isolated_together, 2);
+    EXPECT_EQ(s.exclusion.used(), rest);
+  }
+  PoseEstimatorOptions o;
+  o.max_exclusions_per_sample = 1;
+  Stage s(uwb, o);
+  const ExclusionResult x = s.Run(r, truth, p);
+  EXPECT_EQ(x.status, PoseStatus::kAlarm);
+  EXPECT_EQ(s.exclusion.used(), All(n));
+  EXPECT_FALSE(s.message.empty());
+}
+
 }  // namespace
 }  // namespace internal
 }  // namespace wirepose

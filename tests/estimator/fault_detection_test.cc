@@ -298,6 +298,71 @@ TEST(FaultDetection, SimultaneousFaultsAreExcludedWithManyCables) {
   EXPECT_GT(alarms, 0);
 }
 
+// 24 UWB ranges, one range 5 sigma long every 10th sample (a multipath
+// delay), on noise whose core is 0.7 sigma: under the snapshot's chi-square
+// (about 0.5 x 21 + 0.9 x 25 against 54 for 21 dof) but beyond the per-cable
+// innovation threshold (4.6 sigma) unless the noise hides it. With the tags
+// at the dataset's height (0.97 m, the anchors' plane at 1.04 m: the cables
+// do not see a tilt) the prediction flags the range, the other 23 confirm
+// it (w ~ 4.7 against 3.9): it is left out, never alarmed. (Without
+// exclusion step 3, measured when it was added: 31 left out, 5 alarms.)
+// With the shipped file's tags at z = 0 the cables see a tilt, which
+// explains so small a fault as well: every such sample is an alarm naming
+// the tilt, the planar model's documented price (attitude_hypothesis.h).
+// Every trusted pose is within 5 sigma either way.
+TEST(FaultDetection, ASingleRangeOnlyThePredictionCatchesIsExcluded) {
+  for (double tag_z : {0.9705, 0.0}) {
+    Layout uwb;
+    ASSERT_TRUE(
+        LoadLayout(testing_util::SourcePath("data/layouts/uwb_planar_rbl.json"), &uwb).ok());
+    for (Attachment& a : uwb.attachments) a.xyz_machine.z() += tag_z;
+    const int n = uwb.num_transducers();
+    // The noise's core is 0.7 sigma: a real layout's sigma also covers the
+    // tails (multipath) the calibration rows' residuals hold.
+    Layout core = uwb;
+    for (Transducer& tr : core.transducers) tr.sigma *= 0.7;
+    PoseEstimatorOptions options;
+    options.white_error_fraction = 1.0;
+    options.check_rate = false;
+    options.accel_sigma_m_per_s2 = 1.0;
+    options.angular_accel_sigma_deg_per_s2 = 30.0;
+    PoseEstimator estimator(uwb, options);
+    std::mt19937 rng(46);
+    std::uniform_int_distribution<int> pick(0, n - 1);
+    int faulty = 0, caught = 0, alarms = 0, tilt = 0;
+    for (int k = 0; k < 600; ++k) {
+      const double t = 0.1 * k;
+      const double a = 0.3 * t;
+      const Pose2 truth(std::cos(a), std::sin(a), WrapAngle(a + M_PI / 2));
+      Eigen::VectorXd r = NoisyReadings(core, truth, &rng);
+      int bad = -1;
+      if (k >= 20 && k % 10 == 5) {
+        bad = pick(rng);
+        r[bad] += 5 * uwb.transducers[bad].sigma;
+        ++faulty;
+      }
+      const PoseReport& rep = estimator.Update(t, r);
+      alarms += rep.status == PoseStatus::kAlarm;
+      tilt += rep.status == PoseStatus::kAlarm &&
+              rep.message.find("as a machine tilted") != std::string::npos;
+      if (rep.status == PoseStatus::kOk || rep.status == PoseStatus::kExcluded)
+        EXPECT_LT(SigmaErrors(rep.pose, truth, rep.covariance).maxCoeff(), 5.0) << k;
+      if (bad >= 0 && rep.status == PoseStatus::kExcluded && !rep.transducers[bad].used) ++caught;
+    }
+    std::printf(
+        "24 ranges, tags at z %.4g m, one 5 sigma long in %d samples: %d left out, %d alarms in "
+        "600 (%d a tilt)\n",
+        tag_z, faulty, caught, alarms, tilt);
+    if (tag_z > 0) {
+      EXPECT_EQ(alarms, 0);
+      EXPECT_GE(caught, faulty / 2);
+    } else {
+      EXPECT_GT(alarms, 0);
+      EXPECT_EQ(tilt, alarms);
+    }
+  }
+}
+
 // A cable that drops out and comes back is taken back after
 // recovery_samples consistent samples.
 TEST(FaultDetection, RecoveredTransducerIsTakenBack) {
