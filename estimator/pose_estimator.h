@@ -211,6 +211,11 @@ struct PoseEstimatorOptions {
   // along that cable's own pose signature) could explain
   // (docs/ESTIMATOR.md, "Sound exclusion"). This probability is counted in
   // the integrity risk of the protection levels that follow. Else kAlarm.
+  // (Readings only the prediction flags, with >= 5 cables, are left out when
+  // the rest confirms them and no fault a kept cable's track may have
+  // absorbed explains them, at the detection thresholds: exclusion.h step 3.
+  // The rest verifies itself, and its protection levels bound a fault left
+  // in it; a healthy cable left out that way is not counted here.)
   double false_exclusion_probability = 5e-8;
   // Two faults at once (IC 9254's "roof fall or mechanical obstruction of
   // multiple cables"): with between 5 and this many candidate cables the

@@ -10,6 +10,15 @@ namespace internal {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+Eigen::Vector3d PoseInnovation(const Pose2& pose, const Pose2& predicted) {
+  return Eigen::Vector3d(pose.x - predicted.x, pose.y - predicted.y,
+                         WrapAngle(pose.heading_rad - predicted.heading_rad));
+}
+
+double Nis(const Eigen::Vector3d& nu, const Eigen::Matrix3d& S) {
+  return nu.dot(S.ldlt().solve(nu));
+}
+
 ConsistencyTests::ConsistencyTests(const Layout& layout, const PoseEstimatorOptions& options,
                                    const Thresholds& thresholds, const ProtectionLevel& protection)
     : layout_(layout),
@@ -19,7 +28,9 @@ ConsistencyTests::ConsistencyTests(const Layout& layout, const PoseEstimatorOpti
       n_(layout.num_transducers()) {
   ewma_.assign(n_, 0.0);
   scaled_e_.setZero(n_);
-  innovation_failed_.assign(n_, 0);
+  innovations_.w.setZero(n_);
+  innovations_.rows.setZero(n_, 3);
+  innovations_.failed.assign(n_, 0);
   ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
   ring_dof_.assign(options_.consistency_window_samples - 1, 0);
 }
@@ -70,8 +81,8 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
   const int dof = m - 3;
   const double chi2 = chi2_scale == 1.0 ? snapshot.chi2 : snapshot.chi2 / chi2_scale;
   window_stat_ = kNaN;
-  std::fill(innovation_failed_.begin(), innovation_failed_.end(), 0);
-  r.innovation_failed = &innovation_failed_;
+  r.chi2_scale = chi2_scale;
+  r.calibration_variance = calibration_variance;
   // Cable i's separation is proportional to its residual e_i, whose variance
   // the calibration raises from r_i to r_i + S_ii.
   const bool calibrated = calibration_variance != nullptr && calibration_variance->size() == n_;
@@ -96,14 +107,18 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
     // Innovation of the snapshot pose (3 dof), alone and together with the
     // snapshot's residuals (dof + 3): a fault that shows a little in both is
     // seen by the sum.
-    const Eigen::Vector3d nu(snapshot.pose.x - pred.x, snapshot.pose.y - pred.y,
-                             WrapAngle(snapshot.pose.heading_rad - pred.heading_rad));
-    const Eigen::Matrix3d S = snapshot.covariance + P_pred;
-    const double nis = nu.dot(S.ldlt().solve(nu));
+    const Eigen::Vector3d nu = PoseInnovation(snapshot.pose, pred);
+    const double nis = Nis(nu, snapshot.covariance + P_pred);
     r.prior_pose_disagrees =
         !(nis <= thresholds_.Chi2(3)) || (dof >= 1 && !(chi2 + nis <= thresholds_.Chi2(dof + 3)));
     // Cable by cable: one cable's fault shows here at full size (1 dof) while
     // the pose-level tests see only its projection.
+    Innovations& in = innovations_;
+    in.w.setZero();
+    in.rows.setZero();
+    std::fill(in.failed.begin(), in.failed.end(), 0);
+    in.failures = 0;
+    r.innovations = &in;
     for (int i = 0; i < n_; ++i) {
       if (!candidates[i]) continue;
       Eigen::RowVector3d J;
@@ -114,9 +129,12 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       // part the pose absorbed.
       double var = sigma * sigma + J * P_pred * J.transpose();
       if (calibrated) var += sigma * sigma * (*calibration_variance)[i];
-      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var))) {
-        innovation_failed_[i] = 1;
-        ++r.innovation_failures;
+      const double sd = std::sqrt(var);
+      in.w[i] = (readings[i] - predicted) / sd;
+      in.rows.row(i) = J / sd;
+      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * sd)) {
+        in.failed[i] = 1;
+        ++in.failures;
       }
     }
     // Over a window: under the model a Kalman filter's innovations are white
@@ -130,7 +148,7 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       if (!(sum <= thresholds_.WindowChi2(window_dof_ + window_sum_dof_)))
         r.prior_pose_disagrees = true;
     }
-    r.prior_disagrees = r.prior_pose_disagrees || r.innovation_failures > 0;
+    r.prior_disagrees = r.prior_pose_disagrees || in.failures > 0;
   }
 
   // Persistent bias: each used cable's EWMA of its standardised residual; a

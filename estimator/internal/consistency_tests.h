@@ -42,16 +42,36 @@ struct Prediction {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();    // the track's (x, y, heading) rates
 };
 
+// Each cable's reading against its reading predicted at the prediction,
+// whitened by the innovation's standard deviation sqrt(sigma^2 + J P_pred J^T
+// (+ sigma^2 S_ii for a calibrated layout)): `w` the whitened innovation,
+// `rows` J / that deviation (d innovation / d predicted pose, n x 3), `failed`
+// 1 where |w| is beyond the per-cable threshold; candidates only, others 0.
+struct Innovations {
+  Eigen::VectorXd w;
+  Eigen::MatrixXd rows;
+  std::vector<uint8_t> failed;
+  int failures = 0;
+};
+
+// The pose innovation (x, y, heading wrapped) of `pose` against `predicted`,
+// and its NIS in the metric S^-1.
+Eigen::Vector3d PoseInnovation(const Pose2& pose, const Pose2& predicted);
+double Nis(const Eigen::Vector3d& nu, const Eigen::Matrix3d& S);
+
 struct ConsistencyResult {
   bool snapshot_inconsistent = false;  // chi-square or separation test failed
   ProtectionLevelResult separation;    // the snapshot's solution separation
   bool prior_disagrees = false;        // a test against the prediction failed
   // ... of which those of the pose (NIS, snapshot chi-square + NIS, the
-  // window), and the cables whose own reading failed its test (1 in the
-  // tests' mask, owned by ConsistencyTests until its next Test).
+  // window); and the cables' own (null without a prior; owned by
+  // ConsistencyTests, valid until its next Test).
   bool prior_pose_disagrees = false;
-  int innovation_failures = 0;
-  const std::vector<uint8_t>* innovation_failed = nullptr;
+  const Innovations* innovations = nullptr;
+  // What the snapshot's tests allowed for a calibrated layout's error (Test's
+  // arguments): the chi-square's divisor and S_ii per cable (null: none).
+  double chi2_scale = 1.0;
+  const Eigen::VectorXd* calibration_variance = nullptr;
   int bias_suspect = -1;               // the cable whose EWMA is beyond its limit, or -1
   double bias_mean_w = 0.0;            // that cable's EWMA (mean standardised residual)
   bool bias_ambiguous = false;         // several cables' EWMAs alike: not isolable
@@ -96,7 +116,7 @@ class ConsistencyTests {
   int n_ = 0;
   std::vector<double> ewma_;
   Eigen::VectorXd scaled_e_;  // the snapshot's residuals with the calibration's allowance
-  std::vector<uint8_t> innovation_failed_;
+  Innovations innovations_;
   // This sample's chi2 + NIS and dof, and the last (window - 1) consistent
   // samples' in a ring.
   double window_stat_ = 0.0;

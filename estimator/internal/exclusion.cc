@@ -54,6 +54,14 @@ int Exclusion::LeaveOneOut(const Eigen::VectorXd& readings, const std::vector<ui
   return passing;
 }
 
+namespace {
+
+// The fewest cables a set left after an exclusion may have: more than half
+// of the m candidates and at least four (the rest verifies itself).
+int MinRest(int m) { return std::max(4, m / 2 + 1); }
+
+}  // namespace
+
 int Exclusion::PlausibleWithPrediction(const Eigen::VectorXd& readings,
                                        const std::vector<uint8_t>& candidates, int m,
                                        const CableFit& snapshot, const Pose2& robust_pose,
@@ -75,9 +83,7 @@ int Exclusion::PlausibleWithPrediction(const Eigen::VectorXd& readings,
     const double r_j = 1.0 - a.dot(u);
     const double bound = r_j > 1e-9 ? (sqrt_threshold + thresholds_.integrity) / std::sqrt(r_j)
                                     : std::numeric_limits<double>::infinity();
-    const Eigen::Vector3d d(scratch_.pose.x - prediction.pose.x,
-                            scratch_.pose.y - prediction.pose.y,
-                            WrapAngle(scratch_.pose.heading_rad - prediction.pose.heading_rad));
+    const Eigen::Vector3d d = PoseInnovation(scratch_.pose, prediction.pose);
     const Eigen::LDLT<Eigen::Matrix3d> S(scratch_.covariance + prediction.covariance);
     const Eigen::Vector3d Wu = S.solve(u);
     const double uWu = u.dot(Wu);
@@ -93,38 +99,68 @@ int Exclusion::PlausibleWithPrediction(const Eigen::VectorXd& readings,
   return plausible;
 }
 
-bool Exclusion::FlaggedByPrediction(const Eigen::VectorXd& readings,
-                                    const std::vector<uint8_t>& candidates, int m,
-                                    const ConsistencyResult& tests, const Prediction& prediction,
-                                    const Pose2& robust_pose) {
-  // The cables whose own reading disagrees with the prediction, while the
-  // snapshot's pose agrees with it: a fault on another cable cannot move
-  // their innovations (the prediction is the track's), so they are the
-  // suspects, and the rest, more than half of the cables and at least four,
-  // verifies itself as in SeveralAtOnce (a fault the prediction missed
-  // leaves the rest inconsistent).
-  const int k = tests.innovation_failures;
-  if (k < 1 || k > options_.max_exclusions_per_sample || m - k < std::max(4, m / 2 + 1) ||
-      tests.innovation_failed == nullptr)
-    return false;
-  const std::vector<uint8_t>& flagged = *tests.innovation_failed;
-  for (int i = 0; i < n_; ++i) sub_[i] = candidates[i] && !flagged[i];
+Exclusion::Flagged Exclusion::FlaggedByPrediction(const Eigen::VectorXd& readings,
+                                                  const std::vector<uint8_t>& candidates, int m,
+                                                  const CableFit& snapshot,
+                                                  const ConsistencyResult& tests,
+                                                  const Prediction& prediction,
+                                                  const Pose2& robust_pose, int* explains) {
+  *explains = -1;
+  const Innovations& in = *tests.innovations;
+  const int k = in.failures;
+  if (k < 1 || k > options_.max_exclusions_per_sample || m - k < MinRest(m))
+    return Flagged::kNotApplicable;
+  for (int i = 0; i < n_; ++i) sub_[i] = candidates[i] && !in.failed[i];
+  // The rest: consistent (with the calibration's allowance, as the snapshot
+  // was tested) ...
   CableFit& f = final_;
   fitter_->FitSet(readings, sub_, robust_pose, nullptr, &f);
-  if (!f.ok || thresholds_.Inconsistent(f.chi2, m - k - 3)) return false;
-  // The rest's pose agrees with the prediction (the track did not pull it) ...
-  const Eigen::Vector3d nu(f.pose.x - prediction.pose.x, f.pose.y - prediction.pose.y,
-                           WrapAngle(f.pose.heading_rad - prediction.pose.heading_rad));
-  const Eigen::Matrix3d S = f.covariance + prediction.covariance;
-  if (!(nu.dot(S.ldlt().solve(nu)) <= thresholds_.Chi2(3))) return false;
-  // ... and each suspect disagrees with the rest on its own: the snapshot
-  // confirms what the prediction saw.
+  if (!f.ok || thresholds_.Inconsistent(f.chi2 / tests.chi2_scale, m - k - 3))
+    return Flagged::kRestInconsistent;
+  // ... agreeing with the prediction ...
+  if (!(Nis(PoseInnovation(f.pose, prediction.pose), f.covariance + prediction.covariance) <=
+        thresholds_.Chi2(3)))
+    return Flagged::kRestDisagrees;
+  // ... and each one flagged disagreeing with it on its own (its predictive
+  // residual, whose variance a calibrated layout raises by S_ii): the
+  // snapshot confirms what the prediction saw.
+  const Eigen::VectorXd* S = tests.calibration_variance;
   for (int i = 0; i < n_; ++i) {
-    if (candidates[i] && flagged[i] &&
-        !(std::abs(PredictiveResidual(f.lin, f.covariance, i)) > thresholds_.w))
-      return false;
+    if (!candidates[i] || !in.failed[i]) continue;
+    const Eigen::Vector3d a = f.lin.A.row(i).transpose();
+    double var = 1.0 + a.dot(f.covariance * a);
+    if (S != nullptr && S->size() == n_ && (*S)[i] > 0) var += (*S)[i];
+    if (!(std::abs(f.lin.e[i]) > thresholds_.w * std::sqrt(var))) return Flagged::kNotConfirmed;
   }
-  return true;
+  // A fault on a cable kept could have pulled the track, and so the
+  // innovations (slow faults do). In the snapshot, though, a single fault on
+  // j gives j the largest standardised residual, |w_i| <= |w_j| for every
+  // other i (|M_ij| <= sqrt(M_ii M_jj)), along its own parity signature: so
+  // each flagged cable must have a larger |w| than every cable kept, and a
+  // signature separable from theirs (as in step 1).
+  double kept_max = 0.0;
+  for (int j = 0; j < n_; ++j) {
+    if (!sub_[j]) continue;
+    const double w = std::abs(StandardisedResidual(snapshot.lin, snapshot.covariance, j));
+    if (w > kept_max || !std::isfinite(w)) {
+      kept_max = std::isfinite(w) ? w : std::numeric_limits<double>::infinity();
+      *explains = j;
+    }
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (!candidates[i] || !in.failed[i]) continue;
+    if (!(std::abs(StandardisedResidual(snapshot.lin, snapshot.covariance, i)) > kept_max))
+      return Flagged::kNotLargest;
+    for (int j = 0; j < n_; ++j) {
+      if (sub_[j] &&
+          SignatureCosine(snapshot.lin.A, snapshot.covariance, i, j) > thresholds_.cos_min_angle) {
+        *explains = j;
+        return Flagged::kNotSeparable;
+      }
+    }
+  }
+  *explains = -1;
+  return Flagged::kExcluded;
 }
 
 bool Exclusion::SeveralAtOnce(const Eigen::VectorXd& readings,
@@ -134,7 +170,7 @@ bool Exclusion::SeveralAtOnce(const Eigen::VectorXd& readings,
   // ranges): leave out the largest standardised residual and refit, while
   // more than half of the cables and at least four remain (the rest can
   // still verify itself), until the rest is consistent.
-  const int keep = std::max(4, m / 2 + 1);
+  const int keep = MinRest(m);
   std::copy(candidates.begin(), candidates.end(), sub_.begin());
   CableFit& f = final_;
   f = snapshot;
@@ -169,6 +205,18 @@ bool Exclusion::SeveralAtOnce(const Eigen::VectorXd& readings,
     consistent = !(std::abs(PredictiveResidual(f.lin, f.covariance, i)) <= thresholds_.w);
   }
   return consistent;
+}
+
+void Exclusion::AcceptSubset(const std::vector<uint8_t>& candidates, int removed, bool prior_used,
+                             ExclusionResult* result) {
+  std::copy(sub_.begin(), sub_.end(), used_.begin());
+  fit_ = &final_;
+  for (int i = 0; i < n_; ++i) {
+    if (candidates[i] && !used_[i] && result->isolated < 0) result->isolated = i;
+  }
+  result->num_isolated_together = removed;
+  result->prior_used = prior_used;
+  result->status = PoseStatus::kExcluded;
 }
 
 ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
@@ -206,17 +254,14 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
     candidate = tests.bias_suspect;
   }
   // 3. Cables the prediction flags and the others confirm.
+  Flagged flagged = Flagged::kNotApplicable;
+  int explains = -1;
   if (passing != 1 && prediction.prior && !tests.prior_pose_disagrees &&
-      m >= options_.min_transducers_for_snapshot_isolation &&
-      FlaggedByPrediction(readings, candidates, m, tests, prediction, robust_pose)) {
-    std::copy(sub_.begin(), sub_.end(), used_.begin());
-    fit_ = &final_;
-    for (int i = 0; i < n_; ++i) {
-      if (candidates[i] && !used_[i] && result.isolated < 0) result.isolated = i;
-    }
-    result.num_isolated_together = tests.innovation_failures;
-    result.prior_used = true;
-    result.status = PoseStatus::kExcluded;
+      tests.innovations != nullptr && m >= options_.min_transducers_for_snapshot_isolation) {
+    flagged = FlaggedByPrediction(readings, candidates, m, snapshot, tests, prediction, robust_pose,
+                                  &explains);
+    if (flagged == Flagged::kExcluded)
+      AcceptSubset(candidates, tests.innovations->failures, true, &result);
   }
   // 4. With the prediction: a sound exclusion only.
   if (result.isolated < 0 && passing != 1 && prediction.prior &&
@@ -242,14 +287,7 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
       options_.max_exclusions_per_sample >= 2 && m >= 6) {
     int removed = 0;
     if (SeveralAtOnce(readings, candidates, m, snapshot, &removed)) {
-      std::copy(sub_.begin(), sub_.end(), used_.begin());
-      fit_ = &final_;
-      for (int i = 0; i < n_; ++i) {
-        if (candidates[i] && !used_[i] && result.isolated < 0) result.isolated = i;
-      }
-      result.num_isolated_together = removed;
-      result.prior_used = false;  // the snapshot decided
-      result.status = PoseStatus::kExcluded;
+      AcceptSubset(candidates, removed, false, &result);  // the snapshot decided
     }
   }
   if (result.isolated < 0) {
@@ -264,23 +302,47 @@ ExclusionResult Exclusion::Run(const Eigen::VectorXd& readings,
                     "isolable",
                     snapshot.chi2, thresholds_.Chi2(dof), dof,
                     tests.separation.separation_alarm ? ", solution separation exceeded" : "");
-    } else if (!tests.prior_pose_disagrees && tests.innovation_failures > 0 &&
-               tests.innovation_failed != nullptr) {
-      // Only readings disagree with the prediction: name them.
-      FormatMessage(message, "the reading%s of ", tests.innovation_failures > 1 ? "s" : "");
+    } else if (flagged != Flagged::kNotApplicable) {
+      // Step 3 judged the readings that alone disagree with the prediction:
+      // name them and why they were kept.
+      const int k = tests.innovations->failures;
+      FormatMessage(message, "the reading%s of ", k > 1 ? "s" : "");
       int named = 0;
       for (int i = 0; i < n_; ++i) {
-        if (!candidates[i] || !(*tests.innovation_failed)[i]) continue;
+        if (!candidates[i] || !tests.innovations->failed[i]) continue;
         if (named++ > 0) message->append(", ");
         message->append(layout_.transducers[i].id);
       }
-      message->append(tests.innovation_failures > 1 ? " disagree" : " disagrees");
-      message->append(" with the prediction and the other cables do not confirm it");
+      message->append(k > 1 ? " disagree" : " disagrees");
+      message->append(" with the prediction, but ");
+      switch (flagged) {
+        case Flagged::kRestInconsistent:
+          message->append("the other cables are inconsistent without ");
+          message->append(k > 1 ? "them" : "it");
+          break;
+        case Flagged::kRestDisagrees:
+          message->append("the other cables' pose disagrees with the prediction too");
+          break;
+        case Flagged::kNotConfirmed:
+          message->append("the other cables do not confirm ");
+          message->append(k > 1 ? "them" : "it");
+          break;
+        case Flagged::kNotLargest:
+          message->append("the snapshot's largest residual is ");
+          message->append(layout_.transducers[std::max(0, explains)].id);
+          message->append("'s (a fault there may have pulled the track)");
+          break;
+        default:  // kNotSeparable
+          message->append("a fault on ");
+          message->append(layout_.transducers[std::max(0, explains)].id);
+          message->append(" looks the same in the snapshot");
+          break;
+      }
     } else {
       FormatMessage(message,
                     "the pose disagrees with the prediction and no single cable explains it");
     }
-    if (result.prior_used && result.plausible > 1) {
+    if (flagged == Flagged::kNotApplicable && result.prior_used && result.plausible > 1) {
       char more[160];
       std::snprintf(more, sizeof(more),
                     "; the prediction cannot tell which of %d cables (it may have followed a "

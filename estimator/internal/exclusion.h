@@ -9,18 +9,23 @@
 //    from every other cable's;
 // 2. the persistent-bias suspect, when only the EWMA test fired and it is
 //    isolable (>= 5 cables, a clear margin);
-// 3. the cables whose readings alone disagree with the prediction (the
-//    per-cable innovation test) while the snapshot's pose agrees with it
-//    (every pose-level test against the prediction passed), with
-//    >= min_transducers_for_snapshot_isolation candidates, when step 1 did
-//    not isolate (a snapshot inconsistent by solution separation only, whose
-//    leave-one-out fits all pass): a fault elsewhere cannot move those innovations,
-//    so they are left out (at most max_exclusions_per_sample) when the rest,
-//    more than half of the cables and at least four, is consistent, agrees
-//    with the prediction (NIS), and each one left out disagrees with it on
-//    its own (|w| beyond the single-residual threshold): the prediction
-//    detects, the snapshot confirms. A single outlying range among 24 is
-//    caught by its innovation long before the snapshot's chi-square;
+// 3. the cables whose readings alone fail the per-cable innovation test,
+//    when every pose-level test against the prediction passed, with
+//    >= min_transducers_for_snapshot_isolation candidates and step 1 not
+//    decisive (the snapshot consistent, or inconsistent with several
+//    leave-one-out fits passing). They are left out together (at most
+//    max_exclusions_per_sample) when the rest, more than half of the cables
+//    and at least four, is consistent, agrees with the prediction (NIS), and
+//    each one left out disagrees with it on its own (|w| beyond the
+//    single-residual threshold): the prediction detects, the snapshot
+//    confirms. The innovations compare each reading with the track alone,
+//    so a fault elsewhere moves them only through the track, when it has
+//    absorbed it (a slow fault). A single fault on j gives j the snapshot's
+//    largest |w| (Baarda: |M_ij| <= sqrt(M_ii M_jj)), so each cable left out
+//    must also have a larger |w| in the snapshot than every cable kept, and
+//    a parity signature separable from theirs (as in step 1). A single
+//    multipath range among 24 fails its innovation long before the
+//    snapshot's chi-square;
 // 4. with the tracker's prediction (4 cables: one parity direction, every
 //    signature parallel), a sound exclusion only: for each cable j, the pose
 //    x_j of the others (consistent on its own when it has redundancy) is
@@ -70,7 +75,7 @@ double SignatureCosine(const Eigen::MatrixXd& A, const Eigen::Matrix3d& P, int i
 struct ExclusionResult {
   PoseStatus status = PoseStatus::kOk;  // kOk (nothing to do), kExcluded or kAlarm
   int isolated = -1;                    // the (first) cable isolated now, or -1
-  int num_isolated_together = 0;        // > 0: several left out together (step 4)
+  int num_isolated_together = 0;        // > 0: how many left out together (steps 3, 5)
   bool prior_used = false;              // step 3 isolated or step 4 was tried
   int plausible = 0;                    // step 4: cables whose hypothesis fits
 };
@@ -104,13 +109,25 @@ class Exclusion {
                               const std::vector<uint8_t>& candidates, int m,
                               const CableFit& snapshot, const Pose2& robust_pose,
                               const Prediction& prediction, int* candidate);
-  // Step 3: leaves out the cables whose readings alone failed the
-  // innovation test (sub_, the rest's fit in final_) when the rest is
-  // consistent, agrees with the prediction and each one left out disagrees
-  // with it on its own.
-  bool FlaggedByPrediction(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates,
-                           int m, const ConsistencyResult& tests, const Prediction& prediction,
-                           const Pose2& robust_pose);
+  // Step 3's verdict on the cables whose readings alone failed the
+  // innovation test.
+  enum class Flagged {
+    kNotApplicable,     // no such cable, over the cap, or too few would be left
+    kRestInconsistent,  // the rest fails its chi-square
+    kRestDisagrees,     // the rest's pose fails the NIS against the prediction
+    kNotConfirmed,      // a flagged cable agrees with the rest (|w| <= threshold)
+    kNotLargest,        // a kept cable's |w| in the snapshot is as large
+    kNotSeparable,      // a kept cable's parity signature is too close
+    kExcluded,          // left out: sub_ is the rest, final_ its fit
+  };
+  Flagged FlaggedByPrediction(const Eigen::VectorXd& readings,
+                              const std::vector<uint8_t>& candidates, int m,
+                              const CableFit& snapshot, const ConsistencyResult& tests,
+                              const Prediction& prediction, const Pose2& robust_pose,
+                              int* explains);
+  // Takes sub_ (the rest) and final_ (its fit) as the exclusion's result.
+  void AcceptSubset(const std::vector<uint8_t>& candidates, int removed, bool prior_used,
+                    ExclusionResult* result);
   bool SeveralAtOnce(const Eigen::VectorXd& readings, const std::vector<uint8_t>& candidates, int m,
                      const CableFit& snapshot, int* removed);
 

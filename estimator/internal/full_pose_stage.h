@@ -44,7 +44,7 @@
 //      Not covered (docs/ESTIMATOR.md): a fault the track has already
 //      partly followed (a slow ramp) biases the prediction, which can then
 //      rule out the faulty cable and leave a healthy one the only plausible
-//      one. exclusion.h's step 3 allows for that with a shift along the
+//      one. exclusion.h's step 4 allows for that with a shift along the
 //      cable's pose signature; with it here a 10-sigma jump on T9 or T10 of
 //      ic9254_ten_3d.json on the rolls was excluded within two samples in 8
 //      of 20 runs (seam_report), so it is not used;

@@ -175,12 +175,23 @@ TEST(ConsistencyTests, PredictionTestsAreTheDocumentedStatisticsAtPfa) {
     Eigen::MatrixXd J;
     PredictReadings(layout, pred.pose, &predicted, &J);
     bool cable_out = false;
+    int cables_out = 0;
+    ASSERT_NE(c.innovations, nullptr);
     for (int i = 0; i < n; ++i) {
       const double sigma = layout.transducers[i].sigma;
       const double var = sigma * sigma + J.row(i) * P_pred * J.row(i).transpose();
-      cable_out |=
-          std::abs(r[i] - predicted[i]) / std::sqrt(var) > NormalUpperQuantile(0.05 / (2 * n));
+      const double w = (r[i] - predicted[i]) / std::sqrt(var);
+      const bool out = std::abs(w) > NormalUpperQuantile(0.05 / (2 * n));
+      cable_out |= out;
+      cables_out += out;
+      EXPECT_EQ(c.innovations->failed[i], out ? 1 : 0) << trials << " " << i;
+      EXPECT_NEAR(c.innovations->w[i], w, 1e-9 * (1 + std::abs(w)));
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(c.innovations->rows(i, k), J(i, k) / std::sqrt(var),
+                    1e-9 * (1 + std::abs(J(i, k) / std::sqrt(var))));
     }
+    EXPECT_EQ(c.innovations->failures, cables_out);
+    EXPECT_EQ(c.prior_pose_disagrees, nis_out || sum_out) << trials;
     EXPECT_EQ(c.prior_disagrees, nis_out || sum_out || cable_out) << trials;
     EXPECT_EQ(c.detected, c.prior_disagrees || c.snapshot_inconsistent || c.bias_suspect >= 0);
     nis_alarms += nis_out;

@@ -567,7 +567,7 @@ TEST(Exclusion, AReadingOnlyThePredictionFlagsIsLeftOutWhenTheOthersConfirmIt) {
       ASSERT_FALSE(s.thresholds.Inconsistent(s.snapshot.chi2, n - 3)) << i;
       separation += s.result.separation.separation_alarm;
       ASSERT_FALSE(s.result.prior_pose_disagrees) << i;
-      ASSERT_EQ(s.result.innovation_failures, 1) << i;
+      ASSERT_EQ(s.result.innovations->failures, 1) << i;
       const double r_i = 1.0 - A.row(i) * P * A.row(i).transpose();
       std::vector<uint8_t> rest = All(n);
       rest[i] = 0;
@@ -583,12 +583,9 @@ TEST(Exclusion, AReadingOnlyThePredictionFlagsIsLeftOutWhenTheOthersConfirmIt) {
       } else {
         EXPECT_EQ(x.status, PoseStatus::kAlarm) << i;
         EXPECT_EQ(s.exclusion.used(), All(n));
-        EXPECT_EQ(s.message.rfind("the reading of " + layout.transducers[i].id +
-                                      " disagrees with the prediction and the other cables do "
-                                      "not confirm it",
-                                  0),
-                  0u)
-            << s.message;
+        EXPECT_EQ(s.message, "the reading of " + layout.transducers[i].id +
+                                 " disagrees with the prediction, but the other cables do not "
+                                 "confirm it");
         ++alarmed;
       }
       if (n == 24) EXPECT_EQ(x.status, PoseStatus::kExcluded) << i;
@@ -619,7 +616,7 @@ TEST(Exclusion, FlaggedReadingsAreLeftOutTogetherWithinTheCap) {
     Stage s(uwb);
     const ExclusionResult x = s.Run(r, truth, p);
     ASSERT_FALSE(s.thresholds.Inconsistent(s.snapshot.chi2, n - 3));
-    ASSERT_EQ(s.result.innovation_failures, 2);
+    ASSERT_EQ(s.result.innovations->failures, 2);
     ASSERT_EQ(x.status, PoseStatus::kExcluded) << s.message;
     EXPECT_EQ(x.isolated, 3);
     EXPECT_EQ(x.num_isolated_together, 2);
@@ -632,6 +629,97 @@ TEST(Exclusion, FlaggedReadingsAreLeftOutTogetherWithinTheCap) {
   EXPECT_EQ(x.status, PoseStatus::kAlarm);
   EXPECT_EQ(s.exclusion.used(), All(n));
   EXPECT_FALSE(s.message.empty());
+}
+
+// A slow fault the track followed. 24 ranges: cable A 4.9 sigma long, the
+// prediction pulled along A's pose signature by the snapshot's whole shift
+// from it (truth + 4.9 P a_A), so A's innovation (4.9 r_A) passes; a healthy
+// B 4.8 sigma off (noise) fails its own. Every other condition of step 3
+// holds (asserted: the pose tests pass, the rest without B is consistent,
+// agrees with the prediction, and B disagrees with it beyond w), but A's |w|
+// in the snapshot is larger than B's: the fault may be A's, which pulled the
+// track, so B is not left out (an alarm naming A, or A left out by step 1).
+// Searched over B and its error; the cases are counted.
+TEST(Exclusion, AFlaggedCableWhoseResidualIsNotTheLargestIsKept) {
+  const Layout uwb = UwbLayout();
+  const int n = uwb.num_transducers();
+  const Pose2 truth(0.3, -0.4, 0.5);
+  const int a = 2;  // a0t2
+  Eigen::VectorXd exact;
+  Eigen::MatrixXd J;
+  PredictReadings(uwb, truth, &exact, &J);
+  const Eigen::MatrixXd A = J / 0.07;
+  const Eigen::Matrix3d P = (A.transpose() * A).inverse();
+  const Eigen::Vector3d shift = P * A.row(a).transpose() * 4.9;
+  Prediction p;
+  p.have = p.prior = true;
+  p.pose = Pose2(truth.x + shift[0], truth.y + shift[1], truth.heading_rad + shift[2]);
+  p.covariance = 1e-4 * P;
+  int cases = 0, a_out = 0;
+  for (int b = 0; b < n; ++b) {
+    for (double e : {-5.0, -4.8, 4.8, 5.0}) {
+      if (b == a) continue;
+      Eigen::VectorXd r = exact;
+      r[a] += 4.9 * 0.07;
+      r[b] += e * 0.07;
+      Stage s(uwb);
+      const ExclusionResult x = s.Run(r, truth, p);
+      if (s.result.prior_pose_disagrees || s.result.innovations->failures != 1 ||
+          !s.result.innovations->failed[b])
+        continue;
+      const double w_a = StandardisedResidual(s.snapshot.lin, s.snapshot.covariance, a);
+      const double w_b = StandardisedResidual(s.snapshot.lin, s.snapshot.covariance, b);
+      if (!(std::abs(w_a) > std::abs(w_b))) continue;
+      // Every other condition of step 3 holds.
+      std::vector<uint8_t> rest = All(n);
+      rest[b] = 0;
+      s.fitter.FitSet(r, rest, truth, nullptr, &s.check);
+      ASSERT_FALSE(s.thresholds.Inconsistent(s.check.chi2, n - 4));
+      if (!(std::abs(PredictiveResidual(s.check.lin, s.check.covariance, b)) > s.thresholds.w))
+        continue;
+      const Eigen::Vector3d nu = PoseInnovation(s.check.pose, p.pose);
+      ASSERT_LE(Nis(nu, s.check.covariance + p.covariance), s.thresholds.Chi2(3));
+      ++cases;
+      // B stays in; A may go (the snapshot's own step 1 can name it).
+      EXPECT_TRUE(s.exclusion.used()[b]) << b << " " << e;
+      if (x.status == PoseStatus::kExcluded) {
+        EXPECT_FALSE(s.exclusion.used()[a]);
+        ++a_out;
+      } else {
+        EXPECT_EQ(x.status, PoseStatus::kAlarm);
+        EXPECT_EQ(s.message, "the reading of " + uwb.transducers[b].id +
+                                 " disagrees with the prediction, but the snapshot's largest "
+                                 "residual is a0t2's (a fault there may have pulled the track)");
+      }
+    }
+  }
+  std::printf("a track pulled by a0t2, a healthy range flagged: %d cases, a0t2 left out in %d\n",
+              cases, a_out);
+  EXPECT_GE(cases, 3);
+}
+
+// Step 3 needs enough left: five cables, two flagged, three would remain:
+// an alarm, nothing left out. (Its other condition on the rest, consistency,
+// follows from the gates when a cable is flagged and confirmed: the pose
+// tests bound the snapshot's chi-square by chi2(dof + 3), and each cable left
+// out takes w^2 > 15 of it.)
+TEST(Exclusion, Step3NeedsEnoughLeft) {
+  {
+    const Layout five = FiveCableLayout();
+    const Pose2 truth(26, 1, DegToRad(-5));
+    Eigen::VectorXd r = testing_util::TrueReadings(five, truth);
+    Stage s(five);
+    Prediction p;
+    p.have = p.prior = true;
+    p.pose = truth;
+    p.covariance = Eigen::Vector3d(1e-8, 1e-8, 1e-10).asDiagonal();
+    r[0] += 0.2;  // 9.6 sigma each: flagged, the pose tests pass or not,
+    r[2] -= 0.2;  // but three cables would be left
+    const ExclusionResult x = s.Run(r, truth, p);
+    ASSERT_GE(s.result.innovations->failures, 2);
+    EXPECT_EQ(x.status, PoseStatus::kAlarm);
+    EXPECT_EQ(s.exclusion.used(), All(5));
+  }
 }
 
 }  // namespace
