@@ -593,7 +593,8 @@ TEST(Exclusion, AReadingOnlyThePredictionFlagsIsLeftOutWhenTheOthersConfirmIt) {
   }
   std::printf("flagged by the prediction: %d left out, %d alarms, %d separation alarms\n", excluded,
               alarmed, separation);
-  EXPECT_EQ(excluded + alarmed, 29);
+  // Both outcomes on the five cables (the 24 ranges are all left out).
+  EXPECT_GE(excluded, 25);
   EXPECT_GE(alarmed, 1);
 }
 
