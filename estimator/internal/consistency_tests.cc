@@ -28,8 +28,6 @@ ConsistencyTests::ConsistencyTests(const Layout& layout, const PoseEstimatorOpti
       n_(layout.num_transducers()) {
   ewma_.assign(n_, 0.0);
   scaled_e_.setZero(n_);
-  innovations_.w.setZero(n_);
-  innovations_.rows.setZero(n_, 3);
   innovations_.failed.assign(n_, 0);
   ring_stat_.assign(options_.consistency_window_samples - 1, 0.0);
   ring_dof_.assign(options_.consistency_window_samples - 1, 0);
@@ -114,8 +112,6 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
     // Cable by cable: one cable's fault shows here at full size (1 dof) while
     // the pose-level tests see only its projection.
     Innovations& in = innovations_;
-    in.w.setZero();
-    in.rows.setZero();
     std::fill(in.failed.begin(), in.failed.end(), 0);
     in.failures = 0;
     r.innovations = &in;
@@ -129,10 +125,7 @@ ConsistencyResult ConsistencyTests::Test(const Eigen::VectorXd& readings,
       // part the pose absorbed.
       double var = sigma * sigma + J * P_pred * J.transpose();
       if (calibrated) var += sigma * sigma * (*calibration_variance)[i];
-      const double sd = std::sqrt(var);
-      in.w[i] = (readings[i] - predicted) / sd;
-      in.rows.row(i) = J / sd;
-      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * sd)) {
+      if (!(std::abs(readings[i] - predicted) <= thresholds_.innovation * std::sqrt(var))) {
         in.failed[i] = 1;
         ++in.failures;
       }

@@ -42,14 +42,11 @@ struct Prediction {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();    // the track's (x, y, heading) rates
 };
 
-// Each cable's reading against its reading predicted at the prediction,
-// whitened by the innovation's standard deviation sqrt(sigma^2 + J P_pred J^T
-// (+ sigma^2 S_ii for a calibrated layout)): `w` the whitened innovation,
-// `rows` J / that deviation (d innovation / d predicted pose, n x 3), `failed`
-// 1 where |w| is beyond the per-cable threshold; candidates only, others 0.
+// The cables whose reading failed the per-cable innovation test (against
+// its reading predicted at the prediction, over sqrt(sigma^2 + J P_pred J^T
+// (+ sigma^2 S_ii for a calibrated layout))): `failed` 1 for those
+// (candidates only), `failures` how many.
 struct Innovations {
-  Eigen::VectorXd w;
-  Eigen::MatrixXd rows;
   std::vector<uint8_t> failed;
   int failures = 0;
 };

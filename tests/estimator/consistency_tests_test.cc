@@ -185,10 +185,6 @@ TEST(ConsistencyTests, PredictionTestsAreTheDocumentedStatisticsAtPfa) {
       cable_out |= out;
       cables_out += out;
       EXPECT_EQ(c.innovations->failed[i], out ? 1 : 0) << trials << " " << i;
-      EXPECT_NEAR(c.innovations->w[i], w, 1e-9 * (1 + std::abs(w)));
-      for (int k = 0; k < 3; ++k)
-        EXPECT_NEAR(c.innovations->rows(i, k), J(i, k) / std::sqrt(var),
-                    1e-9 * (1 + std::abs(J(i, k) / std::sqrt(var))));
     }
     EXPECT_EQ(c.innovations->failures, cables_out);
     EXPECT_EQ(c.prior_pose_disagrees, nis_out || sum_out) << trials;
