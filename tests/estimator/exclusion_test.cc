@@ -588,7 +588,9 @@ TEST(Exclusion, AReadingOnlyThePredictionFlagsIsLeftOutWhenTheOthersConfirmIt) {
                                  "confirm it");
         ++alarmed;
       }
-      if (n == 24) EXPECT_EQ(x.status, PoseStatus::kExcluded) << i;
+      if (n == 24) {
+        EXPECT_EQ(x.status, PoseStatus::kExcluded) << i;
+      }
     }
   }
   std::printf("flagged by the prediction: %d left out, %d alarms, %d separation alarms\n", excluded,
