@@ -21,9 +21,10 @@ double StandardisedResidual(const Linearization& lin, const Eigen::Matrix3d& P, 
   return redundancy > 1e-9 ? lin.e[i] / std::sqrt(redundancy) : kNaN;
 }
 
-double PredictiveResidual(const Linearization& lin, const Eigen::Matrix3d& P, int i) {
+double PredictiveResidual(const Linearization& lin, const Eigen::Matrix3d& P, int i,
+                          double extra_variance) {
   const Eigen::Vector3d a = lin.A.row(i).transpose();
-  return lin.e[i] / std::sqrt(1.0 + a.dot(P * a));
+  return lin.e[i] / std::sqrt(1.0 + a.dot(P * a) + extra_variance);
 }
 
 bool InvertInformation(const Eigen::Matrix3d& info, Eigen::Matrix3d* cov) {

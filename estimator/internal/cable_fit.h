@@ -52,8 +52,10 @@ struct Linearization {
 // is ~0.
 double StandardisedResidual(const Linearization& lin, const Eigen::Matrix3d& P, int i);
 // Cable i's predictive residual against a fit that left it out:
-// e_i / sqrt(1 + a_i^T P a_i).
-double PredictiveResidual(const Linearization& lin, const Eigen::Matrix3d& P, int i);
+// e_i / sqrt(1 + a_i^T P a_i + extra_variance) (extra_variance: whitened,
+// e.g. a calibrated layout's S_ii).
+double PredictiveResidual(const Linearization& lin, const Eigen::Matrix3d& P, int i,
+                          double extra_variance = 0.0);
 
 struct CableFit {
   bool ok = false;          // converged, finite, full rank

@@ -127,10 +127,9 @@ Exclusion::Flagged Exclusion::FlaggedByPrediction(const Eigen::VectorXd& reading
   const Eigen::VectorXd* S = tests.calibration_variance;
   for (int i = 0; i < n_; ++i) {
     if (!candidates[i] || !in.failed[i]) continue;
-    const Eigen::Vector3d a = f.lin.A.row(i).transpose();
-    double var = 1.0 + a.dot(f.covariance * a);
-    if (S != nullptr && S->size() == n_ && (*S)[i] > 0) var += (*S)[i];
-    if (!(std::abs(f.lin.e[i]) > thresholds_.w * std::sqrt(var))) return Flagged::kNotConfirmed;
+    const double s_ii = S != nullptr && S->size() == n_ && (*S)[i] > 0 ? (*S)[i] : 0.0;
+    if (!(std::abs(PredictiveResidual(f.lin, f.covariance, i, s_ii)) > thresholds_.w))
+      return Flagged::kNotConfirmed;
   }
   // A fault on a cable kept could have pulled the track, and so the
   // innovations (slow faults do). In the snapshot, though, a single fault on
