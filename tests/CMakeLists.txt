@@ -50,8 +50,12 @@ if(WIREPOSE_BUILD_PYTHON)
     file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
     foreach(src ${python_tests})
       get_filename_component(name ${src} NAME_WE)
+      # Each file its own --basetemp: pytest numbers its temporary
+      # directories per user and removes the older ones, so sessions run
+      # side by side (ctest -j) can delete each other's tmp_path.
       add_test(NAME python.${name}
-               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${src})
+               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                       --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest_${name} ${src})
       set_tests_properties(python.${name} PROPERTIES ENVIRONMENT
         "PYTHONPATH=${CMAKE_BINARY_DIR}/python;WIREPOSE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};WIREPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
     endforeach()
